@@ -1,0 +1,167 @@
+"""One entry point, `optimize`, for every line optimizer (methods by name, as scipy.optimize).
+
+Methods: "linear" (the thesis's coordinate search, 5.4.1, with the resolution scheme 5.10) and
+"ga" (its genetic algorithm, 5.4.2). Every result is re-evaluated with the lap-time estimate on
+exactly the line it returns, so its `time_s` is the time of that line.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ..errors import InputError
+from ..laptime import LapResult, lap_time
+from ..track import Track, offsets_from_line
+from ..vehicle import Vehicle
+from . import genetic, linear
+from .problem import LineProblem
+
+METHODS = ("linear", "ga")
+_OPTIONS = {
+    "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
+               "max_sweeps"},
+    "ga": {"population", "generations"},
+}
+
+
+@dataclass(frozen=True, eq=False)
+class OptimizeResult:
+    """An optimized line and its figures."""
+
+    track: Track
+    vehicle: Vehicle
+    method: str
+    objective: str
+    offsets: np.ndarray
+    points: np.ndarray
+    lap: LapResult
+    objective_value: float
+    runtime_s: float
+    evaluations: int
+    iterations: int
+    history: tuple[float, ...] = field(default=())
+
+    @property
+    def time_s(self) -> float:
+        return self.lap.time_s
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "track": self.track.name,
+            "vehicle": self.vehicle.name,
+            "method": self.method,
+            "objective": self.objective,
+            "mode": self.lap.mode,
+            "lap_time_s": self.lap.time_s,
+            "length_m": self.lap.length_m,
+            "v_max_mps": self.lap.v_max_mps,
+            "v_min_mps": self.lap.v_min_mps,
+            "objective_value": self.objective_value,
+            "runtime_s": self.runtime_s,
+            "evaluations": self.evaluations,
+            "iterations": self.iterations,
+            "points": int(self.track.n),
+            "vehicle_properties": self.vehicle.to_dict(),
+        }
+
+
+def initial_offsets(track: Track, vehicle: Vehicle,
+                    init: str | np.ndarray | None) -> np.ndarray | None:
+    """None for the method's own start, or offsets from 'centerline', an (n,) array of offsets
+    or an (m, 2) array of line points (projected onto the vertices' normals)."""
+    if init is None:
+        return None
+    if isinstance(init, str):
+        if init in ("centerline", "centreline", "center", "centre"):
+            return track.centerline_offsets(vehicle.width_m)
+        raise InputError(f"unknown init '{init}' (use 'centerline' or a line)")
+    arr = np.asarray(init, dtype=np.float64)
+    if arr.ndim == 1:
+        if arr.shape != (track.n,):
+            raise InputError(f"init: needs {track.n} offsets, got {arr.shape[0]}")
+        return arr
+    return offsets_from_line(track, arr, "init line")
+
+
+def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
+             objective: str = "time", init: str | np.ndarray | None = None,
+             mode: str = "flying", seed: int = 0, progress: bool = False,
+             **options: Any) -> OptimizeResult:
+    """Find the line that minimises `objective` for `vehicle` on `track`.
+
+    method: 'linear' (options step_m, min_step_m, fine_step_m, levels, min_points, warm_start,
+    max_sweeps) or 'ga' (population, generations; seed). init: None or 'centerline' (the
+    centre line), offsets, or line points. mode: 'flying' or 'standing' lap."""
+    if method not in METHODS:
+        raise InputError(f"unknown method '{method}' (methods: {', '.join(METHODS)})")
+    unknown = sorted(set(options) - _OPTIONS[method])
+    if unknown:
+        raise InputError(f"method '{method}' has no option '{unknown[0]}' (options: "
+                         f"{', '.join(sorted(_OPTIONS[method]))})")
+    problem = LineProblem(track, vehicle, objective, mode)
+    start = initial_offsets(track, vehicle, init)
+    t0 = time.perf_counter()
+    bar = tqdm(disable=not progress, leave=False, unit=" sweep" if method == "linear" else " gen",
+               dynamic_ncols=True)
+    try:
+        if method == "linear":
+            res = _linear(problem, start, bar, **options)
+            history = ()
+        else:
+            bar.total = options.get("generations", 100)
+
+            def cb(info: dict) -> None:
+                bar.update(1)
+                bar.set_postfix_str(f"best {info['value']:.6g}", refresh=False)
+
+            res = genetic.run(problem, start, seed=seed, callback=cb, **options)
+            history = tuple(res["history"])
+    finally:
+        bar.close()
+    runtime = time.perf_counter() - t0
+    offsets = res["offsets"]
+    points = track.points(offsets)
+    lap = lap_time(points, vehicle, mode=mode, mu_scale=track.mu_scale)
+    return OptimizeResult(track, vehicle, method, objective, offsets, points, lap,
+                          problem.evaluate(offsets), runtime, int(res["evaluations"]),
+                          int(res.get("sweeps", res.get("generations", 0))), history)
+
+
+def _linear(problem: LineProblem, start: np.ndarray | None, bar: tqdm, *,
+            warm_start: str | None = "curvature", levels: int | None = None,
+            **options: Any) -> dict:
+    """The linear algorithm; for the time objective from the centre line, by default first
+    a curvature run (with the resolution scheme), then time at full resolution from its line:
+    per-vertex moves on time stall far from the optimum on their own (see the README)."""
+
+    def cb(info: dict) -> None:
+        bar.update(1)
+        bar.set_postfix_str(f"level {info['levels'] - info['level']}/{info['levels']} "
+                            f"step {info['step_m']:.3g} m value {info['value']:.6g}",
+                            refresh=False)
+
+    init = start if start is not None else problem.track.centerline_offsets(
+        problem.vehicle.width_m)
+    evals = sweeps = 0
+    if problem.objective == "time" and start is None and warm_start:
+        if warm_start not in ("curvature", "length", "angles"):
+            raise InputError(f"unknown warm_start '{warm_start}' (curvature, length, angles)")
+        pre = LineProblem(problem.track, problem.vehicle, warm_start, problem.mode)
+        first = linear.run(pre, init, levels=levels, callback=cb, **options)
+        if problem.evaluate(first["offsets"]) < problem.evaluate(init):
+            init = first["offsets"]
+        evals, sweeps = first["evaluations"], first["sweeps"]
+        if levels is None:
+            levels = 0
+    res = linear.run(problem, init, levels=levels, callback=cb, **options)
+    res["evaluations"] += evals
+    res["sweeps"] += sweeps
+    return res
+
+
+__all__ = ["METHODS", "LineProblem", "OptimizeResult", "optimize"]

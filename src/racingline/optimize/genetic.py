@@ -1,0 +1,117 @@
+"""The thesis's genetic algorithm (5.4.2, chapter 4) with JGAP's default configuration.
+
+One real gene per vertex, bounded by (5.3); fitness = the objective (lower is better). One
+generation, as JGAP's DefaultConfiguration breeds it:
+
+1. crossover: round(0.35 N) times, two parents drawn uniformly (with replacement) from the
+   population, one random cut point, two children;
+2. mutation: every gene of every member mutates with probability 1/12; a member with at least
+   one mutated gene gives one mutated copy. A mutation is JGAP's DoubleGene one: the gene moves
+   by (upper - lower) * u, u uniform in [-1, 1), and is redrawn uniformly inside its bounds if
+   that leaves them;
+3. selection (BestChromosomesSelector, rate 0.90): of the population and its children, the best
+   round(0.9 N) are kept and the rest of the N places are filled with clones of the best, in
+   order; the best member always survives (elitism), so the best never worsens.
+
+Written here rather than on a GA library: pygad and DEAP fix their own pipelines (parent
+selection before breeding, children replacing parents), and JGAP's pool-of-parents-and-children
+selection with clone filling and its redraw-on-overflow mutation would mean overriding every
+stage of them. Fitness is evaluated in parallel (numba prange); every random draw comes from one
+seeded numpy Generator, so a seed fixes the result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..objectives import objective_kernel
+
+MUTATION_RATE = 1.0 / 12.0
+CROSSOVER_RATE = 0.35
+ORIGINAL_RATE = 0.90
+
+
+@njit(cache=True, parallel=True)
+def evaluate_population(r, nrm, genes, obj, mu, kdf, kd, pm, mode):
+    """Objective of each row of genes (pop, n) as offsets on the track (r, nrm)."""
+    pop, n = genes.shape
+    out = np.empty(pop)
+    for c in prange(pop):
+        p = np.empty((n, 2))
+        for i in range(n):
+            p[i, 0] = r[i, 0] + genes[c, i] * nrm[i, 0]
+            p[i, 1] = r[i, 1] + genes[c, i] * nrm[i, 1]
+        out[c] = objective_kernel(p, obj, mu, kdf, kd, pm, mode)
+    return out
+
+
+def breed(pop: np.ndarray, lo: np.ndarray, hi: np.ndarray, rng: np.random.Generator
+          ) -> np.ndarray:
+    """The children of one generation: crossover pairs, then mutated copies (JGAP order)."""
+    size, n = pop.shape
+    children = []
+    for _ in range(int(round(CROSSOVER_RATE * size))):
+        a, b = pop[rng.integers(size)], pop[rng.integers(size)]
+        cut = int(rng.integers(n))
+        children.append(np.concatenate([a[:cut], b[cut:]]))
+        children.append(np.concatenate([b[:cut], a[cut:]]))
+    mask = rng.random(pop.shape) < MUTATION_RATE
+    for c in np.flatnonzero(mask.any(axis=1)):
+        child = pop[c].copy()
+        genes = np.flatnonzero(mask[c])
+        u = rng.random(len(genes)) * 2.0 - 1.0
+        value = child[genes] + (hi[genes] - lo[genes]) * u
+        out = (value < lo[genes]) | (value > hi[genes])
+        redraw = lo[genes] + rng.random(len(genes)) * (hi[genes] - lo[genes])
+        child[genes] = np.where(out, redraw, value)
+        children.append(child)
+    return np.array(children).reshape(-1, n)
+
+
+def select(pool: np.ndarray, fitness: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """JGAP's BestChromosomesSelector: the best round(0.9 size), then clones of the best."""
+    order = np.argsort(fitness, kind="stable")
+    keep = max(1, int(round(min(size, len(pool)) * ORIGINAL_RATE)))
+    chosen = order[:keep]
+    fill = chosen[np.arange(size - keep) % keep]
+    idx = np.concatenate([chosen, fill])
+    return pool[idx].copy(), fitness[idx].copy()
+
+
+def run(problem, init: np.ndarray | None, *, population: int = 50, generations: int = 100,
+        seed: int = 0, callback=None) -> dict:
+    """Evolve `population` lines for `generations`; `init` (offsets) joins the first generation
+    as one member, the others are random within the bounds. `callback(info)` after each
+    generation gets a dict (generation, generations, value)."""
+    if population < 2 or generations < 0:
+        raise ValueError("population must be >= 2 and generations >= 0")
+    rng = np.random.default_rng(seed)
+    lo, hi = problem.bounds
+    n = problem.n
+    pop = lo + rng.random((population, n)) * (hi - lo)
+    if init is not None:
+        pop[0] = problem.clip(init)
+    r = problem.track.xy
+    nrm = np.ascontiguousarray(problem.track.normals)
+    obj, _closed, mu, kdf, kd, pm, mode = problem.kernel_args
+
+    def fitness_of(genes: np.ndarray) -> np.ndarray:
+        return evaluate_population(r, nrm, np.ascontiguousarray(genes), obj, mu, kdf, kd, pm,
+                                   mode)
+
+    fit = fitness_of(pop)
+    history = [float(fit.min())]
+    evaluations = population
+    for gen in range(generations):
+        children = breed(pop, lo, hi, rng)
+        child_fit = fitness_of(children) if len(children) else np.empty(0)
+        evaluations += len(children)
+        pop, fit = select(np.vstack([pop, children]), np.concatenate([fit, child_fit]),
+                          population)
+        history.append(float(fit[0]))
+        if callback is not None:
+            callback({"generation": gen + 1, "generations": generations, "value": history[-1]})
+    best = int(np.argmin(fit))
+    return {"offsets": pop[best].copy(), "value": float(fit[best]), "history": history,
+            "evaluations": evaluations, "generations": generations}

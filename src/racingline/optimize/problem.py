@@ -1,0 +1,70 @@
+"""The optimisation problem: a track, a vehicle, what to minimise; decision = one offset per
+vertex (5.2) inside the bounds (5.3). Kept apart from the algorithms (as pymoo does)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..laptime import _MODE_ID, MODES, mu_array
+from ..objectives import objective_id, objective_kernel
+from ..track import Track
+from ..vehicle import Vehicle
+
+
+@dataclass(frozen=True, eq=False)
+class LineProblem:
+    track: Track
+    vehicle: Vehicle
+    objective: str = "time"
+    mode: str = "flying"
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        objective_id(self.objective)
+        if self.mode not in MODES:
+            raise InputError(f"unknown lap mode '{self.mode}' (modes: {', '.join(MODES)})")
+        if (self.mode == "open") == self.track.closed:
+            raise InputError(f"track '{self.track.name}': mode '{self.mode}' needs "
+                             f"{'an open' if self.mode == 'open' else 'a closed'} track")
+        self.bounds  # noqa: B018  (validates that the car fits everywhere)
+
+    @property
+    def n(self) -> int:
+        return self.track.n
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        if "b" not in self._cache:
+            self._cache["b"] = self.track.bounds(self.vehicle.width_m)
+        return self._cache["b"]
+
+    @property
+    def kernel_args(self) -> tuple:
+        """(obj, closed, mu, kdf, kd, pm, mode) as the numba kernels take them."""
+        if "k" not in self._cache:
+            v = self.vehicle
+            self._cache["k"] = (objective_id(self.objective), self.track.closed,
+                                mu_array(v, self.n, self.track.mu_scale), v.k_downforce,
+                                v.k_drag, v.power_per_mass, _MODE_ID[self.mode])
+        return self._cache["k"]
+
+    def clip(self, offsets: np.ndarray) -> np.ndarray:
+        lo, hi = self.bounds
+        return np.clip(np.asarray(offsets, dtype=np.float64), lo, hi)
+
+    def points(self, offsets: np.ndarray) -> np.ndarray:
+        return self.track.points(offsets)
+
+    def evaluate(self, offsets: np.ndarray) -> float:
+        """The objective of the line with these offsets."""
+        obj, _closed, mu, kdf, kd, pm, mode = self.kernel_args
+        return float(objective_kernel(np.ascontiguousarray(self.points(offsets)), obj, mu, kdf,
+                                      kd, pm, mode))
+
+    def coarsen(self) -> tuple[LineProblem, np.ndarray]:
+        """The problem on every other vertex (the resolution scheme, 5.10) and their indices."""
+        idx = np.arange(0, self.n, 2)
+        return LineProblem(self.track.take(idx), self.vehicle, self.objective, self.mode), idx

@@ -1,0 +1,248 @@
+"""Track model (thesis 5.1-5.3): a closed centre polyline with a width on each side.
+
+The line is one offset per vertex along the normal of the thesis's tangent t_i = (a + b) / 2
+(5.1), normalised here so that an offset is a distance in metres; positive offsets are to the
+left of the direction of travel (5.2). Bounds (5.3) keep the whole car on the track; left and
+right widths may differ (the TUM racetrack database's form).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .csvfile import read_table
+from .errors import InputError
+
+#: a track is taken as a closed loop if its last point is at most this many median spacings
+#: from its first
+CLOSE_FACTOR = 4.0
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """A track: centre points R_i (n, 2) and the width to the right and left of each, in m."""
+
+    name: str
+    xy: np.ndarray
+    width_right_m: np.ndarray
+    width_left_m: np.ndarray
+    mu_scale: np.ndarray | None = None  # grip multiplier at each vertex (None: 1 everywhere)
+    closed: bool = True
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        xy = np.ascontiguousarray(self.xy, dtype=np.float64)
+        n = len(xy)
+        if xy.ndim != 2 or xy.shape[1] != 2 or n < 4:
+            raise InputError(f"track '{self.name}': needs an (n >= 4, 2) array of centre points")
+        for attr in ("width_right_m", "width_left_m", "mu_scale"):
+            value = getattr(self, attr)
+            if value is None:
+                continue
+            arr = np.ascontiguousarray(value, dtype=np.float64)
+            if arr.shape != (n,):
+                raise InputError(f"track '{self.name}': {attr} needs {n} values")
+            object.__setattr__(self, attr, arr)
+        object.__setattr__(self, "xy", xy)
+        if not np.isfinite(xy).all():
+            raise InputError(f"track '{self.name}': a centre point is not finite")
+        if (self.width_right_m < 0).any() or (self.width_left_m < 0).any():
+            i = int(np.flatnonzero((self.width_right_m < 0) | (self.width_left_m < 0))[0])
+            raise InputError(f"track '{self.name}': negative width at point {i}")
+        if self.mu_scale is not None and not (self.mu_scale > 0).all():
+            i = int(np.flatnonzero(~(self.mu_scale > 0))[0])
+            raise InputError(f"track '{self.name}': mu_scale must be > 0 (point {i})")
+        seg = np.diff(np.vstack([xy, xy[:1]]) if self.closed else xy, axis=0)
+        dup = np.flatnonzero(np.hypot(seg[:, 0], seg[:, 1]) == 0.0)
+        if len(dup):
+            raise InputError(f"track '{self.name}': points {dup[0]} and {(dup[0] + 1) % n} "
+                             "coincide")
+
+    @property
+    def n(self) -> int:
+        return len(self.xy)
+
+    @property
+    def width_m(self) -> np.ndarray:
+        return self.width_right_m + self.width_left_m
+
+    @property
+    def segment_lengths_m(self) -> np.ndarray:
+        nxt = np.roll(self.xy, -1, axis=0)
+        d = np.hypot(*(nxt - self.xy).T)
+        return d if self.closed else d[:-1]
+
+    @property
+    def length_m(self) -> float:
+        """Length of the centre line (the closing segment included on a loop)."""
+        return float(self.segment_lengths_m.sum())
+
+    @property
+    def s_m(self) -> np.ndarray:
+        """Distance along the centre line to each vertex."""
+        return np.concatenate([[0.0], np.cumsum(self.segment_lengths_m)[: self.n - 1]])
+
+    @property
+    def tangents(self) -> np.ndarray:
+        """Unit tangents from t_i = (a_i + b_i) / 2 (5.1), a, b the unit vectors in and out."""
+        if "t" not in self._cache:
+            xy = self.xy
+            a = xy - np.roll(xy, 1, axis=0)
+            b = np.roll(xy, -1, axis=0) - xy
+            if not self.closed:  # the ends have one neighbour only
+                a[0] = b[0]
+                b[-1] = a[-1]
+            a /= np.hypot(*a.T)[:, None]
+            b /= np.hypot(*b.T)[:, None]
+            t = (a + b) / 2.0
+            norm = np.hypot(*t.T)
+            if (norm < 1e-9).any():
+                i = int(np.argmin(norm))
+                raise InputError(f"track '{self.name}': the centre line turns back on itself "
+                                 f"at point {i}")
+            self._cache["t"] = t / norm[:, None]
+        return self._cache["t"]
+
+    @property
+    def normals(self) -> np.ndarray:
+        """Unit normals (-t_y, t_x), pointing left of the direction of travel (5.2)."""
+        t = self.tangents
+        return np.column_stack([-t[:, 1], t[:, 0]])
+
+    def points(self, offsets: np.ndarray) -> np.ndarray:
+        """The line's points P_i = R_i + o_i n_i (5.2)."""
+        o = np.asarray(offsets, dtype=np.float64)
+        return self.xy + o[:, None] * self.normals
+
+    def bounds(self, car_width_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest offset at each vertex that keep the car on the track (5.3)."""
+        lo = -(self.width_right_m - car_width_m / 2.0)
+        hi = self.width_left_m - car_width_m / 2.0
+        bad = np.flatnonzero(lo > hi)
+        if len(bad):
+            i = int(bad[0])
+            raise InputError(f"track '{self.name}': {self.width_m[i]:.2f} m wide at point {i} "
+                             f"(s = {self.s_m[i]:.0f} m), narrower than the car "
+                             f"({car_width_m:.2f} m)")
+        return lo, hi
+
+    def centerline_offsets(self, car_width_m: float) -> np.ndarray:
+        """The centre line (offset 0), moved onto the track where the car would not fit there."""
+        lo, hi = self.bounds(car_width_m)
+        return np.clip(np.zeros(self.n), lo, hi)
+
+    def take(self, index: np.ndarray) -> Track:
+        """The track through a subset of its vertices (the resolution scheme's simplification)."""
+        idx = np.asarray(index)
+        return Track(self.name, self.xy[idx], self.width_right_m[idx], self.width_left_m[idx],
+                     None if self.mu_scale is None else self.mu_scale[idx], self.closed)
+
+    def resample(self, spacing_m: float) -> Track:
+        """Evenly spaced vertices about `spacing_m` apart, on a cubic spline through the centre
+        points (periodic on a loop); widths and grip interpolated linearly."""
+        if not spacing_m > 0:
+            raise InputError(f"spacing_m must be positive, got {spacing_m}")
+        xy = self.xy
+        closed = self.closed
+        pts = np.vstack([xy, xy[:1]]) if closed else xy
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        total = s[-1]
+        count = max(4, int(round(total / spacing_m)))
+        spline = CubicSpline(s, pts, bc_type="periodic" if closed else "not-a-knot")
+        # arc length along the spline itself, then even stations on it
+        fine = np.linspace(0.0, total, 20 * count + 1)
+        fxy = spline(fine)
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(fxy, axis=0).T))])
+        if closed:
+            stations = np.linspace(0.0, arc[-1], count, endpoint=False)
+        else:
+            stations = np.linspace(0.0, arc[-1], count)
+        u = np.interp(stations, arc, fine)
+        new_xy = spline(u)
+
+        def lin(values: np.ndarray | None) -> np.ndarray | None:
+            if values is None:
+                return None
+            vals = np.concatenate([values, values[:1]]) if closed else values
+            return np.interp(u, s, vals)
+
+        return Track(self.name, new_xy, lin(self.width_right_m), lin(self.width_left_m),
+                     lin(self.mu_scale), closed)
+
+
+TRACK_COLUMNS = ("x_m", "y_m")
+_OPTIONAL = ("w_tr_right_m", "w_tr_left_m", "width_m", "mu_scale")
+
+
+def load_track(path: str | Path, *, closed: bool = True, name: str | None = None) -> Track:
+    """Read a track CSV: the TUM form `x_m,y_m,w_tr_right_m,w_tr_left_m` ('#' header allowed)
+    or the thesis's `x_m,y_m,width_m`; an optional `mu_scale` column scales the grip."""
+    path = Path(path)
+    cols = read_table(path, required=TRACK_COLUMNS, optional=_OPTIONAL, what="track file",
+                      headerless={4: ("x_m", "y_m", "w_tr_right_m", "w_tr_left_m"),
+                                  3: ("x_m", "y_m", "width_m")})
+    if "width_m" in cols:
+        if "w_tr_right_m" in cols or "w_tr_left_m" in cols:
+            raise InputError(f"{path}: give either width_m or w_tr_right_m and w_tr_left_m")
+        right = left = cols["width_m"] / 2.0
+    elif "w_tr_right_m" in cols and "w_tr_left_m" in cols:
+        right, left = cols["w_tr_right_m"], cols["w_tr_left_m"]
+    else:
+        raise InputError(f"{path}: missing width columns (width_m, or w_tr_right_m and "
+                         "w_tr_left_m)")
+    for label, w in (("width", right + left), ("w_tr_right_m", right), ("w_tr_left_m", left)):
+        if (w < 0).any():
+            raise InputError(f"{path}: negative {label} in data row {int(np.argmax(w < 0)) + 1}")
+    xy = np.column_stack([cols["x_m"], cols["y_m"]])
+    mu = cols.get("mu_scale")
+    if mu is not None and not (mu > 0).all():
+        raise InputError(f"{path}: mu_scale must be > 0 (data row {int(np.argmax(mu <= 0)) + 1})")
+    if len(xy) < 4:
+        raise InputError(f"{path}: a track needs at least 4 points, got {len(xy)}")
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    zero = np.flatnonzero(step == 0.0)
+    if len(zero):
+        raise InputError(f"{path}: data rows {zero[0] + 1} and {zero[0] + 2} are the same point")
+    if closed:
+        gap = float(np.hypot(*(xy[-1] - xy[0])))
+        if gap == 0.0:  # the loop was closed by repeating the first point: drop the copy
+            xy, right, left = xy[:-1], right[:-1], left[:-1]
+            mu = None if mu is None else mu[:-1]
+        elif gap > CLOSE_FACTOR * float(np.median(step)):
+            raise InputError(f"{path}: not a closed loop: the last point is {gap:.1f} m from "
+                             f"the first (points are ~{np.median(step):.1f} m apart)")
+    return Track(name or path.stem, xy, right, left, mu, closed)
+
+
+def offsets_from_line(track: Track, points: np.ndarray, what: str = "line") -> np.ndarray:
+    """The offset at each vertex where the given line (a closed polyline, m points) crosses the
+    vertex's normal, the crossing nearest the centre line; not clipped to the bounds."""
+    q = np.asarray(points, dtype=np.float64)
+    if q.ndim != 2 or q.shape[1] != 2 or len(q) < 3:
+        raise InputError(f"{what}: needs an (m >= 3, 2) array of points")
+    q1 = np.roll(q, -1, axis=0) if track.closed else q[1:]
+    q0 = q if track.closed else q[:-1]
+    e = q1 - q0
+    nrm = track.normals
+    out = np.empty(track.n)
+    for a in range(0, track.n, 256):  # chunks keep the (vertices x segments) arrays small
+        r = track.xy[a:a + 256, None, :]
+        nv = nrm[a:a + 256, None, :]
+        w = q0[None, :, :] - r
+        det = -nv[..., 0] * e[None, :, 1] + nv[..., 1] * e[None, :, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            o = (-w[..., 0] * e[None, :, 1] + w[..., 1] * e[None, :, 0]) / det
+            u = (nv[..., 0] * w[..., 1] - nv[..., 1] * w[..., 0]) / det
+        ok = (np.abs(det) > 1e-12) & (u >= -1e-9) & (u <= 1 + 1e-9)
+        o = np.where(ok, o, np.inf)
+        best = np.take_along_axis(o, np.argmin(np.abs(o), axis=1)[:, None], axis=1)[:, 0]
+        out[a:a + 256] = best
+    bad = np.flatnonzero(~np.isfinite(out))
+    if len(bad):
+        raise InputError(f"{what}: does not cross the track's normal at vertex {bad[0]} "
+                         f"(s = {track.s_m[bad[0]]:.0f} m); is it a line on this track?")
+    return out
