@@ -1,0 +1,155 @@
+"""The `racingline` command: a thin layer over the Python API.
+
+Every user mistake ends as one line on stderr and exit code 2, with nothing written; an
+interrupt (Ctrl-C) ends with exit code 130, also with nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from .circuits import BUILTIN, DEFAULT_TRACK, resolve_track
+from .errors import InputError
+from .laptime import lap_time
+from .linefile import load_line, write_line
+from .objectives import OBJECTIVES
+from .optimize import METHODS, optimize
+from .vehicle import PRESETS, resolve_vehicle
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, not usage + error
+        raise InputError(f"{self.prog}: {message}")
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("track", nargs="?", default=DEFAULT_TRACK,
+                   help=f"track CSV or built-in ({', '.join(BUILTIN)}; default {DEFAULT_TRACK})")
+    p.add_argument("--car", default="gt",
+                   help=f"vehicle TOML or preset ({', '.join(PRESETS)}; default gt)")
+    p.add_argument("--spacing-m", type=float, default=None,
+                   help="resample the track to this point spacing (default: keep its points)")
+    p.add_argument("--standing-start", action="store_true",
+                   help="start at rest at the first point (default: a flying lap)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="racingline", description="The fastest line around a track for a "
+                     "given vehicle.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    lt = sub.add_parser("laptime", help="lap time of a line (default: the centre line)")
+    _common(lt)
+    lt.add_argument("--line", help="line CSV (x_m,y_m columns), evaluated on exactly its points")
+    lt.add_argument("--json", action="store_true", help="print a JSON object")
+    op = sub.add_parser("optimize", help="optimize a line and write line.csv, summary.json, "
+                        "plot.png")
+    _common(op)
+    op.add_argument("--method", default="linear", choices=METHODS)
+    op.add_argument("--objective", default="time", choices=OBJECTIVES)
+    op.add_argument("--init", default=None,
+                    help="start line: 'centerline' or a line CSV (default: the method's own)")
+    op.add_argument("--seed", type=int, default=0, help="random seed (ga)")
+    op.add_argument("--generations", type=int, default=None, help="generations (ga, 100)")
+    op.add_argument("--population", type=int, default=None, help="population size (ga, 50)")
+    op.add_argument("--step-m", type=float, default=None, help="first step (linear, 1.0)")
+    op.add_argument("--min-step-m", type=float, default=None, help="last step (linear, 0.02)")
+    op.add_argument("--levels", type=int, default=None,
+                    help="simplifications of the resolution scheme (linear; default auto)")
+    op.add_argument("--out", default="out", help="output folder (default ./out)")
+    op.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def _laptime(args: argparse.Namespace) -> None:
+    vehicle = resolve_vehicle(args.car)
+    track = resolve_track(args.track, spacing_m=args.spacing_m)
+    if args.line:
+        points = load_line(args.line)
+        mu_scale = None
+        what = Path(args.line).name
+    else:
+        track.bounds(vehicle.width_m)  # the car must fit on the track
+        points = track.xy
+        mu_scale = track.mu_scale
+        what = "centre line"
+    lap = lap_time(points, vehicle, standing_start=args.standing_start, mu_scale=mu_scale)
+    if args.json:
+        print(json.dumps({"track": track.name, "vehicle": vehicle.name, "line": what,
+                          "mode": lap.mode, "lap_time_s": lap.time_s, "length_m": lap.length_m,
+                          "v_max_mps": lap.v_max_mps, "v_min_mps": lap.v_min_mps,
+                          "points": int(len(points))}, indent=2))
+    else:
+        print(f"{track.name} / {vehicle.name} / {what}: {lap.time_s:.3f} s ({lap.mode} lap), "
+              f"{lap.length_m:.0f} m, {lap.v_min_mps * 3.6:.0f}-{lap.v_max_mps * 3.6:.0f} km/h")
+
+
+def _optimize(args: argparse.Namespace) -> None:
+    from .report.plot import plot_line
+
+    vehicle = resolve_vehicle(args.car)
+    track = resolve_track(args.track, spacing_m=args.spacing_m)
+    init = args.init
+    if init is not None and init not in ("centerline", "centreline"):
+        init = load_line(init)
+    options = {}
+    if args.method == "ga":
+        for key in ("generations", "population"):
+            if getattr(args, key) is not None:
+                options[key] = getattr(args, key)
+        if any(getattr(args, k) is not None for k in ("step_m", "min_step_m", "levels")):
+            raise InputError("--step-m, --min-step-m and --levels are options of "
+                             "--method linear")
+    else:
+        for key in ("step_m", "min_step_m", "levels"):
+            if getattr(args, key) is not None:
+                options[key] = getattr(args, key)
+        if args.generations is not None or args.population is not None:
+            raise InputError("--generations and --population are options of --method ga")
+    for key, value in options.items():
+        if value <= 0 and not (key == "levels" and value == 0):
+            raise InputError(f"--{key.replace('_', '-')} must be positive, got {value}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    mode = "standing" if args.standing_start else "flying"
+    result = optimize(track, vehicle, method=args.method, objective=args.objective, init=init,
+                      mode=mode, seed=args.seed, progress=not args.no_progress, **options)
+    # write everything into a temporary folder first: no half-written output
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:
+        tmpdir = Path(tmp)
+        write_line(tmpdir / "line.csv", result.points, result.offsets, result.lap)
+        summary = result.summary()
+        summary["init"] = args.init or "default"
+        summary["seed"] = args.seed
+        (tmpdir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        plot_line(tmpdir / "plot.png", track, result.points, result.lap,
+                  f"{track.name} / {vehicle.name}: {args.method}, {args.objective}")
+        out.mkdir(exist_ok=True)
+        for name in ("line.csv", "summary.json", "plot.png"):
+            shutil.move(tmpdir / name, out / name)
+    print(f"{track.name} / {vehicle.name}: {args.method} ({args.objective}) lap "
+          f"{result.time_s:.3f} s, {result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s "
+          f"-> {out}/")
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        {"laptime": _laptime, "optimize": _optimize}[args.command](args)
+    except InputError as err:
+        print(f"racingline: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("racingline: interrupted; nothing written", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,53 @@
+"""plot.png: the track's edges with the line coloured by speed, and speed against distance."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+
+from ..laptime import LapResult  # noqa: E402
+from ..track import Track  # noqa: E402
+
+
+def plot_line(path: str | Path, track: Track, points: np.ndarray, lap: LapResult,
+              title: str = "") -> None:
+    """Save a two-panel figure: map (edges, line by speed) and the speed profile."""
+    nrm = track.normals
+    left = track.xy + track.width_left_m[:, None] * nrm
+    right = track.xy - track.width_right_m[:, None] * nrm
+    loop = (lambda a: np.vstack([a, a[:1]])) if track.closed else (lambda a: a)
+    fig, (ax_map, ax_v) = plt.subplots(1, 2, figsize=(14, 6),
+                                       gridspec_kw={"width_ratios": [1.2, 1]})
+    for edge in (left, right):
+        ax_map.plot(*loop(edge).T, color="0.35", lw=0.8)
+    ax_map.plot(*loop(track.xy).T, color="0.7", lw=0.5, ls="--")
+    pts = loop(points)
+    v_kmh = lap.v_mps * 3.6
+    seg = np.stack([pts[:-1], pts[1:]], axis=1)
+    vseg = (v_kmh + np.roll(v_kmh, -1))[: len(seg)] / 2.0
+    lc = LineCollection(seg, cmap="turbo", linewidths=2.0)
+    lc.set_array(vseg)
+    ax_map.add_collection(lc)
+    ax_map.plot(*points[0], "k>", ms=8)
+    fig.colorbar(lc, ax=ax_map, label="speed (km/h)", shrink=0.8)
+    ax_map.set_aspect("equal")
+    ax_map.autoscale()
+    ax_map.set_xlabel("x (m)")
+    ax_map.set_ylabel("y (m)")
+    ax_v.plot(lap.s_m, v_kmh, color="tab:blue")
+    ax_v.set_xlabel("distance along the line (m)")
+    ax_v.set_ylabel("speed (km/h)")
+    ax_v.grid(alpha=0.3)
+    ax_v.set_title(f"lap {lap.time_s:.3f} s, {lap.length_m:.0f} m, "
+                   f"top {lap.v_max_mps * 3.6:.0f} km/h")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
