@@ -98,6 +98,32 @@ def geometry(p, closed, k, d):
 
 
 @njit(cache=True, inline="always")
+def forward_step(cur, lim, k, mu, di, kdf, kd, pm, vtop2):
+    """v_{i+1}^2 from v_i^2 = cur: min(v_lim,i+1^2, cur + 2 d_i a_a) (k, mu at point i). Below
+    the drag-limited top speed a_a >= 0, so cur >= lim is clipped without computing a_a."""
+    if cur >= lim and cur <= vtop2:
+        return lim
+    nxt = cur + 2.0 * di * _accel(cur, abs(k), mu, kdf, kd, pm)
+    return lim if lim < nxt else nxt
+
+
+@njit(cache=True, inline="always")
+def backward_step(cur, cap, k, mu, di, kdf, kd):
+    """v_i^2 from v_{i+1}^2 = cur: min(cap, cur + 2 d_i |a_b|) (k, mu at point i+1); braking
+    only adds speed going backwards, so cur >= cap is clipped without computing |a_b|."""
+    if cur >= cap:
+        return cap
+    prv = cur + 2.0 * di * _brake(cur, abs(k), mu, kdf, kd)
+    return cap if cap < prv else prv
+
+
+@njit(cache=True, inline="always")
+def top_speed2(kd, pm):
+    """Drag-limited top speed^2, (P / (m k_d))^(2/3); inf without drag."""
+    return (pm / kd) ** (2.0 / 3.0) if kd > 0.0 else np.inf
+
+
+@njit(cache=True, inline="always")
 def _vlim2(k, mu, kdf):
     den = abs(k) - mu * kdf
     return mu * G / den if den > 1e-12 else np.inf
@@ -115,10 +141,7 @@ def speed_profile(k, d, mu, kdf, kd, pm, mode, v2, vlim2, fwd):
         vlim2[i] = _vlim2(k[i], mu[i], kdf)
         if vlim2[i] < vlim2[start]:
             start = i
-    # Below the drag-limited top speed a_a >= 0, so a point whose neighbour's limit is already
-    # under the current speed is clipped without computing a_a; braking adds speed backwards
-    # always. These exact shortcuts skip the sqrt chains at most points.
-    vtop2 = (pm / kd) ** (2.0 / 3.0) if kd > 0.0 else np.inf
+    vtop2 = top_speed2(kd, pm)
     if mode == 0:
         cur = vlim2[start]
         if not cur < np.inf:  # no grip limit anywhere: start at the drag-limited top speed
@@ -130,13 +153,7 @@ def speed_profile(k, d, mu, kdf, kd, pm, mode, v2, vlim2, fwd):
                 if i >= n:
                     i -= n
                 j = i + 1 if i + 1 < n else 0
-                lim = vlim2[j]
-                if cur >= lim and cur <= vtop2:
-                    nxt = lim
-                else:
-                    nxt = cur + 2.0 * d[i] * _accel(cur, abs(k[i]), mu[i], kdf, kd, pm)
-                    if lim < nxt:
-                        nxt = lim
+                nxt = forward_step(cur, vlim2[j], k[i], mu[i], d[i], kdf, kd, pm, vtop2)
                 if lap == 1 and nxt == v2[j]:
                     break
                 v2[j] = nxt
@@ -151,13 +168,7 @@ def speed_profile(k, d, mu, kdf, kd, pm, mode, v2, vlim2, fwd):
                 if j < 0:
                     j += n
                 i = j - 1 if j > 0 else n - 1
-                f = fwd[i]
-                if cur >= f:
-                    prv = f
-                else:
-                    prv = cur + 2.0 * d[i] * _brake(cur, abs(k[j]), mu[j], kdf, kd)
-                    if f < prv:
-                        prv = f
+                prv = backward_step(cur, fwd[i], k[j], mu[j], d[i], kdf, kd)
                 if lap == 1 and prv == v2[i]:
                     break
                 v2[i] = prv
@@ -170,25 +181,15 @@ def speed_profile(k, d, mu, kdf, kd, pm, mode, v2, vlim2, fwd):
     cur = 0.0
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
-        lim = vlim2[j]
-        if cur >= lim and cur <= vtop2:
-            cur = lim
-        else:
-            nxt = cur + 2.0 * d[q] * _accel(cur, abs(k[q]), mu[q], kdf, kd, pm)
-            cur = lim if lim < nxt else nxt
+        cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], kdf, kd, pm, vtop2)
         if q + 1 < n:
             v2[q + 1] = cur
     end = cur
     cur = end
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
-        f = v2[q]
-        if cur >= f:
-            cur = f
-        else:
-            prv = cur + 2.0 * d[q] * _brake(cur, abs(k[j]), mu[j], kdf, kd)
-            cur = f if f < prv else prv
-            v2[q] = cur
+        cur = backward_step(cur, v2[q], k[j], mu[j], d[q], kdf, kd)
+        v2[q] = cur
     return end
 
 

@@ -24,7 +24,7 @@ from .problem import LineProblem
 METHODS = ("linear", "ga")
 _OPTIONS = {
     "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
-               "max_sweeps"},
+               "max_sweeps", "incremental"},
     "ga": {"population", "generations"},
 }
 

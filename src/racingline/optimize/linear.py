@@ -17,7 +17,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..laptime import geometry, kappa, segment
+from ..laptime import (
+    _vlim2,
+    backward_step,
+    forward_step,
+    geometry,
+    kappa,
+    segment,
+    segment_times,
+    speed_profile,
+    top_speed2,
+)
 from ..objectives import TIME, local_term, objective_from_geometry
 
 #: a trial must improve the objective by more than this fraction to count as a move, so that
@@ -92,6 +102,160 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
     return cur, moves, trials
 
 
+@njit(cache=True)
+def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
+    """Flying-lap time change after P_{h+1} moved (k, d, vlim2 already updated at h..h+2).
+
+    The forward profile is recomputed from h until it meets the old one again past h+2 (from
+    there every input is unchanged, so it stays equal); the final profile from the end of that
+    window downwards until it meets the old one below h; then the times of the segments in
+    between. fw, vw, tw receive the new values; returns (delta_s, flen, vlen), or flen = -1 when
+    a change runs all the way round the loop (the caller then recomputes everything)."""
+    n = k.shape[0]
+    prev = h - 1 if h > 0 else n - 1
+    cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], kdf, kd, pm, vtop2)
+    fw[0] = cur
+    flen = -1
+    for s in range(1, n):
+        q = h + s
+        if q >= n:
+            q -= n
+        pq = q - 1 if q > 0 else n - 1
+        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], kdf, kd, pm, vtop2)
+        if s >= 3 and cur == f[q]:
+            flen = s
+            break
+        fw[s] = cur
+    if flen < 0:
+        return 0.0, -1, 0
+    e = h + flen - 1
+    if e >= n:
+        e -= n
+    nx = e + 1 if e + 1 < n else 0
+    cur = backward_step(v[nx], fw[flen - 1], k[nx], mu[nx], d[e], kdf, kd)
+    vw[0] = cur
+    vlen = -1
+    for u in range(1, n):
+        q = e - u
+        if q < 0:
+            q += n
+        nq = q + 1 if q + 1 < n else 0
+        cap = fw[flen - 1 - u] if u < flen else f[q]
+        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], kdf, kd)
+        if u >= flen and cur == v[q]:
+            vlen = u
+            break
+        vw[u] = cur
+    if vlen < 0 or vlen + 1 > n:
+        return 0.0, -1, 0
+    lo = e - vlen + 1  # lowest changed index of v (may be negative: wraps)
+    delta = 0.0
+    q = lo - 1
+    if q < 0:
+        q += n
+    vq = vw[e - q if e >= q else e - q + n] if _in(q, lo, vlen, n) else v[q]
+    for w in range(vlen + 1):
+        nq = q + 1 if q + 1 < n else 0
+        vn = vw[e - nq if e >= nq else e - nq + n] if _in(nq, lo, vlen, n) else v[nq]
+        tt = 2.0 * d[q] / (np.sqrt(vq) + np.sqrt(vn))
+        tw[w] = tt
+        delta += tt - tseg[q]
+        q = nq
+        vq = vn
+    return delta, flen, vlen
+
+
+@njit(cache=True, inline="always")
+def _in(q, lo, length, n):
+    """Is index q among the `length` indices lo, lo+1, ... (mod n)?"""
+    off = q - lo
+    if off < 0:
+        off += n
+    if off >= n:
+        off -= n
+    return off < length
+
+
+@njit(cache=True)
+def _commit(h, flen, vlen, f, v, tseg, fw, vw, tw):
+    n = f.shape[0]
+    for s in range(flen):
+        f[(h + s) % n] = fw[s]
+    e = (h + flen - 1) % n
+    for u in range(vlen):
+        v[(e - u) % n] = vw[u]
+    lo = e - vlen + 1
+    for w in range(vlen + 1):
+        tseg[(lo - 1 + w) % n] = tw[w]
+
+
+@njit(cache=True)
+def _refresh_vlim(i, k, mu, kdf, vlim2):
+    n = k.shape[0]
+    for q in (i - 1, i, i + 1):
+        qq = q % n
+        vlim2[qq] = _vlim2(k[qq], mu[qq], kdf)
+
+
+@njit(cache=True)
+def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, f, v, tseg,
+                      total):
+    """One pass of the linear algorithm on the flying-lap time, each trial evaluated
+    incrementally (see _window); returns (time, moves, trials, full_recomputes)."""
+    n = o.shape[0]
+    vtop2 = top_speed2(kd, pm)
+    fw = np.empty(n)
+    vw = np.empty(n)
+    tw = np.empty(n + 1)
+    v2s = np.empty(n)
+    fs = np.empty(n)
+    ts = np.empty(n)
+    moves = trials = fulls = 0
+    for i in range(n):
+        h = i - 1 if i > 0 else n - 1
+        o0 = o[i]
+        best = total
+        best_o = o0
+        for sgn in (-1.0, 1.0):
+            on = o0 + sgn * step
+            if on < lo[i]:
+                on = lo[i]
+            elif on > hi[i]:
+                on = hi[i]
+            if on == o0:
+                continue
+            _place(p, r, nrm, i, on)
+            _update_local(p, i, k, d, True)
+            _refresh_vlim(i, k, mu, kdf, vlim2)
+            trials += 1
+            delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
+                                        fw, vw, tw)
+            if flen < 0:
+                fulls += 1
+                speed_profile(k, d, mu, kdf, kd, pm, 0, v2s, fs, ts)
+                val = segment_times(v2s, d, 0, 0.0, ts)
+            else:
+                val = total + delta
+            if val < best - REL_TOL * abs(best):
+                best = val
+                best_o = on
+        _place(p, r, nrm, i, best_o)
+        _update_local(p, i, k, d, True)
+        _refresh_vlim(i, k, mu, kdf, vlim2)
+        if best_o != o0:
+            o[i] = best_o
+            moves += 1
+            delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
+                                        fw, vw, tw)
+            if flen < 0:
+                speed_profile(k, d, mu, kdf, kd, pm, 0, v, vlim2, f)
+                total = segment_times(v, d, 0, 0.0, tseg)
+            else:
+                _commit(h, flen, vlen, f, v, tseg, fw, vw, tw)
+                total += delta
+    return total, moves, trials, fulls
+
+
 def expand(coarse: np.ndarray, index: np.ndarray, n: int, closed: bool) -> np.ndarray:
     """Offsets on the full vertex set from those on `index` (every other vertex): a removed
     vertex takes the mean of its neighbours' offsets (5.10)."""
@@ -118,14 +282,15 @@ def step_schedule(first: float, last: float) -> list[float]:
 
 def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0.02,
         fine_step_m: float | None = None, min_points: int = 30, levels: int | None = None,
-        max_sweeps: int = 100_000, callback=None) -> dict:
+        max_sweeps: int = 100_000, incremental: bool = True, callback=None) -> dict:
     """Linear algorithm from offsets `init`; returns offsets, objective value and counters.
 
     The coarsest level starts at `step_m`; finer levels (starting from the interpolated coarse
     line, or from `init` where that is better) at `fine_step_m` (default step_m / 4). `levels`
     caps the number of simplifications (default: halve while at least `min_points` vertices
     remain; 0: full resolution only). `callback(info)` is called after each sweep with a dict
-    (level, levels, step_m, value, moves, n). The result is never worse than `init`."""
+    (level, levels, step_m, value, moves, n). The result is never worse than `init`.
+    `incremental=False` evaluates every flying-lap trial with both full passes (for checks)."""
     if not (step_m > 0 and min_step_m > 0):
         raise ValueError("step_m and min_step_m must be positive")
     chain = [problem]
@@ -151,16 +316,24 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         nrm = np.ascontiguousarray(prob.track.normals)
         obj, closed, mu, kdf, kd, pm, mode = prob.kernel_args
         n = prob.n
-        k, d, v2, vlim2, t = (np.empty(n) for _ in range(5))
+        k, d, v2, vlim2, t, f = (np.empty(n) for _ in range(6))
+        windowed = incremental and obj == TIME and mode == 0
         first = step_m if level == len(chain) - 1 else min(step_m, fine_step)
         for step in step_schedule(first, min_step_m):
             moves = 1
             while moves and sweeps < max_sweeps:
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
-                value = prob.evaluate(o)  # exact each sweep: the deltas never drift
-                value, moves, tr = sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm,
-                                         mode, p, k, d, v2, vlim2, t, value)
+                if windowed:  # the state of the incremental evaluation, exact each sweep
+                    speed_profile(k, d, mu, kdf, kd, pm, 0, v2, vlim2, f)
+                    value = segment_times(v2, d, 0, 0.0, t)
+                    value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,
+                                                            kd, pm, p, k, d, vlim2, f, v2, t,
+                                                            value)
+                else:
+                    value = prob.evaluate(o)  # exact each sweep: the deltas never drift
+                    value, moves, tr = sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd,
+                                             pm, mode, p, k, d, v2, vlim2, t, value)
                 sweeps += 1
                 trials += tr
                 if callback is not None:

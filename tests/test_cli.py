@@ -1,0 +1,340 @@
+"""The command line: one-line errors with exit code 2 and nothing written; the happy paths of
+`optimize` (line.csv, summary.json, plot.png) and `laptime` (--json, --line)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from helpers import circle
+
+from racingline import Vehicle, lap_time
+from racingline.circuits import builtin_track
+from racingline.cli import main
+from racingline.linefile import LINE_COLUMNS
+
+TUM_HEADER = "# x_m,y_m,w_tr_right_m,w_tr_left_m"
+
+
+def ring_rows(n=60, radius=100.0, half=5.0):
+    return [f"{x!r},{y!r},{half},{half}" for x, y in circle(radius, n).tolist()]
+
+
+def write_track(path, rows, header=TUM_HEADER):
+    path.write_text("\n".join([header, *rows]) + "\n")
+    return path
+
+
+def toml_text(car: Vehicle, **changes) -> str:
+    d = {**car.to_dict(), **changes}
+    return "".join(f"{k} = {v!r}\n" if not isinstance(v, str) else f'{k} = "{v}"\n'
+                   for k, v in d.items())
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code, out, err, *fragments):
+    assert code == 2
+    assert out == ""
+    assert err.startswith("racingline: error: ")
+    assert err.endswith("\n") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for fragment in fragments:
+        assert fragment in err, (fragment, err)
+
+
+# ---------------------------------------------------------------- bad inputs
+
+
+def _short_row(tmp):
+    rows = ring_rows()
+    rows[1] = "1.0,2.0,5"
+    return write_track(tmp / "bad.csv", rows), "gt", ["bad.csv:3", "expected 4 values"]
+
+
+def _non_numeric(tmp):
+    rows = ring_rows()
+    rows[1] = rows[1].split(",")[0] + ",abc,5,5"
+    return write_track(tmp / "bad.csv", rows), "gt", ["bad.csv:3", "'y_m'", "abc"]
+
+
+def _nan_cell(tmp):
+    rows = ring_rows()
+    x, y, _, left = rows[3].split(",")
+    rows[3] = f"{x},{y},nan,{left}"
+    return write_track(tmp / "bad.csv", rows), "gt", ["bad.csv:5", "'w_tr_right_m'",
+                                                      "not finite"]
+
+
+def _missing_track(tmp):
+    return tmp / "missing.csv", "gt", ["missing.csv", "no such track file"]
+
+
+def _open_polyline(tmp):
+    return (write_track(tmp / "open.csv", ring_rows()[:40]), "gt",
+            ["open.csv", "not a closed loop"])
+
+
+def _narrow(tmp):
+    rows = ring_rows()
+    x, y, _, _ = rows[5].split(",")
+    rows[5] = f"{x},{y},0.5,0.5"
+    return (write_track(tmp / "narrow.csv", rows), "gt",
+            ["narrower than the car", "1.00 m wide", "point 5"])
+
+
+def _unknown_key(tmp):
+    car = tmp / "car.toml"
+    car.write_text(toml_text(Vehicle.preset("gt")).replace("mass_kg", "mass_kgs"))
+    return "oval", car, ["car.toml", "unknown key 'mass_kgs'"]
+
+
+def _zero_mass(tmp):
+    car = tmp / "car.toml"
+    car.write_text(toml_text(Vehicle.preset("gt"), mass_kg=0.0))
+    return "oval", car, ["car.toml", "'mass_kg'", "positive"]
+
+
+def _negative_mass(tmp):
+    car = tmp / "car.toml"
+    car.write_text(toml_text(Vehicle.preset("gt"), mass_kg=-1300.0))
+    return "oval", car, ["car.toml", "'mass_kg'", "positive"]
+
+
+def _missing_key(tmp):
+    car = tmp / "car.toml"
+    car.write_text("\n".join(line for line in toml_text(Vehicle.preset("gt")).splitlines()
+                             if not line.startswith("mu ")))
+    return "oval", car, ["car.toml", "missing key 'mu'"]
+
+
+def _string_value(tmp):
+    car = tmp / "car.toml"
+    car.write_text(toml_text(Vehicle.preset("gt")).replace("power_kw = 400.0",
+                                                           'power_kw = "400"'))
+    return "oval", car, ["car.toml", "'power_kw'", "number"]
+
+
+def _bad_toml(tmp):
+    car = tmp / "car.toml"
+    car.write_text("name = gt\n")
+    return "oval", car, ["car.toml", "not valid TOML"]
+
+
+def _missing_car(tmp):
+    return "oval", tmp / "nofile.toml", ["nofile.toml", "no such vehicle file"]
+
+
+def _unknown_preset(tmp):
+    return "oval", "formla", ["formla", "not a preset"]
+
+
+def _unknown_track_name(tmp):
+    return "ovl", "gt", ["ovl", "not a built-in"]
+
+
+BAD_INPUTS = {f.__name__[1:]: f for f in (
+    _short_row, _non_numeric, _nan_cell, _missing_track, _open_polyline, _narrow, _unknown_key,
+    _zero_mass, _negative_mass, _missing_key, _string_value, _bad_toml, _missing_car,
+    _unknown_preset, _unknown_track_name)}
+
+
+@pytest.mark.parametrize("command", ["optimize", "laptime"])
+@pytest.mark.parametrize("case", sorted(BAD_INPUTS))
+def test_bad_input_one_line_error_nothing_written(tmp_path, capsys, case, command):
+    track, car, fragments = BAD_INPUTS[case](tmp_path)
+    out_dir = tmp_path / "out"
+    argv = [command, track, "--car", car]
+    if command == "optimize":
+        argv += ["--out", out_dir, "--no-progress"]
+    code, out, err = run(capsys, *argv)
+    assert_one_line_error(code, out, err, *fragments)
+    assert not out_dir.exists()
+    assert not list(tmp_path.glob(".racingline-*"))  # no temporary folder left behind
+
+
+@pytest.mark.xfail(strict=True, reason="src bug: the 'narrower than the car' error names the "
+                   "track (its file's stem) and a 0-based point index, not the file and line")
+def test_narrow_track_error_names_file_and_line(tmp_path, capsys):
+    track, car, _ = _narrow(tmp_path)  # the 6th data row, line 7 of narrow.csv
+    code, out, err = run(capsys, "laptime", track, "--car", car)
+    assert_one_line_error(code, out, err, "narrow.csv", "narrow.csv:7")
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["optimize", "oval", "--method", "annealing"], ["--method", "'annealing'"]),
+    (["optimize", "oval", "--objective", "speed"], ["--objective", "'speed'"]),
+    (["optimize", "oval", "--method", "linear", "--generations", "5"], ["--generations"]),
+    (["optimize", "oval", "--method", "ga", "--step-m", "0.5"], ["--step-m"]),
+    (["optimize", "oval", "--step-m", "-1"], ["--step-m", "positive"]),
+    (["optimize", "oval", "--method", "ga", "--population", "0"], ["--population", "positive"]),
+    (["optimize", "oval", "--seed", "x"], ["--seed"]),
+    (["optimize", "oval", "--spacing-m", "0"], ["spacing_m", "positive"]),
+    (["optimize", "oval", "--init", "nowhere.csv"], ["nowhere.csv", "no such line file"]),
+    (["laptime", "oval", "--frobnicate"], ["--frobnicate"]),
+    (["fly", "oval"], ["'fly'"]),
+])
+def test_bad_options_one_line_error(tmp_path, capsys, argv, fragments):
+    out_dir = tmp_path / "out"
+    extra = ["--out", out_dir, "--no-progress"] if argv[0] == "optimize" else []
+    code, out, err = run(capsys, *argv, *extra)
+    assert_one_line_error(code, out, err, *fragments)
+    assert not out_dir.exists()
+
+
+def test_bad_line_file(tmp_path, capsys):
+    line = tmp_path / "line.csv"
+    line.write_text("x_m,y_m\n0,0\n1,nan\n1,1\n")
+    code, out, err = run(capsys, "laptime", "oval", "--car", "gt", "--line", line)
+    assert_one_line_error(code, out, err, "line.csv:3", "'y_m'")
+    line.write_text("x_m,y_m\n0,0\n1,0\n1,0\n0,1\n")
+    code, out, err = run(capsys, "laptime", "oval", "--car", "gt", "--line", line)
+    assert_one_line_error(code, out, err, "line.csv", "coincide")
+
+
+def test_out_is_a_file(tmp_path, capsys):
+    target = tmp_path / "out"
+    target.write_text("keep me")
+    code, out, err = run(capsys, "optimize", "oval", "--out", target, "--no-progress")
+    assert_one_line_error(code, out, err, "out", "not a folder")
+    assert target.read_text() == "keep me"
+
+
+# ---------------------------------------------------------------- happy paths
+
+
+@pytest.fixture(scope="module")
+def oval_run(tmp_path_factory):
+    out_dir = tmp_path_factory.mktemp("cli") / "result"
+    code = main(["optimize", "oval", "--car", "road", "--out", str(out_dir), "--no-progress"])
+    assert code == 0
+    return out_dir
+
+
+def test_optimize_writes_line_summary_and_plot(oval_run):
+    header = (oval_run / "line.csv").read_text().splitlines()[0]
+    assert header == "s_m,x_m,y_m,offset_m,curvature_1pm,v_mps,t_s"
+    assert tuple(header.split(",")) == LINE_COLUMNS
+    data = np.loadtxt(oval_run / "line.csv", delimiter=",", skiprows=1)
+    track = builtin_track("oval")
+    car = Vehicle.preset("road")
+    assert data.shape == (track.n, 7)
+    s, x, y, o, k, v, t = data.T
+    summary = json.loads((oval_run / "summary.json").read_text())
+    for key in ("lap_time_s", "length_m", "method", "objective", "runtime_s", "track",
+                "vehicle"):
+        assert key in summary
+    assert summary["track"] == "oval" and summary["vehicle"] == "road"
+    assert summary["method"] == "linear" and summary["objective"] == "time"
+    assert summary["runtime_s"] >= 0 and summary["mode"] == "flying"
+    # the file's line is on the track, at its offsets, and its figures are its own
+    lo, hi = track.bounds(car.width_m)
+    assert np.all(o >= lo - 1e-9) and np.all(o <= hi + 1e-9)
+    np.testing.assert_allclose(np.column_stack([x, y]), track.points(o), atol=1e-6)
+    lap = lap_time(np.column_stack([x, y]), car)
+    assert summary["lap_time_s"] == pytest.approx(lap.time_s, rel=1e-8)
+    assert summary["length_m"] == pytest.approx(lap.length_m, rel=1e-8)
+    np.testing.assert_allclose(v, lap.v_mps, rtol=1e-8)
+    np.testing.assert_allclose(k, lap.curvature_1pm, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(s, lap.s_m, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(t, lap.t_s, rtol=1e-9, atol=1e-6)
+    assert summary["lap_time_s"] < lap_time(track.xy, car).time_s  # it did optimize
+    png = (oval_run / "plot.png").read_bytes()
+    assert len(png) > 1000 and png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(oval_run.parent.glob(".racingline-*"))
+
+
+def test_laptime_of_written_line_matches_summary(oval_run, capsys):
+    code, out, err = run(capsys, "laptime", "oval", "--car", "road",
+                         "--line", oval_run / "line.csv", "--json")
+    assert code == 0 and err == ""
+    report = json.loads(out)
+    summary = json.loads((oval_run / "summary.json").read_text())
+    assert report["lap_time_s"] == pytest.approx(summary["lap_time_s"], rel=1e-6)
+    assert report["length_m"] == pytest.approx(summary["length_m"], rel=1e-6)
+    assert report["line"] == "line.csv" and report["points"] == builtin_track("oval").n
+
+
+@pytest.mark.parametrize("standing", [False, True])
+@pytest.mark.parametrize("car", ["formula", "gt", "road"])
+def test_laptime_json(capsys, car, standing):
+    argv = ["laptime", "club", "--car", car, "--json"] + (["--standing-start"] if standing
+                                                         else [])
+    code, out, err = run(capsys, *argv)
+    assert code == 0 and err == ""
+    report = json.loads(out)
+    lap = lap_time(builtin_track("club").xy, Vehicle.preset(car), standing_start=standing)
+    assert report["lap_time_s"] == pytest.approx(lap.time_s, rel=1e-12)
+    assert report["length_m"] == pytest.approx(lap.length_m, rel=1e-12)
+    assert report["v_max_mps"] == pytest.approx(lap.v_max_mps, rel=1e-12)
+    assert report["mode"] == ("standing" if standing else "flying")
+    assert report["track"] == "club" and report["vehicle"] == car
+
+
+def test_laptime_text_and_car_file(tmp_path, capsys):
+    car_file = tmp_path / "mycar.toml"
+    car_file.write_text(toml_text(Vehicle.preset("gt"), name="mine", mu=1.2))
+    code, out, err = run(capsys, "laptime", "oval", "--car", car_file)
+    assert code == 0 and err == ""
+    lap = lap_time(builtin_track("oval").xy, Vehicle.preset("gt").replace(mu=1.2))
+    assert f"{lap.time_s:.3f} s" in out and "mine" in out
+
+
+def test_laptime_reads_a_tum_track_file(tmp_path, capsys):
+    path = write_track(tmp_path / "ring.csv", ring_rows(80, 60.0, 4.0))
+    code, out, err = run(capsys, "laptime", path, "--car", "road", "--json")
+    assert code == 0
+    report = json.loads(out)
+    lap = lap_time(circle(60.0, 80), Vehicle.preset("road"))
+    assert report["track"] == "ring"
+    assert report["lap_time_s"] == pytest.approx(lap.time_s, rel=1e-9)
+
+
+def test_optimize_ga_seeded_is_reproducible(tmp_path, capsys):
+    runs = {}
+    for name, seed, init in (("a", 4, []), ("b", 4, []), ("c", 5, []),
+                             ("d", 4, ["--init", "centerline"])):
+        code, out, err = run(capsys, "optimize", "oval", "--car", "gt", "--method", "ga",
+                             "--generations", 4, "--population", 8, "--seed", seed, *init,
+                             "--out", tmp_path / name, "--no-progress")
+        assert code == 0, err
+        runs[name] = (tmp_path / name / "line.csv").read_text()
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        assert summary["method"] == "ga" and summary["seed"] == seed
+        assert summary["init"] == ("centerline" if init else "default")
+    assert runs["a"] == runs["b"]
+    assert runs["a"] != runs["c"]
+    centre = lap_time(builtin_track("oval").xy, Vehicle.preset("gt")).time_s
+    assert json.loads((tmp_path / "d" / "summary.json").read_text())["lap_time_s"] <= centre
+
+
+def test_optimize_init_from_a_line_file(oval_run, tmp_path, capsys):
+    """--init LINE.csv continues from a written line: never worse than it."""
+    code, out, err = run(capsys, "optimize", "oval", "--car", "road", "--init",
+                         oval_run / "line.csv", "--out", tmp_path / "again", "--no-progress")
+    assert code == 0, err
+    before = json.loads((oval_run / "summary.json").read_text())["lap_time_s"]
+    after = json.loads((tmp_path / "again" / "summary.json").read_text())["lap_time_s"]
+    assert after <= before * (1 + 1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason="src bug: `laptime --line` ignores the track's mu_scale "
+                   "column, so it disagrees with the summary.json of `optimize` on that track")
+def test_laptime_line_uses_the_track_grip(tmp_path, capsys):
+    track = builtin_track("oval")
+    rows = [f"{x!r},{y!r},{r!r},{left!r},0.8" for (x, y), r, left in
+            zip(track.xy.tolist(), track.width_right_m.tolist(), track.width_left_m.tolist(),
+                strict=True)]
+    path = write_track(tmp_path / "wet.csv", rows, "x_m,y_m,w_tr_right_m,w_tr_left_m,mu_scale")
+    assert main(["optimize", str(path), "--car", "road", "--out", str(tmp_path / "o"),
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    code, out, err = run(capsys, "laptime", path, "--car", "road", "--line",
+                         tmp_path / "o" / "line.csv", "--json")
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert json.loads(out)["lap_time_s"] == pytest.approx(summary["lap_time_s"], rel=1e-6)
