@@ -85,7 +85,7 @@ def _narrow(tmp):
     x, y, _, _ = rows[5].split(",")
     rows[5] = f"{x},{y},0.5,0.5"
     return (write_track(tmp / "narrow.csv", rows), "gt",
-            ["narrower than the car", "1.00 m wide", "point 5"])
+            ["narrower than the car", "1.00 m wide", "narrow.csv:7"])
 
 
 def _unknown_key(tmp):
@@ -158,8 +158,6 @@ def test_bad_input_one_line_error_nothing_written(tmp_path, capsys, case, comman
     assert not list(tmp_path.glob(".racingline-*"))  # no temporary folder left behind
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: the 'narrower than the car' error names the "
-                   "track (its file's stem) and a 0-based point index, not the file and line")
 def test_narrow_track_error_names_file_and_line(tmp_path, capsys):
     track, car, _ = _narrow(tmp_path)  # the 6th data row, line 7 of narrow.csv
     code, out, err = run(capsys, "laptime", track, "--car", car)
@@ -323,8 +321,6 @@ def test_optimize_init_from_a_line_file(oval_run, tmp_path, capsys):
     assert after <= before * (1 + 1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: `laptime --line` ignores the track's mu_scale "
-                   "column, so it disagrees with the summary.json of `optimize` on that track")
 def test_laptime_line_uses_the_track_grip(tmp_path, capsys):
     track = builtin_track("oval")
     rows = [f"{x!r},{y!r},{r!r},{left!r},0.8" for (x, y), r, left in

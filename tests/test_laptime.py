@@ -124,8 +124,6 @@ def test_circle_where_downforce_outgrows_curvature_runs_at_top_speed():
     assert lap.time_s == pytest.approx(lap.length_m / top_speed(car), rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: a flying lap whose slowest grip limit is above "
-                   "the drag-limited top speed never settles; speeds stay above v_top")
 def test_flying_lap_never_faster_than_top_speed_on_a_fast_circle():
     """R = 150 m, formula: v_lim = 148 m/s > v_top = 91.9 m/s, so the periodic (flying) profile
     is v_top all round. The passes start at v_lim of the slowest point and only decay towards

@@ -101,9 +101,6 @@ def test_less_grip_on_part_of_the_track_never_faster(track, car, lo, where, mode
     assert wet.time_s >= base.time_s * (1 - NOISE)
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: a flying lap that starts above the drag-limited "
-                   "top speed decays by drag only within two laps, so a car with more drag per "
-                   "unit mass (a lighter one) is slower")
 def test_lighter_car_slower_when_flying_lap_starts_above_top_speed():
     """Oval, a low-power high-grip car: the slowest grip limit (44 m/s) is above v_top (40.5
     m/s, the same for any mass). Both flying laps should be L / v_top; the package gives

@@ -235,8 +235,6 @@ def test_resolution_scheme_interpolates_removed_vertices():
     assert linear.step_schedule(1.0, 0.2) == [1.0, 0.5, 0.25]
 
 
-@pytest.mark.xfail(strict=True, reason="src bug: expand() on an open track with an even number "
-                   "of vertices reads the removed last vertex from np.empty (uninitialised)")
 def test_resolution_scheme_open_track_last_vertex():
     """An open track of 6 vertices keeps 0, 2, 4; vertex 5 has one neighbour (4), so it should
     get its offset, -1. expand() averages o[4] with o[5] itself, which is garbage."""

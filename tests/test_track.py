@@ -104,8 +104,8 @@ def test_repeated_first_point_closes_the_loop(tmp_path):
     ("x_m,y_m,wdth_m\n0,0,10\n", ["bad.csv:1", "'wdth_m'"]),
     ("x_m,width_m\n0,10\n", ["bad.csv:1", "'y_m'"]),
     ("x_m,y_m\n0,0\n1,0\n", ["bad.csv", "width"]),
-    ("x_m,y_m,width_m\n0,0,10\n1,0,-3\n", ["bad.csv", "negative", "row 2"]),
-    ("x_m,y_m,width_m\n0,0,10\n0,0,10\n5,5,10\n0,5,10\n", ["bad.csv", "rows 1 and 2"]),
+    ("x_m,y_m,width_m\n0,0,10\n1,0,-3\n", ["bad.csv:3", "negative"]),
+    ("x_m,y_m,width_m\n0,0,10\n0,0,10\n5,5,10\n0,5,10\n", ["bad.csv", "bad.csv:3"]),
     ("x_m,y_m,width_m\n", ["bad.csv", "no data"]),
 ])
 def test_bad_files_name_file_line_and_column(tmp_path, text, fragments):
@@ -209,7 +209,7 @@ def test_bounds_reject_a_car_wider_than_the_track():
     assert np.all(lo < hi)
     with pytest.raises(InputError, match="narrower than the car") as err:
         track.bounds(1.5)
-    assert "point 39" in str(err.value)
+    assert "vertex 39" in str(err.value)
 
 
 # ---------------------------------------------------------------- resampling

@@ -13,6 +13,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from scipy.spatial import cKDTree
+
 from .circuits import BUILTIN, DEFAULT_TRACK, resolve_track
 from .errors import InputError
 from .laptime import lap_time
@@ -71,6 +73,8 @@ def _laptime(args: argparse.Namespace) -> None:
     if args.line:
         points = load_line(args.line)
         mu_scale = None
+        if track.mu_scale is not None:  # each point takes the grip of its nearest vertex
+            mu_scale = track.mu_scale[cKDTree(track.xy).query(points)[1]]
         what = Path(args.line).name
     else:
         track.bounds(vehicle.width_m)  # the car must fit on the track

@@ -18,13 +18,15 @@ from .errors import InputError
 
 def read_table(path: str | Path, *, required: Sequence[str], optional: Sequence[str] = (),
                ignored: Sequence[str] = (), headerless: Mapping[int, Sequence[str]] = {},
-               what: str = "file") -> dict[str, np.ndarray]:
+               what: str = "file", line_numbers: list[int] | None = None
+               ) -> dict[str, np.ndarray]:
     """Read a numeric CSV into {column: array}.
 
     The header is the first non-blank line if it holds letters (a leading '#' is allowed, as in
     the TUM racetrack database); without one, `headerless` maps a column count to the names.
     Columns must be in `required` + `optional` (+ `ignored`, read and dropped); every value must
-    be a finite number. Errors name the file, the line and the column.
+    be a finite number. Errors name the file, the line and the column. `line_numbers`, if
+    given, receives the file line number of each data row.
     """
     path = Path(path)
     try:
@@ -76,6 +78,8 @@ def read_table(path: str | Path, *, required: Sequence[str], optional: Sequence[
                                  f"{cell.strip()}")
             row.append(value)
         rows.append(row)
+        if line_numbers is not None:
+            line_numbers.append(lineno)
     if not rows:
         raise InputError(f"{path}: no data rows")
     data = np.asarray(rows, dtype=np.float64)

@@ -143,9 +143,8 @@ def speed_profile(k, d, mu, kdf, kd, pm, mode, v2, vlim2, fwd):
             start = i
     vtop2 = top_speed2(kd, pm)
     if mode == 0:
-        cur = vlim2[start]
-        if not cur < np.inf:  # no grip limit anywhere: start at the drag-limited top speed
-            cur = vtop2 if kd > 0.0 else 1e12
+        # the periodic profile is at most the slowest limit and the drag-limited top speed
+        cur = vlim2[start] if vlim2[start] < vtop2 else vtop2
         # forward, lap 1 then lap 2 until it repeats lap 1
         for lap in range(2):
             for s in range(n):
@@ -297,6 +296,10 @@ def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
     vlim2 = np.empty(n)
     t = np.empty(n)
     geometry(p, mid != 2, k, d)
+    if vehicle.k_drag == 0.0 and mid == 0 and not (np.abs(k) - mu * vehicle.k_downforce
+                                                     > 1e-12).any():
+        raise InputError(f"vehicle '{vehicle.name}': no drag and no corner that limits its "
+                         "speed on this line, so a flying lap has no finite speed")
     end2 = speed_profile(k, d, mu, vehicle.k_downforce, vehicle.k_drag,
                          vehicle.power_per_mass, mid, v2, vlim2, t)
     total = segment_times(v2, d, mid, end2, t)

@@ -34,4 +34,4 @@ def write_line(path: str | Path, points: np.ndarray, offsets: np.ndarray,
     write_table(path, {
         "s_m": lap.s_m, "x_m": points[:, 0], "y_m": points[:, 1], "offset_m": offsets,
         "curvature_1pm": lap.curvature_1pm, "v_mps": lap.v_mps, "t_s": lap.t_s,
-    }, fmt="%.12g")
+    }, fmt="%.17g")  # exact round trip: the file is the line that was timed

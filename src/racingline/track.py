@@ -32,6 +32,8 @@ class Track:
     width_left_m: np.ndarray
     mu_scale: np.ndarray | None = None  # grip multiplier at each vertex (None: 1 everywhere)
     closed: bool = True
+    source: str | None = None  # the file it was read from, for error messages
+    source_lines: np.ndarray | None = None  # that file's line number of each vertex
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -125,7 +127,9 @@ class Track:
         bad = np.flatnonzero(lo > hi)
         if len(bad):
             i = int(bad[0])
-            raise InputError(f"track '{self.name}': {self.width_m[i]:.2f} m wide at point {i} "
+            where = (f"{self.source}:{self.source_lines[i]}" if self.source_lines is not None
+                     else f"{self.source or 'track ' + repr(self.name)}: vertex {i}")
+            raise InputError(f"{where}: the track is {self.width_m[i]:.2f} m wide there "
                              f"(s = {self.s_m[i]:.0f} m), narrower than the car "
                              f"({car_width_m:.2f} m)")
         return lo, hi
@@ -139,7 +143,8 @@ class Track:
         """The track through a subset of its vertices (the resolution scheme's simplification)."""
         idx = np.asarray(index)
         return Track(self.name, self.xy[idx], self.width_right_m[idx], self.width_left_m[idx],
-                     None if self.mu_scale is None else self.mu_scale[idx], self.closed)
+                     None if self.mu_scale is None else self.mu_scale[idx], self.closed,
+                     self.source, None if self.source_lines is None else self.source_lines[idx])
 
     def resample(self, spacing_m: float) -> Track:
         """Evenly spaced vertices about `spacing_m` apart, on a cubic spline through the centre
@@ -171,7 +176,7 @@ class Track:
             return np.interp(u, s, vals)
 
         return Track(self.name, new_xy, lin(self.width_right_m), lin(self.width_left_m),
-                     lin(self.mu_scale), closed)
+                     lin(self.mu_scale), closed, self.source)
 
 
 TRACK_COLUMNS = ("x_m", "y_m")
@@ -182,9 +187,11 @@ def load_track(path: str | Path, *, closed: bool = True, name: str | None = None
     """Read a track CSV: the TUM form `x_m,y_m,w_tr_right_m,w_tr_left_m` ('#' header allowed)
     or the thesis's `x_m,y_m,width_m`; an optional `mu_scale` column scales the grip."""
     path = Path(path)
+    lines: list[int] = []
     cols = read_table(path, required=TRACK_COLUMNS, optional=_OPTIONAL, what="track file",
                       headerless={4: ("x_m", "y_m", "w_tr_right_m", "w_tr_left_m"),
-                                  3: ("x_m", "y_m", "width_m")})
+                                  3: ("x_m", "y_m", "width_m")}, line_numbers=lines)
+    rows = np.asarray(lines)
     if "width_m" in cols:
         if "w_tr_right_m" in cols or "w_tr_left_m" in cols:
             raise InputError(f"{path}: give either width_m or w_tr_right_m and w_tr_left_m")
@@ -196,26 +203,26 @@ def load_track(path: str | Path, *, closed: bool = True, name: str | None = None
                          "w_tr_left_m)")
     for label, w in (("width", right + left), ("w_tr_right_m", right), ("w_tr_left_m", left)):
         if (w < 0).any():
-            raise InputError(f"{path}: negative {label} in data row {int(np.argmax(w < 0)) + 1}")
+            raise InputError(f"{path}:{rows[int(np.argmax(w < 0))]}: negative {label}")
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
     mu = cols.get("mu_scale")
     if mu is not None and not (mu > 0).all():
-        raise InputError(f"{path}: mu_scale must be > 0 (data row {int(np.argmax(mu <= 0)) + 1})")
+        raise InputError(f"{path}:{rows[int(np.argmax(mu <= 0))]}: mu_scale must be > 0")
     if len(xy) < 4:
         raise InputError(f"{path}: a track needs at least 4 points, got {len(xy)}")
     step = np.hypot(*np.diff(xy, axis=0).T)
     zero = np.flatnonzero(step == 0.0)
     if len(zero):
-        raise InputError(f"{path}: data rows {zero[0] + 1} and {zero[0] + 2} are the same point")
+        raise InputError(f"{path}:{rows[zero[0] + 1]}: the same point as the line before")
     if closed:
         gap = float(np.hypot(*(xy[-1] - xy[0])))
         if gap == 0.0:  # the loop was closed by repeating the first point: drop the copy
-            xy, right, left = xy[:-1], right[:-1], left[:-1]
+            xy, right, left, rows = xy[:-1], right[:-1], left[:-1], rows[:-1]
             mu = None if mu is None else mu[:-1]
         elif gap > CLOSE_FACTOR * float(np.median(step)):
             raise InputError(f"{path}: not a closed loop: the last point is {gap:.1f} m from "
                              f"the first (points are ~{np.median(step):.1f} m apart)")
-    return Track(name or path.stem, xy, right, left, mu, closed)
+    return Track(name or path.stem, xy, right, left, mu, closed, str(path), rows)
 
 
 def offsets_from_line(track: Track, points: np.ndarray, what: str = "line") -> np.ndarray:

@@ -24,7 +24,7 @@ from .problem import LineProblem
 METHODS = ("linear", "ga")
 _OPTIONS = {
     "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
-               "max_sweeps", "incremental"},
+               "max_sweeps", "sweep_tol", "incremental"},
     "ga": {"population", "generations"},
 }
 
@@ -133,11 +133,13 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
 
 
 def _linear(problem: LineProblem, start: np.ndarray | None, bar: tqdm, *,
-            warm_start: str | None = "curvature", levels: int | None = None,
-            **options: Any) -> dict:
-    """The linear algorithm; for the time objective from the centre line, by default first
-    a curvature run (with the resolution scheme), then time at full resolution from its line:
-    per-vertex moves on time stall far from the optimum on their own (see the README)."""
+            warm_start: str | tuple[str, ...] | None = ("curvature", "angles"),
+            levels: int | None = None, **options: Any) -> dict:
+    """The linear algorithm. For the time objective without a start line, by default: the
+    curvature and the angle objectives first (with the resolution scheme), then time at full
+    resolution from each of their lines, keeping the faster; per-vertex moves on time alone
+    stall near the centre line (the thesis's 5.4.1 remark), while these lines are close to
+    fast ones. The result is never slower than the centre line."""
 
     def cb(info: dict) -> None:
         bar.update(1)
@@ -145,23 +147,34 @@ def _linear(problem: LineProblem, start: np.ndarray | None, bar: tqdm, *,
                             f"step {info['step_m']:.3g} m value {info['value']:.6g}",
                             refresh=False)
 
-    init = start if start is not None else problem.track.centerline_offsets(
-        problem.vehicle.width_m)
+    if problem.objective != "time" or start is not None or not warm_start:
+        init = start if start is not None else problem.track.centerline_offsets(
+            problem.vehicle.width_m)
+        return linear.run(problem, init, levels=levels, callback=cb, **options)
+    names = (warm_start,) if isinstance(warm_start, str) else tuple(warm_start)
+    for name in names:
+        if name not in ("curvature", "length", "angles"):
+            raise InputError(f"unknown warm_start '{name}' (curvature, length, angles)")
+    centre = problem.track.centerline_offsets(problem.vehicle.width_m)
+    best: dict | None = None
     evals = sweeps = 0
-    if problem.objective == "time" and start is None and warm_start:
-        if warm_start not in ("curvature", "length", "angles"):
-            raise InputError(f"unknown warm_start '{warm_start}' (curvature, length, angles)")
-        pre = LineProblem(problem.track, problem.vehicle, warm_start, problem.mode)
-        first = linear.run(pre, init, levels=levels, callback=cb, **options)
-        if problem.evaluate(first["offsets"]) < problem.evaluate(init):
-            init = first["offsets"]
-        evals, sweeps = first["evaluations"], first["sweeps"]
-        if levels is None:
-            levels = 0
-    res = linear.run(problem, init, levels=levels, callback=cb, **options)
-    res["evaluations"] += evals
-    res["sweeps"] += sweeps
-    return res
+    for name in names:
+        pre = LineProblem(problem.track, problem.vehicle, name, problem.mode)
+        first = linear.run(pre, centre, levels=levels, callback=cb, **options)
+        res = linear.run(problem, first["offsets"], levels=0 if levels is None else levels,
+                         callback=cb, **options)
+        evals += first["evaluations"] + res["evaluations"]
+        sweeps += first["sweeps"] + res["sweeps"]
+        if best is None or res["value"] < best["value"]:
+            best = res
+    assert best is not None
+    if problem.evaluate(centre) < best["value"]:
+        res = linear.run(problem, centre, levels=levels, callback=cb, **options)
+        evals += res["evaluations"]
+        sweeps += res["sweeps"]
+        if res["value"] < best["value"]:
+            best = res
+    return {**best, "evaluations": evals, "sweeps": sweeps}
 
 
 __all__ = ["METHODS", "LineProblem", "OptimizeResult", "optimize"]

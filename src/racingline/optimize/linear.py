@@ -266,8 +266,8 @@ def expand(coarse: np.ndarray, index: np.ndarray, n: int, closed: bool) -> np.nd
     nxt = missing + 1
     if closed:
         nxt %= n
-    else:
-        nxt = np.minimum(nxt, n - 1)
+    else:  # an open line's removed last vertex has one neighbour only
+        nxt = np.where(nxt < n, nxt, prev)
     o[missing] = (o[prev] + o[nxt]) / 2.0
     return o
 
@@ -280,16 +280,20 @@ def step_schedule(first: float, last: float) -> list[float]:
     return steps
 
 
-def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0.02,
+def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0.001,
         fine_step_m: float | None = None, min_points: int = 30, levels: int | None = None,
-        max_sweeps: int = 100_000, incremental: bool = True, callback=None) -> dict:
+        max_sweeps: int = 100_000, sweep_tol: float = 1e-7, incremental: bool = True,
+        callback=None) -> dict:
     """Linear algorithm from offsets `init`; returns offsets, objective value and counters.
 
     The coarsest level starts at `step_m`; finer levels (starting from the interpolated coarse
-    line, or from `init` where that is better) at `fine_step_m` (default step_m / 4). `levels`
+    line) at `fine_step_m` (default step_m / 4). Should the levels end worse than `init`, the
+    search is run again from `init` at full resolution, so the result is never worse. `levels`
     caps the number of simplifications (default: halve while at least `min_points` vertices
     remain; 0: full resolution only). `callback(info)` is called after each sweep with a dict
-    (level, levels, step_m, value, moves, n). The result is never worse than `init`.
+    (level, levels, step_m, value, moves, n).
+    A step ends when a sweep moves no vertex (the thesis's rule) or improves the objective by
+    less than `sweep_tol` times its value.
     `incremental=False` evaluates every flying-lap trial with both full passes (for checks)."""
     if not (step_m > 0 and min_step_m > 0):
         raise ValueError("step_m and min_step_m must be positive")
@@ -309,8 +313,6 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         prob = chain[level]
         if level < len(chain) - 1:
             o = prob.clip(expand(o, idxs[level], prob.n, prob.track.closed))
-            if prob.evaluate(starts[level]) < prob.evaluate(o):
-                o = starts[level].copy()
         lo, hi = prob.bounds
         r = prob.track.xy
         nrm = np.ascontiguousarray(prob.track.normals)
@@ -321,23 +323,37 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         first = step_m if level == len(chain) - 1 else min(step_m, fine_step)
         for step in step_schedule(first, min_step_m):
             moves = 1
-            while moves and sweeps < max_sweeps:
+            gain = np.inf
+            while moves and sweeps < max_sweeps and gain > sweep_tol:
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
                 if windowed:  # the state of the incremental evaluation, exact each sweep
                     speed_profile(k, d, mu, kdf, kd, pm, 0, v2, vlim2, f)
                     value = segment_times(v2, d, 0, 0.0, t)
+                    before = value
                     value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,
                                                             kd, pm, p, k, d, vlim2, f, v2, t,
                                                             value)
                 else:
                     value = prob.evaluate(o)  # exact each sweep: the deltas never drift
+                    before = value
                     value, moves, tr = sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd,
                                              pm, mode, p, k, d, v2, vlim2, t, value)
+                gain = (before - value) / abs(before) if before != 0 else 0.0
                 sweeps += 1
                 trials += tr
                 if callback is not None:
                     callback({"level": level, "levels": len(chain), "step_m": step,
                               "value": value, "moves": moves, "n": n})
-    return {"offsets": o, "value": problem.evaluate(o), "sweeps": sweeps, "evaluations": trials,
+    value = problem.evaluate(o)
+    if len(chain) > 1 and problem.evaluate(starts[0]) < value:
+        # the coarse levels led somewhere worse than the start: search from the start instead
+        alt = run(problem, starts[0], step_m=step_m, min_step_m=min_step_m, levels=0,
+                  max_sweeps=max(0, max_sweeps - sweeps), sweep_tol=sweep_tol,
+                  incremental=incremental, callback=callback)
+        alt["sweeps"] += sweeps
+        alt["evaluations"] += trials
+        alt["levels"] = len(chain)
+        return alt
+    return {"offsets": o, "value": value, "sweeps": sweeps, "evaluations": trials,
             "levels": len(chain)}

@@ -67,4 +67,6 @@ class LineProblem:
     def coarsen(self) -> tuple[LineProblem, np.ndarray]:
         """The problem on every other vertex (the resolution scheme, 5.10) and their indices."""
         idx = np.arange(0, self.n, 2)
+        if not self.track.closed and idx[-1] != self.n - 1:
+            idx = np.append(idx, self.n - 1)  # an open line keeps both of its ends
         return LineProblem(self.track.take(idx), self.vehicle, self.objective, self.mode), idx
