@@ -12,7 +12,8 @@ Exactly this discretisation, so that every part of the project gives one figure 
 - t = sum 2 d_i / (v_i + v_{i+1}) (5.5, 5.6).
 
 Modes: "flying" (the periodic profile of a lap driven after itself: both passes run two laps
-from the slowest point and keep the second, stopping early once it repeats the first),
+from the slowest point, starting at its limit or at the drag-limited top speed if that is
+lower, and keep the second, stopping early once it repeats the first),
 "standing" (at rest at point 0, the thesis's first lap; the clock stops back at point 0) and
 "open" (a point-to-point stage from rest; no wrap-around). The kernels are numba-compiled.
 """
