@@ -257,3 +257,14 @@ def test_bad_arguments_raise_input_error(club, gt):
         optimize(club, gt, method="ga", objective="speed", **GA)
     with pytest.raises(InputError, match="narrower than the car"):
         optimize(club, gt.replace(width_m=11.5), method="linear")
+
+
+@pytest.mark.parametrize("car", ["formula", "road"])
+def test_incremental_time_evaluation_gives_the_same_line_as_full_passes(club, car):
+    """The windowed flying-lap update must make exactly the decisions of full re-evaluation."""
+    vehicle = Vehicle.preset(car)
+    fast = optimize(club, vehicle, method="linear", min_step_m=0.004)
+    full = optimize(club, vehicle, method="linear", min_step_m=0.004, incremental=False)
+    np.testing.assert_array_equal(fast.offsets, full.offsets)
+    assert fast.time_s == full.time_s
+    assert fast.iterations == full.iterations

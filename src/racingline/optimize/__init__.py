@@ -143,7 +143,8 @@ def _linear(problem: LineProblem, start: np.ndarray | None, bar: tqdm, *,
 
     def cb(info: dict) -> None:
         bar.update(1)
-        bar.set_postfix_str(f"level {info['levels'] - info['level']}/{info['levels']} "
+        bar.set_postfix_str(f"{info['objective']}, level {info['levels'] - info['level']}/"
+                            f"{info['levels']} "
                             f"step {info['step_m']:.3g} m value {info['value']:.6g}",
                             refresh=False)
 

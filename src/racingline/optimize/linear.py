@@ -343,8 +343,9 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
                 sweeps += 1
                 trials += tr
                 if callback is not None:
-                    callback({"level": level, "levels": len(chain), "step_m": step,
-                              "value": value, "moves": moves, "n": n})
+                    callback({"objective": problem.objective, "level": level,
+                              "levels": len(chain), "step_m": step, "value": value,
+                              "moves": moves, "n": n})
     value = problem.evaluate(o)
     if len(chain) > 1 and problem.evaluate(starts[0]) < value:
         # the coarse levels led somewhere worse than the start: search from the start instead
