@@ -11,6 +11,7 @@ from racingline import InputError, Vehicle, lap_time
 from racingline.circuits import builtin_track
 from racingline.objectives import OBJECTIVES, objective
 from racingline.optimize import LineProblem, genetic, linear, optimize
+from racingline.track import Track
 
 GA = {"population": 20, "generations": 15}
 
@@ -260,11 +261,17 @@ def test_bad_arguments_raise_input_error(club, gt):
 
 
 @pytest.mark.parametrize("car", ["formula", "road"])
-def test_incremental_time_evaluation_gives_the_same_line_as_full_passes(club, car):
-    """The windowed flying-lap update must make exactly the decisions of full re-evaluation."""
+@pytest.mark.parametrize("mode", ["flying", "standing", "open"])
+def test_incremental_time_evaluation_gives_the_same_line_as_full_passes(club, car, mode):
+    """The windowed lap-time update must make exactly the decisions of full re-evaluation."""
     vehicle = Vehicle.preset(car)
-    fast = optimize(club, vehicle, method="linear", min_step_m=0.004)
-    full = optimize(club, vehicle, method="linear", min_step_m=0.004, incremental=False)
+    track = club
+    if mode == "open":  # a point-to-point stage: the first 300 vertices of the club circuit
+        track = Track("stage", club.xy[:300], club.width_right_m[:300],
+                      club.width_left_m[:300], closed=False)
+    fast = optimize(track, vehicle, method="linear", mode=mode, min_step_m=0.004)
+    full = optimize(track, vehicle, method="linear", mode=mode, min_step_m=0.004,
+                    incremental=False)
     np.testing.assert_array_equal(fast.offsets, full.offsets)
     assert fast.time_s == full.time_s
     assert fast.iterations == full.iterations

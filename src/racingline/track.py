@@ -19,7 +19,7 @@ from .errors import InputError
 
 #: a track is taken as a closed loop if its last point is at most this many median spacings
 #: from its first
-CLOSE_FACTOR = 4.0
+CLOSE_FACTOR = 2.5
 
 
 @dataclass(frozen=True, eq=False)

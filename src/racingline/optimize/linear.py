@@ -256,6 +256,145 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
     return total, moves, trials, fulls
 
 
+@njit(cache=True)
+def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg):
+    """The standing-start (m = n segments, position n is point 0 again) or open-stage
+    (m = n - 1) profile on positions 0..m, as laptime.speed_profile computes it: forward f,
+    final v, segment times tseg; returns the time."""
+    n = k.shape[0]
+    vtop2 = top_speed2(kd, pm)
+    for i in range(n):
+        vlim2[i] = _vlim2(k[i], mu[i], kdf)
+    f[0] = 0.0
+    for q in range(m):
+        j = q + 1 if q + 1 < n else 0
+        f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], kdf, kd, pm, vtop2)
+    v[m] = f[m]
+    for q in range(m - 1, -1, -1):
+        j = q + 1 if q + 1 < n else 0
+        v[q] = backward_step(v[q + 1], f[q], k[j], mu[j], d[q], kdf, kd)
+    total = 0.0
+    for q in range(m):
+        tseg[q] = 2.0 * d[q] / (np.sqrt(v[q]) + np.sqrt(v[q + 1]))
+        total += tseg[q]
+    return total
+
+
+@njit(cache=True)
+def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
+    """_window for a lap from rest (positions 0..m, no wrap-around); needs 1 <= h and
+    h + 2 <= m - 1 so that no changed vertex is position 0 or m. Returns (delta, flen, vlen)."""
+    n = k.shape[0]
+    cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], kdf, kd, pm, vtop2)
+    fw[0] = cur
+    flen = m - h + 1  # unless it merges, the change runs to the end
+    for s in range(1, m - h + 1):
+        q = h + s
+        pq = q - 1
+        cur = forward_step(cur, vlim2[q if q < n else 0], k[pq], mu[pq], d[pq], kdf, kd, pm,
+                           vtop2)
+        if s >= 3 and cur == f[q]:
+            flen = s
+            break
+        fw[s] = cur
+    e = h + flen - 1
+    if e == m:
+        cur = fw[flen - 1]
+    else:
+        nx = e + 1 if e + 1 < n else 0
+        cur = backward_step(v[e + 1], fw[flen - 1], k[nx], mu[nx], d[e], kdf, kd)
+    vw[0] = cur
+    vlen = e + 1  # down to position 0 unless it merges
+    for u in range(1, e + 1):
+        q = e - u
+        nq = q + 1 if q + 1 < n else 0
+        cap = fw[flen - 1 - u] if u < flen else f[q]
+        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], kdf, kd)
+        if u >= flen and cur == v[q]:
+            vlen = u
+            break
+        vw[u] = cur
+    lo = e - vlen + 1
+    first = lo - 1 if lo > 0 else 0
+    last = e if e < m else m - 1
+    delta = 0.0
+    for q in range(first, last + 1):
+        vq = vw[e - q] if q >= lo else v[q]
+        vn = vw[e - q - 1] if q + 1 >= lo and q + 1 <= e else v[q + 1]
+        tt = 2.0 * d[q] / (np.sqrt(vq) + np.sqrt(vn))
+        tw[q - first] = tt
+        delta += tt - tseg[q]
+    return delta, flen, vlen
+
+
+@njit(cache=True)
+def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k, d, vlim2, f,
+                         v, tseg, total):
+    """sweep_time_flying for a standing start (closed) or an open stage: trials near the
+    ends, where a vertex is also position 0 or m, are evaluated in full."""
+    n = o.shape[0]
+    m = n if closed else n - 1
+    vtop2 = top_speed2(kd, pm)
+    fw = np.empty(m + 1)
+    vw = np.empty(m + 1)
+    tw = np.empty(m + 1)
+    vl = np.empty(n)
+    fs = np.empty(m + 1)
+    vs = np.empty(m + 1)
+    ts = np.empty(m)
+    moves = trials = fulls = 0
+    for i in range(n):
+        h = i - 1
+        local = h >= 1 and h + 2 <= m - 1
+        o0 = o[i]
+        best = total
+        best_o = o0
+        for sgn in (-1.0, 1.0):
+            on = o0 + sgn * step
+            if on < lo[i]:
+                on = lo[i]
+            elif on > hi[i]:
+                on = hi[i]
+            if on == o0:
+                continue
+            _place(p, r, nrm, i, on)
+            _update_local(p, i, k, d, closed)
+            _refresh_vlim(i, k, mu, kdf, vlim2)
+            trials += 1
+            if local:
+                delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
+                                                      vlim2, f, v, tseg, fw, vw, tw)
+                val = total + delta
+            else:
+                fulls += 1
+                val = profile_from_rest(k, d, mu, kdf, kd, pm, m, vl, fs, vs, ts)
+            if val < best - REL_TOL * abs(best):
+                best = val
+                best_o = on
+        _place(p, r, nrm, i, best_o)
+        _update_local(p, i, k, d, closed)
+        _refresh_vlim(i, k, mu, kdf, vlim2)
+        if best_o != o0:
+            o[i] = best_o
+            moves += 1
+            if local:
+                delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
+                                                      vlim2, f, v, tseg, fw, vw, tw)
+                for s in range(flen):
+                    f[h + s] = fw[s]
+                e = h + flen - 1
+                for u in range(vlen):
+                    v[e - u] = vw[u]
+                first = e - vlen if e - vlen > 0 else 0
+                last = e if e < m else m - 1
+                for q in range(first, last + 1):
+                    tseg[q] = tw[q - first]
+                total += delta
+            else:
+                total = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg)
+    return total, moves, trials, fulls
+
+
 def expand(coarse: np.ndarray, index: np.ndarray, n: int, closed: bool) -> np.ndarray:
     """Offsets on the full vertex set from those on `index` (every other vertex): a removed
     vertex takes the mean of its neighbours' offsets (5.10)."""
@@ -319,7 +458,10 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         obj, closed, mu, kdf, kd, pm, mode = prob.kernel_args
         n = prob.n
         k, d, v2, vlim2, t, f = (np.empty(n) for _ in range(6))
-        windowed = incremental and obj == TIME and mode == 0
+        windowed = incremental and obj == TIME
+        if windowed and mode != 0:  # positions 0..m of a lap from rest
+            m = n if mode == 1 else n - 1
+            f, v2, t = np.empty(m + 1), np.empty(m + 1), np.empty(m)
         first = step_m if level == len(chain) - 1 else min(step_m, fine_step)
         for step in step_schedule(first, min_step_m):
             moves = 1
@@ -327,13 +469,19 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
             while moves and sweeps < max_sweeps and gain > sweep_tol:
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
-                if windowed:  # the state of the incremental evaluation, exact each sweep
+                if windowed and mode == 0:  # the incremental state, exact each sweep
                     speed_profile(k, d, mu, kdf, kd, pm, 0, v2, vlim2, f)
                     value = segment_times(v2, d, 0, 0.0, t)
                     before = value
                     value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,
                                                             kd, pm, p, k, d, vlim2, f, v2, t,
                                                             value)
+                elif windowed:
+                    value = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v2, t)
+                    before = value
+                    value, moves, tr, _ = sweep_time_from_rest(r, nrm, lo, hi, o, step, closed,
+                                                               mu, kdf, kd, pm, p, k, d, vlim2,
+                                                               f, v2, t, value)
                 else:
                     value = prob.evaluate(o)  # exact each sweep: the deltas never drift
                     before = value
