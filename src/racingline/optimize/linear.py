@@ -8,8 +8,15 @@ back at the mean of their neighbours' offsets (5.10) and goes on at full resolut
 
 Speed: a move of P_i changes only d_{i-1}, d_i and kappa_{i-1..i+1}, so each trial updates
 those five numbers in place (no full geometry pass); the local objectives (length, curvature,
-angles) then change by the difference of those terms alone, O(1) per trial, while the time
-objective reruns the speed profile (both passes), the only part that is truly global.
+angles) then change by the difference of those terms alone, O(1) per trial. The lap time is
+global in principle, but a move changes the speed profile only near it: the forward pass is
+rerun from P_{i-1} until it meets the old profile again past P_{i+1} (from there every input
+is unchanged, so it stays equal), the backward pass from the end of that window down until it
+meets the old one, and only the segment times in between are summed again. The decisions, and
+so the lines, are bit for bit those of full re-evaluation (`incremental=False`, kept for the
+tests that check exactly that), at a fraction of the cost. Each sweep starts from an exact full
+evaluation, so the running total never drifts. The step ends when a sweep moves nothing (the
+thesis's rule) or gains less than `sweep_tol` of the objective.
 """
 
 from __future__ import annotations
