@@ -103,6 +103,12 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
     if unknown:
         raise InputError(f"method '{method}' has no option '{unknown[0]}' (options: "
                          f"{', '.join(sorted(_OPTIONS[method]))})")
+    if method == "ga":
+        pop, gens = options.get("population", 50), options.get("generations", 100)
+        ints = (int, np.integer)
+        if not (isinstance(pop, ints) and pop >= 2 and isinstance(gens, ints) and gens >= 0):
+            raise InputError(f"ga: population must be an integer >= 2 and generations >= 0, "
+                             f"got {pop} and {gens}")
     problem = LineProblem(track, vehicle, objective, mode)
     start = initial_offsets(track, vehicle, init)
     t0 = time.perf_counter()

@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ..errors import InputError
 from ..objectives import objective_kernel
 
 MUTATION_RATE = 1.0 / 12.0
@@ -85,7 +86,8 @@ def run(problem, init: np.ndarray | None, *, population: int = 50, generations: 
     as one member, the others are random within the bounds. `callback(info)` after each
     generation gets a dict (generation, generations, value)."""
     if population < 2 or generations < 0:
-        raise ValueError("population must be >= 2 and generations >= 0")
+        raise InputError(f"population must be >= 2 and generations >= 0, got {population} "
+                         f"and {generations}")
     rng = np.random.default_rng(seed)
     lo, hi = problem.bounds
     n = problem.n

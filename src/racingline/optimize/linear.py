@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..errors import InputError
 from ..laptime import (
     _vlim2,
     backward_step,
@@ -442,7 +443,7 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
     less than `sweep_tol` times its value.
     `incremental=False` evaluates every flying-lap trial with both full passes (for checks)."""
     if not (step_m > 0 and min_step_m > 0):
-        raise ValueError("step_m and min_step_m must be positive")
+        raise InputError(f"step_m and min_step_m must be positive, got {step_m} and {min_step_m}")
     chain = [problem]
     idxs: list[np.ndarray] = []
     while (levels is None or len(idxs) < levels) and chain[-1].n // 2 >= min_points:
