@@ -49,6 +49,17 @@ def _place(p, r, nrm, i, o):
     p[i, 1] = r[i, 1] + o * nrm[i, 1]
 
 
+@njit(cache=True, inline="always")
+def _trial_offset(o0, sgn, step, lo, hi):
+    """o0 moved one step in direction sgn, clamped to [lo, hi] (5.4.1)."""
+    on = o0 + sgn * step
+    if on < lo:
+        return lo
+    if on > hi:
+        return hi
+    return on
+
+
 @njit(cache=True)
 def _update_local(p, i, k, d, closed):
     """Refresh d_{i-1}, d_i and kappa_{i-1}, kappa_i, kappa_{i+1} after P_i moved."""
@@ -83,11 +94,7 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
         if obj != TIME:
             base_local = local_term(p, k, d, i, obj, closed)
         for sgn in (-1.0, 1.0):
-            on = o0 + sgn * step
-            if on < lo[i]:
-                on = lo[i]
-            elif on > hi[i]:
-                on = hi[i]
+            on = _trial_offset(o0, sgn, step, lo[i], hi[i])
             if on == o0:
                 continue
             _place(p, r, nrm, i, on)
@@ -205,6 +212,14 @@ def _refresh_vlim(i, k, mu, kdf, vlim2):
         vlim2[qq] = _vlim2(k[qq], mu[qq], kdf)
 
 
+@njit(cache=True, inline="always")
+def _move_vertex(p, r, nrm, i, o, k, d, closed, mu, kdf, vlim2):
+    """Put P_i at offset o and refresh what that changes: d, kappa and v_lim around it."""
+    _place(p, r, nrm, i, o)
+    _update_local(p, i, k, d, closed)
+    _refresh_vlim(i, k, mu, kdf, vlim2)
+
+
 @njit(cache=True)
 def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, f, v, tseg,
                       total):
@@ -225,16 +240,10 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
         best = total
         best_o = o0
         for sgn in (-1.0, 1.0):
-            on = o0 + sgn * step
-            if on < lo[i]:
-                on = lo[i]
-            elif on > hi[i]:
-                on = hi[i]
+            on = _trial_offset(o0, sgn, step, lo[i], hi[i])
             if on == o0:
                 continue
-            _place(p, r, nrm, i, on)
-            _update_local(p, i, k, d, True)
-            _refresh_vlim(i, k, mu, kdf, vlim2)
+            _move_vertex(p, r, nrm, i, on, k, d, True, mu, kdf, vlim2)
             trials += 1
             delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
                                         fw, vw, tw)
@@ -247,9 +256,7 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
             if val < best - REL_TOL * abs(best):
                 best = val
                 best_o = on
-        _place(p, r, nrm, i, best_o)
-        _update_local(p, i, k, d, True)
-        _refresh_vlim(i, k, mu, kdf, vlim2)
+        _move_vertex(p, r, nrm, i, best_o, k, d, True, mu, kdf, vlim2)
         if best_o != o0:
             o[i] = best_o
             moves += 1
@@ -358,16 +365,10 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
         best = total
         best_o = o0
         for sgn in (-1.0, 1.0):
-            on = o0 + sgn * step
-            if on < lo[i]:
-                on = lo[i]
-            elif on > hi[i]:
-                on = hi[i]
+            on = _trial_offset(o0, sgn, step, lo[i], hi[i])
             if on == o0:
                 continue
-            _place(p, r, nrm, i, on)
-            _update_local(p, i, k, d, closed)
-            _refresh_vlim(i, k, mu, kdf, vlim2)
+            _move_vertex(p, r, nrm, i, on, k, d, closed, mu, kdf, vlim2)
             trials += 1
             if local:
                 delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
@@ -379,9 +380,7 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
             if val < best - REL_TOL * abs(best):
                 best = val
                 best_o = on
-        _place(p, r, nrm, i, best_o)
-        _update_local(p, i, k, d, closed)
-        _refresh_vlim(i, k, mu, kdf, vlim2)
+        _move_vertex(p, r, nrm, i, best_o, k, d, closed, mu, kdf, vlim2)
         if best_o != o0:
             o[i] = best_o
             moves += 1
