@@ -129,6 +129,9 @@ def _optimize(args: argparse.Namespace) -> None:
         tmpdir = Path(tmp)
         write_line(tmpdir / "line.csv", result.points, result.offsets, result.lap)
         summary = result.summary()
+        centre = lap_time(track.points(track.centerline_offsets(vehicle.width_m)), vehicle,
+                          mode=mode, mu_scale=track.mu_scale)
+        summary["centerline_lap_time_s"] = centre.time_s
         summary["init"] = args.init or "default"
         summary["seed"] = args.seed
         (tmpdir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -138,8 +141,8 @@ def _optimize(args: argparse.Namespace) -> None:
         for name in ("line.csv", "summary.json", "plot.png"):
             shutil.move(tmpdir / name, out / name)
     print(f"{track.name} / {vehicle.name}: {args.method} ({args.objective}) lap "
-          f"{result.time_s:.3f} s, {result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s "
-          f"-> {out}/")
+          f"{result.time_s:.3f} s (centre line {centre.time_s:.3f} s), "
+          f"{result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s -> {out}/")
 
 
 def main(argv: list[str] | None = None) -> int:
