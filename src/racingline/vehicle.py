@@ -6,6 +6,7 @@ Drive is constant power through a continuously variable transmission, a_drive = 
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import asdict, dataclass
@@ -79,8 +80,9 @@ class Vehicle:
         """Build from a mapping with exactly the TOML keys; `source` names it in errors."""
         unknown = sorted(set(data) - set(_FIELDS))
         if unknown:
-            raise InputError(f"{source}: unknown key '{unknown[0]}' (allowed: "
-                             f"{', '.join(_FIELDS)})")
+            close = difflib.get_close_matches(unknown[0], list(_FIELDS), n=1)
+            hint = f"did you mean '{close[0]}'?" if close else f"allowed: {', '.join(_FIELDS)}"
+            raise InputError(f"{source}: unknown key '{unknown[0]}' ({hint})")
         missing = [k for k in _FIELDS if k not in data]
         if missing:
             raise InputError(f"{source}: missing key '{missing[0]}'")
