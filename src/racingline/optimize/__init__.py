@@ -1,7 +1,8 @@
 """One entry point, `optimize`, for every line optimizer (methods by name, as scipy.optimize).
 
-Methods: "linear" (the thesis's coordinate search, 5.4.1, with the resolution scheme 5.10) and
-"ga" (its genetic algorithm, 5.4.2). Every result is re-evaluated with the lap-time estimate on
+Methods: "linear" (the thesis's coordinate search, 5.4.1, with the resolution scheme 5.10),
+"ga" (its genetic algorithm, 5.4.2) and "mintime" (exact gradients of the estimate with
+L-BFGS-B; flying laps). Every result is re-evaluated with the lap-time estimate on
 exactly the line it returns, so its `time_s` is the time of that line.
 """
 
@@ -18,14 +19,15 @@ from ..errors import InputError
 from ..laptime import LapResult, lap_time
 from ..track import Track, offsets_from_line
 from ..vehicle import Vehicle
-from . import genetic, linear
+from . import genetic, linear, mintime
 from .problem import LineProblem
 
-METHODS = ("linear", "ga")
+METHODS = ("linear", "ga", "mintime")
 _OPTIONS = {
     "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
                "max_sweeps", "sweep_tol", "incremental"},
     "ga": {"population", "generations"},
+    "mintime": {"max_iter", "memory", "restarts", "rel_tol"},
 }
 
 
@@ -95,7 +97,8 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
     """Find the line that minimises `objective` for `vehicle` on `track`.
 
     method: 'linear' (options step_m, min_step_m, fine_step_m, levels, min_points, warm_start,
-    max_sweeps) or 'ga' (population, generations; seed). init: None or 'centerline' (the
+    max_sweeps, sweep_tol, incremental), 'ga' (population, generations; seed) or 'mintime'
+    (max_iter, memory, restarts, rel_tol). init: None or 'centerline' (the
     centre line), offsets, or line points. mode: 'flying' or 'standing' lap."""
     if method not in METHODS:
         raise InputError(f"unknown method '{method}' (methods: {', '.join(METHODS)})")
@@ -117,6 +120,9 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
     try:
         if method == "linear":
             res = _linear(problem, start, bar, **options)
+            history = ()
+        elif method == "mintime":
+            res = mintime.run(problem, start, **options)
             history = ()
         else:
             bar.total = options.get("generations", 100)
