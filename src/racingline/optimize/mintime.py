@@ -163,7 +163,7 @@ def flying_time_and_gradient(o, r, nrm, mu, kdf, kd, pm, p, k, d, v2, vlim2, f, 
     return total, grad
 
 
-def run(problem, init: np.ndarray | None = None, *, max_iter: int = 3000, memory: int = 30,
+def run(problem, init: np.ndarray | None = None, *, max_iter: int = 3000, memory: int = 20,
         restarts: int = 0, rel_tol: float = 1e-7, callback=None) -> dict:
     """L-BFGS-B on the flying-lap time from offsets `init` (default: the linear algorithm's
     angle-minimising line at a 1 cm step, a cheap start close to fast lines); returns offsets,
