@@ -334,3 +334,28 @@ def test_laptime_line_uses_the_track_grip(tmp_path, capsys):
                          tmp_path / "o" / "line.csv", "--json")
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert json.loads(out)["lap_time_s"] == pytest.approx(summary["lap_time_s"], rel=1e-6)
+
+
+def test_open_stage_from_the_command_line(tmp_path, capsys):
+    """--open: a point-to-point stage from rest, for laptime and optimize, honest round trip."""
+    stage = tmp_path / "stage.csv"
+    rows = ring_rows()
+    stage.write_text("x_m,y_m,w_tr_right_m,w_tr_left_m\n" + "\n".join(rows[: len(rows) // 2])
+                     + "\n")
+    code, out, err = run(capsys, "laptime", stage, "--car", "gt", "--open", "--json")
+    assert code == 0, err
+    centre = json.loads(out)
+    assert centre["mode"] == "open"
+    code, out, err = run(capsys, "optimize", stage, "--car", "gt", "--open", "--out",
+                         tmp_path / "o", "--no-progress")
+    assert code == 0, err
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["mode"] == "open"
+    assert summary["lap_time_s"] < centre["lap_time_s"]
+    code, out, err = run(capsys, "laptime", stage, "--car", "gt", "--open", "--json",
+                         "--line", tmp_path / "o" / "line.csv")
+    assert code == 0, err
+    assert json.loads(out)["lap_time_s"] == summary["lap_time_s"]
+    # without --open the half ring is not a loop, and the error says what to do
+    code, out, err = run(capsys, "laptime", stage, "--car", "gt")
+    assert code == 2 and "not a closed loop" in err and "--open" in err

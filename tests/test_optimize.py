@@ -275,3 +275,13 @@ def test_incremental_time_evaluation_gives_the_same_line_as_full_passes(club, ca
     np.testing.assert_array_equal(fast.offsets, full.offsets)
     assert fast.time_s == full.time_s
     assert fast.iterations == full.iterations
+
+
+@pytest.mark.parametrize("method", ["mincurv", "shortest", "spring"])
+def test_curvature_family_through_optimize_is_honest_and_on_track(club, gt, method):
+    res = optimize(club, gt, method=method)
+    assert res.method == method
+    assert_within_bounds(res, club, gt)
+    assert_honest(res, club, gt)
+    with pytest.raises(InputError, match="no option"):
+        optimize(club, gt, method=method, population=3)

@@ -80,6 +80,9 @@ def resolve_track(spec: str | Path | Track, *, spacing_m: float | None = None,
     if isinstance(spec, Track):
         track = spec
     elif isinstance(spec, str) and spec in _MAKERS:
+        if not closed:
+            raise InputError(f"built-in track '{spec}' is a closed loop; an open stage needs a "
+                             "track CSV")
         track = builtin_track(spec)
     else:
         path = Path(spec)

@@ -21,6 +21,7 @@ from .laptime import lap_time
 from .linefile import load_line, write_line
 from .objectives import OBJECTIVES
 from .optimize import METHODS, optimize
+from .optimize.curvature import QPSolveError
 from .vehicle import PRESETS, resolve_vehicle
 
 
@@ -38,6 +39,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="resample the track to this point spacing (default: keep its points)")
     p.add_argument("--standing-start", action="store_true",
                    help="start at rest at the first point (default: a flying lap)")
+    p.add_argument("--open", action="store_true",
+                   help="a point-to-point stage (hill climb, rally stage): the polyline is not "
+                   "closed; start at rest at the first point, stop the clock at the last")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,16 +66,25 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--min-step-m", type=float, default=None, help="last step (linear, 0.02)")
     op.add_argument("--levels", type=int, default=None,
                     help="simplifications of the resolution scheme (linear; default auto)")
+    op.add_argument("--iterations", type=int, default=None,
+                    help="QPs of mincurv/shortest (default 1) or steps of spring (500)")
     op.add_argument("--out", default="out", help="output folder (default ./out)")
     op.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
+def _mode(args: argparse.Namespace) -> str:
+    if args.open and args.standing_start:
+        raise InputError("--open already starts at rest: drop --standing-start")
+    return "open" if args.open else "standing" if args.standing_start else "flying"
+
+
 def _laptime(args: argparse.Namespace) -> None:
     vehicle = resolve_vehicle(args.car)
-    track = resolve_track(args.track, spacing_m=args.spacing_m)
+    track = resolve_track(args.track, spacing_m=args.spacing_m, closed=not args.open)
+    mode = _mode(args)
     if args.line:
-        points = load_line(args.line)
+        points = load_line(args.line, closed=not args.open)
         mu_scale = None
         if track.mu_scale is not None:  # each point takes the grip of its nearest vertex
             mu_scale = track.mu_scale[cKDTree(track.xy).query(points)[1]]
@@ -81,14 +94,15 @@ def _laptime(args: argparse.Namespace) -> None:
         points = track.xy
         mu_scale = track.mu_scale
         what = "centre line"
-    lap = lap_time(points, vehicle, standing_start=args.standing_start, mu_scale=mu_scale)
+    lap = lap_time(points, vehicle, mode=mode, mu_scale=mu_scale)
     if args.json:
         print(json.dumps({"track": track.name, "vehicle": vehicle.name, "line": what,
                           "mode": lap.mode, "lap_time_s": lap.time_s, "length_m": lap.length_m,
                           "v_max_mps": lap.v_max_mps, "v_min_mps": lap.v_min_mps,
                           "points": int(len(points))}, indent=2))
     else:
-        print(f"{track.name} / {vehicle.name} / {what}: {lap.time_s:.3f} s ({lap.mode} lap), "
+        kind = "open stage" if lap.mode == "open" else f"{lap.mode} lap"
+        print(f"{track.name} / {vehicle.name} / {what}: {lap.time_s:.3f} s ({kind}), "
               f"{lap.length_m:.0f} m, {lap.v_min_mps * 3.6:.0f}-{lap.v_max_mps * 3.6:.0f} km/h")
 
 
@@ -96,11 +110,17 @@ def _optimize(args: argparse.Namespace) -> None:
     from .report.plot import plot_line
 
     vehicle = resolve_vehicle(args.car)
-    track = resolve_track(args.track, spacing_m=args.spacing_m)
+    track = resolve_track(args.track, spacing_m=args.spacing_m, closed=not args.open)
     init = args.init
     if init is not None and init not in ("centerline", "centreline"):
-        init = load_line(init)
+        init = load_line(init, closed=not args.open)
     options = {}
+    if args.iterations is not None:
+        if args.method not in ("mincurv", "shortest", "spring"):
+            raise InputError("--iterations is an option of --method mincurv, shortest, spring")
+        if args.iterations <= 0:
+            raise InputError(f"--iterations must be positive, got {args.iterations}")
+        options["iterations"] = args.iterations
     if args.method == "ga":
         for key in ("generations", "population"):
             if getattr(args, key) is not None:
@@ -108,19 +128,22 @@ def _optimize(args: argparse.Namespace) -> None:
         if any(getattr(args, k) is not None for k in ("step_m", "min_step_m", "levels")):
             raise InputError("--step-m, --min-step-m and --levels are options of "
                              "--method linear")
-    else:
+    elif args.method == "linear":
         for key in ("step_m", "min_step_m", "levels"):
             if getattr(args, key) is not None:
                 options[key] = getattr(args, key)
-        if args.generations is not None or args.population is not None:
-            raise InputError("--generations and --population are options of --method ga")
+    if args.method != "ga" and (args.generations is not None or args.population is not None):
+        raise InputError("--generations and --population are options of --method ga")
+    if args.method != "linear" and any(getattr(args, k) is not None
+                                       for k in ("step_m", "min_step_m", "levels")):
+        raise InputError("--step-m, --min-step-m and --levels are options of --method linear")
     for key, value in options.items():
         if value <= 0 and not (key == "levels" and value == 0):
             raise InputError(f"--{key.replace('_', '-')} must be positive, got {value}")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
-    mode = "standing" if args.standing_start else "flying"
+    mode = _mode(args)
     result = optimize(track, vehicle, method=args.method, objective=args.objective, init=init,
                       mode=mode, seed=args.seed, progress=not args.no_progress, **options)
     # write everything into a temporary folder first: no half-written output
@@ -140,7 +163,8 @@ def _optimize(args: argparse.Namespace) -> None:
         out.mkdir(exist_ok=True)
         for name in ("line.csv", "summary.json", "plot.png"):
             shutil.move(tmpdir / name, out / name)
-    print(f"{track.name} / {vehicle.name}: {args.method} ({args.objective}) lap "
+    what = f"{args.method} ({args.objective})" if args.method in ("linear", "ga") else args.method
+    print(f"{track.name} / {vehicle.name}: {what} lap "
           f"{result.time_s:.3f} s (centre line {centre.time_s:.3f} s), "
           f"{result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s -> {out}/")
 
@@ -152,6 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"racingline: error: {err}", file=sys.stderr)
         return 2
+    except QPSolveError as err:
+        print(f"racingline: error: the QP solver failed: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("racingline: interrupted; nothing written", file=sys.stderr)
         return 130

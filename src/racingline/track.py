@@ -221,7 +221,8 @@ def load_track(path: str | Path, *, closed: bool = True, name: str | None = None
             mu = None if mu is None else mu[:-1]
         elif gap > CLOSE_FACTOR * float(np.median(step)):
             raise InputError(f"{path}: not a closed loop: the last point is {gap:.1f} m from "
-                             f"the first (points are ~{np.median(step):.1f} m apart)")
+                             f"the first (points are ~{np.median(step):.1f} m apart; --open for "
+                             "a point-to-point stage)")
     return Track(name or path.stem, xy, right, left, mu, closed, str(path), rows)
 
 

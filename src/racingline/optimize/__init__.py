@@ -1,9 +1,11 @@
 """One entry point, `optimize`, for every line optimizer (methods by name, as scipy.optimize).
 
 Methods: "linear" (the thesis's coordinate search, 5.4.1, with the resolution scheme 5.10),
-"ga" (its genetic algorithm, 5.4.2) and "mintime" (exact gradients of the estimate with
-L-BFGS-B; flying laps). Every result is re-evaluated with the lap-time estimate on
-exactly the line it returns, so its `time_s` is the time of that line.
+"ga" (its genetic algorithm, 5.4.2), "mintime" (exact gradients of the estimate with
+L-BFGS-B; flying laps), and the curvature family of the prior art: "mincurv" (minimum curvature
+as a QP, Heilmeier et al. 2019, optionally iterated), "shortest" (shortest path as a QP) and
+"spring" (Vamos's chain of masses on springs). Every result is re-evaluated with the lap-time
+estimate on exactly the line it returns, so its `time_s` is the time of that line.
 """
 
 from __future__ import annotations
@@ -19,16 +21,21 @@ from ..errors import InputError
 from ..laptime import LapResult, lap_time
 from ..track import Track, offsets_from_line
 from ..vehicle import Vehicle
-from . import genetic, linear, mintime
+from . import curvature, genetic, linear, mintime, spring
 from .problem import LineProblem
 
-METHODS = ("linear", "ga", "mintime")
+METHODS = ("linear", "ga", "mintime", "mincurv", "shortest", "spring")
 _OPTIONS = {
     "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
                "max_sweeps", "sweep_tol", "incremental"},
     "ga": {"population", "generations"},
-    "mintime": {"max_iter", "memory", "restarts", "rel_tol"},
+    "mintime": {"max_iter", "memory", "restarts", "rel_tol", "polish"},
+    "mincurv": {"iterations", "relinearise", "tol_m"},
+    "shortest": {"iterations", "tol_m"},
+    "spring": {"iterations", "stiffness", "damping"},
 }
+_CURVATURE_FAMILY = {"mincurv": curvature.run_mincurv, "shortest": curvature.run_shortest,
+                     "spring": spring.run}
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,8 +105,10 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
 
     method: 'linear' (options step_m, min_step_m, fine_step_m, levels, min_points, warm_start,
     max_sweeps, sweep_tol, incremental), 'ga' (population, generations; seed) or 'mintime'
-    (max_iter, memory, restarts, rel_tol). init: None or 'centerline' (the
-    centre line), offsets, or line points. mode: 'flying' or 'standing' lap."""
+    (max_iter, memory, restarts, rel_tol, polish), 'mincurv' (iterations, relinearise, tol_m),
+    'shortest' (iterations, tol_m) or 'spring' (iterations, stiffness, damping). init: None or
+    'centerline' (the centre line), offsets, or line points. mode: 'flying', 'standing' or
+    'open'."""
     if method not in METHODS:
         raise InputError(f"unknown method '{method}' (methods: {', '.join(METHODS)})")
     unknown = sorted(set(options) - _OPTIONS[method])
@@ -123,6 +132,9 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
             history = ()
         elif method == "mintime":
             res = mintime.run(problem, start, **options)
+            history = ()
+        elif method in _CURVATURE_FAMILY:
+            res = _CURVATURE_FAMILY[method](problem, start, **options)
             history = ()
         else:
             bar.total = options.get("generations", 100)

@@ -164,10 +164,12 @@ def flying_time_and_gradient(o, r, nrm, mu, kdf, kd, pm, p, k, d, v2, vlim2, f, 
 
 
 def run(problem, init: np.ndarray | None = None, *, max_iter: int = 3000, memory: int = 20,
-        restarts: int = 0, rel_tol: float = 1e-7, callback=None) -> dict:
+        restarts: int = 0, rel_tol: float = 1e-7, polish: bool = True,
+        callback=None) -> dict:
     """L-BFGS-B on the flying-lap time from offsets `init` (default: the linear algorithm's
-    angle-minimising line at a 1 cm step, a cheap start close to fast lines); returns offsets,
-    value and counters. The result is never worse than the start."""
+    angle-minimising line at a 1 cm step, a cheap start close to fast lines); with `polish`,
+    then the linear algorithm on time from its line and L-BFGS-B once more. Returns offsets,
+    value and counters; the result is never worse than the start."""
     if problem.objective != "time" or problem.mode != "flying":
         raise InputError("method 'mintime' minimises the flying-lap time only (for now: no "
                          "other objective, no standing start or open stage)")
@@ -215,5 +217,19 @@ def run(problem, init: np.ndarray | None = None, *, max_iter: int = 3000, memory
             callback({"value": best, "iterations": nit})
         if gain <= rel_tol * best:
             break
-    return {"offsets": x, "value": best, "evaluations": count[0], "iterations": nit,
+    evaluations = count[0]
+    if polish:
+        # L-BFGS-B stops where a branch switch breaks its line search; the linear algorithm's
+        # per-vertex moves walk on from there, then the quasi-Newton search once more
+        from . import linear
+
+        lin = linear.run(problem, x, levels=0, step_m=0.1, min_step_m=0.001)
+        again = run(problem, lin["offsets"], max_iter=max_iter, memory=memory,
+                    restarts=restarts, rel_tol=rel_tol, polish=False)
+        evaluations += lin["evaluations"] + again["evaluations"]
+        nit += again["iterations"]
+        for cand in (lin, again):
+            if cand["value"] < best:
+                x, best = cand["offsets"], cand["value"]
+    return {"offsets": x, "value": best, "evaluations": evaluations, "iterations": nit,
             "message": message}

@@ -1,0 +1,218 @@
+"""A reference optimizer: the minimum-time line as one nonlinear program (direct transcription).
+
+The line's offsets o_i (bounds 5.3) and the speeds v_i at its vertices are all decision
+variables of one NLP, solved by IPOPT through CasADi with the SPRAL linear solver (bundled with
+CasADi; MUMPS, the default, was about 18 times slower on these problems). The constraints are
+the lap-time model's own (see `racingline.laptime`), written smoothly:
+
+- geometry as expressions of the offsets, P_i = R_i + o_i n_i: d_i = |P_{i+1} - P_i| and the
+  squared curvature of the circle through P_{i-1}, P_i, P_{i+1},
+  kappa_i^2 = 4 cross(a, b)^2 / (|a|^2 |b|^2 |c|^2), so no |kappa| (and no sign) appears;
+- per segment i -> i+1, with w = v^2 and a_grip,i = mu_i (g + k_df w_i):
+  drive (2.16, constant power)  v_i ((w_{i+1} - w_i) / (2 d_i) + k_d w_i) <= P/m;
+  traction on the friction circle at the segment start (2.15, 2.16), through a variable
+  alpha_i >= 0:  (w_{i+1} - w_i) / (2 d_i) <= alpha_i,  alpha_i^2 + (w_i kappa_i)^2 <= a_grip,i^2;
+  braking at the segment end (2.17), through beta_i >= 0:
+  (w_i - w_{i+1}) / (2 d_i) - k_d w_{i+1} <= beta_i,
+  beta_i^2 + (w_{i+1} kappa_{i+1})^2 <= a_grip,i+1^2.
+  The two circles also give the grip limit w_i |kappa_i| <= a_grip,i (3.2) at every vertex, as
+  alpha, beta >= 0; the pair (w_{i+1} - w_i <= 2 d_i a_a) is exactly the model's
+  a_a = min(drive, a_grip,t) and its braking bound exactly a_grip,t + k_d v^2;
+- objective: sum 2 d_i / (v_i + v_{i+1}) (5.5, 5.6).
+
+Modes as in the model: "flying" is periodic (indices wrap); "standing" starts at rest at vertex
+0 and ends at a free speed back at vertex 0 (one more speed node); "open" starts at rest at the
+first vertex and ends at the last, with no wrap (its end vertices have kappa = 0). Variables are
+scaled to O(1) (speeds by a reference speed, alpha and beta in g), constraints by their natural
+size (P/m, g, (mu g)^2). Pins (`problem.pins`, (vertex, offset) pairs) fix offsets. The start
+is `init` (else the centre line) with the passes' speed profile on it.
+
+Why a yardstick, not the answer: the speeds are free here, while the model's explicit forward
+pass gains no acceleration in the segment leaving a point at its grip limit; so the NLP finds a
+slightly faster speed profile than the passes on the same line, and its objective
+(`nlp_time_s`) is a slightly optimistic figure. The result's `value` is therefore the passes'
+lap time of the NLP's line (`problem.evaluate`), the figure to compare with other methods.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..laptime import lap_time
+from ..vehicle import G
+from .problem import LineProblem
+
+#: the lowest speed a moving node may take, m/s (keeps 1 / (v_i + v_{i+1}) finite)
+V_MIN = 0.5
+#: the cost of alpha and beta, relative to the lap time (per segment, per g)
+PENALTY = float(__import__("os").environ.get("RL_PEN", "1e-6"))
+
+
+def _speed_init(problem: LineProblem, offsets: np.ndarray) -> np.ndarray:
+    """The passes' speed profile on the line with these offsets (node speeds as the NLP has
+    them: for a standing lap one more, the end speed back at vertex 0)."""
+    track, car = problem.track, problem.vehicle
+    lap = lap_time(problem.points(offsets), car, mode=problem.mode, mu_scale=track.mu_scale)
+    v = np.asarray(lap.v_mps, dtype=np.float64)
+    if problem.mode == "standing":
+        # the end speed at vertex 0: the last vertex's speed is a fair guess
+        v = np.append(v, v[-1])
+    return v
+
+
+def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int = 3000,
+        tol: float = 1e-8, print_level: int = 0,
+        callback: Callable[[dict], Any] | None = None) -> dict:
+    """Solve the minimum-time line as one NLP from offsets `init` (None: the centre line).
+
+    Returns offsets (within the bounds), value (the passes' lap time of that line,
+    problem.evaluate), nlp_time_s (IPOPT's objective, slightly optimistic), status (IPOPT's
+    return status, "Solve_Succeeded" when it converged), iterations, evaluations (=
+    iterations) and solve_s. `callback(info)` is called once at the end with that dict."""
+    try:
+        import casadi as ca
+    except ImportError as err:  # pragma: no cover - depends on the environment
+        raise InputError("method 'nlp' needs CasADi: pip install racingline[nlp]") from err
+    if problem.objective != "time":
+        raise InputError(f"method 'nlp' minimises lap time only, not '{problem.objective}'")
+    t0 = time.perf_counter()
+    track, car = problem.track, problem.vehicle
+    n = problem.n
+    mode = problem.mode
+    lo, hi = (np.array(b, dtype=np.float64) for b in problem.bounds)
+    for idx, off in getattr(problem, "pins", ()):
+        i = int(idx)
+        if not 0 <= i < n:
+            raise InputError(f"pin: vertex {idx} is not on the track (0..{n - 1})")
+        if not lo[i] - 1e-9 <= off <= hi[i] + 1e-9:
+            raise InputError(f"pin: offset {off} at vertex {i} is outside its bounds "
+                             f"[{lo[i]:.3f}, {hi[i]:.3f}]")
+        lo[i] = hi[i] = min(max(float(off), lo[i]), hi[i])
+    if init is None:
+        o0 = track.centerline_offsets(car.width_m)
+    else:
+        o0 = np.asarray(init, dtype=np.float64)
+        if o0.shape != (n,):
+            raise InputError(f"init: needs {n} offsets, got {o0.shape}")
+    o0 = np.clip(o0, lo, hi)
+    v_init = _speed_init(problem, o0)
+
+    _obj, closed, mu_v, kdf, kd, pm, _mode_id = problem.kernel_args
+    mu_v = np.asarray(mu_v, dtype=np.float64)
+    r = np.asarray(track.xy, dtype=np.float64)
+    nrm = np.asarray(track.normals, dtype=np.float64)
+
+    # speed nodes: flying n (wrapping); standing n + 1 (node n = vertex 0 at the end); open n
+    if mode == "flying":
+        nodes, m = n, n
+        vert = np.arange(n)  # the vertex of each node
+        sa, sb = np.arange(n), (np.arange(n) + 1) % n
+    elif mode == "standing":
+        nodes, m = n + 1, n
+        vert = np.append(np.arange(n), 0)
+        sa, sb = np.arange(n), np.arange(1, n + 1)
+    else:
+        nodes, m = n, n - 1
+        vert = np.arange(n)
+        sa, sb = np.arange(n - 1), np.arange(1, n)
+    at_rest = mode != "flying"  # node 0 is at rest (a constant, not a variable)
+
+    f_ref = float(problem.evaluate(o0))
+    v_ref = max(float(np.max(v_init)), 1.0)
+    o = ca.SX.sym("o", n)
+    nv = nodes - 1 if at_rest else nodes
+    xv = ca.SX.sym("v", nv)
+    xa = ca.SX.sym("alpha", m)
+    xb = ca.SX.sym("beta", m)
+
+    # geometry, vectorised: P_i, a = P_i - P_{i-1}, b = P_{i+1} - P_i, c = P_{i+1} - P_{i-1}
+    px = ca.DM(r[:, 0]) + o * ca.DM(nrm[:, 0])
+    py = ca.DM(r[:, 1]) + o * ca.DM(nrm[:, 1])
+    nxt = list(np.r_[1:n, 0])
+    prv = list(np.r_[n - 1, 0:n - 1])
+    bx, by = px[nxt] - px, py[nxt] - py  # segment i -> i+1
+    ax, ay = bx[prv], by[prv]  # segment i-1 -> i
+    cx, cy = px[nxt] - px[prv], py[nxt] - py[prv]
+    b2 = bx * bx + by * by
+    a2 = b2[prv]
+    c2 = cx * cx + cy * cy
+    cross = ax * by - ay * bx
+    k2 = 4.0 * cross * cross / (a2 * b2 * c2)  # kappa_i^2
+    if not closed:
+        ends = np.ones(n)
+        ends[[0, n - 1]] = 0.0
+        k2 = k2 * ca.DM(ends)
+    d = ca.sqrt(b2)  # d_i, segment i -> i+1
+
+    w = ca.vertcat(ca.DM.zeros(1), v_ref**2 * xv) if at_rest else v_ref**2 * xv
+    wa, wb = w[list(sa)], w[list(sb)]
+    va, vb = ca.sqrt(wa), ca.sqrt(wb)
+    ds = d[list(sa)]  # the segment i's length (segment index = its start vertex)
+    ka2 = k2[list(vert[sa])]
+    kb2 = k2[list(vert[sb])]
+    mua = ca.DM(mu_v[vert[sa]])
+    mub = ca.DM(mu_v[vert[sb]])
+    alpha, beta = G * xa, G * xb
+    dw = (wb - wa) / (2.0 * ds)  # the segment's longitudinal acceleration
+    aga = mua * (G + kdf * wa)
+    agb = mub * (G + kdf * wb)
+    mug2 = ca.DM((mu_v * G) ** 2)
+    g_pow = va * (dw + kd * wa) / pm - 1.0
+    if at_rest:
+        g_pow = g_pow[1:]  # from rest only grip limits the first segment (as the model)
+    g_acc = (dw - alpha) / G
+    g_acc_c = (alpha * alpha + wa * wa * ka2 - aga * aga) / mug2[list(vert[sa])]
+    g_brk = (-dw - kd * wb - beta) / G
+    g_brk_c = (beta * beta + wb * wb * kb2 - agb * agb) / mug2[list(vert[sb])]
+    g = ca.vertcat(g_pow, g_acc, g_acc_c, g_brk, g_brk_c)
+    f_time = ca.sum1(2.0 * ds / (va + vb))
+    # a tiny cost on alpha and beta makes them unique (the least that the speeds need)
+    f = f_time + PENALTY * f_ref * ca.sum1(xa + xb) / m
+
+    x = ca.vertcat(o, xv, xa, xb)
+    time_of = ca.Function("time_of", [x], [f_time])
+    solver = ca.nlpsol("racingline_nlp", "ipopt", {"x": x, "f": f, "g": g}, {
+        "ipopt.linear_solver": "spral",
+        "ipopt.max_iter": int(max_iter),
+        "ipopt.tol": float(tol),
+        "ipopt.print_level": int(print_level),
+        "ipopt.mu_strategy": __import__("os").environ.get("RL_MU", "adaptive"),
+        "ipopt.sb": "yes",
+        "print_time": False,
+        **__import__("json").loads(__import__("os").environ.get("RL_OPTS", "{}")),
+    })
+
+    # start: the offsets, the passes' speeds on them, alpha and beta from those speeds
+    w0 = v_init**2
+    da = track.points(o0)
+    seg = np.hypot(*(np.roll(da, -1, axis=0) - da).T)[sa]
+    acc0 = (w0[sb] - w0[sa]) / (2.0 * seg)
+    a_init = np.maximum(acc0, 0.0) / G
+    b_init = np.maximum(-acc0 - kd * w0[sb], 0.0) / G
+    xv0 = (w0[1:] if at_rest else w0) / v_ref**2
+    x0 = np.concatenate([o0, np.maximum(xv0, (V_MIN / v_ref)**2), a_init, b_init])
+    inf = np.inf
+    lbx = np.concatenate([lo, np.full(nv, (V_MIN / v_ref)**2), np.zeros(2 * m)])
+    ubx = np.concatenate([hi, np.full(nv, inf), np.full(2 * m, inf)])
+    ng = int(g.shape[0])
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.full(ng, -inf), ubg=np.zeros(ng))
+    stats = solver.stats()
+    offsets = np.clip(np.asarray(sol["x"]).ravel()[:n], lo, hi)
+    iters = int(stats.get("iter_count", 0))
+    res = {
+        "offsets": offsets,
+        "value": problem.evaluate(offsets),
+        "nlp_time_s": float(time_of(sol["x"])),
+        "status": str(stats.get("return_status", "unknown")),
+        "iterations": iters,
+        "evaluations": iters,
+        "solve_s": time.perf_counter() - t0,
+    }
+    if callback is not None:
+        callback(dict(res))
+    return res
