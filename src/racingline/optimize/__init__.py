@@ -4,7 +4,8 @@ Methods: "linear" (the thesis's coordinate search, 5.4.1, with the resolution sc
 "ga" (its genetic algorithm, 5.4.2), "mintime" (exact gradients of the estimate with
 L-BFGS-B; flying laps), and the curvature family of the prior art: "mincurv" (minimum curvature
 as a QP, Heilmeier et al. 2019, optionally iterated), "shortest" (shortest path as a QP) and
-"spring" (Vamos's chain of masses on springs). Every result is re-evaluated with the lap-time
+"spring" (Vamos's chain of masses on springs); "nlp" is the direct-transcription reference on
+IPOPT (the optional extra racingline[nlp]). Every result is re-evaluated with the lap-time
 estimate on exactly the line it returns, so its `time_s` is the time of that line.
 """
 
@@ -24,7 +25,7 @@ from ..vehicle import Vehicle
 from . import curvature, genetic, linear, mintime, spring
 from .problem import LineProblem
 
-METHODS = ("linear", "ga", "mintime", "mincurv", "shortest", "spring")
+METHODS = ("linear", "ga", "mintime", "mincurv", "shortest", "spring", "nlp")
 _OPTIONS = {
     "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
                "max_sweeps", "sweep_tol", "incremental"},
@@ -33,6 +34,7 @@ _OPTIONS = {
     "mincurv": {"iterations", "relinearise", "tol_m"},
     "shortest": {"iterations", "tol_m"},
     "spring": {"iterations", "stiffness", "damping"},
+    "nlp": {"max_iter", "tol", "print_level"},
 }
 _CURVATURE_FAMILY = {"mincurv": curvature.run_mincurv, "shortest": curvature.run_shortest,
                      "spring": spring.run}
@@ -106,7 +108,8 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
     method: 'linear' (options step_m, min_step_m, fine_step_m, levels, min_points, warm_start,
     max_sweeps, sweep_tol, incremental), 'ga' (population, generations; seed) or 'mintime'
     (max_iter, memory, restarts, rel_tol, polish), 'mincurv' (iterations, relinearise, tol_m),
-    'shortest' (iterations, tol_m) or 'spring' (iterations, stiffness, damping). init: None or
+    'shortest' (iterations, tol_m), 'spring' (iterations, stiffness, damping) or 'nlp'
+    (max_iter, tol, print_level). init: None or
     'centerline' (the centre line), offsets, or line points. mode: 'flying', 'standing' or
     'open'."""
     if method not in METHODS:
@@ -133,6 +136,9 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
         elif method == "mintime":
             res = mintime.run(problem, start, **options)
             history = ()
+        elif method == "nlp":
+            res = _nlp(problem, start, **options)
+            history = ()
         elif method in _CURVATURE_FAMILY:
             res = _CURVATURE_FAMILY[method](problem, start, **options)
             history = ()
@@ -154,6 +160,20 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
     return OptimizeResult(track, vehicle, method, objective, offsets, points, lap,
                           problem.evaluate(offsets), runtime, int(res["evaluations"]),
                           int(res.get("sweeps", res.get("generations", 0))), history)
+
+
+def _nlp(problem: LineProblem, start: np.ndarray | None, **options: Any) -> dict:
+    """The NLP reference (optional extra racingline[nlp]); an IPOPT run that does not end
+    better than its start line (say, at its iteration limit) returns the start line."""
+    from . import nlp
+
+    res = nlp.run(problem, start, **options)
+    init = start if start is not None else problem.track.centerline_offsets(
+        problem.vehicle.width_m)
+    start_value = problem.evaluate(problem.clip(init))
+    if start_value < res["value"]:
+        res = {**res, "offsets": problem.clip(init), "value": start_value}
+    return res
 
 
 def _linear(problem: LineProblem, start: np.ndarray | None, bar: tqdm, *,

@@ -1,8 +1,10 @@
 """A reference optimizer: the minimum-time line as one nonlinear program (direct transcription).
 
 The line's offsets o_i (bounds 5.3) and the speeds v_i at its vertices are all decision
-variables of one NLP, solved by IPOPT through CasADi with the SPRAL linear solver (bundled with
-CasADi; MUMPS, the default, was about 18 times slower on these problems). The constraints are
+variables of one NLP, solved by IPOPT through CasADi (SX expressions, `nlpsol`, exact Hessian)
+with the SPRAL linear solver bundled with CasADi, the project's choice (MUMPS, IPOPT's default,
+was reported 18 times slower on an earlier lap problem), and the monotone barrier strategy from
+a small barrier parameter (the adaptive one took 3-30 times more iterations). The constraints are
 the lap-time model's own (see `racingline.laptime`), written smoothly:
 
 - geometry as expressions of the offsets, P_i = R_i + o_i n_i: d_i = |P_{i+1} - P_i| and the
@@ -18,7 +20,11 @@ the lap-time model's own (see `racingline.laptime`), written smoothly:
   The two circles also give the grip limit w_i |kappa_i| <= a_grip,i (3.2) at every vertex, as
   alpha, beta >= 0; the pair (w_{i+1} - w_i <= 2 d_i a_a) is exactly the model's
   a_a = min(drive, a_grip,t) and its braking bound exactly a_grip,t + k_d v^2;
-- objective: sum 2 d_i / (v_i + v_{i+1}) (5.5, 5.6).
+- objective: sum 2 d_i / (v_i + v_{i+1}) (5.5, 5.6), plus a negligible cost on alpha and beta
+  (the mean of alpha and beta, in g, times 1e-6 of the start's lap time) that makes them unique
+  where their constraint is slack; `nlp_time_s` is the time term alone. The decision speeds are
+  squared speeds w_i (fewer iterations than speeds v_i: the time is convex in them and the
+  accelerations linear).
 
 Modes as in the model: "flying" is periodic (indices wrap); "standing" starts at rest at vertex
 0 and ends at a free speed back at vertex 0 (one more speed node); "open" starts at rest at the
@@ -49,8 +55,11 @@ from .problem import LineProblem
 
 #: the lowest speed a moving node may take, m/s (keeps 1 / (v_i + v_{i+1}) finite)
 V_MIN = 0.5
+#: IPOPT's first barrier parameter: the start (the passes' profile) is all but feasible and
+#: near optimal in the speeds, so a small one; the adaptive strategy took 3-30x more iterations
+MU_INIT = 1e-3
 #: the cost of alpha and beta, relative to the lap time (per segment, per g)
-PENALTY = float(__import__("os").environ.get("RL_PEN", "1e-6"))
+PENALTY = 1e-6
 
 
 def _speed_init(problem: LineProblem, offsets: np.ndarray) -> np.ndarray:
@@ -73,7 +82,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     Returns offsets (within the bounds), value (the passes' lap time of that line,
     problem.evaluate), nlp_time_s (IPOPT's objective, slightly optimistic), status (IPOPT's
     return status, "Solve_Succeeded" when it converged), iterations, evaluations (=
-    iterations) and solve_s. `callback(info)` is called once at the end with that dict."""
+    iterations), solve_s and v_mps (the NLP's own speed at each vertex). `callback(info)` is
+    called once at the end with that dict."""
     try:
         import casadi as ca
     except ImportError as err:  # pragma: no cover - depends on the environment
@@ -166,8 +176,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     if at_rest:
         g_pow = g_pow[1:]  # from rest only grip limits the first segment (as the model)
     g_acc = (dw - alpha) / G
-    g_acc_c = (alpha * alpha + wa * wa * ka2 - aga * aga) / mug2[list(vert[sa])]
     g_brk = (-dw - kd * wb - beta) / G
+    g_acc_c = (alpha * alpha + wa * wa * ka2 - aga * aga) / mug2[list(vert[sa])]
     g_brk_c = (beta * beta + wb * wb * kb2 - agb * agb) / mug2[list(vert[sb])]
     g = ca.vertcat(g_pow, g_acc, g_acc_c, g_brk, g_brk_c)
     f_time = ca.sum1(2.0 * ds / (va + vb))
@@ -181,10 +191,10 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
         "ipopt.max_iter": int(max_iter),
         "ipopt.tol": float(tol),
         "ipopt.print_level": int(print_level),
-        "ipopt.mu_strategy": __import__("os").environ.get("RL_MU", "adaptive"),
+        "ipopt.mu_strategy": "monotone",
+        "ipopt.mu_init": MU_INIT,
         "ipopt.sb": "yes",
         "print_time": False,
-        **__import__("json").loads(__import__("os").environ.get("RL_OPTS", "{}")),
     })
 
     # start: the offsets, the passes' speeds on them, alpha and beta from those speeds
@@ -202,7 +212,12 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     ng = int(g.shape[0])
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.full(ng, -inf), ubg=np.zeros(ng))
     stats = solver.stats()
-    offsets = np.clip(np.asarray(sol["x"]).ravel()[:n], lo, hi)
+    xs = np.asarray(sol["x"]).ravel()
+    offsets = np.clip(xs[:n], lo, hi)
+    w_sol = v_ref**2 * xs[n:n + nv]
+    if at_rest:
+        w_sol = np.concatenate([[0.0], w_sol])
+    v_sol = np.sqrt(np.maximum(w_sol[:n], 0.0))
     iters = int(stats.get("iter_count", 0))
     res = {
         "offsets": offsets,
@@ -212,6 +227,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
         "iterations": iters,
         "evaluations": iters,
         "solve_s": time.perf_counter() - t0,
+        "v_mps": v_sol,
     }
     if callback is not None:
         callback(dict(res))
