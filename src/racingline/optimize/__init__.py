@@ -159,7 +159,8 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
     lap = lap_time(points, vehicle, mode=mode, mu_scale=track.mu_scale)
     return OptimizeResult(track, vehicle, method, objective, offsets, points, lap,
                           problem.evaluate(offsets), runtime, int(res["evaluations"]),
-                          int(res.get("sweeps", res.get("generations", 0))), history)
+                          int(res.get("sweeps", res.get("generations", res.get("iterations", 0)))),
+                          history)
 
 
 def _nlp(problem: LineProblem, start: np.ndarray | None, **options: Any) -> dict:
