@@ -359,3 +359,19 @@ def test_open_stage_from_the_command_line(tmp_path, capsys):
     # without --open the half ring is not a loop, and the error says what to do
     code, out, err = run(capsys, "laptime", stage, "--car", "gt")
     assert code == 2 and "not a closed loop" in err and "--open" in err
+
+
+def test_pins_from_the_command_line(tmp_path, capsys):
+    pins = tmp_path / "pins.csv"
+    pins.write_text("s_m,offset_m\n100,-3\n700,2.5\n")
+    code, out, err = run(capsys, "optimize", "oval", "--car", "road", "--pins", pins, "--pin",
+                         "400:1", "--method", "mincurv", "--out", tmp_path / "o", "--no-progress")
+    assert code == 0, err
+    offsets = np.loadtxt(tmp_path / "o" / "line.csv", delimiter=",", skiprows=1)[:, 3]
+    for value in (-3.0, 2.5, 1.0):
+        assert np.min(np.abs(offsets - value)) < 1e-9
+    for bad, fragment in (("abc", "S_M:OFFSET_M"), ("100:99", "off the track")):
+        code, out, err = run(capsys, "optimize", "oval", "--pin", bad, "--out", tmp_path / "x",
+                             "--no-progress")
+        assert code == 2 and fragment in err and err.count("\n") == 1
+        assert not (tmp_path / "x").exists()

@@ -285,3 +285,34 @@ def test_curvature_family_through_optimize_is_honest_and_on_track(club, gt, meth
     assert_honest(res, club, gt)
     with pytest.raises(InputError, match="no option"):
         optimize(club, gt, method=method, population=3)
+
+
+PIN_METHODS = ["linear", "ga", "mintime", "mincurv", "shortest", "spring"]
+
+
+@pytest.mark.parametrize("method", PIN_METHODS)
+def test_pins_hold_for_every_method(club, gt, method):
+    """The patent's pins: the line passes through each pinned point (to 1 cm)."""
+    pins = [(120.0, -2.0), (1002.5, 3.0), (2000.0, 0.0)]
+    options = GA if method == "ga" else {}
+    res = optimize(club, gt, method=method, pins=pins, **options)
+    s = np.concatenate([club.s_m, [club.length_m]])
+    loop = np.vstack([club.xy, club.xy[:1]])
+    for st, off in pins:
+        centre = np.array([np.interp(st, s, loop[:, 0]), np.interp(st, s, loop[:, 1])])
+        i = int(np.argmin(np.hypot(*(res.track.xy - centre).T)))
+        assert np.hypot(*(res.track.xy[i] - centre)) < 1e-9  # a vertex sits on the station
+        expected = centre + off * res.track.normals[i]
+        assert np.hypot(*(res.points[i] - expected)) < 0.01
+    assert_within_bounds(res, res.track, gt)
+    assert res.time_s == lap_time(res.points, gt).time_s
+
+
+def test_pins_change_the_line_only_where_they_must(club, gt):
+    free = optimize(club, gt, method="mincurv")
+    pinned = optimize(club, gt, method="mincurv", pins=[(1002.5, -4.0)])
+    assert pinned.time_s > free.time_s  # a constraint can only cost time here
+    with pytest.raises(InputError, match="off the track"):
+        optimize(club, gt, method="linear", pins=[(100.0, 50.0)])
+    with pytest.raises(InputError, match="outside the track"):
+        optimize(club, gt, method="linear", pins=[(1e6, 0.0)])

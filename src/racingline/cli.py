@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import sys
 import tempfile
@@ -16,6 +17,7 @@ from pathlib import Path
 from scipy.spatial import cKDTree
 
 from .circuits import BUILTIN, DEFAULT_TRACK, resolve_track
+from .csvfile import read_table
 from .errors import InputError
 from .laptime import lap_time
 from .linefile import load_line, write_line
@@ -68,9 +70,33 @@ def build_parser() -> argparse.ArgumentParser:
                     help="simplifications of the resolution scheme (linear; default auto)")
     op.add_argument("--iterations", type=int, default=None,
                     help="QPs of mincurv/shortest (default 1) or steps of spring (500)")
+    op.add_argument("--pin", action="append", default=[], metavar="S_M:OFFSET_M",
+                    help="the line must pass at OFFSET_M (m, left positive) from the centre line "
+                    "at distance S_M along it (repeatable)")
+    op.add_argument("--pins", metavar="FILE.csv", help="pins from a CSV with columns s_m,offset_m")
     op.add_argument("--out", default="out", help="output folder (default ./out)")
     op.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
+
+
+def _pins(args: argparse.Namespace) -> list[tuple[float, float]]:
+    pins = []
+    for text in args.pin:
+        parts = text.split(":")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            st, off = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise InputError(f"--pin {text}: expected S_M:OFFSET_M, e.g. 350:-2.5") from None
+        if not (math.isfinite(st) and math.isfinite(off)):
+            raise InputError(f"--pin {text}: not finite")
+        pins.append((st, off))
+    if args.pins:
+        cols = read_table(args.pins, required=("s_m", "offset_m"),
+                          headerless={2: ("s_m", "offset_m")}, what="pins file")
+        pins += list(zip(cols["s_m"].tolist(), cols["offset_m"].tolist(), strict=True))
+    return pins
 
 
 def _mode(args: argparse.Namespace) -> str:
@@ -140,12 +166,15 @@ def _optimize(args: argparse.Namespace) -> None:
     for key, value in options.items():
         if value <= 0 and not (key == "levels" and value == 0):
             raise InputError(f"--{key.replace('_', '-')} must be positive, got {value}")
+    pins = _pins(args)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
     mode = _mode(args)
     result = optimize(track, vehicle, method=args.method, objective=args.objective, init=init,
-                      mode=mode, seed=args.seed, progress=not args.no_progress, **options)
+                      mode=mode, seed=args.seed, progress=not args.no_progress, pins=pins,
+                      **options)
+    track = result.track  # with the pinned vertices in place
     # write everything into a temporary folder first: no half-written output
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:

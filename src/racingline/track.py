@@ -179,6 +179,43 @@ class Track:
                      lin(self.mu_scale), closed, self.source)
 
 
+def place_stations(track: Track, stations_m: np.ndarray) -> tuple[Track, np.ndarray]:
+    """The track with, for each station (distance along the centre line), its nearest vertex
+    moved along the centre polyline to exactly that distance (position and widths
+    interpolated), and the indices of those vertices. Used for pins: a pinned point is then a
+    vertex of the line, so every method passes through it exactly."""
+    s = track.s_m
+    length = track.length_m
+    xy = track.xy.copy()
+    right, left = track.width_right_m.copy(), track.width_left_m.copy()
+    mu = None if track.mu_scale is None else track.mu_scale.copy()
+    loop = (lambda a: np.concatenate([a, a[:1]])) if track.closed else (lambda a: a)
+    sx = np.concatenate([s, [length]]) if track.closed else s
+    idx = []
+    for st in np.asarray(stations_m, dtype=np.float64):
+        top = length if track.closed else s[-1]
+        if not (0.0 <= st < top or (not track.closed and st == top)):
+            raise InputError(f"pin at s = {st:.1f} m: outside the track (0 .. {top:.1f} m)")
+        i = int(np.argmin(np.abs(s - st)))
+        if track.closed and length - st < abs(s[i] - st):
+            i = 0
+        if i in idx:
+            raise InputError(f"pin at s = {st:.1f} m: two pins on one vertex (s = {s[i]:.1f} m); "
+                             "pins must be a point spacing apart")
+        nb = [j for j in (i - 1, i + 1) if track.closed or 0 <= j < track.n]
+        if any((j % track.n) in idx for j in nb):
+            raise InputError(f"pin at s = {st:.1f} m: too close to another pin")
+        xy[i] = (np.interp(st, sx, loop(track.xy[:, 0])), np.interp(st, sx, loop(track.xy[:, 1])))
+        right[i] = np.interp(st, sx, loop(track.width_right_m))
+        left[i] = np.interp(st, sx, loop(track.width_left_m))
+        if mu is not None:
+            mu[i] = np.interp(st, sx, loop(track.mu_scale))
+        idx.append(i)
+    moved = Track(track.name, xy, right, left, mu, track.closed, track.source,
+                  track.source_lines)
+    return moved, np.asarray(idx, dtype=np.int64)
+
+
 TRACK_COLUMNS = ("x_m", "y_m")
 _OPTIONAL = ("w_tr_right_m", "w_tr_left_m", "width_m", "mu_scale")
 

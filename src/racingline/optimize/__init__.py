@@ -12,6 +12,7 @@ estimate on exactly the line it returns, so its `time_s` is the time of that lin
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +21,7 @@ from tqdm.auto import tqdm
 
 from ..errors import InputError
 from ..laptime import LapResult, lap_time
-from ..track import Track, offsets_from_line
+from ..track import Track, offsets_from_line, place_stations
 from ..vehicle import Vehicle
 from . import curvature, genetic, linear, mintime, spring
 from .problem import LineProblem
@@ -102,7 +103,7 @@ def initial_offsets(track: Track, vehicle: Vehicle,
 def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
              objective: str = "time", init: str | np.ndarray | None = None,
              mode: str = "flying", seed: int = 0, progress: bool = False,
-             **options: Any) -> OptimizeResult:
+             pins: Sequence[tuple[float, float]] = (), **options: Any) -> OptimizeResult:
     """Find the line that minimises `objective` for `vehicle` on `track`.
 
     method: 'linear' (options step_m, min_step_m, fine_step_m, levels, min_points, warm_start,
@@ -111,7 +112,8 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
     'shortest' (iterations, tol_m), 'spring' (iterations, stiffness, damping) or 'nlp'
     (max_iter, tol, print_level). init: None or
     'centerline' (the centre line), offsets, or line points. mode: 'flying', 'standing' or
-    'open'."""
+    'open'. pins: (s_m, offset_m) pairs the line must pass through (the patent's feature):
+    the nearest vertex is moved to each station, and the result's track is that track."""
     if method not in METHODS:
         raise InputError(f"unknown method '{method}' (methods: {', '.join(METHODS)})")
     unknown = sorted(set(options) - _OPTIONS[method])
@@ -124,7 +126,13 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
         if not (isinstance(pop, ints) and pop >= 2 and isinstance(gens, ints) and gens >= 0):
             raise InputError(f"ga: population must be an integer >= 2 and generations >= 0, "
                              f"got {pop} and {gens}")
-    problem = LineProblem(track, vehicle, objective, mode)
+    pin_list = tuple(pins)
+    if pin_list:
+        stations = np.array([float(st) for st, _ in pin_list])
+        track, where = place_stations(track, stations)
+        pin_list = tuple((int(i), float(off)) for i, (_, off) in zip(where, pin_list,
+                                                                      strict=True))
+    problem = LineProblem(track, vehicle, objective, mode, pin_list)
     start = initial_offsets(track, vehicle, init)
     t0 = time.perf_counter()
     bar = tqdm(disable=not progress, leave=False, unit=" sweep" if method == "linear" else " gen",
@@ -205,7 +213,7 @@ def _linear(problem: LineProblem, start: np.ndarray | None, bar: tqdm, *,
     best: dict | None = None
     evals = sweeps = 0
     for name in names:
-        pre = LineProblem(problem.track, problem.vehicle, name, problem.mode)
+        pre = LineProblem(problem.track, problem.vehicle, name, problem.mode, problem.pins)
         first = linear.run(pre, centre, levels=levels, callback=cb, **options)
         res = linear.run(problem, first["offsets"], levels=0 if levels is None else levels,
                          callback=cb, **options)

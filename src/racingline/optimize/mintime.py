@@ -177,7 +177,7 @@ def run(problem, init: np.ndarray | None = None, *, max_iter: int = 3000, memory
         from . import linear
         from .problem import LineProblem
 
-        pre = LineProblem(problem.track, problem.vehicle, "angles", problem.mode)
+        pre = LineProblem(problem.track, problem.vehicle, "angles", problem.mode, problem.pins)
         init = linear.run(pre, problem.track.centerline_offsets(problem.vehicle.width_m),
                           min_step_m=0.01)["offsets"]
     lo, hi = problem.bounds

@@ -20,6 +20,7 @@ class LineProblem:
     vehicle: Vehicle
     objective: str = "time"
     mode: str = "flying"
+    pins: tuple[tuple[int, float], ...] = ()  # (vertex, offset_m): the line passes there
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -37,8 +38,20 @@ class LineProblem:
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest offset per vertex (5.3); a pinned vertex has lo = hi = its pin,
+        so every method that keeps to the bounds keeps to the pins."""
         if "b" not in self._cache:
-            self._cache["b"] = self.track.bounds(self.vehicle.width_m)
+            lo, hi = self.track.bounds(self.vehicle.width_m)
+            lo, hi = lo.copy(), hi.copy()
+            for i, off in self.pins:
+                if not 0 <= i < self.n:
+                    raise InputError(f"pin at vertex {i}: the track has vertices 0..{self.n - 1}")
+                if not lo[i] - 1e-9 <= off <= hi[i] + 1e-9:
+                    raise InputError(f"pin at s = {self.track.s_m[i]:.1f} m: offset {off:.3f} m "
+                                     f"is off the track for this car (allowed {lo[i]:.3f} .. "
+                                     f"{hi[i]:.3f} m)")
+                lo[i] = hi[i] = off
+            self._cache["b"] = (lo, hi)
         return self._cache["b"]
 
     @property
@@ -69,4 +82,7 @@ class LineProblem:
         idx = np.arange(0, self.n, 2)
         if not self.track.closed and idx[-1] != self.n - 1:
             idx = np.append(idx, self.n - 1)  # an open line keeps both of its ends
-        return LineProblem(self.track.take(idx), self.vehicle, self.objective, self.mode), idx
+        where = {int(v): k for k, v in enumerate(idx)}
+        pins = tuple((where[i], off) for i, off in self.pins if i in where)
+        return LineProblem(self.track.take(idx), self.vehicle, self.objective, self.mode,
+                           pins), idx
