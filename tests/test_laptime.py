@@ -357,3 +357,28 @@ def test_bad_mode_and_mu_scale_raise_input_error():
         lap_time(p, car, mu_scale=np.ones(99))
     with pytest.raises(InputError, match="mu_scale"):
         lap_time(p, car, mu_scale=np.r_[np.ones(99), 0.0])
+
+
+def test_low_grip_sector_lowers_speed_only_there_and_near_it():
+    """A wet patch (mu_scale 0.6 on 300 m of club) slows the car in it and in the braking and
+    acceleration zones around it; elsewhere the flying-lap profile is exactly the dry one."""
+    from racingline.circuits import builtin_track
+
+    track = builtin_track("club")
+    car = Vehicle.preset("gt")
+    scale = np.ones(track.n)
+    sector = (track.s_m > 1200) & (track.s_m < 1500)
+    scale[sector] = 0.6
+    dry = lap_time(track.xy, car)
+    wet = lap_time(track.xy, car, mu_scale=scale)
+    assert np.all(wet.v_mps <= dry.v_mps + 1e-12)
+    assert np.mean(wet.v_mps[sector] < dry.v_mps[sector]) > 0.9  # (not where it enters at a
+    # speed the wet grip still allows)
+    changed = np.flatnonzero(wet.v_mps != dry.v_mps)
+    # one contiguous window from the braking zone before the sector to the acceleration after
+    # it, and the rest of the lap exactly as dry
+    first, last = np.flatnonzero(sector)[[0, -1]]
+    assert np.all(np.diff(changed) == 1)
+    assert first - 60 <= changed[0] <= first + 2 and last <= changed[-1] <= last + 60
+    assert len(changed) < 0.5 * track.n
+    assert wet.time_s > dry.time_s

@@ -316,3 +316,17 @@ def test_pins_change_the_line_only_where_they_must(club, gt):
         optimize(club, gt, method="linear", pins=[(100.0, 50.0)])
     with pytest.raises(InputError, match="outside the track"):
         optimize(club, gt, method="linear", pins=[(1e6, 0.0)])
+
+
+@pytest.mark.parametrize("method", ["linear", "mintime"])
+def test_optimizers_honour_the_grip_map(club, gt, method):
+    """On a track with a wet sector, the line optimised for it is faster there (in the wet)
+    than the line optimised for the dry track."""
+    scale = np.ones(club.n)
+    scale[(club.s_m > 1200) & (club.s_m < 1500)] = 0.6
+    wet_track = Track(club.name, club.xy, club.width_right_m, club.width_left_m, scale)
+    dry = optimize(club, gt, method=method)
+    wet = optimize(wet_track, gt, method=method)
+    assert wet.time_s == lap_time(wet.points, gt, mu_scale=scale).time_s
+    assert wet.time_s < lap_time(dry.points, gt, mu_scale=scale).time_s
+    assert not np.array_equal(wet.offsets, dry.offsets)
