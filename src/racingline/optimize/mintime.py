@@ -8,8 +8,11 @@ its neighbour, so the adjoint follows the branch each point took, back through t
 and the friction circle to the curvatures and segment lengths, and from them to the points and
 the offsets. One value-and-gradient costs about three lap-time evaluations, whatever the number
 of offsets (finite differences would cost n evaluations). scipy's L-BFGS-B then minimises the lap
-time inside the bounds (5.3), which it handles exactly; the estimate is piecewise smooth (the
-branches switch), which quasi-Newton methods tolerate well in practice.
+time inside the bounds (5.3), which it handles exactly, from the linear algorithm's
+angle-minimising line. The estimate is only piecewise smooth (the branches switch), and L-BFGS-B
+often ends where a switch breaks its line search; by default (`polish`) the linear algorithm's
+per-vertex moves then walk on from there and L-BFGS-B runs once more. That polish costs most of
+the run time (see the README; the 1 s target of issue 3 is not met yet).
 
 Written by hand because no automatic-differentiation library differentiates a numba kernel, and
 taping the passes in JAX or CasADi would be hundreds of times slower than the adjoint here.
