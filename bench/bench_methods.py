@@ -3,15 +3,22 @@
     python bench/bench_methods.py [--tracks Spa,Monza] [--cars gt] [--all] [--nlp] [--json PATH]
 
 Methods: mintime, linear, mincurv (1 and 3 iterations), spring, shortest, the GA seeded with the
-linear line, and with --nlp the IPOPT reference (slow: minutes per run; it starts from the
-linear line) with the speed-up of mintime over it. Every lap time is the estimate of the line
-the method returned (flying lap, native spacing, the three benchmark cars).
+linear line, and with --nlp the IPOPT reference (slow: seconds to minutes per run) with its
+status, mintime's gap to it and the speed-up of mintime over it. The NLP starts from mintime's
+line (its best chance to converge: from the centre line IPOPT often stops at its iteration
+limit); its wall time does not include mintime's. Every lap time is the estimate of the line
+the method returned (flying lap, native spacing, the three benchmark cars); `tum2m_s` is TUM's
+iterative minimum-curvature line under this model where known (2 m car, 2 m spacing: spacing
+alone moves a lap time by about 0.1 %). `python bench/bench_methods.py --all --nlp` is the
+issue's full table (about an hour here).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
+from typing import NamedTuple
 
 from _common import (
     CARS,
@@ -25,6 +32,7 @@ from _common import (
     track,
     write_json,
 )
+from bench_optimizers import TUM_2M
 
 from racingline.circuits import builtin_track
 from racingline.optimize import optimize
@@ -32,6 +40,11 @@ from racingline.optimize import optimize
 RUNS = (("mintime", "mintime", {}), ("linear", "linear", {}), ("mincurv", "mincurv", {}),
         ("mincurv3", "mincurv", {"iterations": 3}), ("spring", "spring", {}),
         ("shortest", "shortest", {}))
+
+
+class NlpRun(NamedTuple):
+    time_s: float  # the estimate of the NLP's line
+    runtime_s: float
 
 
 def main() -> None:
@@ -52,9 +65,11 @@ def main() -> None:
     cols = [Col("track", width=11), Col("car", width=7)]
     for label in labels:
         cols += [Col(f"{label}_s", ".3f"), Col(f"{label}_rt", ".2f")]
-    cols += [Col("best"), Col("mintime_gap_%", ".3f")]
+    cols += [Col("best", width=9), Col("mintime_gap_%", ".3f")]
     if args.nlp:
-        cols += [Col("nlp/mintime_rt", ".1f")]
+        cols += [Col("nlp_status", width=15), Col("gap_to_nlp_%", ".3f"),
+                 Col("nlp/mintime_rt", ".1f")]
+    cols += [Col("tum2m_s", ".2f")]
     table = Table(cols, out, "lap time (s) and wall time (rt, s) of each method; gap of mintime "
                   "to the best line")
     tnames = all_tracks() if args.all else names(args.tracks, ("Budapest", "Monza", "Spa"))
@@ -69,9 +84,15 @@ def main() -> None:
             results["ga_seeded"] = optimize(tr, vehicle, method="ga",
                                             init=results["linear"].offsets, population=30,
                                             generations=30, seed=0)
+            status = None
             if args.nlp:
-                results["nlp"] = optimize(tr, vehicle, method="nlp",
-                                          init=results["linear"].offsets)
+                from racingline.optimize import LineProblem, nlp
+
+                t0 = time.perf_counter()
+                ref = nlp.run(LineProblem(tr, vehicle), results["mintime"].offsets)
+                status = ref["status"]
+                # value: the estimate (the passes) of the NLP's line, not IPOPT's objective
+                results["nlp"] = NlpRun(ref["value"], time.perf_counter() - t0)
             for label, res in results.items():
                 row[f"{label}_s"] = res.time_s
                 row[f"{label}_rt"] = res.runtime_s
@@ -79,12 +100,31 @@ def main() -> None:
             row["best"] = best
             row["mintime_gap_%"] = 100 * (results["mintime"].time_s / results[best].time_s - 1)
             if args.nlp:
+                row["nlp_status"] = status
+                row["gap_to_nlp_%"] = 100 * (results["mintime"].time_s / results["nlp"].time_s
+                                             - 1)
                 row["nlp/mintime_rt"] = results["nlp"].runtime_s / results["mintime"].runtime_s
+            row["tum2m_s"] = TUM_2M.get(tname, {}).get(cname)
             table.row(**row)
-    wins = sum(r["best"] == "mintime" for r in table.rows)
-    print(f"\nmintime gives the lowest lap time in {wins} of {len(table.rows)} cases; slowest "
-          f"mintime run {max(r['mintime_rt'] for r in table.rows):.2f} s (target <= 1 s)",
-          file=out, flush=True)
+    rows = table.rows
+    wins = sum(r["best"] == "mintime" for r in rows)
+    print(f"\nmintime gives the lowest lap time in {wins} of {len(rows)} cases (the others: "
+          f"worst gap {max(r['mintime_gap_%'] for r in rows):.3f} %); slowest mintime run "
+          f"{max(r['mintime_rt'] for r in rows):.2f} s (target <= 1 s)", file=out, flush=True)
+    tum = [r for r in rows if r["tum2m_s"] is not None]
+    if tum:
+        faster = sum(r["mintime_s"] < r["tum2m_s"] for r in tum)
+        print(f"mintime faster than TUM's iterative minimum-curvature line in {faster} of "
+              f"{len(tum)} cases", file=out, flush=True)
+    if args.nlp:
+        ok = sum(r["nlp_status"] == "Solve_Succeeded" for r in rows)
+        close = sum(r["gap_to_nlp_%"] <= 0.1 for r in rows)
+        ratios = sorted(r["nlp/mintime_rt"] for r in rows)
+        worst = max(r["gap_to_nlp_%"] for r in rows)
+        print(f"nlp: Solve_Succeeded in {ok} of {len(rows)}; mintime within 0.1 % of it (or "
+              f"better) in {close} of {len(rows)} (worst {worst:+.3f} %); "
+              f"speed-up of mintime over nlp {ratios[0]:.0f}x to {ratios[-1]:.0f}x "
+              f"(median {ratios[len(ratios) // 2]:.0f}x)", file=out, flush=True)
     write_json(args.json, {"rows": table.rows})
 
 

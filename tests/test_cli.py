@@ -169,7 +169,9 @@ def test_narrow_track_error_names_file_and_line(tmp_path, capsys):
     (["optimize", "oval", "--objective", "speed"], ["--objective", "'speed'"]),
     (["optimize", "oval", "--method", "linear", "--generations", "5"], ["--generations"]),
     (["optimize", "oval", "--method", "ga", "--step-m", "0.5"], ["--step-m"]),
-    (["optimize", "oval", "--step-m", "-1"], ["--step-m", "positive"]),
+    (["optimize", "oval", "--method", "linear", "--step-m", "-1"], ["--step-m", "positive"]),
+    (["optimize", "oval", "--step-m", "0.5"], ["--step-m", "--method linear"]),
+    (["optimize", "oval", "--method", "spring", "--levels", "2"], ["--levels", "mintime"]),
     (["optimize", "oval", "--method", "ga", "--population", "0"], ["--population", "positive"]),
     (["optimize", "oval", "--seed", "x"], ["--seed"]),
     (["optimize", "oval", "--spacing-m", "0"], ["spacing_m", "positive"]),
@@ -228,7 +230,7 @@ def test_optimize_writes_line_summary_and_plot(oval_run):
                 "vehicle"):
         assert key in summary
     assert summary["track"] == "oval" and summary["vehicle"] == "road"
-    assert summary["method"] == "linear" and summary["objective"] == "time"
+    assert summary["method"] == "mintime" and summary["objective"] == "time"  # the default
     assert summary["runtime_s"] >= 0 and summary["mode"] == "flying"
     # the file's line is on the track, at its offsets, and its figures are its own
     lo, hi = track.bounds(car.width_m)

@@ -57,7 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     op = sub.add_parser("optimize", help="optimize a line and write line.csv, summary.json, "
                         "plot.png")
     _common(op)
-    op.add_argument("--method", default="linear", choices=METHODS)
+    op.add_argument("--method", default=None, choices=METHODS,
+                    help="default: mintime for --objective time, else linear")
     op.add_argument("--objective", default="time", choices=OBJECTIVES)
     op.add_argument("--init", default=None,
                     help="start line: 'centerline' or a line CSV (default: the method's own)")
@@ -67,7 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--step-m", type=float, default=None, help="first step (linear, 1.0)")
     op.add_argument("--min-step-m", type=float, default=None, help="last step (linear, 0.02)")
     op.add_argument("--levels", type=int, default=None,
-                    help="simplifications of the resolution scheme (linear; default auto)")
+                    help="simplifications of the resolution scheme (linear, mintime; default "
+                    "auto)")
     op.add_argument("--iterations", type=int, default=None,
                     help="QPs of mincurv/shortest (default 1) or steps of spring (500)")
     op.add_argument("--pin", action="append", default=[], metavar="S_M:OFFSET_M",
@@ -137,6 +139,8 @@ def _optimize(args: argparse.Namespace) -> None:
 
     vehicle = resolve_vehicle(args.car)
     track = resolve_track(args.track, spacing_m=args.spacing_m, closed=not args.open)
+    if args.method is None:
+        args.method = "mintime" if args.objective == "time" else "linear"
     init = args.init
     if init is not None and init not in ("centerline", "centreline"):
         init = load_line(init, closed=not args.open)
@@ -158,11 +162,15 @@ def _optimize(args: argparse.Namespace) -> None:
         for key in ("step_m", "min_step_m", "levels"):
             if getattr(args, key) is not None:
                 options[key] = getattr(args, key)
+    elif args.method == "mintime" and args.levels is not None:
+        options["levels"] = args.levels
     if args.method != "ga" and (args.generations is not None or args.population is not None):
         raise InputError("--generations and --population are options of --method ga")
     if args.method != "linear" and any(getattr(args, k) is not None
-                                       for k in ("step_m", "min_step_m", "levels")):
-        raise InputError("--step-m, --min-step-m and --levels are options of --method linear")
+                                       for k in ("step_m", "min_step_m")):
+        raise InputError("--step-m and --min-step-m are options of --method linear")
+    if args.method not in ("linear", "mintime") and args.levels is not None:
+        raise InputError("--levels is an option of --method linear and mintime")
     for key, value in options.items():
         if value <= 0 and not (key == "levels" and value == 0):
             raise InputError(f"--{key.replace('_', '-')} must be positive, got {value}")

@@ -1,12 +1,13 @@
 """One entry point, `optimize`, for every line optimizer (methods by name, as scipy.optimize).
 
-Methods: "linear" (the thesis's coordinate search, 5.4.1, with the resolution scheme 5.10),
-"ga" (its genetic algorithm, 5.4.2), "mintime" (exact gradients of the estimate with
-L-BFGS-B; flying laps), and the curvature family of the prior art: "mincurv" (minimum curvature
-as a QP, Heilmeier et al. 2019, optionally iterated), "shortest" (shortest path as a QP) and
-"spring" (Vamos's chain of masses on springs); "nlp" is the direct-transcription reference on
-IPOPT (the optional extra racingline[nlp]). Every result is re-evaluated with the lap-time
-estimate on exactly the line it returns, so its `time_s` is the time of that line.
+Methods: "mintime" (the default: exact gradients of the estimate, smoothing continuation,
+coarse to fine, projected L-BFGS; every lap mode), "linear" (the thesis's coordinate search,
+5.4.1, with the resolution scheme 5.10), "ga" (its genetic algorithm, 5.4.2), and the curvature
+family of the prior art: "mincurv" (minimum curvature as a QP, Heilmeier et al. 2019,
+optionally iterated), "shortest" (shortest path as a QP) and "spring" (Vamos's chain of masses
+on springs); "nlp" is the direct-transcription reference on IPOPT (the optional extra
+racingline[nlp]). Every result is re-evaluated with the lap-time estimate on exactly the line
+it returns, so its `time_s` is the time of that line.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ _OPTIONS = {
     "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
                "max_sweeps", "sweep_tol", "incremental"},
     "ga": {"population", "generations"},
-    "mintime": {"max_iter", "memory", "restarts", "rel_tol", "polish"},
+    "mintime": {"levels", "min_points", "memory", "schedule", "coarse_schedule"},
     "mincurv": {"iterations", "relinearise", "tol_m"},
     "shortest": {"iterations", "tol_m"},
     "spring": {"iterations", "stiffness", "damping"},
@@ -100,15 +101,16 @@ def initial_offsets(track: Track, vehicle: Vehicle,
     return offsets_from_line(track, arr, "init line")
 
 
-def optimize(track: Track, vehicle: Vehicle, *, method: str = "linear",
+def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
              objective: str = "time", init: str | np.ndarray | None = None,
              mode: str = "flying", seed: int = 0, progress: bool = False,
              pins: Sequence[tuple[float, float]] = (), **options: Any) -> OptimizeResult:
     """Find the line that minimises `objective` for `vehicle` on `track`.
 
-    method: 'linear' (options step_m, min_step_m, fine_step_m, levels, min_points, warm_start,
-    max_sweeps, sweep_tol, incremental), 'ga' (population, generations; seed) or 'mintime'
-    (max_iter, memory, restarts, rel_tol, polish), 'mincurv' (iterations, relinearise, tol_m),
+    method: 'mintime' (the default; options levels, min_points, memory, schedule,
+    coarse_schedule; lap time only), 'linear' (options step_m, min_step_m, fine_step_m, levels,
+    min_points, warm_start, max_sweeps, sweep_tol, incremental), 'ga' (population,
+    generations; seed), 'mincurv' (iterations, relinearise, tol_m),
     'shortest' (iterations, tol_m), 'spring' (iterations, stiffness, damping) or 'nlp'
     (max_iter, tol, print_level). init: None or
     'centerline' (the centre line), offsets, or line points. mode: 'flying', 'standing' or

@@ -1,0 +1,419 @@
+"""The lap-time estimate and its exact gradient by the offsets, for every lap mode, optionally
+smoothed (the objective of `mintime`).
+
+One kernel, `time_and_gradient`, runs the passes of `racingline.laptime` on the line with
+offsets o (P_i = R_i + o_i n_i, 5.2) and differentiates the time in reverse mode: it records
+each step of the forward and backward passes (the node speeds and which branch each min took)
+and walks them back, through the friction circle (2.15), the grip limit (3.2) and the geometry
+(5.7) to the points and the offsets. One value-and-gradient costs a few lap-time evaluations,
+whatever the number of offsets.
+
+The estimate is only piecewise smooth: each pass takes a min (limit or propagated speed, drive
+or grip), so the lap time is locally the largest of smooth branches, and a gradient method
+stalls where branches cross, which is exactly where fast lines lie (an apex whose curvature is
+spread over several vertices). With `p > 0` the kernel returns a smoothed estimate instead, for
+continuation: every min(a, b) of speeds^2 becomes the p-norm soft minimum
+(a^-p + b^-p)^(-1/p) (scale-free, below both by at most a factor 2^(-1/p)), min(drive, grip)
+of accelerations the log-sum-exp soft minimum with width `tau` (m/s^2), and the friction
+circle's sqrt(x) becomes sqrt(x + delta^2) - delta. As p grows and tau, delta shrink, it tends
+to the estimate; `p = 0` (tau, delta ignored) is the estimate itself, equal to
+`laptime.lap_time_kernel` to rounding.
+
+Modes as in `laptime`: the passes run over nodes 0..N along the line. Flying (N = n): node q
+is vertex (s + q) mod n from the slowest vertex s, whose speed (its limit, or the top speed)
+starts and ends the lap; standing (N = n): node 0 is vertex 0 at rest and node n is vertex 0
+again at the end speed; open (N = n - 1): from rest at the first vertex to the last.
+
+Written by hand because no automatic-differentiation library differentiates a numba kernel, and
+taping the passes in JAX or CasADi would be hundreds of times slower than this adjoint.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..laptime import G, geometry, top_speed2
+
+
+@njit(cache=True, inline="always")
+def _smin(a, b, tau):
+    """Soft minimum m - tau log(1 + exp(-|a - b| / tau)) of a, b (either may be inf) and its
+    partials; the exact min where tau = 0 or |a - b| > 25 tau (then it differs by < 1e-11 tau)."""
+    if a <= b:
+        if tau == 0.0 or b - a > 25.0 * tau:
+            return a, 1.0, 0.0
+        e = math.exp((a - b) / tau)
+        return a - tau * math.log1p(e), 1.0 / (1.0 + e), e / (1.0 + e)
+    if tau == 0.0 or a - b > 25.0 * tau:
+        return b, 0.0, 1.0
+    e = math.exp((b - a) / tau)
+    return b - tau * math.log1p(e), e / (1.0 + e), 1.0 / (1.0 + e)
+
+
+@njit(cache=True, inline="always")
+def _grip_t(w, kap, mu, kdf, delta):
+    """a_grip,t (2.15) at speed^2 w and signed curvature kap, smoothed by delta; partials by w
+    and kap."""
+    ag = mu * (G + kdf * w)
+    x = ag * ag - (w * kap) ** 2
+    if x <= 0.0:
+        return 0.0, 0.0, 0.0
+    root = math.sqrt(x + delta * delta)
+    c = 0.5 / root
+    return root - delta, c * (2.0 * ag * mu * kdf - 2.0 * w * kap * kap), c * (-2.0 * w * w * kap)
+
+
+@njit(cache=True)
+def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, eps, p, gp, k, d, u, vx, f, v,
+                      tape, grad):
+    """Lap time (mode 0 flying, 1 standing, 2 open) of the line with offsets o and its gradient
+    (written into grad); smoothed for eps > 0 (see the module), the soft minima's widths
+    scaled by the fixed segment lengths dref (the centre line's). Scratch: p, gp (n, 2); k, d,
+    u (n,: v_lim^2); vx (int, 2n + 1); f, v (2n + 1,); tape (8, 2n + 1)."""
+    n = o.shape[0]
+    for i in range(n):
+        p[i, 0] = r[i, 0] + o[i] * nrm[i, 0]
+        p[i, 1] = r[i, 1] + o[i] * nrm[i, 1]
+    geometry(p, mode != 2, k, d)
+    # u = v_lim^2 = mu g / (|kappa| - mu k_df) (3.2), inf where there is no limit
+    start = 0
+    for i in range(n):
+        den = abs(k[i]) - mu[i] * kdf
+        u[i] = mu[i] * G / den if den > 1e-12 else np.inf
+        if u[i] < u[start]:
+            start = i
+    vtop2 = top_speed2(kd, pm)
+    if mode == 0:
+        # two laps from the slowest vertex; the second is the periodic profile, whatever the
+        # start (the smoothed passes then do not depend on which vertex is the slowest)
+        nf = 2 * n
+        for q in range(nf + 1):
+            i = start + q
+            while i >= n:
+                i -= n
+            vx[q] = i
+        w0, dw0_a, _ = _smin(u[start], vtop2, eps * 2.0 * dref[start] * mu[start] * G)
+        f[0] = w0
+        nt = n  # the nodes 0..n of the time sum
+        bstop = 0  # the backward pass fills nodes 2n - 1 .. 0, capped by the second lap
+        off = n
+    else:
+        nf = n if mode == 1 else n - 1
+        for q in range(nf + 1):
+            vx[q] = q if q < n else 0
+        dw0_a = 0.0
+        f[0] = 0.0
+        nt = nf
+        bstop = 1  # node 0 stays at rest
+        off = 0
+    # forward pass over segments q: node q -> q + 1; the tape keeps, per step, the partials
+    # of f_{q+1} by v_lim,j^2 (0), by f_q (1), by kappa_h (2) and by d_h (3)
+    for q in range(nf):
+        h = vx[q]
+        j = vx[q + 1]
+        w = f[q]
+        at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
+        if w > 0.0:
+            drive = pm / math.sqrt(w) - kd * w
+            aa, sd, st = _smin(drive, at, eps * mu[h] * G)
+            daa_w = sd * (-0.5 * pm / (w * math.sqrt(w)) - kd) + st * dat_w
+        else:
+            aa, st, daa_w = at, 1.0, dat_w
+        prop = w + 2.0 * d[h] * aa
+        if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
+            prop, st, daa_w, aa = 1e-9, 0.0, -0.5 / d[h], 0.0
+        s, sl, sp = _smin(u[j], prop, eps * 2.0 * dref[h] * mu[h] * G)
+        f[q + 1] = s
+        tape[0, q] = sl
+        tape[1, q] = sp * (1.0 + 2.0 * d[h] * daa_w)
+        tape[2, q] = sp * 2.0 * d[h] * st * dat_k
+        tape[3, q] = sp * 2.0 * aa
+    # backward pass from the last node: v_q = smin(cap_q, v_{q+1} + 2 d (a_grip,t + k_d v^2)),
+    # cap_q = f of node q (of the second lap when flying); the tape keeps the partials of v_q
+    # by its cap (4), v_{q+1} (5), kappa_j (6), d_h (7)
+    v[nf] = f[nf]
+    for q in range(nf - 1, bstop - 1, -1):
+        h = vx[q]
+        j = vx[q + 1]
+        w = v[q + 1]
+        at, dat_w, dat_k = _grip_t(w, k[j], mu[j], kdf, 0.1 * eps * mu[j] * G)
+        prop = w + 2.0 * d[h] * (at + kd * w)
+        c = q if mode != 0 else (q + off if q < n else q)
+        s, sa, sb = _smin(f[c], prop, eps * 2.0 * dref[h] * mu[j] * G)
+        v[q] = s
+        tape[4, q] = sa
+        tape[5, q] = sb * (1.0 + 2.0 * d[h] * (dat_w + kd))
+        tape[6, q] = sb * 2.0 * d[h] * dat_k
+        tape[7, q] = sb * 2.0 * (at + kd * w)
+    if mode != 0:
+        v[0] = f[0]
+    # time (5.5, 5.6) over nodes 0..nt and its partials by their speeds^2 and by d
+    total = 0.0
+    gv = np.zeros(nf + 1)
+    gd = np.zeros(n)
+    gk = np.zeros(n)
+    gu = np.zeros(n)
+    for q in range(nt):
+        h = vx[q]
+        si = math.sqrt(v[q])
+        sj = math.sqrt(v[q + 1])
+        den = si + sj
+        total += 2.0 * d[h] / den
+        gd[h] += 2.0 / den
+        c = -2.0 * d[h] / (den * den)
+        if si > 0.0:
+            gv[q] += c / (2.0 * si)
+        if sj > 0.0:
+            gv[q + 1] += c / (2.0 * sj)
+    # backward pass, reversed (q = bstop .. nf - 1)
+    gf = np.zeros(nf + 1)
+    for q in range(bstop, nf):
+        g = gv[q]
+        if g == 0.0:
+            continue
+        c = q if mode != 0 else (q + off if q < n else q)
+        gf[c] += g * tape[4, q]
+        gv[q + 1] += g * tape[5, q]
+        gk[vx[q + 1]] += g * tape[6, q]
+        gd[vx[q]] += g * tape[7, q]
+    gf[nf] += gv[nf]
+    if mode != 0:
+        gf[0] += gv[0]
+    # forward pass, reversed (q = nf - 1 .. 0)
+    for q in range(nf - 1, -1, -1):
+        g = gf[q + 1]
+        if g == 0.0:
+            continue
+        gu[vx[q + 1]] += g * tape[0, q]
+        gf[q] += g * tape[1, q]
+        gk[vx[q]] += g * tape[2, q]
+        gd[vx[q]] += g * tape[3, q]
+    if mode == 0 and gf[0] != 0.0 and dw0_a != 0.0:
+        gu[start] += gf[0] * dw0_a
+    # v_lim^2 by |kappa|: -v_lim^4 / (mu g), with the sign of kappa
+    for i in range(n):
+        if gu[i] != 0.0 and not math.isinf(u[i]):
+            gk[i] += gu[i] * (-u[i] * u[i] / (mu[i] * G)) * (1.0 if k[i] >= 0.0 else -1.0)
+    # geometry: kappa_i (signed) from P_h, P_i, P_j; d_i from P_i, P_j
+    for i in range(n):
+        gp[i, 0] = 0.0
+        gp[i, 1] = 0.0
+    closed = mode != 2
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        if closed or i + 1 < n:
+            ux = (p[j, 0] - p[i, 0]) / d[i]
+            uy = (p[j, 1] - p[i, 1]) / d[i]
+            gp[j, 0] += gd[i] * ux
+            gp[j, 1] += gd[i] * uy
+            gp[i, 0] -= gd[i] * ux
+            gp[i, 1] -= gd[i] * uy
+        gks = gk[i]
+        if gks == 0.0 or (not closed and (i == 0 or i == n - 1)):
+            continue
+        h = i - 1 if i > 0 else n - 1
+        ax = p[i, 0] - p[h, 0]
+        ay = p[i, 1] - p[h, 1]
+        bx = p[j, 0] - p[i, 0]
+        by = p[j, 1] - p[i, 1]
+        cx = p[j, 0] - p[h, 0]
+        cy = p[j, 1] - p[h, 1]
+        la = d[h]
+        lb = d[i]
+        lc = math.sqrt(cx * cx + cy * cy)
+        prod = la * lb * lc
+        if prod == 0.0:
+            continue
+        qq = 2.0 / prod
+        kk = k[i]
+        # d kappa = q dX - kappa (dla/la + dlb/lb + dlc/lc), X = ax by - ay bx
+        gp[h, 0] += gks * (qq * (-by) - kk * (-ax / (la * la) - cx / (lc * lc)))
+        gp[h, 1] += gks * (qq * bx - kk * (-ay / (la * la) - cy / (lc * lc)))
+        gp[i, 0] += gks * (qq * (by + ay) - kk * (ax / (la * la) - bx / (lb * lb)))
+        gp[i, 1] += gks * (qq * (-bx - ax) - kk * (ay / (la * la) - by / (lb * lb)))
+        gp[j, 0] += gks * (qq * (-ay) - kk * (bx / (lb * lb) + cx / (lc * lc)))
+        gp[j, 1] += gks * (qq * ax - kk * (by / (lb * lb) + cy / (lc * lc)))
+    for i in range(n):
+        grad[i] = gp[i, 0] * nrm[i, 0] + gp[i, 1] * nrm[i, 1]
+    return total
+
+
+class TimeGradient:
+    """Value-and-gradient of the (smoothed) lap time of a LineProblem, for scipy.optimize."""
+
+    def __init__(self, problem) -> None:
+        _obj, _closed, mu, kdf, kd, pm, mode = problem.kernel_args
+        n = problem.n
+        xy = np.ascontiguousarray(problem.track.xy, dtype=np.float64)
+        dref = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
+        self.args = (xy, np.ascontiguousarray(problem.track.normals, dtype=np.float64), dref,
+                     np.ascontiguousarray(mu, dtype=np.float64), float(kdf), float(kd),
+                     float(pm), int(mode))
+        m = 2 * n + 1
+        self.scratch = (np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n),
+                        np.empty(n), np.empty(m, dtype=np.int64), np.empty(m), np.empty(m),
+                        np.empty((8, m)))
+        self.calls = 0
+
+    def __call__(self, o: np.ndarray, eps: float = 0.0) -> tuple[float, np.ndarray]:
+        self.calls += 1
+        grad = np.empty(o.shape[0])
+        t = time_and_gradient(np.ascontiguousarray(o, dtype=np.float64), *self.args,
+                              float(eps), *self.scratch, grad)
+        return t, grad
+
+
+@njit(cache=True)
+def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter, memory, ftol,
+                  scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
+    """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
+
+    Variables at a bound whose gradient pushes outwards are held; the two-loop recursion gives
+    the quasi-Newton direction on the others; a backtracking (Armijo) search along the
+    projected path. Stops after max_iter iterations or when the time fell by less than
+    ftol (relative) over the last 10 iterations. Returns (value, iterations, evaluations)."""
+    n = x.shape[0]
+    g = np.empty(n)
+    gn = np.empty(n)
+    xn = np.empty(n)
+    dirn = np.empty(n)
+    free = np.empty(n, dtype=np.bool_)
+    S = np.zeros((memory, n))
+    Y = np.zeros((memory, n))
+    rho = np.zeros(memory)
+    alpha = np.zeros(memory)
+    for i in range(n):
+        x[i] = min(max(x[i], lo[i]), hi[i])
+    fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, eps, scratch_p, scratch_gp, k, d,
+                           u, vx, f, v, tape, g)
+    evals = 1
+    stored = 0
+    head = 0
+    hist = np.full(10, np.inf)
+    it = 0
+    while it < max_iter:
+        for i in range(n):
+            free[i] = not ((x[i] <= lo[i] and g[i] > 0.0) or (x[i] >= hi[i] and g[i] < 0.0))
+            dirn[i] = -g[i] if free[i] else 0.0
+        # two-loop recursion on the free variables
+        for m in range(stored):
+            c = (head - 1 - m) % memory
+            a = 0.0
+            for i in range(n):
+                if free[i]:
+                    a += S[c, i] * dirn[i]
+            a *= rho[c]
+            alpha[c] = a
+            for i in range(n):
+                if free[i]:
+                    dirn[i] -= a * Y[c, i]
+        if stored > 0:
+            c = (head - 1) % memory
+            sy = 0.0
+            yy = 0.0
+            for i in range(n):
+                sy += S[c, i] * Y[c, i]
+                yy += Y[c, i] * Y[c, i]
+            gamma = sy / yy
+        else:
+            gn2 = 0.0
+            for i in range(n):
+                gn2 += dirn[i] * dirn[i]
+            gamma = 0.1 / math.sqrt(gn2) if gn2 > 0.0 else 1.0  # a first step of 0.1 m
+        for i in range(n):
+            dirn[i] *= gamma
+        for m in range(stored - 1, -1, -1):
+            c = (head - 1 - m) % memory
+            b = 0.0
+            for i in range(n):
+                if free[i]:
+                    b += Y[c, i] * dirn[i]
+            b *= rho[c]
+            for i in range(n):
+                if free[i]:
+                    dirn[i] += S[c, i] * (alpha[c] - b)
+        slope = 0.0
+        for i in range(n):
+            if not free[i]:
+                dirn[i] = 0.0
+            slope += g[i] * dirn[i]
+        if slope >= 0.0:  # not a descent direction: forget the memory, steepest descent
+            stored = 0
+            gn2 = 0.0
+            for i in range(n):
+                dirn[i] = -g[i] if free[i] else 0.0
+                gn2 += dirn[i] * dirn[i]
+            if gn2 == 0.0:
+                break
+            for i in range(n):
+                dirn[i] *= 0.1 / math.sqrt(gn2)
+        # projected backtracking search
+        step = 1.0
+        accepted = False
+        for _ in range(30):
+            lin = 0.0
+            for i in range(n):
+                xi = x[i] + step * dirn[i]
+                xi = lo[i] if xi < lo[i] else (hi[i] if xi > hi[i] else xi)
+                xn[i] = xi
+                lin += g[i] * (xi - x[i])
+            fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, eps, scratch_p,
+                                   scratch_gp, k, d, u, vx, f, v, tape, gn)
+            evals += 1
+            if fn <= fx + 1e-4 * lin:
+                accepted = True
+                break
+            step *= 0.5
+        if not accepted:
+            if stored == 0:
+                break
+            stored = 0  # retry from steepest descent
+            it += 1
+            continue
+        sy = 0.0
+        ss = 0.0
+        for i in range(n):
+            S[head, i] = xn[i] - x[i]
+            Y[head, i] = gn[i] - g[i]
+            sy += S[head, i] * Y[head, i]
+            ss += S[head, i] * S[head, i]
+        if sy > 1e-12 * ss and ss > 0.0:
+            rho[head] = 1.0 / sy
+            head = (head + 1) % memory
+            stored = min(stored + 1, memory)
+        for i in range(n):
+            x[i] = xn[i]
+            g[i] = gn[i]
+        hist[it % 10] = fx
+        fx = fn
+        it += 1
+        old = hist[it % 10]
+        if it >= 10 and old - fx <= ftol * abs(fx):
+            break
+    return fx, it, evals
+
+
+class TimeMinimizer:
+    """`minimize_time` for one LineProblem, with its scratch arrays."""
+
+    def __init__(self, problem, memory: int = 10) -> None:
+        self.grad = TimeGradient(problem)
+        lo, hi = problem.bounds
+        self.lo = np.ascontiguousarray(lo, dtype=np.float64)
+        self.hi = np.ascontiguousarray(hi, dtype=np.float64)
+        self.memory = memory
+        self.iterations = 0
+        self.evaluations = 0
+
+    def __call__(self, o: np.ndarray, eps: float, max_iter: int, ftol: float = 1e-9
+                 ) -> tuple[np.ndarray, float]:
+        x = np.array(o, dtype=np.float64)
+        fx, it, ev = minimize_time(x, self.lo, self.hi, *self.grad.args, float(eps),
+                                   int(max_iter), int(self.memory), float(ftol),
+                                   *self.grad.scratch)
+        self.iterations += int(it)
+        self.evaluations += int(ev)
+        return x, float(fx)
