@@ -137,14 +137,20 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     problem = LineProblem(track, vehicle, objective, mode, pin_list)
     start = initial_offsets(track, vehicle, init)
     t0 = time.perf_counter()
-    bar = tqdm(disable=not progress, leave=False, unit=" sweep" if method == "linear" else " gen",
-               dynamic_ncols=True)
+    unit = {"linear": " sweep", "ga": " gen", "mintime": " stage"}.get(method, " step")
+    bar = tqdm(disable=not progress, leave=False, unit=unit, dynamic_ncols=True)
     try:
         if method == "linear":
             res = _linear(problem, start, bar, **options)
             history = ()
         elif method == "mintime":
-            res = mintime.run(problem, start, **options)
+            def stage(info: dict) -> None:
+                bar.update(1)
+                bar.set_postfix_str(f"level {info['levels'] - info['level']}/{info['levels']} "
+                                    f"eps {info['eps']:g} time {info['value']:.6g}",
+                                    refresh=False)
+
+            res = mintime.run(problem, start, callback=stage, **options)
             history = ()
         elif method == "nlp":
             res = _nlp(problem, start, **options)
@@ -174,13 +180,14 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
 
 
 def _nlp(problem: LineProblem, start: np.ndarray | None, **options: Any) -> dict:
-    """The NLP reference (optional extra racingline[nlp]); an IPOPT run that does not end
-    better than its start line (say, at its iteration limit) returns the start line."""
+    """The NLP reference (optional extra racingline[nlp]), by default started from mintime's
+    line (IPOPT converges far more often from there than from the centre line); an IPOPT run
+    that does not end better than its start line (say, at its iteration limit) returns the
+    start line."""
     from . import nlp
 
-    res = nlp.run(problem, start, **options)
-    init = start if start is not None else problem.track.centerline_offsets(
-        problem.vehicle.width_m)
+    init = start if start is not None else mintime.run(problem)["offsets"]
+    res = nlp.run(problem, init, **options)
     start_value = problem.evaluate(problem.clip(init))
     if start_value < res["value"]:
         res = {**res, "offsets": problem.clip(init), "value": start_value}

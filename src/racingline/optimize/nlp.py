@@ -3,7 +3,9 @@
 The line's offsets o_i (bounds 5.3) and the speeds v_i at its vertices are all decision
 variables of one NLP, solved by IPOPT through CasADi (SX expressions, `nlpsol`, exact Hessian)
 with the SPRAL linear solver bundled with CasADi, the project's choice (MUMPS, IPOPT's default,
-was reported 18 times slower on an earlier lap problem), and the monotone barrier strategy from
+was reported 18 times slower on an earlier lap problem), with METIS ordering and no scaling
+(SPRAL's default matching-based scaling redid its analysis at every iteration: 2.6 times
+slower on Budapest), and the monotone barrier strategy from
 a small barrier parameter (the adaptive one took 3-30 times more iterations). The constraints are
 the lap-time model's own (see `racingline.laptime`), written smoothly:
 
@@ -55,9 +57,13 @@ from .problem import LineProblem
 
 #: the lowest speed a moving node may take, m/s (keeps 1 / (v_i + v_{i+1}) finite)
 V_MIN = 0.5
-#: IPOPT's first barrier parameter: the start (the passes' profile) is all but feasible and
-#: near optimal in the speeds, so a small one; the adaptive strategy took 3-30x more iterations
-MU_INIT = 1e-3
+#: IPOPT's first barrier parameter: the start (the passes' profile) is feasible and near
+#: optimal in the speeds, so a small one; the adaptive strategy took 3-30x more iterations
+MU_INIT = 1e-5
+#: how far IPOPT may push the start off its bounds (its default 1e-2 moves offsets at the track
+#: edge by centimetres, which breaks the start's feasibility at every apex: measured, Austin/gt
+#: then ended "Infeasible_Problem_Detected", with 1e-6 it converged in 257 iterations)
+BOUND_PUSH = 1e-6
 #: the cost of alpha and beta, relative to the lap time (per segment, per g)
 PENALTY = 1e-6
 
@@ -75,7 +81,9 @@ def _speed_init(problem: LineProblem, offsets: np.ndarray) -> np.ndarray:
 
 
 def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int = 3000,
-        tol: float = 1e-8, print_level: int = 0,
+        tol: float = 1e-8, print_level: int = 0, speed_scale: float = 1.0,
+        mu_init: float = MU_INIT, mu_strategy: str = "monotone", hessian: str = "exact",
+        spral_order: str = "metis", spral_scaling: str = "none", bound_push: float = BOUND_PUSH,
         callback: Callable[[dict], Any] | None = None) -> dict:
     """Solve the minimum-time line as one NLP from offsets `init` (None: the centre line).
 
@@ -188,17 +196,25 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     time_of = ca.Function("time_of", [x], [f_time])
     solver = ca.nlpsol("racingline_nlp", "ipopt", {"x": x, "f": f, "g": g}, {
         "ipopt.linear_solver": "spral",
+        "ipopt.spral_order": str(spral_order),
+        "ipopt.spral_scaling": str(spral_scaling),
         "ipopt.max_iter": int(max_iter),
         "ipopt.tol": float(tol),
         "ipopt.print_level": int(print_level),
-        "ipopt.mu_strategy": "monotone",
-        "ipopt.mu_init": MU_INIT,
+        "ipopt.mu_strategy": str(mu_strategy),
+        "ipopt.hessian_approximation": str(hessian),
+        "ipopt.mu_init": float(mu_init),
+        "ipopt.bound_push": float(bound_push),
+        "ipopt.bound_frac": float(bound_push),
+        "ipopt.slack_bound_push": float(bound_push),
+        "ipopt.slack_bound_frac": float(bound_push),
         "ipopt.sb": "yes",
+        "ipopt.print_timing_statistics": "yes" if print_level >= 5 else "no",
         "print_time": False,
     })
 
     # start: the offsets, the passes' speeds on them, alpha and beta from those speeds
-    w0 = v_init**2
+    w0 = (speed_scale * v_init)**2
     da = track.points(o0)
     seg = np.hypot(*(np.roll(da, -1, axis=0) - da).T)[sa]
     acc0 = (w0[sb] - w0[sa]) / (2.0 * seg)
