@@ -266,7 +266,7 @@ class TimeGradient:
         return t, grad
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
 def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter, memory, ftol,
                   scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
@@ -281,6 +281,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
     xn = np.empty(n)
     dirn = np.empty(n)
     free = np.empty(n, dtype=np.bool_)
+    mask = np.empty(n)
     S = np.zeros((memory, n))
     Y = np.zeros((memory, n))
     rho = np.zeros(memory)
@@ -297,19 +298,18 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
     while it < max_iter:
         for i in range(n):
             free[i] = not ((x[i] <= lo[i] and g[i] > 0.0) or (x[i] >= hi[i] and g[i] < 0.0))
-            dirn[i] = -g[i] if free[i] else 0.0
-        # two-loop recursion on the free variables
+            mask[i] = 1.0 if free[i] else 0.0
+            dirn[i] = -g[i] * mask[i]
+        # two-loop recursion on the free variables (mask: 1.0 free, 0.0 held)
         for m in range(stored):
             c = (head - 1 - m) % memory
             a = 0.0
             for i in range(n):
-                if free[i]:
-                    a += S[c, i] * dirn[i]
+                a += S[c, i] * dirn[i] * mask[i]
             a *= rho[c]
             alpha[c] = a
             for i in range(n):
-                if free[i]:
-                    dirn[i] -= a * Y[c, i]
+                dirn[i] -= a * Y[c, i] * mask[i]
         if stored > 0:
             c = (head - 1) % memory
             sy = 0.0
@@ -329,12 +329,10 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
             c = (head - 1 - m) % memory
             b = 0.0
             for i in range(n):
-                if free[i]:
-                    b += Y[c, i] * dirn[i]
-            b *= rho[c]
+                b += Y[c, i] * dirn[i] * mask[i]
+            b = alpha[c] - b * rho[c]
             for i in range(n):
-                if free[i]:
-                    dirn[i] += S[c, i] * (alpha[c] - b)
+                dirn[i] += S[c, i] * b * mask[i]
         slope = 0.0
         for i in range(n):
             if not free[i]:

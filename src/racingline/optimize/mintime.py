@@ -17,12 +17,13 @@ offsets, for any lap mode (flying, standing, open). What it does and why:
 - **Coarse to fine.** Curvature is a second difference of the offsets, so the problem is badly
   conditioned at 5 m spacing: most iterations go into moving long stretches of line together.
   As in the thesis's resolution scheme (5.10), the line is first optimized on every 2^L-th
-  vertex (down to about 100 vertices), then each finer level starts from the coarser line
+  vertex (down to about 50-100 vertices), then each finer level starts from the coarser line
   (removed vertices take their neighbours' mean offset).
 - **A compiled quasi-Newton solver.** Each stage is a projected L-BFGS (`gradient.
   minimize_time`, numba): scipy's L-BFGS-B spends about as long per iteration in its Python
   wrapper as the gradient itself takes (0.4 ms against 0.3 ms on Spa), and the 1 s target
-  needs several thousand iterations.
+  needs several thousand iterations. A long memory (40 pairs) pays: against 10 it took the gap
+  to the NLP reference from 0.11 % to 0.07 % on Austin/road.
 
 Measured (bench/bench_methods.py): on the shared tracks within about 0.1 % of the IPOPT
 direct-transcription reference (`nlp`), and below every other method, in well under a second.
@@ -42,7 +43,7 @@ from .linear import expand
 from .problem import LineProblem
 
 #: (eps, iterations) per stage on the coarse levels and on the full-resolution level
-COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.3, 300), (0.1, 300))
+COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.3, 400), (0.1, 400))
 FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 300), (0.0, 300))
 
 
@@ -57,7 +58,7 @@ def _schedule(value: Sequence, what: str) -> tuple[tuple[float, int], ...]:
 
 
 def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | None = None,
-        min_points: int = 100, memory: int = 10,
+        min_points: int = 50, memory: int = 40,
         schedule: Sequence[tuple[float, int]] = FINE_SCHEDULE,
         coarse_schedule: Sequence[tuple[float, int]] = COARSE_SCHEDULE,
         callback: Callable[[dict], Any] | None = None) -> dict:
