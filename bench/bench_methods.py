@@ -89,7 +89,8 @@ def main() -> None:
                 from racingline.optimize import LineProblem, nlp
 
                 t0 = time.perf_counter()
-                ref = nlp.run(LineProblem(tr, vehicle), results["mintime"].offsets)
+                ref = nlp.run_isolated(LineProblem(tr, vehicle),
+                                       results["mintime"].offsets)
                 status = ref["status"]
                 # value: the estimate (the passes) of the NLP's line, not IPOPT's objective
                 results["nlp"] = NlpRun(ref["value"], time.perf_counter() - t0)

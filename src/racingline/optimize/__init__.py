@@ -187,7 +187,7 @@ def _nlp(problem: LineProblem, start: np.ndarray | None, **options: Any) -> dict
     from . import nlp
 
     init = start if start is not None else mintime.run(problem)["offsets"]
-    res = nlp.run(problem, init, **options)
+    res = nlp.run_isolated(problem, init, **options)
     start_value = problem.evaluate(problem.clip(init))
     if start_value < res["value"]:
         res = {**res, "offsets": problem.clip(init), "value": start_value}

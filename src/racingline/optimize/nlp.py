@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -245,6 +246,65 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
         "solve_s": time.perf_counter() - t0,
         "v_mps": v_sol,
     }
+    if callback is not None:
+        callback(dict(res))
+    return res
+
+
+def _serve(path: str) -> None:
+    """The child's side of `run_isolated`: (problem, init, options) from the pickle at path,
+    the result (or the exception) written back to path + '.out'."""
+    import pickle
+
+    with open(path, "rb") as fh:
+        problem, init, options = pickle.load(fh)
+    try:
+        out = ("ok", run(problem, init, **options))
+    except BaseException as err:  # noqa: BLE001 - everything goes back to the parent
+        out = ("error", err)
+    with open(path + ".out", "wb") as fh:
+        pickle.dump(out, fh)
+
+
+def run_isolated(problem: LineProblem, init: np.ndarray | None = None, **options: Any) -> dict:
+    """`run` in a child process, so that a crash inside IPOPT cannot take the caller down.
+
+    IPOPT 3.14.19 (as bundled with CasADi 3.8) was seen to die of a segmentation fault deep in
+    a long restoration phase (BrandsHatch, formula car, after 2181 iterations). Then this
+    returns the start line with status "Crashed (exit status N)" instead of killing the
+    program.
+    The child is a fresh interpreter (`python -c`, the job and its answer pickled through a
+    temporary folder), which costs a second or two."""
+    import pickle
+    import subprocess
+    import sys
+    import tempfile
+
+    t0 = time.perf_counter()
+    callback = options.pop("callback", None)  # called here, in this process
+    with tempfile.TemporaryDirectory(prefix="racingline-nlp-") as tmp:
+        path = str(Path(tmp) / "job.pickle")
+        with open(path, "wb") as fh:
+            pickle.dump((problem, init, options), fh)
+        code = f"from racingline.optimize.nlp import _serve; _serve({path!r})"
+        proc = subprocess.run([sys.executable, "-c", code], check=False)
+        try:
+            with open(path + ".out", "rb") as fh:
+                kind, payload = pickle.load(fh)
+        except (OSError, EOFError, pickle.UnpicklingError):
+            kind, payload = "crash", None
+    if kind == "ok":
+        if callback is not None:
+            callback(dict(payload))
+        return payload
+    if kind == "error":
+        raise payload
+    o0 = problem.track.centerline_offsets(problem.vehicle.width_m) if init is None else init
+    o0 = problem.clip(np.asarray(o0, dtype=np.float64))
+    res = {"offsets": o0, "value": problem.evaluate(o0), "nlp_time_s": float("nan"),
+           "status": f"Crashed (exit status {proc.returncode})",
+           "iterations": 0, "evaluations": 0, "solve_s": time.perf_counter() - t0,
+           "v_mps": _speed_init(problem, o0)[:problem.n]}
     if callback is not None:
         callback(dict(res))
     return res
