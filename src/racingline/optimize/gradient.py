@@ -267,6 +267,47 @@ class TimeGradient:
 
 
 @njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory):
+    """L-BFGS two-loop recursion in place on dirn (= -gradient on the free variables), masked
+    to the free variables (mask 1.0, held ones 0.0). fastmath (reassociation, so the loops
+    vectorise) only here: numba lets a caller's fastmath reach the kernels it calls, which
+    would change the lap-time estimate itself in the last bits."""
+    n = dirn.shape[0]
+    for m in range(stored):
+        c = (head - 1 - m) % memory
+        a = 0.0
+        for i in range(n):
+            a += S[c, i] * dirn[i] * mask[i]
+        a *= rho[c]
+        alpha[c] = a
+        for i in range(n):
+            dirn[i] -= a * Y[c, i] * mask[i]
+    if stored > 0:
+        c = (head - 1) % memory
+        sy = 0.0
+        yy = 0.0
+        for i in range(n):
+            sy += S[c, i] * Y[c, i]
+            yy += Y[c, i] * Y[c, i]
+        gamma = sy / yy
+    else:
+        gn2 = 0.0
+        for i in range(n):
+            gn2 += dirn[i] * dirn[i]
+        gamma = 0.1 / math.sqrt(gn2) if gn2 > 0.0 else 1.0  # a first step of 0.1 m
+    for i in range(n):
+        dirn[i] *= gamma
+    for m in range(stored - 1, -1, -1):
+        c = (head - 1 - m) % memory
+        b = 0.0
+        for i in range(n):
+            b += Y[c, i] * dirn[i] * mask[i]
+        b = alpha[c] - b * rho[c]
+        for i in range(n):
+            dirn[i] += S[c, i] * b * mask[i]
+
+
+@njit(cache=True)
 def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter, memory, ftol,
                   scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
@@ -300,39 +341,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
             free[i] = not ((x[i] <= lo[i] and g[i] > 0.0) or (x[i] >= hi[i] and g[i] < 0.0))
             mask[i] = 1.0 if free[i] else 0.0
             dirn[i] = -g[i] * mask[i]
-        # two-loop recursion on the free variables (mask: 1.0 free, 0.0 held)
-        for m in range(stored):
-            c = (head - 1 - m) % memory
-            a = 0.0
-            for i in range(n):
-                a += S[c, i] * dirn[i] * mask[i]
-            a *= rho[c]
-            alpha[c] = a
-            for i in range(n):
-                dirn[i] -= a * Y[c, i] * mask[i]
-        if stored > 0:
-            c = (head - 1) % memory
-            sy = 0.0
-            yy = 0.0
-            for i in range(n):
-                sy += S[c, i] * Y[c, i]
-                yy += Y[c, i] * Y[c, i]
-            gamma = sy / yy
-        else:
-            gn2 = 0.0
-            for i in range(n):
-                gn2 += dirn[i] * dirn[i]
-            gamma = 0.1 / math.sqrt(gn2) if gn2 > 0.0 else 1.0  # a first step of 0.1 m
-        for i in range(n):
-            dirn[i] *= gamma
-        for m in range(stored - 1, -1, -1):
-            c = (head - 1 - m) % memory
-            b = 0.0
-            for i in range(n):
-                b += Y[c, i] * dirn[i] * mask[i]
-            b = alpha[c] - b * rho[c]
-            for i in range(n):
-                dirn[i] += S[c, i] * b * mask[i]
+        _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory)
         slope = 0.0
         for i in range(n):
             if not free[i]:

@@ -45,6 +45,9 @@ from .problem import LineProblem
 #: (eps, iterations) per stage on the coarse levels and on the full-resolution level
 COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.3, 400), (0.1, 400))
 FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 300), (0.0, 300))
+#: the full level's iterations are for this many vertices (Spa, the largest shared track); a
+#: smaller track gets proportionally more (at most twice as many) in about the same time
+BUDGET_VERTICES = 1400
 
 
 def _schedule(value: Sequence, what: str) -> tuple[tuple[float, int], ...]:
@@ -66,7 +69,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
 
     Without `init`: from the centre line on the coarsest level (halving while more than
     2 * min_points vertices remain, at most `levels` times), each level's stages
-    (`coarse_schedule`, then `schedule` on the full level). With `init` (offsets): the
+    (`coarse_schedule`, then `schedule` on the full level, its iterations scaled by
+    BUDGET_VERTICES / n between 1 and 2). With `init` (offsets): the
     full-level stages from it. Returns offsets, value (the estimate of that line), iterations,
     evaluations and levels; never worse than the start. `callback(info)` after each stage."""
     if problem.objective != "time":
@@ -95,8 +99,9 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
         if level < len(chain) - 1:
             o = prob.clip(expand(o, idxs[level], prob.n, prob.track.closed))
         solver = TimeMinimizer(prob, memory)
+        scale = min(2.0, max(1.0, BUDGET_VERTICES / prob.n)) if level == 0 else 1.0
         for eps, iters in (fine if level == 0 else coarse_stages):
-            o, value = solver(o, eps, iters)
+            o, value = solver(o, eps, round(iters * scale))
             if callback is not None:
                 callback({"level": level, "levels": len(chain), "eps": eps, "value": value,
                           "n": prob.n})
