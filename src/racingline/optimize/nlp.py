@@ -92,7 +92,10 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     problem.evaluate), nlp_time_s (IPOPT's objective, slightly optimistic), status (IPOPT's
     return status, "Solve_Succeeded" when it converged), iterations, evaluations (=
     iterations), solve_s and v_mps (the NLP's own speed at each vertex). `callback(info)` is
-    called once at the end with that dict."""
+    called once at the end with that dict. The other keywords are IPOPT's settings as measured
+    here (mu_init, mu_strategy, bound_push, hessian "exact" or "limited-memory", SPRAL's
+    spral_order and spral_scaling) and speed_scale, a factor on the start's speeds (below 1
+    starts inside the speed constraints)."""
     try:
         import casadi as ca
     except ImportError as err:  # pragma: no cover - depends on the environment
