@@ -35,7 +35,7 @@ from _common import (
 from bench_optimizers import TUM_2M
 
 from racingline.circuits import builtin_track
-from racingline.optimize import optimize
+from racingline.optimize import LineProblem, nlp, optimize
 
 RUNS = (("mintime", "mintime", {}), ("linear", "linear", {}), ("mincurv", "mincurv", {}),
         ("mincurv3", "mincurv", {"iterations": 3}), ("spring", "spring", {}),
@@ -86,8 +86,6 @@ def main() -> None:
                                             generations=30, seed=0)
             status = None
             if args.nlp:
-                from racingline.optimize import LineProblem, nlp
-
                 t0 = time.perf_counter()
                 ref = nlp.run_isolated(LineProblem(tr, vehicle),
                                        results["mintime"].offsets)

@@ -11,17 +11,20 @@ whatever the number of offsets.
 The estimate is only piecewise smooth: each pass takes a min (limit or propagated speed, drive
 or grip), so the lap time is locally the largest of smooth branches, and a gradient method
 stalls where branches cross, which is exactly where fast lines lie (an apex whose curvature is
-spread over several vertices). With `p > 0` the kernel returns a smoothed estimate instead, for
-continuation: every min(a, b) of speeds^2 becomes the p-norm soft minimum
-(a^-p + b^-p)^(-1/p) (scale-free, below both by at most a factor 2^(-1/p)), min(drive, grip)
-of accelerations the log-sum-exp soft minimum with width `tau` (m/s^2), and the friction
-circle's sqrt(x) becomes sqrt(x + delta^2) - delta. As p grows and tau, delta shrink, it tends
-to the estimate; `p = 0` (tau, delta ignored) is the estimate itself, equal to
-`laptime.lap_time_kernel` to rounding.
+spread over several vertices). With `eps > 0` the kernel returns a smoothed estimate instead,
+for continuation: every min(a, b) of speeds^2 in the passes becomes the soft minimum
+m - tau log(1 + exp(-|a - b| / tau)) with tau = eps * 2 d_ref mu g (a fraction eps of the
+speed^2 a segment of the centre line gains at full grip; d_ref is fixed, so tau does not move
+with the line), min(drive, grip) of accelerations the same with tau = eps * mu g, and the
+friction circle's sqrt(x) becomes sqrt(x + delta^2) - delta with delta = 0.1 eps mu g. In a
+flying lap both passes run two laps from the slowest vertex (the backward one capped by the
+forward one's second lap) and the time is taken where both have settled, so the smoothed
+value does not depend on which vertex is the slowest. As eps shrinks it tends to the estimate;
+`eps = 0` is the estimate itself, equal to `laptime.lap_time_kernel` to rounding.
 
-Modes as in `laptime`: the passes run over nodes 0..N along the line. Flying (N = n): node q
+Modes as in `laptime`: the passes run over nodes 0..N along the line. Flying (N = 2n): node q
 is vertex (s + q) mod n from the slowest vertex s, whose speed (its limit, or the top speed)
-starts and ends the lap; standing (N = n): node 0 is vertex 0 at rest and node n is vertex 0
+starts the first lap; standing (N = n): node 0 is vertex 0 at rest and node n is vertex 0
 again at the end speed; open (N = n - 1): from rest at the first vertex to the last.
 
 Written by hand because no automatic-differentiation library differentiates a numba kernel, and
@@ -242,7 +245,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, eps, p, gp, k, d, 
 
 
 class TimeGradient:
-    """Value-and-gradient of the (smoothed) lap time of a LineProblem, for scipy.optimize."""
+    """Value-and-gradient of the (smoothed) lap time of a LineProblem, with its scratch
+    arrays."""
 
     def __init__(self, problem) -> None:
         _obj, _closed, mu, kdf, kd, pm, mode = problem.kernel_args
@@ -256,10 +260,8 @@ class TimeGradient:
         self.scratch = (np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n),
                         np.empty(n), np.empty(m, dtype=np.int64), np.empty(m), np.empty(m),
                         np.empty((8, m)))
-        self.calls = 0
 
     def __call__(self, o: np.ndarray, eps: float = 0.0) -> tuple[float, np.ndarray]:
-        self.calls += 1
         grad = np.empty(o.shape[0])
         t = time_and_gradient(np.ascontiguousarray(o, dtype=np.float64), *self.args,
                               float(eps), *self.scratch, grad)
@@ -321,8 +323,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
     gn = np.empty(n)
     xn = np.empty(n)
     dirn = np.empty(n)
-    free = np.empty(n, dtype=np.bool_)
-    mask = np.empty(n)
+    mask = np.empty(n)  # 1.0 for a free variable, 0.0 for one held at its bound
     S = np.zeros((memory, n))
     Y = np.zeros((memory, n))
     rho = np.zeros(memory)
@@ -338,20 +339,19 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
     it = 0
     while it < max_iter:
         for i in range(n):
-            free[i] = not ((x[i] <= lo[i] and g[i] > 0.0) or (x[i] >= hi[i] and g[i] < 0.0))
-            mask[i] = 1.0 if free[i] else 0.0
+            held = (x[i] <= lo[i] and g[i] > 0.0) or (x[i] >= hi[i] and g[i] < 0.0)
+            mask[i] = 0.0 if held else 1.0
             dirn[i] = -g[i] * mask[i]
         _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory)
         slope = 0.0
         for i in range(n):
-            if not free[i]:
-                dirn[i] = 0.0
+            dirn[i] *= mask[i]
             slope += g[i] * dirn[i]
         if slope >= 0.0:  # not a descent direction: forget the memory, steepest descent
             stored = 0
             gn2 = 0.0
             for i in range(n):
-                dirn[i] = -g[i] if free[i] else 0.0
+                dirn[i] = -g[i] * mask[i]
                 gn2 += dirn[i] * dirn[i]
             if gn2 == 0.0:
                 break
