@@ -11,7 +11,7 @@ from helpers import tum_track
 from racingline import InputError, Vehicle, lap_time
 from racingline.circuits import builtin_track
 from racingline.optimize import LineProblem, optimize
-from racingline.optimize.gradient import TimeGradient
+from racingline.optimize.gradient import TimeGradient, _band_solve, preconditioner
 from racingline.track import Track
 
 
@@ -132,3 +132,30 @@ def test_mintime_is_deterministic():
     a = optimize(track, car)
     b = optimize(track, car)
     np.testing.assert_array_equal(a.offsets, b.offsets)
+
+
+@pytest.mark.parametrize("n", [3, 4, 17, 400])
+def test_preconditioner_solves_its_banded_system(n):
+    """The banded Cholesky factor solves (I + c D2^T D2) z = x exactly (dense check)."""
+    c = 10.0
+    d2 = np.zeros((n - 2, n))
+    for j in range(1, n - 1):
+        d2[j - 1, j - 1:j + 2] = (1.0, -2.0, 1.0)
+    m = np.eye(n) + c * d2.T @ d2
+    x = np.random.default_rng(n).normal(size=n)
+    z = x.copy()
+    _band_solve(preconditioner(n, c), z)
+    np.testing.assert_allclose(m @ z, x, rtol=0, atol=1e-10 * np.abs(x).max())
+    assert preconditioner(n, 0.0).shape == (0, 3)
+
+
+def test_curvature_preconditioner_finds_a_faster_line():
+    """The default preconditioned run beats the same iterations without the preconditioner
+    (Budapest, gt: 103.786 s against 103.813 s when measured)."""
+    track = tum_track("Budapest")
+    car = Vehicle.preset("gt")
+    plain = optimize(track, car, precondition=0.0)
+    res = optimize(track, car)
+    assert res.time_s < plain.time_s - 0.01
+    with pytest.raises(InputError, match="precondition"):
+        optimize(track, car, precondition=-1.0)

@@ -32,7 +32,7 @@ _OPTIONS = {
     "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
                "max_sweeps", "sweep_tol", "incremental"},
     "ga": {"population", "generations"},
-    "mintime": {"levels", "min_points", "memory", "schedule", "coarse_schedule"},
+    "mintime": {"levels", "min_points", "memory", "precondition", "schedule", "coarse_schedule"},
     "mincurv": {"iterations", "relinearise", "tol_m"},
     "shortest": {"iterations", "tol_m"},
     "spring": {"iterations", "stiffness", "damping"},
@@ -107,7 +107,7 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
              pins: Sequence[tuple[float, float]] = (), **options: Any) -> OptimizeResult:
     """Find the line that minimises `objective` for `vehicle` on `track`.
 
-    method: 'mintime' (the default; options levels, min_points, memory, schedule,
+    method: 'mintime' (the default; options levels, min_points, memory, precondition, schedule,
     coarse_schedule; lap time only), 'linear' (options step_m, min_step_m, fine_step_m, levels,
     min_points, warm_start, max_sweeps, sweep_tol, incremental), 'ga' (population,
     generations; seed), 'mincurv' (iterations, relinearise, tol_m),

@@ -269,7 +269,28 @@ class TimeGradient:
 
 
 @njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
-def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory):
+def _band_solve(L, x):
+    """Solve (L L^T) z = x in place, L lower triangular with two subdiagonals stored by rows
+    (L[i, 0] = 1 / L_ii, L[i, 1] = L_i,i-1, L[i, 2] = L_i,i-2)."""
+    n = x.shape[0]
+    for i in range(n):
+        a = x[i]
+        if i >= 1:
+            a -= L[i, 1] * x[i - 1]
+        if i >= 2:
+            a -= L[i, 2] * x[i - 2]
+        x[i] = a * L[i, 0]
+    for i in range(n - 1, -1, -1):
+        a = x[i]
+        if i + 1 < n:
+            a -= L[i + 1, 1] * x[i + 1]
+        if i + 2 < n:
+            a -= L[i + 2, 2] * x[i + 2]
+        x[i] = a * L[i, 0]
+
+
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work):
     """L-BFGS two-loop recursion in place on dirn (= -gradient on the free variables), masked
     to the free variables (mask 1.0, held ones 0.0). fastmath (reassociation, so the loops
     vectorise) only here: numba lets a caller's fastmath reach the kernels it calls, which
@@ -291,12 +312,30 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory):
         for i in range(n):
             sy += S[c, i] * Y[c, i]
             yy += Y[c, i] * Y[c, i]
+        if pre.shape[0] == n:
+            for i in range(n):
+                work[i] = Y[c, i] * mask[i]
+            _band_solve(pre, work)
+            yy = 0.0
+            for i in range(n):
+                yy += Y[c, i] * work[i] * mask[i]
         gamma = sy / yy
     else:
         gn2 = 0.0
         for i in range(n):
             gn2 += dirn[i] * dirn[i]
         gamma = 0.1 / math.sqrt(gn2) if gn2 > 0.0 else 1.0  # a first step of 0.1 m
+    if pre.shape[0] == n:
+        for i in range(n):
+            dirn[i] *= mask[i]
+        _band_solve(pre, dirn)
+        if stored == 0:
+            gn2 = 0.0
+            for i in range(n):
+                gn2 += dirn[i] * dirn[i] * mask[i]
+            gamma = 0.1 / math.sqrt(gn2) if gn2 > 0.0 else 1.0
+        for i in range(n):
+            dirn[i] *= mask[i]
     for i in range(n):
         dirn[i] *= gamma
     for m in range(stored - 1, -1, -1):
@@ -311,13 +350,15 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory):
 
 @njit(cache=True)
 def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter, memory, ftol,
-                  scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
+                  pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
 
     Variables at a bound whose gradient pushes outwards are held; the two-loop recursion gives
     the quasi-Newton direction on the others; a backtracking (Armijo) search along the
-    projected path. Stops after max_iter iterations or when the time fell by less than
-    ftol (relative) over the last 10 iterations. Returns (value, iterations, evaluations)."""
+    projected path. `pre` is the preconditioner's factor (`preconditioner`; an empty array
+    for none): the recursion's starting Hessian is gamma M instead of gamma I. Stops after
+    max_iter iterations or when the time fell by less than ftol (relative) over the last 10
+    iterations. Returns (value, iterations, evaluations)."""
     n = x.shape[0]
     g = np.empty(n)
     gn = np.empty(n)
@@ -328,6 +369,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
     Y = np.zeros((memory, n))
     rho = np.zeros(memory)
     alpha = np.zeros(memory)
+    work = np.empty(n)
     for i in range(n):
         x[i] = min(max(x[i], lo[i]), hi[i])
     fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, eps, scratch_p, scratch_gp, k, d,
@@ -342,7 +384,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
             held = (x[i] <= lo[i] and g[i] > 0.0) or (x[i] >= hi[i] and g[i] < 0.0)
             mask[i] = 0.0 if held else 1.0
             dirn[i] = -g[i] * mask[i]
-        _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory)
+        _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work)
         slope = 0.0
         for i in range(n):
             dirn[i] *= mask[i]
@@ -403,11 +445,42 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
     return fx, it, evals
 
 
+def preconditioner(n: int, c: float) -> np.ndarray:
+    """The banded Cholesky factor of M = I + c D2^T D2 (D2 the second difference along the
+    line, without wrap), as `_band_solve` takes it; an empty array for c = 0."""
+    if c <= 0.0 or n < 3:
+        return np.zeros((0, 3))
+    band = np.zeros((n, 3))  # M[i, i], M[i, i-1], M[i, i-2]
+    for j in range(1, n - 1):  # row j of D2: [1, -2, 1] at j-1, j, j+1
+        idx = (j - 1, j, j + 1)
+        val = (1.0, -2.0, 1.0)
+        for a in range(3):
+            for b in range(a + 1):
+                band[idx[a], a - b] += c * val[a] * val[b]
+    band[:, 0] += 1.0
+    L = np.zeros((n, 3))
+    for i in range(n):
+        for k in (2, 1):
+            if i - k < 0:
+                continue
+            v = band[i, k]
+            for m in range(k + 1, 3):
+                if i - m >= 0 and (i - k) - (i - m) <= 2:
+                    v -= L[i, m] * L[i - k, m - k]
+            L[i, k] = v / L[i - k, 0]
+        d = band[i, 0] - L[i, 1] ** 2 - L[i, 2] ** 2
+        L[i, 0] = math.sqrt(d)
+    L[:, 0] = 1.0 / L[:, 0]
+    return L
+
+
 class TimeMinimizer:
     """`minimize_time` for one LineProblem, with its scratch arrays."""
 
-    def __init__(self, problem, memory: int = 10) -> None:
+    def __init__(self, problem, memory: int = 10, precondition: float = 0.0) -> None:
+        """precondition: c of the preconditioner I + c D2^T D2 (`preconditioner`), 0 for none."""
         self.grad = TimeGradient(problem)
+        self.pre = preconditioner(problem.n, precondition)
         lo, hi = problem.bounds
         self.lo = np.ascontiguousarray(lo, dtype=np.float64)
         self.hi = np.ascontiguousarray(hi, dtype=np.float64)
@@ -420,7 +493,7 @@ class TimeMinimizer:
         x = np.array(o, dtype=np.float64)
         fx, it, ev = minimize_time(x, self.lo, self.hi, *self.grad.args, float(eps),
                                    int(max_iter), int(self.memory), float(ftol),
-                                   *self.grad.scratch)
+                                   self.pre, *self.grad.scratch)
         self.iterations += int(it)
         self.evaluations += int(ev)
         return x, float(fx)

@@ -24,6 +24,13 @@ offsets, for any lap mode (flying, standing, open). What it does and why:
   wrapper as the gradient itself takes (0.4 ms against 0.3 ms on Spa), and the 1 s target
   needs several thousand iterations. A long memory (40 pairs) pays: against 10 it took the gap
   to the NLP reference from 0.11 % to 0.07 % on Austin/road.
+- **A curvature preconditioner.** L-BFGS's starting Hessian is gamma M, M = I + c D2^T D2
+  (D2 the second difference of the offsets, c = `precondition`), rather than gamma I: a step is
+  the gradient smoothed along the line, as the lap time's Hessian is mostly that of the
+  curvature. It costs two banded (pentadiagonal Cholesky) solves per iteration. Measured on
+  the 13 x 3 shared cases (same iterations): c = 10 took the worst gap to the NLP reference
+  from +0.28 % to +0.08 % and the cases slower than it from 27 to 13; c = 3 and 30 were a
+  little worse, 100 and more much worse.
 
 Measured (bench/bench_methods.py): on the shared tracks within about 0.1 % of the IPOPT
 direct-transcription reference (`nlp`), and below every other method, in well under a second.
@@ -48,6 +55,8 @@ FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 
 #: the full level's iterations are for this many vertices (Spa, the largest shared track); a
 #: smaller track gets proportionally more (at most twice as many) in about the same time
 BUDGET_VERTICES = 1400
+#: c of the preconditioner M = I + c D2^T D2 (D2: second differences of the offsets)
+PRECONDITION = 10.0
 
 
 def _schedule(value: Sequence, what: str) -> tuple[tuple[float, int], ...]:
@@ -61,7 +70,7 @@ def _schedule(value: Sequence, what: str) -> tuple[tuple[float, int], ...]:
 
 
 def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | None = None,
-        min_points: int = 50, memory: int = 40,
+        min_points: int = 50, memory: int = 40, precondition: float = PRECONDITION,
         schedule: Sequence[tuple[float, int]] = FINE_SCHEDULE,
         coarse_schedule: Sequence[tuple[float, int]] = COARSE_SCHEDULE,
         callback: Callable[[dict], Any] | None = None) -> dict:
@@ -70,13 +79,14 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     Without `init`: from the centre line on the coarsest level (halving while more than
     2 * min_points vertices remain, at most `levels` times), each level's stages
     (`coarse_schedule`, then `schedule` on the full level, its iterations scaled by
-    BUDGET_VERTICES / n between 1 and 2). With `init` (offsets): the
+    BUDGET_VERTICES / n between 1 and 2), preconditioned with c = `precondition` (0: none). With
+    `init` (offsets): the
     full-level stages from it. Returns offsets, value (the estimate of that line), iterations,
     evaluations and levels; never worse than the start. `callback(info)` after each stage."""
     if problem.objective != "time":
         raise InputError(f"method 'mintime' minimises lap time, not '{problem.objective}'")
-    if min_points < 3 or memory < 1:
-        raise InputError("mintime: min_points must be >= 3 and memory >= 1")
+    if min_points < 3 or memory < 1 or not precondition >= 0.0:
+        raise InputError("mintime: min_points must be >= 3, memory >= 1 and precondition >= 0")
     fine = _schedule(schedule, "schedule")
     coarse_stages = _schedule(coarse_schedule, "coarse_schedule")
     chain = [problem]
@@ -98,7 +108,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
         prob = chain[level]
         if level < len(chain) - 1:
             o = prob.clip(expand(o, idxs[level], prob.n, prob.track.closed))
-        solver = TimeMinimizer(prob, memory)
+        solver = TimeMinimizer(prob, memory, precondition)
         scale = min(2.0, max(1.0, BUDGET_VERTICES / prob.n)) if level == 0 else 1.0
         for eps, iters in (fine if level == 0 else coarse_stages):
             o, value = solver(o, eps, round(iters * scale))
