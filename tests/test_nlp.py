@@ -111,3 +111,18 @@ def test_nlp_through_optimize_is_honest():
     assert res.time_s == lap_time(track.points(res.offsets), car).time_s
     centre = lap_time(track.points(track.centerline_offsets(car.width_m)), car).time_s
     assert res.time_s < centre
+
+
+def test_downforce_car_converges_on_a_real_track() -> None:
+    """The formula car (high downforce) on Norisring from mintime's line: the friction
+    circles' norm form reaches Solve_Succeeded (the squared form stopped at the iteration
+    limit there), and its line is within 0.5 % of mintime's under the passes."""
+    from helpers import tum_track
+
+    problem = LineProblem(tum_track("Norisring"), _car("formula"))
+    start = optimize(problem.track, problem.vehicle)
+    res = nlp.run(problem, start.offsets)
+    assert res["status"] == "Solve_Succeeded"
+    assert abs(res["value"] / start.time_s - 1.0) < 5e-3
+    lo, hi = problem.bounds
+    assert (res["offsets"] >= lo).all() and (res["offsets"] <= hi).all()

@@ -19,6 +19,13 @@ the lap-time model's own (see `racingline.laptime`), written smoothly:
   braking at the segment end (2.17), through beta_i >= 0:
   (w_i - w_{i+1}) / (2 d_i) - k_d w_{i+1} <= beta_i,
   beta_i^2 + (w_{i+1} kappa_{i+1})^2 <= a_grip,i+1^2.
+  Each circle is written in norm form, sqrt(alpha^2 + (w kappa)^2 + delta^2) <=
+  sqrt(a_grip^2 + delta^2) with delta = mu g (FRICTION_DELTA): the same set, smooth, and
+  scaled like an acceleration. The squared form (alpha^2 + (w kappa)^2 - a_grip^2 <= 0) grows
+  with the downforce car's a_grip^2 and left IPOPT at its iteration limit, infeasible or in a
+  failed restoration on 7 of the 13 shared tracks with the formula car; the norm form
+  converges (Solve_Succeeded) on all 13 x 3, most in fewer iterations (delta = 0.1 mu g
+  converged on 11 of 13 formula cases, 0.3 mu g on 11 and crashed once).
   The two circles also give the grip limit w_i |kappa_i| <= a_grip,i (3.2) at every vertex, as
   alpha, beta >= 0; the pair (w_{i+1} - w_i <= 2 d_i a_a) is exactly the model's
   a_a = min(drive, a_grip,t) and its braking bound exactly a_grip,t + k_d v^2;
@@ -32,7 +39,7 @@ Modes as in the model: "flying" is periodic (indices wrap); "standing" starts at
 0 and ends at a free speed back at vertex 0 (one more speed node); "open" starts at rest at the
 first vertex and ends at the last, with no wrap (its end vertices have kappa = 0). Variables are
 scaled to O(1) (speeds by a reference speed, alpha and beta in g), constraints by their natural
-size (P/m, g, (mu g)^2). Pins (`problem.pins`, (vertex, offset) pairs) fix offsets. The start
+size (P/m, g, mu g). Pins (`problem.pins`, (vertex, offset) pairs) fix offsets. The start
 is `init` (else the centre line) with the passes' speed profile on it.
 
 Why a yardstick, not the answer: the speeds are free here, while the model's explicit forward
@@ -65,6 +72,8 @@ MU_INIT = 1e-5
 #: edge by centimetres, which breaks the start's feasibility at every apex: measured, Austin/gt
 #: then ended "Infeasible_Problem_Detected", with 1e-6 it converged in 257 iterations)
 BOUND_PUSH = 1e-6
+#: delta of the friction circles' norm form, in mu g (see the module's docstring)
+FRICTION_DELTA = 1.0
 #: the cost of alpha and beta, relative to the lap time (per segment, per g)
 PENALTY = 1e-6
 
@@ -183,14 +192,19 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     dw = (wb - wa) / (2.0 * ds)  # the segment's longitudinal acceleration
     aga = mua * (G + kdf * wa)
     agb = mub * (G + kdf * wb)
-    mug2 = ca.DM((mu_v * G) ** 2)
     g_pow = va * (dw + kd * wa) / pm - 1.0
     if at_rest:
         g_pow = g_pow[1:]  # from rest only grip limits the first segment (as the model)
     g_acc = (dw - alpha) / G
     g_brk = (-dw - kd * wb - beta) / G
-    g_acc_c = (alpha * alpha + wa * wa * ka2 - aga * aga) / mug2[list(vert[sa])]
-    g_brk_c = (beta * beta + wb * wb * kb2 - agb * agb) / mug2[list(vert[sb])]
+    # the friction circles in norm form, |(alpha, w kappa, delta)| <= |(a_grip, delta)|
+    dl2 = ca.DM((FRICTION_DELTA * mu_v * G) ** 2)
+    dla, dlb = dl2[list(vert[sa])], dl2[list(vert[sb])]
+    mug = ca.DM(mu_v * G)
+    g_acc_c = (ca.sqrt(alpha * alpha + wa * wa * ka2 + dla) - ca.sqrt(aga * aga + dla)) \
+        / mug[list(vert[sa])]
+    g_brk_c = (ca.sqrt(beta * beta + wb * wb * kb2 + dlb) - ca.sqrt(agb * agb + dlb)) \
+        / mug[list(vert[sb])]
     g = ca.vertcat(g_pow, g_acc, g_acc_c, g_brk, g_brk_c)
     f_time = ca.sum1(2.0 * ds / (va + vb))
     # a tiny cost on alpha and beta makes them unique (the least that the speeds need)
