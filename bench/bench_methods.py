@@ -10,7 +10,7 @@ limit); its wall time does not include mintime's. Every lap time is the estimate
 the method returned (flying lap, native spacing, the three benchmark cars); `tum2m_s` is TUM's
 iterative minimum-curvature line under this model where known (2 m car, 2 m spacing: spacing
 alone moves a lap time by about 0.1 %). `python bench/bench_methods.py --all --nlp` is the
-issue's full table (about an hour here).
+issue's full table (about 12 minutes here; 6 as two halves side by side).
 """
 
 from __future__ import annotations

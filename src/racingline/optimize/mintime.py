@@ -32,8 +32,9 @@ offsets, for any lap mode (flying, standing, open). What it does and why:
   from +0.28 % to +0.08 % and the cases slower than it from 27 to 13; c = 3 and 30 were a
   little worse, 100 and more much worse.
 
-Measured (bench/bench_methods.py): on the shared tracks within about 0.1 % of the IPOPT
-direct-transcription reference (`nlp`), and below every other method, in well under a second.
+Measured (bench/bench_methods.py --all --nlp, 13 tracks x 3 cars): within 0.1 % of the IPOPT
+direct-transcription reference (`nlp`, which starts from this line) or better in every case,
+and below every other method, in at most 0.81 s a track.
 The result is never slower than the start line (the centre line, or `init`).
 """
 
