@@ -27,7 +27,7 @@ def write_track(path, rows, header=TUM_HEADER):
 
 
 def toml_text(car: Vehicle, **changes) -> str:
-    d = {**car.to_dict(), **changes}
+    d = {k: v for k, v in {**car.to_dict(), **changes}.items() if k != "dynamics"}
     return "".join(f"{k} = {v!r}\n" if not isinstance(v, str) else f'{k} = "{v}"\n'
                    for k, v in d.items())
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from .errors import InputError
 
@@ -46,6 +47,10 @@ class Vehicle:
     frontal_area_m2: float
     drag_coefficient: float
     downforce_coefficient: float
+    #: the simulator's data (racingline.sim.params.Dynamics) from the TOML's optional
+    #: [dynamics] table; None: the preset's by name. Not part of equality: the optimizer's
+    #: figures are the point mass's above.
+    dynamics: Any = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         _check(self.__dict__, "vehicle")
@@ -70,14 +75,22 @@ class Vehicle:
         return self.power_w / self.mass_kg
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        out = {k: getattr(self, k) for k in _FIELDS}
+        if self.dynamics is not None:
+            out["dynamics"] = self.dynamics.to_dict()
+        return out
 
-    def replace(self, **changes: float | str) -> Vehicle:
-        return Vehicle(**{**asdict(self), **changes})
+    def replace(self, **changes: Any) -> Vehicle:
+        return Vehicle(**{**{k: getattr(self, k) for k in _FIELDS},
+                          "dynamics": self.dynamics, **changes})
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "vehicle") -> Vehicle:
-        """Build from a mapping with exactly the TOML keys; `source` names it in errors."""
+        """Build from a mapping with exactly the TOML keys (and an optional [dynamics] table,
+        whose keys override the preset's of the same name, else gt's); `source` names it in
+        errors."""
+        data = dict(data)
+        table = data.pop("dynamics", None)
         unknown = sorted(set(data) - set(_FIELDS))
         if unknown:
             close = difflib.get_close_matches(unknown[0], list(_FIELDS), n=1)
@@ -97,7 +110,13 @@ class Vehicle:
                 raise InputError(f"{source}: field '{key}' must be a non-empty string")
             values[key] = value
         _check(values, source)
-        return cls(**values)
+        dynamics = None
+        if table is not None:
+            from .sim.params import dynamics_for, dynamics_from_dict
+
+            base = dynamics_for(cls(**values))
+            dynamics = dynamics_from_dict(table, source, base)
+        return cls(**values, dynamics=dynamics)
 
     @classmethod
     def load(cls, path: str | Path) -> Vehicle:

@@ -1,0 +1,8 @@
+"""The built-in simulator: a dynamic single-track car (`model`), drivers that follow a line
+(`driver`: the thesis's and a tracking one), the drive loop (`drive`) and a Gymnasium
+environment (`env`)."""
+
+from .drive import COLUMNS, DriveResult, drive
+from .params import Dynamics, dynamics_for
+
+__all__ = ["COLUMNS", "DriveResult", "Dynamics", "drive", "dynamics_for"]

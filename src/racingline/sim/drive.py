@@ -1,0 +1,281 @@
+"""Drive a simulated car along a line: `drive(track, vehicle, line)` -> DriveResult.
+
+The car (model.py) and its driver (driver.py) run in one compiled loop at a fixed step, in
+chunks of simulated time so that a progress bar can follow and Ctrl-C stops cleanly between
+chunks. The car starts on the line's first vertex, along it, at the plan's speed there (a
+flying start: every lap is a flying lap) in the gear whose rpm suits that speed. A lap is
+counted when the car's progress along the line passes its start; the time is interpolated
+between steps. The run ends after `laps` laps, or early when the car has lost the line (more
+than `LOST_M` from it), is stuck (below 1 m/s for 5 s) or the time limit passes; then
+`completed` is false. Off track means the car's footprint (its width; length and yaw angle
+are not counted) is outside the track's edges, by `off_track_m`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from ..errors import InputError
+from ..laptime import lap_time
+from ..track import Track
+from ..vehicle import Vehicle
+from . import model
+from .driver import (
+    DRIVERS,
+    THESIS_PARAMS,
+    TRACKING_PARAMS,
+    line_plan,
+    project,
+    thesis_driver,
+    tracking_driver,
+)
+from .model import GEAR, MU, PSI, RPM, STEER, VX, VY, X, Y
+
+LOST_M = 25.0  # the car has lost the line when it is this far from it
+#: telemetry columns, in the order of the log array
+COLUMNS = ("t_s", "lap", "s_m", "x_m", "y_m", "yaw_rad", "v_mps", "throttle", "brake", "steer",
+           "gear", "lateral_error_m", "off_track_m", "rpm")
+# the loop's bookkeeping vector
+A_T, A_LAP, A_LIDX, A_TIDX, A_SPREV, A_LOG, A_MAXOFF, A_MAXLAT, A_STATUS, A_SLOW, A_STEP, \
+    A_TLAST = range(12)
+DONE, LOST, STUCK, TIMEOUT = 1, 2, 3, 4
+STATUS = {0: "running", DONE: "completed", LOST: "lost the line", STUCK: "stuck",
+          TIMEOUT: "time limit"}
+
+
+@njit(cache=True)
+def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, kind, dprm,
+          p, gears, rpm_t, torque_t, pts, sl, v_plan, a_plan, k_plan, hd_plan, length,
+          tpts, tsl, twl, twr, tmu, half_width, aids):
+    """Run up to n_steps steps (or until aux[A_STATUS] is set). Everything persists in the
+    arrays, so the caller can run it in chunks."""
+    k1 = np.empty(6)
+    k2 = np.empty(6)
+    n_log = log.shape[0]
+    for _ in range(n_steps):
+        if aux[A_STATUS] != 0.0:
+            break
+        li = int(aux[A_LIDX])
+        seg, _f, lat, s_now = project(state[X], state[Y], pts, sl, li)
+        aux[A_LIDX] = seg
+        ti = int(aux[A_TIDX])
+        tseg, tf, tlat, _ts = project(state[X], state[Y], tpts, tsl, ti)
+        aux[A_TIDX] = tseg
+        tj = (tseg + 1) % tpts.shape[0]
+        mu = p[MU] * (tmu[tseg] + tf * (tmu[tj] - tmu[tseg]))
+        wl = twl[tseg] + tf * (twl[tj] - twl[tseg])
+        wr = twr[tseg] + tf * (twr[tj] - twr[tseg])
+        off = max(0.0, tlat + half_width - wl, -tlat + half_width - wr)
+        # lap counting: progress passes the start
+        t = aux[A_T]
+        sprev = aux[A_SPREV]
+        if sprev > 0.75 * length and s_now < 0.25 * length:
+            frac = (length - sprev) / (length - sprev + s_now)
+            tc = t - dt + frac * dt
+            lap = int(aux[A_LAP])
+            if lap < laps_t.shape[0]:
+                laps_t[lap] = tc - aux[A_TLAST]
+            aux[A_TLAST] = tc
+            aux[A_LAP] = lap + 1
+            if lap + 1 >= laps:
+                aux[A_STATUS] = DONE
+        aux[A_SPREV] = s_now
+        if kind == 0:
+            thr, steer = thesis_driver(state, tstate, pts, sl, v_plan, length, dprm)
+        else:
+            thr, steer = tracking_driver(state, seg, s_now, lat, sl, v_plan, a_plan, k_plan,
+                                         hd_plan, length, dprm, p, gears, rpm_t, torque_t, mu)
+        thr = min(max(thr, -1.0), 1.0)
+        steer = min(max(steer, -1.0), 1.0)
+        v = math.sqrt(state[VX] ** 2 + state[VY] ** 2)
+        aux[A_MAXOFF] = max(aux[A_MAXOFF], off)
+        aux[A_MAXLAT] = max(aux[A_MAXLAT], abs(lat))
+        step_i = int(aux[A_STEP])
+        if step_i % log_every == 0:
+            w = int(aux[A_LOG])
+            if w < n_log:
+                row = log[w]
+                row[0] = t
+                row[1] = aux[A_LAP]
+                row[2] = s_now
+                row[3] = state[X]
+                row[4] = state[Y]
+                row[5] = state[PSI]
+                row[6] = v
+                row[7] = max(thr, 0.0)
+                row[8] = max(-thr, 0.0)
+                row[9] = steer
+                row[10] = state[GEAR] + 1.0
+                row[11] = lat
+                row[12] = off
+                row[13] = state[RPM]
+                aux[A_LOG] = w + 1
+        if aux[A_STATUS] != 0.0:
+            break
+        if abs(lat) > 25.0:
+            aux[A_STATUS] = LOST
+            break
+        if v < 1.0:
+            aux[A_SLOW] += dt
+            if aux[A_SLOW] > 5.0:
+                aux[A_STATUS] = STUCK
+                break
+        else:
+            aux[A_SLOW] = 0.0
+        if t > t_max:
+            aux[A_STATUS] = TIMEOUT
+            break
+        model.step(state, p, gears, rpm_t, torque_t, thr, steer, mu, aids, dt, k1, k2)
+        aux[A_T] = t + dt
+        aux[A_STEP] = step_i + 1
+
+
+@dataclass(frozen=True)
+class DriveResult:
+    """What a drive gives: telemetry (a dict of arrays, COLUMNS), the lap times, the plan."""
+
+    telemetry: dict[str, np.ndarray] = field(repr=False)
+    lap_times_s: tuple[float, ...]
+    predicted_lap_s: float
+    completed: bool
+    status: str
+    max_off_track_m: float
+    max_lateral_error_m: float
+    sim_time_s: float
+    wall_s: float
+    driver: str
+    line_xy: np.ndarray = field(repr=False)
+    line_v_mps: np.ndarray = field(repr=False)
+
+    @property
+    def best_lap_s(self) -> float | None:
+        return min(self.lap_times_s) if self.lap_times_s else None
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time_s / self.wall_s if self.wall_s > 0 else math.inf
+
+    def laps_json(self) -> dict:
+        """The figures of laps.json."""
+        return {"lap_times_s": list(self.lap_times_s), "best_lap_s": self.best_lap_s,
+                "predicted_lap_s": self.predicted_lap_s, "completed": self.completed,
+                "status": self.status, "max_off_track_m": self.max_off_track_m,
+                "max_lateral_error_m": self.max_lateral_error_m, "driver": self.driver,
+                "sim_time_s": self.sim_time_s, "real_time_factor": self.real_time_factor}
+
+
+def _driver_params(driver: str, params: dict | None) -> np.ndarray:
+    table = THESIS_PARAMS if driver == "thesis" else TRACKING_PARAMS
+    params = dict(params or {})
+    unknown = sorted(set(params) - set(table))
+    if unknown:
+        raise InputError(f"driver '{driver}': unknown parameter '{unknown[0]}' "
+                         f"(allowed: {', '.join(table)})")
+    values = {**table, **params}
+    for k, v in values.items():
+        if not isinstance(v, int | float) or not math.isfinite(v):
+            raise InputError(f"driver '{driver}': parameter '{k}' must be a finite number")
+    return np.array([float(values[k]) for k in table])
+
+
+def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, laps: int = 3,
+          driver: str = "tracking", driver_params: dict | None = None, dt: float = 0.001,
+          log_dt: float = 0.01, aids: bool = True, callback: Callable[[dict], Any] | None = None,
+          chunk_s: float = 5.0) -> DriveResult:
+    """Drive `laps` laps of the closed `line` ((n, 2) points; None: the default optimizer's
+    line) on `track` with `vehicle` and a driver ('tracking', the default, or 'thesis'),
+    the car's ABS and traction control on (`aids`) or off.
+    `callback(info)` after each chunk of simulated time (progress bars)."""
+    if driver not in DRIVERS:
+        raise InputError(f"unknown driver '{driver}' (drivers: {', '.join(DRIVERS)})")
+    if not track.closed:
+        raise InputError(f"track '{track.name}': the simulator drives closed tracks only")
+    if not (isinstance(laps, int) and laps >= 1):
+        raise InputError(f"laps must be a whole number >= 1, got {laps}")
+    if not (0.0 < dt <= 0.002):
+        raise InputError(f"dt must be in (0, 0.002] s, got {dt}")
+    if not (dt <= log_dt):
+        raise InputError(f"log_dt must be at least dt ({dt} s), got {log_dt}")
+    prm = _driver_params(driver, driver_params)
+    if line is None:
+        from ..optimize import optimize
+
+        line = optimize(track, vehicle).points
+    line = np.asarray(line, dtype=np.float64)
+    if line.ndim != 2 or line.shape[1] != 2 or len(line) < 4 or not np.isfinite(line).all():
+        raise InputError("line: needs an (n >= 4, 2) array of finite points")
+    mu_line = None
+    if track.mu_scale is not None:  # the plan's grip: the nearest track vertex's
+        nearest = np.argmin(((line[:, None, :] - track.xy[None, :, :]) ** 2).sum(-1), axis=1)
+        mu_line = track.mu_scale[nearest]
+    plan = lap_time(line, vehicle, mu_scale=mu_line)
+    v_ref = plan.v_mps[:len(line)]
+    if driver == "tracking":
+        grip = float(prm[list(TRACKING_PARAMS).index("plan_grip")])
+        if not 0.0 < grip <= 1.0:
+            raise InputError(f"driver 'tracking': plan_grip must be in (0, 1], got {grip}")
+        v_ref = lap_time(line, vehicle.replace(mu=vehicle.mu * grip),
+                         mu_scale=mu_line).v_mps[:len(line)]
+    pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref)
+    length = float(sl[-1])
+    p, gears, rpm_t, torque_t = model.car_arrays(vehicle)
+    tpts = np.ascontiguousarray(track.xy, dtype=np.float64)
+    tseg = np.hypot(*(np.roll(tpts, -1, axis=0) - tpts).T)
+    tsl = np.concatenate([[0.0], np.cumsum(tseg)])
+    tmu = (np.ones(track.n) if track.mu_scale is None
+           else np.ascontiguousarray(track.mu_scale, dtype=np.float64))
+    twl = np.ascontiguousarray(track.width_left_m, dtype=np.float64)
+    twr = np.ascontiguousarray(track.width_right_m, dtype=np.float64)
+
+    state = np.zeros(model.N_STATE)
+    state[X], state[Y] = pts[0]
+    state[PSI] = hd_plan[0]
+    state[VX] = v_plan[0]
+    if p[model.CVT] < 0.5:
+        g = 0
+        while g < len(gears) - 1 and model.engine_rpm(v_plan[0], g, p, gears) > p[model.UP]:
+            g += 1
+        state[GEAR] = g
+        state[RPM] = model.engine_rpm(v_plan[0], g, p, gears)
+    state[STEER] = 0.0
+    aux = np.zeros(12)
+    d0 = np.hypot(*(tpts - pts[0]).T)
+    aux[A_TIDX] = int(np.argmin(d0))
+    aux[A_SPREV] = 0.0
+    tstate = np.zeros(3)
+    laps_t = np.zeros(laps)
+    t_max = laps * plan.time_s * 2.0 + 30.0
+    log_every = max(1, int(round(log_dt / dt)))
+    log = np.zeros((int(t_max / (dt * log_every)) + 2, len(COLUMNS)))
+    half_width = vehicle.width_m / 2.0
+    chunk = max(1, int(round(chunk_s / dt)))
+    kind = DRIVERS[driver]
+    t0 = time.perf_counter()
+    while aux[A_STATUS] == 0.0:
+        _loop(state, aux, tstate, laps_t, log, chunk, laps, dt, log_every, t_max, kind, prm,
+              p, gears, rpm_t, torque_t, pts, sl, v_plan, a_plan, k_plan, hd_plan, length,
+              tpts, tsl, twl, twr, tmu, half_width, aids)
+        if callback is not None:
+            callback({"t_s": aux[A_T], "lap": int(aux[A_LAP]), "laps": laps,
+                      "predicted_lap_s": plan.time_s})
+    wall = time.perf_counter() - t0
+    n_log = int(aux[A_LOG])
+    tele = {c: log[:n_log, i].copy() for i, c in enumerate(COLUMNS)}
+    tele["lap"] = tele["lap"].astype(np.int64)
+    tele["gear"] = tele["gear"].astype(np.int64)
+    done = int(aux[A_LAP])
+    status = int(aux[A_STATUS])
+    return DriveResult(
+        telemetry=tele, lap_times_s=tuple(float(x) for x in laps_t[:min(done, laps)]),
+        predicted_lap_s=float(plan.time_s), completed=status == DONE, status=STATUS[status],
+        max_off_track_m=float(aux[A_MAXOFF]), max_lateral_error_m=float(aux[A_MAXLAT]),
+        sim_time_s=float(aux[A_T]), wall_s=wall, driver=driver, line_xy=pts,
+        line_v_mps=np.asarray(plan.v_mps[:len(line)], dtype=np.float64))
+

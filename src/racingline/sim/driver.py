@@ -1,0 +1,264 @@
+"""Drivers that follow a planned line: the thesis's (7.1-7.2) and a tracking driver, compiled.
+
+A line is a closed polyline P_0 .. P_{n-1} with its arc length s_i and the lap-time estimate's
+speed v_i at each vertex (the plan).
+
+**The thesis's driver**, exactly as spec 7:
+
+- progress tracking (7.1): with u the last node passed, a = unit(P_{u+1} - P_u), b = Q - P_u,
+  s_progress = s(P_u) + (b . a) lengthScale_u, lengthScale_u = (s(P_{u+1}) - s(P_u)) /
+  |P_{u+1} - P_u| (7.1; 1 on this project's polyline lines, where arc length is the chord);
+  u advances when s_progress passes s(P_{u+1});
+- throttle (7.2.1): x = (|v_target| - |v|) k_throttle clamped to [-1, 1], v_target the plan's
+  speed at P_{u+1}; input sign(x) sqrt(|x|);
+- steering (7.2.2): x = (unit(v) x unit(P(s_progress + k_target) - Q))_z, input
+  sign(x) sqrt(|x|) (clamped to [-1, 1]).
+
+**The tracking driver** (the default), of this project's design:
+
+- the reference: the lap-time estimate's speed profile of the same line with mu times
+  `plan_grip` (a margin: a real car cannot use all of the friction circle on both axles at
+  once and still steer, so at full grip it arrives at every corner a little too fast);
+- speed: feed-forward of the reference's acceleration v dv/ds at the car's progress plus `t_preview`
+  seconds, plus feedback k_v (v_plan - v); the wanted force m a + drag is turned into throttle
+  (by the engine's force at full throttle in the current gear) or brake pedal (by the brakes'
+  force); the car's ABS and traction control (model.py) keep the tyres' cornering force;
+- steering: feed-forward of the plan's curvature, delta = atan(L kappa) at `t_steer` seconds
+  ahead, plus Stanley-type feedback on the course error (plan heading minus the direction of
+  the velocity, gain k_psi), on the lateral error e (atan(k_e e / (v + 1))) and on the yaw rate
+  (k_r (r - v kappa)), which damps the yaw of a car that oversteers under braking.
+
+Why by hand: these are the thesis's own algorithms and a small controller around this
+project's model; no control library offers them for this car model and line format.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..vehicle import G
+from .model import (
+    AEROF,
+    AX,
+    BRAKE,
+    KDF,
+    KDRAG,
+    LF,
+    LR,
+    PSI,
+    QLS,
+    SMAX,
+    TB,
+    TBR,
+    TC,
+    VX,
+    VY,
+    H,
+    M,
+    R,
+    X,
+    Y,
+    axle_loads,
+    drive_force,
+)
+
+THESIS, TRACKING = 0, 1
+DRIVERS = {"thesis": THESIS, "tracking": TRACKING}
+
+#: driver parameters by name, in the order of the kernels' parameter vector, with defaults
+THESIS_PARAMS = {"k_throttle": 0.5, "k_target": 12.0}
+TRACKING_PARAMS = {"t_preview": 0.1, "k_v": 2.0, "t_steer": 0.05, "k_psi": 1.0, "k_e": 2.0,
+                   "k_r": 1.0, "plan_grip": 0.97,
+                   "margin": 0.97}
+
+
+@njit(cache=True)
+def point_at(s, pts, sl, length):
+    """The line's point at arc length s (wrapping), by bisection on the vertices' s."""
+    s = s % length
+    n = pts.shape[0]
+    lo, hi = 0, n  # sl has n + 1 entries (sl[n] = length)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if sl[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    j = (lo + 1) % n
+    f = (s - sl[lo]) / (sl[lo + 1] - sl[lo])
+    return (pts[lo, 0] + f * (pts[j, 0] - pts[lo, 0]), pts[lo, 1] + f * (pts[j, 1] - pts[lo, 1]),
+            lo, f)
+
+
+@njit(cache=True)
+def project(qx, qy, pts, sl, idx):
+    """Nearest-segment projection of Q, searching from segment idx along the line (local, so
+    a loop that passes near itself does not confuse it). Returns (segment, fraction along
+    it, lateral offset to the left of the line, arc length)."""
+    n = pts.shape[0]
+    best_i, best_d2, best_f, best_lat = idx, 1e300, 0.0, 0.0
+    for k in range(15):
+        i = (idx + (k if k < 12 else 11 - k)) % n  # ahead first, then up to 3 back
+        j = (i + 1) % n
+        ex, ey = pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1]
+        l2 = ex * ex + ey * ey
+        f = ((qx - pts[i, 0]) * ex + (qy - pts[i, 1]) * ey) / l2
+        fc = min(max(f, 0.0), 1.0)
+        dx, dy = qx - pts[i, 0] - fc * ex, qy - pts[i, 1] - fc * ey
+        d2 = dx * dx + dy * dy
+        if d2 < best_d2 - 1e-12:
+            best_i, best_d2, best_f = i, d2, fc
+            best_lat = (ex * (qy - pts[i, 1]) - ey * (qx - pts[i, 0])) / math.sqrt(l2)
+    s = sl[best_i] + best_f * (sl[best_i + 1] - sl[best_i])
+    if s >= sl[n]:
+        s -= sl[n]
+    return best_i, best_f, best_lat, s
+
+
+@njit(cache=True)
+def _sqrt_sign(x):
+    x = min(max(x, -1.0), 1.0)
+    return math.copysign(math.sqrt(abs(x)), x)
+
+
+@njit(cache=True)
+def thesis_driver(state, track_state, pts, sl, v_plan, length, prm):
+    """Spec 7.1-7.2. track_state = [u, lap, s_progress]; returns (throttle, steer)."""
+    n = pts.shape[0]
+    u = int(track_state[0])
+    qx, qy = state[X], state[Y]
+    j = (u + 1) % n
+    ax_, ay_ = pts[j, 0] - pts[u, 0], pts[j, 1] - pts[u, 1]
+    chord = math.sqrt(ax_ * ax_ + ay_ * ay_)
+    scale = (sl[u + 1] - sl[u]) / chord  # lengthScale_u (7.1)
+    d = ((qx - pts[u, 0]) * ax_ + (qy - pts[u, 1]) * ay_) / chord * scale
+    s_prog = sl[u] + d
+    if s_prog > sl[u + 1]:
+        u += 1
+        if u >= n:
+            u = 0
+            track_state[1] += 1
+    track_state[0] = u
+    track_state[2] = s_prog
+    # throttle and brake (7.2.1)
+    c, s = math.cos(state[PSI]), math.sin(state[PSI])
+    vx_w = state[VX] * c - state[VY] * s
+    vy_w = state[VX] * s + state[VY] * c
+    v = math.sqrt(vx_w * vx_w + vy_w * vy_w)
+    v_target = v_plan[(u + 1) % n]
+    x = (abs(v_target) - v) * prm[0]
+    throttle = _sqrt_sign(x)
+    # steering (7.2.2)
+    tx, ty, _i, _f = point_at(s_prog + prm[1], pts, sl, length)
+    dx, dy = tx - qx, ty - qy
+    dn = math.sqrt(dx * dx + dy * dy)
+    if v > 1e-3:
+        cx, cy = vx_w / v, vy_w / v
+    else:
+        cx, cy = c, s
+    x = cx * (dy / dn) - cy * (dx / dn) if dn > 0.0 else 0.0
+    return throttle, _sqrt_sign(x)
+
+
+@njit(cache=True)
+def _plan_at(s, sl, arr, length):
+    n = arr.shape[0]
+    s = s % length
+    lo, hi = 0, n
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if sl[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    f = (s - sl[lo]) / (sl[lo + 1] - sl[lo])
+    return arr[lo] + f * (arr[(lo + 1) % n] - arr[lo])
+
+
+@njit(cache=True)
+def _slip(fy, fmax, fz, b0, fz0, p):
+    """The slip angle at which the Magic Formula (E = 0) gives lateral force fy of at most
+    fmax, with the model's load-sensitive stiffness factor."""
+    if fmax <= 0.0 or fz <= 0.0:
+        return 0.0
+    u = min(fy / fmax, 0.999)
+    b = b0 * (fz0 / fz) ** p[QLS]
+    return math.tan(math.asin(u) / p[TC]) / b
+
+
+@njit(cache=True)
+def tracking_driver(state, seg, s_now, lat, sl, v_plan, a_plan, k_plan, hd_plan, length, prm,
+                    p, gears, rpm_t, torque_t, mu):
+    """The tracking driver on segment seg at progress s_now (arc length) and lateral offset
+    lat (left of the line positive). Returns (throttle, steer input)."""
+    t_prev, k_v, t_steer, k_psi, k_e, k_r, margin = prm[0], prm[1], prm[2], prm[3], prm[4], \
+        prm[5], prm[7]
+    vx, vy = state[VX], state[VY]
+    v = math.sqrt(vx * vx + vy * vy)
+    # speed: feed-forward plus feedback
+    sp = s_now + max(v, 1.0) * t_prev
+    v_ref = _plan_at(sp, sl, v_plan, length)
+    a_ff = _plan_at(sp, sl, a_plan, length)
+    a_cmd = a_ff + k_v * (v_ref - v)
+    force = p[M] * a_cmd + p[KDRAG] * v * v
+    kap = _plan_at(s_now, sl, k_plan, length)
+    fzf, fzr = axle_loads(v * v, state[AX], p)
+    L = p[LF] + p[LR]
+    # load transfer: accelerating unloads the front axle, braking the rear; keep each axle's
+    # load above what its share of the cornering force needs (else the car runs wide on
+    # power or spins under braking)
+    m = p[M]
+    fy = m * v * v * abs(kap)
+    need_f = fy * p[LR] / L / (mu * margin)
+    need_r = fy * p[LF] / L / (mu * margin)
+    dff = p[KDF] * v * v
+    ax_max = (m * G * p[LR] / L + dff * p[AEROF] - need_f) * L / (m * p[H])
+    ax_min = -(m * G * p[LF] / L + dff * (1.0 - p[AEROF]) - need_r) * L / (m * p[H])
+    drag = p[KDRAG] * v * v
+    force = min(max(force, m * ax_min + drag), m * max(ax_max, 0.0) + drag)
+    if force >= 0.0:
+        full = drive_force(vx, state, p, gears, rpm_t, torque_t, 1.0)
+        throttle = force / full if full > 0.0 else 1.0
+    else:
+        throttle = force / p[BRAKE]
+    # steering: curvature feed-forward (kinematic plus the tyres' slip angles for the lateral
+    # force the curvature needs) plus course, lateral-error and yaw-rate feedback
+    ks = _plan_at(s_now + v * t_steer, sl, k_plan, length)
+    fy_need = p[M] * v * v * abs(ks)
+    slip = _slip(fy_need * p[LR] / L, mu * fzf, fzf, p[TB], p[M] * G * p[LR] / L, p) \
+        - _slip(fy_need * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L, p)
+    hd = hd_plan[seg]  # the segment's own heading (a polyline's is constant along it)
+    course = state[PSI] + math.atan2(vy, max(vx, 1.0))
+    err = (hd - course + math.pi) % (2.0 * math.pi) - math.pi
+    delta = math.atan(L * ks) + math.copysign(slip, ks) + k_psi * err \
+        - math.atan(k_e * lat / (v + 1.0)) - k_r * (state[R] - v * kap)
+    # never past the front tyres' peak: more lock there only loses cornering force
+    beta_f = math.atan2(vy + p[LF] * state[R], max(vx, 1.0))
+    peak = math.tan(0.5 * math.pi / p[TC]) / (p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0))
+                                               ** p[QLS])
+    delta = min(max(delta, beta_f - peak), beta_f + peak)
+    return throttle, delta / p[SMAX]
+
+
+def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(points, s with the closing length, v, a = v dv/ds, signed curvature, heading) at the
+    vertices of a closed line, the arrays the drivers read."""
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    nxt = np.roll(pts, -1, axis=0)
+    seg = nxt - pts
+    d = np.hypot(seg[:, 0], seg[:, 1])
+    sl = np.concatenate([[0.0], np.cumsum(d)])
+    v = np.ascontiguousarray(v_mps, dtype=np.float64)
+    a = (np.roll(v, -1) ** 2 - v**2) / (2.0 * d)
+    heading = np.arctan2(seg[:, 1], seg[:, 0])
+    prv = np.roll(pts, 1, axis=0)
+    e1, e2 = pts - prv, nxt - pts
+    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    chord = np.hypot(*(nxt - prv).T)
+    kappa = 2.0 * cross / (np.hypot(*e1.T) * np.hypot(*e2.T) * chord)
+    return pts, sl, v, a, kappa, heading
+
+

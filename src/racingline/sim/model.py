@@ -1,0 +1,263 @@
+"""The car: a dynamic single-track (bicycle) model, compiled with numba.
+
+States (body frame, x forward, y to the left, yaw counter-clockwise): position, yaw, the
+velocities vx and vy, the yaw rate r, the road-wheel steering angle, the gear. Per step:
+
+- **Aero** (thesis 2.9, 2.12): drag 1/2 rho S c_d v^2 against the motion, downforce
+  1/2 rho S c_df v^2 on the axles by `aero_front_fraction`.
+- **Axle loads**: static share by the centre of gravity plus longitudinal load transfer
+  m a_x h / L (a_x of the previous step, which avoids an algebraic loop). Lateral load transfer
+  is not modelled: with D = mu F_z the tyre's peak force is linear in its load, so moving load
+  from the inner to the outer wheel does not change an axle's grip (a load-sensitive tyre would
+  lose some; the optimizer's point mass assumes none either).
+- **Tyres**: lateral force from Pacejka's Magic Formula of the slip angle with D = mu F_z (the
+  peak friction is the vehicle's mu, times the track's `mu_scale` under the car); the
+  longitudinal force is what engine and brakes ask for, clipped to mu F_z; combined slip by the
+  friction ellipse, F_y = F_y0 sqrt(1 - (F_x / mu F_z)^2); with the driving aids on (ABS and
+  traction control) the longitudinal force is instead cut to sqrt((mu F_z)^2 - F_y0^2), so
+  braking or power never takes the cornering force away. Wheel spin is not a state (a wheel's
+  rotation is about a hundred times faster than the chassis and would need a far smaller time
+  step); a demand beyond grip saturates and takes the lateral force away, which is how
+  too much throttle or brake in a corner shows.
+- **Engine and gearbox**: torque = torque curve(rpm) x throttle; automatic shifting at
+  `shift_up_rpm` / `shift_down_rpm` (only where the other gear's rpm is in range), no drive
+  during `shift_time_s`, a rev limiter; the clutch slips below the curve's lowest rpm. The CVT
+  mode gives drive force P / v at full throttle, the optimizer's constant power (5.4).
+- **Brakes**: the pedal times `brake_force_n`, split by `brake_front_fraction`.
+- **Integrator**: Heun's method (second order) at a fixed step (default 1 ms); below 1 m/s the
+  slip angles use vx = 1 m/s and the lateral forces fade out, so the car can start from rest.
+
+Inputs, as the thesis's (6, SetThrottleInput / SetSteeringInput): throttle in [-1, 1] (below 0
+brakes with that pedal pressure) and steering in [-1, 1] of `steer_max_rad`, positive to the
+left (counter-clockwise, this project's right-handed frame; the thesis's Unreal Engine frame
+is left-handed, hence its "negative = left").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..vehicle import RHO, G
+from .params import DRIVES, dynamics_for
+
+# car parameter vector
+M, IZ, LF, LR, H, MU, KDRAG, KDF, AEROF, TB, TC, TE, SMAX, SRATE, DRIVE, CVT, FINAL, RW, \
+    UP, DOWN, SHIFT_T, BRAKE, BRAKE_F, POWER, WIDTH, TBR, QLS = range(27)
+N_CAR = 27
+# state vector
+X, Y, PSI, VX, VY, R, STEER, GEAR, SHIFT_LEFT, AX, RPM = range(11)
+N_STATE = 11
+
+VX_MIN = 1.0  # m/s: below it the slip angles use this speed and lateral forces fade
+
+
+def car_arrays(vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(parameters, gear ratios, engine rpm, torque in N m) of a Vehicle, for the kernels."""
+    d = dynamics_for(vehicle)
+    p = np.zeros(N_CAR)
+    m = vehicle.mass_kg
+    p[M] = m
+    p[IZ] = d.yaw_inertia_kgm2
+    p[LF] = d.wheelbase_m * (1.0 - d.front_weight_fraction)
+    p[LR] = d.wheelbase_m * d.front_weight_fraction
+    p[H] = d.cg_height_m
+    p[MU] = vehicle.mu
+    p[KDRAG] = 0.5 * RHO * vehicle.frontal_area_m2 * vehicle.drag_coefficient
+    p[KDF] = 0.5 * RHO * vehicle.frontal_area_m2 * vehicle.downforce_coefficient
+    p[AEROF] = d.aero_front_fraction
+    p[TB], p[TBR], p[TC], p[TE] = d.tyre_b, d.tyre_b_rear, d.tyre_c, d.tyre_e
+    p[QLS] = d.tyre_load_sensitivity
+    p[SMAX], p[SRATE] = d.steer_max_rad, d.steer_rate_radps
+    p[DRIVE] = DRIVES.index(d.drive)
+    p[CVT] = 1.0 if d.transmission == "cvt" else 0.0
+    p[FINAL], p[RW] = d.final_drive, d.wheel_radius_m
+    p[UP], p[DOWN], p[SHIFT_T] = d.shift_up_rpm, d.shift_down_rpm, d.shift_time_s
+    p[BRAKE], p[BRAKE_F] = d.brake_force_n, d.brake_front_fraction
+    p[POWER] = vehicle.power_w
+    p[WIDTH] = vehicle.width_m
+    rpm = np.array(d.engine_rpm, dtype=np.float64)
+    shape = np.array(d.torque_shape, dtype=np.float64)
+    # the torque curve scaled so that its largest power (sampled finely) is the vehicle's
+    fine = np.linspace(rpm[0], rpm[-1], 2001)
+    peak = float(np.max(np.interp(fine, rpm, shape) * fine * 2.0 * math.pi / 60.0))
+    torque = shape * vehicle.power_w / peak
+    return p, np.array(d.gear_ratios, dtype=np.float64), rpm, torque
+
+
+@njit(cache=True)
+def _interp(x, xs, ys):
+    n = xs.shape[0]
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[n - 1]:
+        return ys[n - 1]
+    i = 0
+    while xs[i + 1] < x:
+        i += 1
+    f = (x - xs[i]) / (xs[i + 1] - xs[i])
+    return ys[i] + f * (ys[i + 1] - ys[i])
+
+
+@njit(cache=True)
+def engine_rpm(vx, gear, p, gears):
+    return max(vx, 0.0) / p[RW] * gears[gear] * p[FINAL] * 30.0 / math.pi
+
+
+@njit(cache=True)
+def drive_force(vx, state, p, gears, rpm_t, torque_t, throttle):
+    """Drive force at the driven wheels for this throttle (>= 0) in the current gear, N."""
+    if throttle <= 0.0:
+        return 0.0
+    if p[CVT] > 0.5:
+        return throttle * p[POWER] / max(vx, VX_MIN)
+    if state[SHIFT_LEFT] > 0.0:
+        return 0.0
+    g = int(state[GEAR])
+    rpm = engine_rpm(vx, g, p, gears)
+    if rpm > rpm_t[rpm_t.shape[0] - 1]:
+        return 0.0  # rev limiter
+    torque = _interp(max(rpm, rpm_t[0]), rpm_t, torque_t)
+    return throttle * torque * gears[g] * p[FINAL] / p[RW]
+
+
+@njit(cache=True)
+def axle_loads(v2, ax, p):
+    """(front, rear) normal loads, N, at speed^2 v2 and longitudinal acceleration ax."""
+    L = p[LF] + p[LR]
+    m = p[M]
+    fdf = p[KDF] * v2
+    fzf = m * G * p[LR] / L - m * ax * p[H] / L + fdf * p[AEROF]
+    fzr = m * G * p[LF] / L + m * ax * p[H] / L + fdf * (1.0 - p[AEROF])
+    return max(fzf, 0.0), max(fzr, 0.0)
+
+
+@njit(cache=True)
+def _magic(alpha, b, p):
+    ba = b * alpha
+    return math.sin(p[TC] * math.atan(ba - p[TE] * (ba - math.atan(ba))))
+
+
+@njit(cache=True)
+def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, out):
+    """d/dt of (x, y, psi, vx, vy, r) into out[0:6]; returns the longitudinal acceleration."""
+    v2 = vx * vx + vy * vy
+    v = math.sqrt(v2)
+    fzf, fzr = axle_loads(v2, ax, p)
+    vxe = max(vx, VX_MIN)
+    af = math.atan2(vy + p[LF] * r, vxe) - delta
+    ar = math.atan2(vy - p[LR] * r, vxe)
+    muf = mu * fzf
+    mur = mu * fzr
+    # load sensitivity: the stiffness factor falls as the load rises above the static load
+    L = p[LF] + p[LR]
+    f0 = p[M] * G * p[LR] / L
+    r0 = p[M] * G * p[LF] / L
+    bf = p[TB] * (f0 / fzf) ** p[QLS] if fzf > 0.0 else p[TB]
+    br = p[TBR] * (r0 / fzr) ** p[QLS] if fzr > 0.0 else p[TBR]
+    fyf0 = -_magic(af, bf, p) * muf
+    fyr0 = -_magic(ar, br, p) * mur
+    drive = int(p[DRIVE])
+    if drive == 0:
+        fxf, fxr = 0.0, fdrive
+    elif drive == 1:
+        fxf, fxr = fdrive, 0.0
+    else:
+        share = fzf / (fzf + fzr) if fzf + fzr > 0.0 else 0.5
+        fxf, fxr = fdrive * share, fdrive * (1.0 - share)
+    if fbrake > 0.0 and vx > 0.0:
+        fxf -= fbrake * p[BRAKE_F]
+        fxr -= fbrake * (1.0 - p[BRAKE_F])
+    # friction ellipse per axle. Without aids the longitudinal demand comes first and the
+    # lateral force gets what is left (a locked or spinning wheel does not steer); with ABS
+    # and traction control (aids) each axle's longitudinal force is cut to what the ellipse
+    # leaves beside the lateral force of its slip angle, as slip control does wheel by wheel
+    if muf > 0.0:
+        if aids:
+            cap = math.sqrt(max(0.0, muf * muf - fyf0 * fyf0))
+            fxf = min(max(fxf, -cap), cap)
+            fyf = fyf0
+        else:
+            fxf = min(max(fxf, -muf), muf)
+            fyf = fyf0 * math.sqrt(max(0.0, 1.0 - (fxf / muf) ** 2))
+    else:
+        fxf = fyf = 0.0
+    if mur > 0.0:
+        if aids:
+            cap = math.sqrt(max(0.0, mur * mur - fyr0 * fyr0))
+            fxr = min(max(fxr, -cap), cap)
+            fyr = fyr0
+        else:
+            fxr = min(max(fxr, -mur), mur)
+            fyr = fyr0 * math.sqrt(max(0.0, 1.0 - (fxr / mur) ** 2))
+    else:
+        fxr = fyr = 0.0
+    fade = min(1.0, v / VX_MIN)
+    fyf *= fade
+    fyr *= fade
+    cd, sd = math.cos(delta), math.sin(delta)
+    fd = p[KDRAG] * v
+    fx = fxf * cd - fyf * sd + fxr - fd * vx
+    fy = fxf * sd + fyf * cd + fyr - fd * vy
+    mz = p[LF] * (fxf * sd + fyf * cd) - p[LR] * fyr
+    m = p[M]
+    c, s = math.cos(psi), math.sin(psi)
+    out[0] = vx * c - vy * s
+    out[1] = vx * s + vy * c
+    out[2] = r
+    out[3] = fx / m + vy * r
+    out[4] = fy / m - vx * r
+    out[5] = mz / p[IZ]
+    return fx / m
+
+
+@njit(cache=True)
+def step(state, p, gears, rpm_t, torque_t, throttle, steer, mu, aids, dt, k1, k2):
+    """Advance `state` by dt in place under the inputs throttle, steer in [-1, 1] and the
+    local friction coefficient mu; aids: ABS and traction control on. k1, k2: scratch
+    arrays of 6."""
+    throttle = min(max(throttle, -1.0), 1.0)
+    steer = min(max(steer, -1.0), 1.0)
+    # steering actuator: towards the command at most steer_rate_radps
+    target = steer * p[SMAX]
+    dmax = p[SRATE] * dt
+    state[STEER] += min(max(target - state[STEER], -dmax), dmax)
+    delta = state[STEER]
+    vx = state[VX]
+    # gearbox
+    if p[CVT] < 0.5:
+        if state[SHIFT_LEFT] > 0.0:
+            state[SHIFT_LEFT] = max(0.0, state[SHIFT_LEFT] - dt)
+        else:
+            g = int(state[GEAR])
+            rpm = engine_rpm(vx, g, p, gears)
+            ng = gears.shape[0]
+            if rpm > p[UP] and g < ng - 1 and engine_rpm(vx, g + 1, p, gears) > p[DOWN]:
+                state[GEAR] = g + 1
+                state[SHIFT_LEFT] = p[SHIFT_T]
+            elif rpm < p[DOWN] and g > 0 and engine_rpm(vx, g - 1, p, gears) < p[UP]:
+                state[GEAR] = g - 1
+                state[SHIFT_LEFT] = p[SHIFT_T]
+        state[RPM] = engine_rpm(vx, int(state[GEAR]), p, gears)
+    fdrive = drive_force(vx, state, p, gears, rpm_t, torque_t, max(throttle, 0.0))
+    fbrake = max(-throttle, 0.0) * p[BRAKE]
+    ax = state[AX]
+    x0, y0, psi0, vy0, r0 = state[X], state[Y], state[PSI], state[VY], state[R]
+    _derivs(vx, vy0, r0, psi0, delta, fdrive, fbrake, ax, mu, aids, p, k1)
+    vx1 = vx + dt * k1[3]
+    if vx1 < 0.0 and fbrake > 0.0:
+        vx1 = 0.0  # the brakes hold the car, they do not drive it backwards
+    a1 = _derivs(vx1, vy0 + dt * k1[4], r0 + dt * k1[5], psi0 + dt * k1[2], delta, fdrive,
+                 fbrake, ax, mu, aids, p, k2)
+    state[X] = x0 + 0.5 * dt * (k1[0] + k2[0])
+    state[Y] = y0 + 0.5 * dt * (k1[1] + k2[1])
+    state[PSI] = psi0 + 0.5 * dt * (k1[2] + k2[2])
+    vxn = vx + 0.5 * dt * (k1[3] + k2[3])
+    if vxn < 0.0 and fbrake > 0.0:
+        vxn = 0.0
+    state[VX] = vxn
+    state[VY] = vy0 + 0.5 * dt * (k1[4] + k2[4])
+    state[R] = r0 + 0.5 * dt * (k1[5] + k2[5])
+    state[AX] = a1
