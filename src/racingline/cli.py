@@ -78,6 +78,24 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--pins", metavar="FILE.csv", help="pins from a CSV with columns s_m,offset_m")
     op.add_argument("--out", default="out", help="output folder (default ./out)")
     op.add_argument("--no-progress", action="store_true", help="no progress bar")
+    dr = sub.add_parser("drive", help="drive a simulated car along a line and write "
+                        "telemetry.csv, laps.json, drive.png (and drive.gif)")
+    dr.add_argument("track", nargs="?", default=DEFAULT_TRACK,
+                    help=f"track CSV or built-in ({', '.join(BUILTIN)}; default {DEFAULT_TRACK})")
+    dr.add_argument("--car", default="gt",
+                    help=f"vehicle TOML or preset ({', '.join(PRESETS)}; default gt)")
+    dr.add_argument("--spacing-m", type=float, default=None,
+                    help="resample the track to this point spacing (default: keep its points)")
+    dr.add_argument("--line", help="line CSV (x_m,y_m) to follow (default: optimize one with "
+                    "mintime first)")
+    dr.add_argument("--laps", type=int, default=3, help="laps to drive (default 3)")
+    dr.add_argument("--driver", default="tracking", choices=("tracking", "thesis"),
+                    help="tracking (default) or the thesis's driver")
+    dr.add_argument("--no-aids", action="store_true", help="switch the car's ABS and traction "
+                    "control off")
+    dr.add_argument("--video", action="store_true", help="also write drive.gif, an animation")
+    dr.add_argument("--out", default="out", help="output folder (default ./out)")
+    dr.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
@@ -206,10 +224,65 @@ def _optimize(args: argparse.Namespace) -> None:
           f"{result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s -> {out}/")
 
 
+def _drive(args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from .report.drive import plot_drive, write_laps, write_telemetry, write_video
+    from .sim import drive
+
+    vehicle = resolve_vehicle(args.car)
+    track = resolve_track(args.track, spacing_m=args.spacing_m, closed=True)
+    if args.laps < 1:
+        raise InputError(f"--laps must be at least 1, got {args.laps}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    if args.line is not None:
+        points = load_line(args.line, closed=True)
+        source = args.line
+    else:
+        points = optimize(track, vehicle, progress=not args.no_progress).points
+        source = "mintime"
+    bar = None if args.no_progress else tqdm(total=args.laps, unit="lap", leave=False,
+                                             desc="drive")
+
+    def progress(info: dict) -> None:
+        if bar is not None:
+            bar.n = min(info["lap"], args.laps)
+            bar.set_postfix_str(f"t {info['t_s']:.0f} s")
+            bar.refresh()
+
+    try:
+        result = drive(track, vehicle, points, laps=args.laps, driver=args.driver,
+                       aids=not args.no_aids, callback=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    names = ["telemetry.csv", "laps.json", "drive.png"] + (["drive.gif"] if args.video else [])
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:
+        tmpdir = Path(tmp)
+        write_telemetry(tmpdir / "telemetry.csv", result)
+        write_laps(tmpdir / "laps.json", result, {"track": track.name, "car": vehicle.name,
+                                                  "line": source, "aids": not args.no_aids})
+        title = f"{track.name} / {vehicle.name}"
+        plot_drive(tmpdir / "drive.png", track, result, title)
+        if args.video:
+            write_video(tmpdir / "drive.gif", track, result)
+        out.mkdir(exist_ok=True)
+        for name in names:
+            shutil.move(tmpdir / name, out / name)
+    laps = ", ".join(f"{t:.3f}" for t in result.lap_times_s) or "none"
+    state = "completed" if result.completed else f"NOT completed ({result.status})"
+    print(f"{track.name} / {vehicle.name}: {args.driver} driver, laps {laps} s (predicted "
+          f"{result.predicted_lap_s:.3f} s), {state}, max off track "
+          f"{result.max_off_track_m:.2f} m, {result.real_time_factor:.0f}x real time -> {out}/")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        {"laptime": _laptime, "optimize": _optimize}[args.command](args)
+        {"laptime": _laptime, "optimize": _optimize, "drive": _drive}[args.command](args)
     except InputError as err:
         print(f"racingline: error: {err}", file=sys.stderr)
         return 2

@@ -37,6 +37,7 @@ from .driver import (
     tracking_driver,
 )
 from .model import GEAR, MU, PSI, RPM, STEER, VX, VY, X, Y
+from .reference import reference_profile
 
 LOST_M = 25.0  # the car has lost the line when it is this far from it
 #: telemetry columns, in the order of the log array
@@ -63,7 +64,7 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         if aux[A_STATUS] != 0.0:
             break
         li = int(aux[A_LIDX])
-        seg, _f, lat, s_now = project(state[X], state[Y], pts, sl, li)
+        seg, frac, lat, s_now = project(state[X], state[Y], pts, sl, li)
         aux[A_LIDX] = seg
         ti = int(aux[A_TIDX])
         tseg, tf, tlat, _ts = project(state[X], state[Y], tpts, tsl, ti)
@@ -90,7 +91,7 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         if kind == 0:
             thr, steer = thesis_driver(state, tstate, pts, sl, v_plan, length, dprm)
         else:
-            thr, steer = tracking_driver(state, seg, s_now, lat, sl, v_plan, a_plan, k_plan,
+            thr, steer = tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan,
                                          hd_plan, length, dprm, p, gears, rpm_t, torque_t, mu)
         thr = min(max(thr, -1.0), 1.0)
         steer = min(max(steer, -1.0), 1.0)
@@ -187,11 +188,15 @@ def _driver_params(driver: str, params: dict | None) -> np.ndarray:
 
 def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, laps: int = 3,
           driver: str = "tracking", driver_params: dict | None = None, dt: float = 0.001,
-          log_dt: float = 0.01, aids: bool = True, callback: Callable[[dict], Any] | None = None,
+          log_dt: float = 0.01, aids: bool = True, plan_vehicle: Vehicle | None = None,
+          callback: Callable[[dict], Any] | None = None,
           chunk_s: float = 5.0) -> DriveResult:
     """Drive `laps` laps of the closed `line` ((n, 2) points; None: the default optimizer's
     line) on `track` with `vehicle` and a driver ('tracking', the default, or 'thesis'),
-    the car's ABS and traction control on (`aids`) or off.
+    the car's ABS and traction control on (`aids`) or off. `plan_vehicle` (default: the
+    same car) is the car the drivers believe they drive: its estimate is `predicted_lap_s`
+    and its mu sets the speeds they aim for (a plan with more grip than the car has shows as
+    the car running wide, off track, or not completing).
     `callback(info)` after each chunk of simulated time (progress bars)."""
     if driver not in DRIVERS:
         raise InputError(f"unknown driver '{driver}' (drivers: {', '.join(DRIVERS)})")
@@ -215,17 +220,21 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     if track.mu_scale is not None:  # the plan's grip: the nearest track vertex's
         nearest = np.argmin(((line[:, None, :] - track.xy[None, :, :]) ** 2).sum(-1), axis=1)
         mu_line = track.mu_scale[nearest]
-    plan = lap_time(line, vehicle, mu_scale=mu_line)
+    planner = vehicle if plan_vehicle is None else plan_vehicle
+    plan = lap_time(line, planner, mu_scale=mu_line)
+    p, gears, rpm_t, torque_t = model.car_arrays(vehicle)
     v_ref = plan.v_mps[:len(line)]
-    if driver == "tracking":
-        grip = float(prm[list(TRACKING_PARAMS).index("plan_grip")])
-        if not 0.0 < grip <= 1.0:
-            raise InputError(f"driver 'tracking': plan_grip must be in (0, 1], got {grip}")
-        v_ref = lap_time(line, vehicle.replace(mu=vehicle.mu * grip),
-                         mu_scale=mu_line).v_mps[:len(line)]
+    # both drivers follow the speed profile this car can follow on the line (reference.py)
+    table = TRACKING_PARAMS if driver == "tracking" else THESIS_PARAMS
+    grip = float(prm[list(table).index("plan_grip")])
+    if not 0.0 < grip <= 1.0:
+        raise InputError(f"driver '{driver}': plan_grip must be in (0, 1], got {grip}")
+    _p, sl0, _v, _a, k0, _h = line_plan(line, plan.v_mps[:len(line)])
+    mu_v = planner.mu * grip * (np.ones(len(line)) if mu_line is None else mu_line)
+    v_ref = np.sqrt(reference_profile(np.abs(k0), np.diff(sl0), mu_v, p, gears, rpm_t,
+                                      torque_t))
     pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref)
     length = float(sl[-1])
-    p, gears, rpm_t, torque_t = model.car_arrays(vehicle)
     tpts = np.ascontiguousarray(track.xy, dtype=np.float64)
     tseg = np.hypot(*(np.roll(tpts, -1, axis=0) - tpts).T)
     tsl = np.concatenate([[0.0], np.cumsum(tseg)])

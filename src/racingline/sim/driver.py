@@ -10,15 +10,18 @@ speed v_i at each vertex (the plan).
   |P_{u+1} - P_u| (7.1; 1 on this project's polyline lines, where arc length is the chord);
   u advances when s_progress passes s(P_{u+1});
 - throttle (7.2.1): x = (|v_target| - |v|) k_throttle clamped to [-1, 1], v_target the plan's
-  speed at P_{u+1}; input sign(x) sqrt(|x|);
+  speed at P_{u+1}; input sign(x) sqrt(|x|). The plan is the speed profile this car can drive
+  on the line (reference.py, with `plan_grip`), as for the tracking driver: the lap-time
+  estimate's point-mass profile asks for more than a two-axle car with load transfer has, and
+  either driver following it spins or runs off at the first corners;
 - steering (7.2.2): x = (unit(v) x unit(P(s_progress + k_target) - Q))_z, input
   sign(x) sqrt(|x|) (clamped to [-1, 1]).
 
 **The tracking driver** (the default), of this project's design:
 
-- the reference: the lap-time estimate's speed profile of the same line with mu times
-  `plan_grip` (a margin: a real car cannot use all of the friction circle on both axles at
-  once and still steer, so at full grip it arrives at every corner a little too fast);
+- the reference: the speed profile this car can drive on the line (reference.py) with mu
+  times `plan_grip` (a margin for control: at its full grip the car has nothing left to
+  correct a slide with);
 - speed: feed-forward of the reference's acceleration v dv/ds at the car's progress plus `t_preview`
   seconds, plus feedback k_v (v_plan - v); the wanted force m a + drag is turned into throttle
   (by the engine's force at full throttle in the current gear) or brake pedal (by the brakes'
@@ -69,10 +72,9 @@ THESIS, TRACKING = 0, 1
 DRIVERS = {"thesis": THESIS, "tracking": TRACKING}
 
 #: driver parameters by name, in the order of the kernels' parameter vector, with defaults
-THESIS_PARAMS = {"k_throttle": 0.5, "k_target": 12.0}
-TRACKING_PARAMS = {"t_preview": 0.1, "k_v": 2.0, "t_steer": 0.05, "k_psi": 1.0, "k_e": 2.0,
-                   "k_r": 1.0, "plan_grip": 0.97,
-                   "margin": 0.97}
+THESIS_PARAMS = {"k_throttle": 1.0, "k_target": 20.0, "plan_grip": 0.9}
+TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 2.6, "t_steer": 0.14, "k_psi": 2.9, "k_e": 0.32,
+                   "k_r": 1.77, "plan_grip": 0.9, "margin": 0.97}
 
 
 @njit(cache=True)
@@ -190,10 +192,11 @@ def _slip(fy, fmax, fz, b0, fz0, p):
 
 
 @njit(cache=True)
-def tracking_driver(state, seg, s_now, lat, sl, v_plan, a_plan, k_plan, hd_plan, length, prm,
+def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd_plan, length, prm,
                     p, gears, rpm_t, torque_t, mu):
-    """The tracking driver on segment seg at progress s_now (arc length) and lateral offset
-    lat (left of the line positive). Returns (throttle, steer input)."""
+    """The tracking driver on segment seg (fraction frac along it) at progress s_now (arc
+    length) and lateral offset lat (left of the line positive). Returns (throttle, steer
+    input)."""
     t_prev, k_v, t_steer, k_psi, k_e, k_r, margin = prm[0], prm[1], prm[2], prm[3], prm[4], \
         prm[5], prm[7]
     vx, vy = state[VX], state[VY]
@@ -230,7 +233,10 @@ def tracking_driver(state, seg, s_now, lat, sl, v_plan, a_plan, k_plan, hd_plan,
     fy_need = p[M] * v * v * abs(ks)
     slip = _slip(fy_need * p[LR] / L, mu * fzf, fzf, p[TB], p[M] * G * p[LR] / L, p) \
         - _slip(fy_need * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L, p)
-    hd = hd_plan[seg]  # the segment's own heading (a polyline's is constant along it)
+    n = hd_plan.shape[0]
+    h0 = hd_plan[seg]
+    dh = (hd_plan[(seg + 1) % n] - h0 + math.pi) % (2.0 * math.pi) - math.pi
+    hd = h0 + frac * dh  # the vertex headings interpolated: no jump from segment to segment
     course = state[PSI] + math.atan2(vy, max(vx, 1.0))
     err = (hd - course + math.pi) % (2.0 * math.pi) - math.pi
     delta = math.atan(L * ks) + math.copysign(slip, ks) + k_psi * err \
@@ -253,8 +259,10 @@ def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
     sl = np.concatenate([[0.0], np.cumsum(d)])
     v = np.ascontiguousarray(v_mps, dtype=np.float64)
     a = (np.roll(v, -1) ** 2 - v**2) / (2.0 * d)
-    heading = np.arctan2(seg[:, 1], seg[:, 0])
     prv = np.roll(pts, 1, axis=0)
+    # the heading at each vertex: of the chord from the vertex before to the one after
+    chord_v = nxt - prv
+    heading = np.arctan2(chord_v[:, 1], chord_v[:, 0])
     e1, e2 = pts - prv, nxt - pts
     cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     chord = np.hypot(*(nxt - prv).T)

@@ -20,9 +20,11 @@ keys. Where the default figures come from:
 - Tyres: Pacejka's Magic Formula F_y = D sin(C atan(B a - E (B a - atan(B a)))) with D =
   mu F_z, so the peak friction is the vehicle's mu (Pacejka, *Tire and Vehicle Dynamics*,
   3rd ed. 2012, ch. 4: B about 10-14 per rad, C about 1.3-1.5, E about -1..0.5 for lateral
-  force; race tyres are stiffer, road tyres softer). The rear tyres are stiffer (race cars run
-  wider rear tyres): with D = mu F_z and equal stiffness a car would be neutral at rest and
-  oversteer under braking, when load moves forward (Milliken & Milliken ch. 5). The cornering
+  force; race tyres are stiffer, road tyres softer). The rear axle is 1.6 times stiffer than
+  the front (wider rear tyres, and the roll-stiffness split, lumped into the single-track
+  axle): with D = mu F_z and equal stiffness a car is neutral at rest and oversteers as soon
+  as braking moves load forward (Milliken & Milliken ch. 5); measured here, at 1.25 times the
+  tracking driver ran up to 3.7 m off its line on Budapest, at 1.8 times 1.5 m. The cornering
   stiffness B C D grows less than the load (Pacejka ch. 4: roughly as F_z^0.6 near the nominal
   load): B = B_0 (F_z,0 / F_z)^q with F_z,0 the axle's static load and q =
   `tyre_load_sensitivity` (0.4), while the peak D = mu F_z stays linear, as the point mass has it.
@@ -56,7 +58,7 @@ class Dynamics:
     aero_front_fraction: float = 0.46  # share of the downforce on the front axle
     yaw_inertia_kgm2: float = 1900.0
     tyre_b: float = 20.0  # Magic Formula stiffness factor of the front tyres, 1/rad
-    tyre_b_rear: float = 25.0  # and of the (wider) rear tyres
+    tyre_b_rear: float = 32.0  # and of the rear tyres
     tyre_load_sensitivity: float = 0.4  # q: cornering stiffness ~ F_z^(1 - q)
     tyre_c: float = 1.4  # shape factor
     tyre_e: float = 0.0  # curvature factor
