@@ -1,0 +1,116 @@
+"""Benchmark: the simulated drive of each car's mintime line, per track and car, both drivers.
+
+    python bench/bench_drive.py [--tracks Spa,Monza] [--all] [--cars gt] [--laps 3] [--json PATH]
+
+For each track and benchmark car: the line's predicted lap time (the lap-time estimate, the
+point mass), `car_ref_s` (the lap time of the speed profile the simulator's single-track car
+can drive on that line at full grip, sim/reference.py: what load transfer, the driven axle and
+the gearbox cost before any driver), then for the tracking driver and the thesis's driver the
+last completed lap of `--laps` (a flying start, so every lap is a flying lap), its gap to the
+prediction in %, the largest distance of the car's footprint outside the track edges, the
+largest distance from the line, whether all laps were completed, and the real-time factor
+(simulated time / wall time, one core, after the compile). The last lines count the issue's
+targets: laps completed with the footprint on the track, within 5 % (thesis) and 1.5 %
+(tracking) of the prediction, and the real-time factor against 500.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+from _common import (
+    CARS,
+    Col,
+    Table,
+    all_tracks,
+    car,
+    header,
+    names,
+    require_shared,
+    track,
+    write_json,
+)
+
+from racingline.circuits import builtin_track
+from racingline.optimize import optimize
+from racingline.sim import drive, model
+from racingline.sim.driver import line_plan
+from racingline.sim.reference import reference_profile
+
+
+def car_reference_s(points: np.ndarray, vehicle) -> float:
+    """The lap time of the speed profile the simulated car can drive on the line (grip 1)."""
+    _p, sl, _v, _a, kap, _h = line_plan(points, np.ones(len(points)))
+    p, gears, rpm, torque = model.car_arrays(vehicle)
+    v = np.sqrt(reference_profile(np.abs(kap), np.diff(sl), np.full(len(kap), vehicle.mu), p,
+                                  gears, rpm, torque))
+    d = np.diff(sl)
+    return float(np.sum(2.0 * d / (v + np.roll(v, -1))))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tracks", help="comma-separated shared tracks (default Budapest,Monza,Spa)")
+    ap.add_argument("--all", action="store_true", help="all 13 shared tracks")
+    ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(CARS)})")
+    ap.add_argument("--laps", type=int, default=3, help="laps per drive (default 3)")
+    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
+    args = ap.parse_args()
+    require_shared()
+    out = sys.stderr if args.json == "-" else sys.stdout
+    header(out)
+    warm = builtin_track("oval")  # compile off the clock
+    for d in ("tracking", "thesis"):
+        drive(warm, car("gt"), optimize(warm, car("gt")).points, laps=1, driver=d)
+    cols = [Col("track", width=11), Col("car", width=7), Col("predicted_s", ".3f"),
+            Col("car_ref_s", ".3f")]
+    for d in ("tracking", "thesis"):
+        cols += [Col(f"{d}_s", ".3f"), Col(f"{d}_gap_%", ".2f"), Col(f"{d}_off_m", ".2f"),
+                 Col(f"{d}_lat_m", ".2f"), Col(f"{d}_done", width=6)]
+    cols += [Col("realtime_x", ".0f")]
+    table = Table(cols, out, f"simulated drives of the mintime line, {args.laps} laps from a "
+                  "flying start; lap = the last completed one")
+    tnames = all_tracks() if args.all else names(args.tracks, ("Budapest", "Monza", "Spa"))
+    for tname in tnames:
+        tr = track(tname)
+        for cname in names(args.cars, CARS):
+            vehicle = car(cname)
+            line = optimize(tr, vehicle).points
+            row = {"track": tname, "car": cname}
+            for d in ("tracking", "thesis"):
+                r = drive(tr, vehicle, line, laps=args.laps, driver=d)
+                row["predicted_s"] = r.predicted_lap_s
+                lap = r.lap_times_s[-1] if r.lap_times_s else None
+                row[f"{d}_s"] = lap
+                row[f"{d}_gap_%"] = (None if lap is None
+                                     else 100.0 * (lap / r.predicted_lap_s - 1.0))
+                row[f"{d}_off_m"] = r.max_off_track_m
+                row[f"{d}_lat_m"] = r.max_lateral_error_m
+                row[f"{d}_done"] = "yes" if r.completed else "no"
+                if d == "tracking":
+                    row["realtime_x"] = r.real_time_factor
+            row["car_ref_s"] = car_reference_s(line, vehicle)
+            table.row(**row)
+    rows = table.rows
+    n = len(rows)
+    for d, target in (("thesis", 5.0), ("tracking", 1.5)):
+        done = [r for r in rows if r[f"{d}_done"] == "yes"]
+        clean = [r for r in done if r[f"{d}_off_m"] == 0.0]
+        close = [r for r in done if r[f"{d}_gap_%"] <= target]
+        gaps = [r[f"{d}_gap_%"] for r in done]
+        span = f"{min(gaps):+.1f} to {max(gaps):+.1f} %" if gaps else "-"
+        print(f"{d}: completed {len(done)} of {n}, on track throughout {len(clean)} of {n}, "
+              f"within {target} % of the prediction {len(close)} of {n} (gaps {span})",
+              file=out)
+    refs = [100.0 * (r["car_ref_s"] / r["predicted_s"] - 1.0) for r in rows]
+    print(f"the car's own limit (car_ref_s) is {min(refs):+.1f} to {max(refs):+.1f} % from the "
+          "point-mass prediction", file=out)
+    rt = [r["realtime_x"] for r in rows]
+    print(f"real-time factor {min(rt):.0f}x to {max(rt):.0f}x (target >= 500x)", file=out)
+    write_json(args.json, {"rows": rows})
+
+
+if __name__ == "__main__":
+    main()
