@@ -2,16 +2,18 @@
 
     python bench/bench_drive.py [--tracks Spa,Monza] [--all] [--cars gt] [--laps 3] [--json PATH]
 
-For each track and benchmark car: the line's predicted lap time (the lap-time estimate, the
-point mass), `car_ref_s` (the lap time of the speed profile the simulator's single-track car
-can drive on that line at full grip, sim/reference.py: what load transfer, the driven axle and
-the gearbox cost before any driver), then for the tracking driver and the thesis's driver the
+For each track and benchmark car: `line0_s`, the estimate of its mintime line, and the line driven:
+mintime's for the car with LINE_MARGIN_M (0.5 m) to spare on each side (the optimal line touches the
+edges; a driven car is never exactly on it), with its predicted lap time `predicted_s` (the lap-time
+estimate, the point mass), `car_ref_s` (the lap time of the speed profile the simulator's single-
+track car can drive on that line at full grip, sim/reference.py: what load transfer, the driven axle
+and the gearbox cost before any driver), then for the tracking driver and the thesis's driver the
 last completed lap of `--laps` (a flying start, so every lap is a flying lap), its gap to the
-prediction in %, the largest distance of the car's footprint outside the track edges, the
-largest distance from the line, whether all laps were completed, and the real-time factor
-(simulated time / wall time, one core, after the compile). The last lines count the issue's
-targets: laps completed with the footprint on the track, within 5 % (thesis) and 1.5 %
-(tracking) of the prediction, and the real-time factor against 500.
+prediction in %, the largest distance of the car's footprint outside the track edges, the largest
+distance from the line, whether all laps were completed, and the real-time factor (simulated time /
+wall time, one core, after the compile). The last lines count the issue's targets: laps completed
+with the footprint on the track, within 5 % (thesis) and 1.5 % (tracking) of the prediction, and the
+real-time factor against 500.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from _common import (
 
 from racingline.circuits import builtin_track
 from racingline.optimize import optimize
-from racingline.sim import drive, model
+from racingline.sim import LINE_MARGIN_M, drive, margin_line, model
 from racingline.sim.driver import line_plan
 from racingline.sim.reference import reference_profile
 
@@ -63,22 +65,24 @@ def main() -> None:
     header(out)
     warm = builtin_track("oval")  # compile off the clock
     for d in ("tracking", "thesis"):
-        drive(warm, car("gt"), optimize(warm, car("gt")).points, laps=1, driver=d)
-    cols = [Col("track", width=11), Col("car", width=7), Col("predicted_s", ".3f"),
+        drive(warm, car("gt"), margin_line(warm, car("gt")), laps=1, driver=d)
+    cols = [Col("track", width=11), Col("car", width=7), Col("line0_s", ".3f"),
+            Col("predicted_s", ".3f"),
             Col("car_ref_s", ".3f")]
     for d in ("tracking", "thesis"):
         cols += [Col(f"{d}_s", ".3f"), Col(f"{d}_gap_%", ".2f"), Col(f"{d}_off_m", ".2f"),
                  Col(f"{d}_lat_m", ".2f"), Col(f"{d}_done", width=6)]
     cols += [Col("realtime_x", ".0f")]
-    table = Table(cols, out, f"simulated drives of the mintime line, {args.laps} laps from a "
-                  "flying start; lap = the last completed one")
+    table = Table(cols, out, f"simulated drives of the mintime line with {LINE_MARGIN_M} m "
+                  f"margin, {args.laps} laps from a flying start; lap = the last completed one")
     tnames = all_tracks() if args.all else names(args.tracks, ("Budapest", "Monza", "Spa"))
     for tname in tnames:
         tr = track(tname)
         for cname in names(args.cars, CARS):
             vehicle = car(cname)
-            line = optimize(tr, vehicle).points
-            row = {"track": tname, "car": cname}
+            line = margin_line(tr, vehicle)
+            row = {"track": tname, "car": cname,
+                   "line0_s": optimize(tr, vehicle).time_s}
             for d in ("tracking", "thesis"):
                 r = drive(tr, vehicle, line, laps=args.laps, driver=d)
                 row["predicted_s"] = r.predicted_lap_s

@@ -87,7 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     dr.add_argument("--spacing-m", type=float, default=None,
                     help="resample the track to this point spacing (default: keep its points)")
     dr.add_argument("--line", help="line CSV (x_m,y_m) to follow (default: optimize one with "
-                    "mintime first)")
+                    "mintime first, with --margin-m to spare)")
+    dr.add_argument("--margin-m", type=float, default=None,
+                    help="room left on each side of the line it optimizes (default 0.5)")
     dr.add_argument("--laps", type=int, default=3, help="laps to drive (default 3)")
     dr.add_argument("--driver", default="tracking", choices=("tracking", "thesis"),
                     help="tracking (default) or the thesis's driver")
@@ -228,7 +230,7 @@ def _drive(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
     from .report.drive import plot_drive, write_laps, write_telemetry, write_video
-    from .sim import drive
+    from .sim import LINE_MARGIN_M, drive
 
     vehicle = resolve_vehicle(args.car)
     track = resolve_track(args.track, spacing_m=args.spacing_m, closed=True)
@@ -238,11 +240,17 @@ def _drive(args: argparse.Namespace) -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
     if args.line is not None:
+        if args.margin_m is not None:
+            raise InputError("--margin-m applies to the line drive optimizes, not to --line")
         points = load_line(args.line, closed=True)
         source = args.line
     else:
-        points = optimize(track, vehicle, progress=not args.no_progress).points
-        source = "mintime"
+        margin = LINE_MARGIN_M if args.margin_m is None else args.margin_m
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise InputError(f"--margin-m must be a number >= 0, got {margin}")
+        points = optimize(track, vehicle.replace(width_m=vehicle.width_m + 2.0 * margin),
+                          progress=not args.no_progress).points
+        source = f"mintime, {margin:g} m margin"
     bar = None if args.no_progress else tqdm(total=args.laps, unit="lap", leave=False,
                                              desc="drive")
 

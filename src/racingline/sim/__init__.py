@@ -2,7 +2,8 @@
 (`driver`: the thesis's and a tracking one), the drive loop (`drive`) and a Gymnasium
 environment (`env`)."""
 
-from .drive import COLUMNS, DriveResult, drive
+from .drive import COLUMNS, LINE_MARGIN_M, DriveResult, drive, margin_line
 from .params import Dynamics, dynamics_for
 
-__all__ = ["COLUMNS", "DriveResult", "Dynamics", "drive", "dynamics_for"]
+__all__ = ["COLUMNS", "LINE_MARGIN_M", "DriveResult", "Dynamics", "drive", "dynamics_for",
+           "margin_line"]

@@ -40,6 +40,9 @@ from .model import GEAR, MU, PSI, RPM, STEER, VX, VY, X, Y
 from .reference import reference_profile
 
 LOST_M = 25.0  # the car has lost the line when it is this far from it
+#: room left on each side when drive() optimizes the line itself: the optimal line touches the
+#: track's edges, and a driven car is never exactly on it
+LINE_MARGIN_M = 0.5
 #: telemetry columns, in the order of the log array
 COLUMNS = ("t_s", "lap", "s_m", "x_m", "y_m", "yaw_rad", "v_mps", "throttle", "brake", "steer",
            "gear", "lateral_error_m", "off_track_m", "rpm")
@@ -120,7 +123,7 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
                 aux[A_LOG] = w + 1
         if aux[A_STATUS] != 0.0:
             break
-        if abs(lat) > 25.0:
+        if abs(lat) > LOST_M:
             aux[A_STATUS] = LOST
             break
         if v < 1.0:
@@ -186,17 +189,28 @@ def _driver_params(driver: str, params: dict | None) -> np.ndarray:
     return np.array([float(values[k]) for k in table])
 
 
+def margin_line(track: Track, vehicle: Vehicle, margin_m: float = LINE_MARGIN_M) -> np.ndarray:
+    """The default optimizer's line for the car with `margin_m` to spare on each side (it is
+    optimized for a car 2 margin_m wider), the line drive() follows when given none."""
+    from ..optimize import optimize
+
+    if not (margin_m >= 0.0 and math.isfinite(margin_m)):
+        raise InputError(f"margin must be a finite number >= 0 m, got {margin_m}")
+    return optimize(track, vehicle.replace(width_m=vehicle.width_m + 2.0 * margin_m)).points
+
+
 def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, laps: int = 3,
           driver: str = "tracking", driver_params: dict | None = None, dt: float = 0.001,
           log_dt: float = 0.01, aids: bool = True, plan_vehicle: Vehicle | None = None,
           callback: Callable[[dict], Any] | None = None,
           chunk_s: float = 5.0) -> DriveResult:
-    """Drive `laps` laps of the closed `line` ((n, 2) points; None: the default optimizer's
-    line) on `track` with `vehicle` and a driver ('tracking', the default, or 'thesis'),
-    the car's ABS and traction control on (`aids`) or off. `plan_vehicle` (default: the
-    same car) is the car the drivers believe they drive: its estimate is `predicted_lap_s`
-    and its mu sets the speeds they aim for (a plan with more grip than the car has shows as
-    the car running wide, off track, or not completing).
+    """Drive `laps` laps of the closed `line` ((n, 2) points; None: `margin_line`, the default
+    optimizer's line with LINE_MARGIN_M to spare on each side) on `track` with `vehicle` and a
+    driver ('tracking', the default, or 'thesis'), the car's ABS and traction control on
+    (`aids`) or off. `plan_vehicle` (default: the same car) is the car the drivers believe they
+    drive: its estimate is `predicted_lap_s` and its mu sets the speeds they aim for (a plan
+    with more grip than the car has shows as the car running wide, off track, or not
+    completing).
     `callback(info)` after each chunk of simulated time (progress bars)."""
     if driver not in DRIVERS:
         raise InputError(f"unknown driver '{driver}' (drivers: {', '.join(DRIVERS)})")
@@ -210,9 +224,7 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
         raise InputError(f"log_dt must be at least dt ({dt} s), got {log_dt}")
     prm = _driver_params(driver, driver_params)
     if line is None:
-        from ..optimize import optimize
-
-        line = optimize(track, vehicle).points
+        line = margin_line(track, vehicle)
     line = np.asarray(line, dtype=np.float64)
     if line.ndim != 2 or line.shape[1] != 2 or len(line) < 4 or not np.isfinite(line).all():
         raise InputError("line: needs an (n >= 4, 2) array of finite points")

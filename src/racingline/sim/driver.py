@@ -26,10 +26,12 @@ speed v_i at each vertex (the plan).
   seconds, plus feedback k_v (v_plan - v); the wanted force m a + drag is turned into throttle
   (by the engine's force at full throttle in the current gear) or brake pedal (by the brakes'
   force); the car's ABS and traction control (model.py) keep the tyres' cornering force;
-- steering: feed-forward of the plan's curvature, delta = atan(L kappa) at `t_steer` seconds
-  ahead, plus Stanley-type feedback on the course error (plan heading minus the direction of
-  the velocity, gain k_psi), on the lateral error e (atan(k_e e / (v + 1))) and on the yaw rate
-  (k_r (r - v kappa)), which damps the yaw of a car that oversteers under braking.
+- steering, after Kapania & Gerdes, "Design of a feedback-feedforward steering controller for
+  accurate path tracking and stability at the limits of handling", Vehicle System Dynamics
+  53 (2015): feed-forward atan(L kappa) plus the front minus the rear slip angle the plan's
+  lateral force needs (kappa `t_steer` seconds ahead), feedback -k_p (e + x_la (dpsi +
+  beta_ss)) on the lateral error e and the heading error dpsi against the plan's steady-state
+  sideslip beta_ss, and optional yaw-rate damping k_r (r - v kappa).
 
 Why by hand: these are the thesis's own algorithms and a small controller around this
 project's model; no control library offers them for this car model and line format.
@@ -73,8 +75,8 @@ DRIVERS = {"thesis": THESIS, "tracking": TRACKING}
 
 #: driver parameters by name, in the order of the kernels' parameter vector, with defaults
 THESIS_PARAMS = {"k_throttle": 1.0, "k_target": 20.0, "plan_grip": 0.9}
-TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 2.6, "t_steer": 0.14, "k_psi": 2.9, "k_e": 0.32,
-                   "k_r": 1.77, "plan_grip": 0.9, "margin": 0.97}
+TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, "x_la": 23.5,
+                   "k_r": 0.17, "plan_grip": 0.95, "margin": 0.97}
 
 
 @njit(cache=True)
@@ -197,7 +199,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     """The tracking driver on segment seg (fraction frac along it) at progress s_now (arc
     length) and lateral offset lat (left of the line positive). Returns (throttle, steer
     input)."""
-    t_prev, k_v, t_steer, k_psi, k_e, k_r, margin = prm[0], prm[1], prm[2], prm[3], prm[4], \
+    t_prev, k_v, t_steer, k_p, x_la, k_r, margin = prm[0], prm[1], prm[2], prm[3], prm[4], \
         prm[5], prm[7]
     vx, vy = state[VX], state[VY]
     v = math.sqrt(vx * vx + vy * vy)
@@ -227,20 +229,24 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
         throttle = force / full if full > 0.0 else 1.0
     else:
         throttle = force / p[BRAKE]
-    # steering: curvature feed-forward (kinematic plus the tyres' slip angles for the lateral
-    # force the curvature needs) plus course, lateral-error and yaw-rate feedback
+    # steering (Kapania & Gerdes 2015, "lookahead" feedback-feedforward): feed-forward of the
+    # curvature, kinematic plus the tyres' slip angles for the lateral force it needs; feedback
+    # on the lateral error projected x_la ahead along the heading error, the heading error
+    # taken against the steady-state sideslip beta_ss of the plan (not the measured one, whose
+    # fast response to the steering would close a loop that chatters), plus yaw-rate damping
     ks = _plan_at(s_now + v * t_steer, sl, k_plan, length)
     fy_need = p[M] * v * v * abs(ks)
-    slip = _slip(fy_need * p[LR] / L, mu * fzf, fzf, p[TB], p[M] * G * p[LR] / L, p) \
-        - _slip(fy_need * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L, p)
+    slip_f = _slip(fy_need * p[LR] / L, mu * fzf, fzf, p[TB], p[M] * G * p[LR] / L, p)
+    slip_r = _slip(fy_need * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L, p)
     n = hd_plan.shape[0]
     h0 = hd_plan[seg]
     dh = (hd_plan[(seg + 1) % n] - h0 + math.pi) % (2.0 * math.pi) - math.pi
     hd = h0 + frac * dh  # the vertex headings interpolated: no jump from segment to segment
-    course = state[PSI] + math.atan2(vy, max(vx, 1.0))
-    err = (hd - course + math.pi) % (2.0 * math.pi) - math.pi
-    delta = math.atan(L * ks) + math.copysign(slip, ks) + k_psi * err \
-        - math.atan(k_e * lat / (v + 1.0)) - k_r * (state[R] - v * kap)
+    dpsi = (state[PSI] - hd + math.pi) % (2.0 * math.pi) - math.pi
+    beta_ss = p[LR] * kap - math.copysign(_slip(p[M] * v * v * abs(kap) * p[LF] / L, mu * fzr,
+                                                fzr, p[TBR], p[M] * G * p[LF] / L, p), kap)
+    delta = math.atan(L * ks) + math.copysign(slip_f - slip_r, ks) \
+        - k_p * (lat + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap)
     # never past the front tyres' peak: more lock there only loses cornering force
     beta_f = math.atan2(vy + p[LF] * state[R], max(vx, 1.0))
     peak = math.tan(0.5 * math.pi / p[TC]) / (p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0))
