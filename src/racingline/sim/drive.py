@@ -29,6 +29,7 @@ from ..vehicle import Vehicle
 from . import model
 from .driver import (
     DRIVERS,
+    THESIS_BY_CAR,
     THESIS_PARAMS,
     TRACKING_PARAMS,
     line_plan,
@@ -175,9 +176,10 @@ class DriveResult:
                 "sim_time_s": self.sim_time_s, "real_time_factor": self.real_time_factor}
 
 
-def _driver_params(driver: str, params: dict | None) -> np.ndarray:
+def _driver_params(driver: str, params: dict | None, car: str = "") -> np.ndarray:
     table = THESIS_PARAMS if driver == "thesis" else TRACKING_PARAMS
-    params = dict(params or {})
+    base = THESIS_BY_CAR.get(car, {}) if driver == "thesis" else {}
+    params = {**base, **(params or {})}
     unknown = sorted(set(params) - set(table))
     if unknown:
         raise InputError(f"driver '{driver}': unknown parameter '{unknown[0]}' "
@@ -222,7 +224,7 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
         raise InputError(f"dt must be in (0, 0.002] s, got {dt}")
     if not (dt <= log_dt):
         raise InputError(f"log_dt must be at least dt ({dt} s), got {log_dt}")
-    prm = _driver_params(driver, driver_params)
+    prm = _driver_params(driver, driver_params, vehicle.name)
     if line is None:
         line = margin_line(track, vehicle)
     line = np.asarray(line, dtype=np.float64)

@@ -68,13 +68,21 @@ from .model import (
     Y,
     axle_loads,
     drive_force,
+    steer_reach,
 )
 
 THESIS, TRACKING = 0, 1
 DRIVERS = {"thesis": THESIS, "tracking": TRACKING}
 
 #: driver parameters by name, in the order of the kernels' parameter vector, with defaults
-THESIS_PARAMS = {"k_throttle": 1.0, "k_target": 20.0, "plan_grip": 0.9}
+THESIS_PARAMS = {"k_throttle": 0.16, "k_target": 22.5, "plan_grip": 0.83}
+#: the thesis driver's parameters per benchmark car: the best of a seeded random search (24
+#: draws of k_target in [8, 40] m, k_throttle in [0.1, 3] log-uniform, plan_grip in [0.75,
+#: 0.95]; score: the gap to the prediction in % + 10 x the metres off track + 50 per drive
+#: not completed, 2 laps of club, Budapest and Monza each)
+THESIS_BY_CAR = {"formula": {"k_throttle": 0.10, "k_target": 16.8, "plan_grip": 0.88},
+                 "gt": {"k_throttle": 0.16, "k_target": 22.5, "plan_grip": 0.83},
+                 "road": {"k_throttle": 1.46, "k_target": 18.6, "plan_grip": 0.81}}
 TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, "x_la": 23.5,
                    "k_r": 0.17, "plan_grip": 0.95, "margin": 0.97}
 
@@ -252,7 +260,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     peak = math.tan(0.5 * math.pi / p[TC]) / (p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0))
                                                ** p[QLS])
     delta = min(max(delta, beta_f - peak), beta_f + peak)
-    return throttle, delta / p[SMAX]
+    return throttle, delta / (p[SMAX] * steer_reach(v, p))
 
 
 def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:

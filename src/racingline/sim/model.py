@@ -28,9 +28,10 @@ velocities vx and vy, the yaw rate r, the road-wheel steering angle, the gear. P
   slip angles use vx = 1 m/s and the lateral forces fade out, so the car can start from rest.
 
 Inputs, as the thesis's (6, SetThrottleInput / SetSteeringInput): throttle in [-1, 1] (below 0
-brakes with that pedal pressure) and steering in [-1, 1] of `steer_max_rad`, positive to the
-left (counter-clockwise, this project's right-handed frame; the thesis's Unreal Engine frame
-is left-handed, hence its "negative = left").
+brakes with that pedal pressure) and steering in [-1, 1] of `steer_max_rad` times the speed
+curve (`steer_speed_kmh`, `steer_speed_factor`; UE4's vehicle template's by default),
+positive to the left (counter-clockwise, this project's right-handed frame; the thesis's
+Unreal Engine frame is left-handed, hence its "negative = left").
 """
 
 from __future__ import annotations
@@ -40,13 +41,16 @@ import math
 import numpy as np
 from numba import njit
 
+from ..errors import InputError
 from ..vehicle import RHO, G
 from .params import DRIVES, dynamics_for
 
 # car parameter vector
 M, IZ, LF, LR, H, MU, KDRAG, KDF, AEROF, TB, TC, TE, SMAX, SRATE, DRIVE, CVT, FINAL, RW, \
-    UP, DOWN, SHIFT_T, BRAKE, BRAKE_F, POWER, WIDTH, TBR, QLS = range(27)
-N_CAR = 27
+    UP, DOWN, SHIFT_T, BRAKE, BRAKE_F, POWER, WIDTH, TBR, QLS, N_STEER = range(28)
+STEER_CURVE = 28  # then N_STEER speeds (m/s) and N_STEER factors
+MAX_STEER_KEYS = 8
+N_CAR = STEER_CURVE + 2 * MAX_STEER_KEYS
 # state vector
 X, Y, PSI, VX, VY, R, STEER, GEAR, SHIFT_LEFT, AX, RPM = range(11)
 N_STATE = 11
@@ -55,7 +59,8 @@ VX_MIN = 1.0  # m/s: below it the slip angles use this speed and lateral forces 
 
 
 def car_arrays(vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(parameters, gear ratios, engine rpm, torque in N m) of a Vehicle, for the kernels."""
+    """(parameters, gear ratios, engine rpm, torque in N m) of a Vehicle, for the kernels; the
+    steering's speed curve rides in the parameter vector (STEER_CURVE, up to 8 keys)."""
     d = dynamics_for(vehicle)
     p = np.zeros(N_CAR)
     m = vehicle.mass_kg
@@ -78,6 +83,12 @@ def car_arrays(vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     p[BRAKE], p[BRAKE_F] = d.brake_force_n, d.brake_front_fraction
     p[POWER] = vehicle.power_w
     p[WIDTH] = vehicle.width_m
+    keys = len(d.steer_speed_kmh)
+    if keys > MAX_STEER_KEYS:
+        raise InputError(f"vehicle '{vehicle.name}': at most {MAX_STEER_KEYS} steer_speed_kmh keys")
+    p[N_STEER] = keys
+    p[STEER_CURVE:STEER_CURVE + keys] = np.array(d.steer_speed_kmh) / 3.6
+    p[STEER_CURVE + MAX_STEER_KEYS:STEER_CURVE + MAX_STEER_KEYS + keys] = d.steer_speed_factor
     rpm = np.array(d.engine_rpm, dtype=np.float64)
     shape = np.array(d.torque_shape, dtype=np.float64)
     # the torque curve scaled so that its largest power (sampled finely) is the vehicle's
@@ -99,6 +110,21 @@ def _interp(x, xs, ys):
         i += 1
     f = (x - xs[i]) / (xs[i + 1] - xs[i])
     return ys[i] + f * (ys[i + 1] - ys[i])
+
+
+@njit(cache=True)
+def steer_reach(v, p):
+    """The steering input's reach at speed v: the fraction of steer_max_rad (the speed curve)."""
+    k = int(p[N_STEER])
+    s0 = STEER_CURVE
+    f0 = STEER_CURVE + MAX_STEER_KEYS
+    if v <= p[s0]:
+        return p[f0]
+    for i in range(k - 1):
+        if v <= p[s0 + i + 1]:
+            t = (v - p[s0 + i]) / (p[s0 + i + 1] - p[s0 + i])
+            return p[f0 + i] + t * (p[f0 + i + 1] - p[f0 + i])
+    return p[f0 + k - 1]
 
 
 @njit(cache=True)
@@ -221,7 +247,7 @@ def step(state, p, gears, rpm_t, torque_t, throttle, steer, mu, aids, dt, k1, k2
     throttle = min(max(throttle, -1.0), 1.0)
     steer = min(max(steer, -1.0), 1.0)
     # steering actuator: towards the command at most steer_rate_radps
-    target = steer * p[SMAX]
+    target = steer * p[SMAX] * steer_reach(math.sqrt(state[VX] ** 2 + state[VY] ** 2), p)
     dmax = p[SRATE] * dt
     state[STEER] += min(max(target - state[STEER], -dmax), dmax)
     delta = state[STEER]

@@ -9,25 +9,32 @@ keys. Where the default figures come from:
 - formula (a 2016 Formula 1 car): wheelbase 3.6 m, weight 45.5 % on the front axle and a
   15000 rpm limit with constant power above 10500 rpm (the fuel-flow limit) from the FIA 2016
   Formula One Technical and Sporting Regulations (art. 4.2, 5.1, 5.4); eight forward gears
-  (art. 9.5); centre-of-gravity height 0.30 m, yaw inertia 900 kg m^2 and brake balance 56 %
-  front of the order Milliken & Milliken, *Race Car Vehicle Dynamics* (1995), ch. 18 and
-  published F1 set-ups give;
+  (art. 9.5); centre-of-gravity height 0.30 m and yaw inertia 1000 kg m^2, of the order
+  Milliken & Milliken, *Race Car Vehicle Dynamics* (1995), ch. 18 gives;
 - gt (a GT3 car): wheelbase 2.65 m, 6 gears, 9000 rpm, CG 0.45 m, 46 % front, yaw inertia
   1900 kg m^2 (Milliken & Milliken ch. 18, figures of the order of an Audi R8 LMS);
 - road (a mid-size front-engined saloon): wheelbase 2.75 m, 6 gears, 6500 rpm, CG 0.55 m,
   58 % front, front-wheel drive, yaw inertia 2600 kg m^2 (Milliken & Milliken, table 5.2 and
   ch. 18; Gillespie, *Fundamentals of Vehicle Dynamics* (1992), ch. 6).
+- Brake balance (60 / 70 / 78 % front): a little ahead of the ideal split at each car's
+  braking limit, m g L_r / L + m a h / L on the front (0.59 / 0.70 / 0.78), so the front
+  axle, not the rear, reaches its limit first.
+- Steering: the input's reach falls with speed as in Unreal Engine 4's vehicle template, the
+  thesis's simulator (SteeringCurve 0, 40, 120 km/h -> 1.0, 0.7, 0.6).
 - Tyres: Pacejka's Magic Formula F_y = D sin(C atan(B a - E (B a - atan(B a)))) with D =
   mu F_z, so the peak friction is the vehicle's mu (Pacejka, *Tire and Vehicle Dynamics*,
-  3rd ed. 2012, ch. 4: B about 10-14 per rad, C about 1.3-1.5, E about -1..0.5 for lateral
-  force; race tyres are stiffer, road tyres softer). The rear axle is 1.6 times stiffer than
-  the front (wider rear tyres, and the roll-stiffness split, lumped into the single-track
-  axle): with D = mu F_z and equal stiffness a car is neutral at rest and oversteers as soon
-  as braking moves load forward (Milliken & Milliken ch. 5); measured here, at 1.25 times the
-  tracking driver ran up to 3.7 m off its line on Budapest, at 1.8 times 1.5 m. The cornering
-  stiffness B C D grows less than the load (Pacejka ch. 4: roughly as F_z^0.6 near the nominal
-  load): B = B_0 (F_z,0 / F_z)^q with F_z,0 the axle's static load and q =
-  `tyre_load_sensitivity` (0.4), while the peak D = mu F_z stays linear, as the point mass has it.
+  3rd ed. 2012, ch. 4: C about 1.3-1.5 for lateral force, B such that the force peaks at a
+  slip angle of a few degrees); front B 22 / 20 / 14 per rad (peak at 7 / 8 / 10 degrees:
+  race tyres peak earlier than road tyres). The rear axle is twice as stiff as the
+  front (wider rear tyres and the roll-stiffness split, lumped into the single-track axle):
+  with D = mu F_z and equal stiffness a car is neutral at rest and oversteers as soon as
+  braking moves load forward (Milliken & Milliken ch. 5). With cornering stiffness ~ F_z^0.6,
+  the gt car stays stable in a straight line under full braking (load 2.3 : 1 front to rear)
+  only above about 1.95 times; the peak forces, and so the limit, do not change with it.
+  The cornering stiffness B C D grows less than the load (Pacejka ch. 4: roughly as F_z^0.6
+  near the nominal load): B = B_0 (F_z,0 / F_z)^q with F_z,0 the axle's static load and
+  q = `tyre_load_sensitivity` (0.4), while the peak D = mu F_z stays linear, as the point mass
+  has it.
 
 The engine's `torque_shape` is the torque curve relative to its peak; it is scaled so that the
 largest power over the rev range equals the vehicle's `power_kw`, so the simulator and the
@@ -58,12 +65,17 @@ class Dynamics:
     aero_front_fraction: float = 0.46  # share of the downforce on the front axle
     yaw_inertia_kgm2: float = 1900.0
     tyre_b: float = 20.0  # Magic Formula stiffness factor of the front tyres, 1/rad
-    tyre_b_rear: float = 32.0  # and of the rear tyres
+    tyre_b_rear: float = 40.0  # and of the rear tyres
     tyre_load_sensitivity: float = 0.4  # q: cornering stiffness ~ F_z^(1 - q)
     tyre_c: float = 1.4  # shape factor
     tyre_e: float = 0.0  # curvature factor
     steer_max_rad: float = 0.35
     steer_rate_radps: float = 2.0  # how fast the steering can turn
+    #: the steering input's reach against speed (the fraction of steer_max_rad at each speed),
+    #: by default the curve of Unreal Engine 4's vehicle template, the thesis's simulator
+    #: (SteeringCurve keys 0, 40, 120 km/h -> 1.0, 0.7, 0.6)
+    steer_speed_kmh: tuple[float, ...] = (0.0, 40.0, 120.0)
+    steer_speed_factor: tuple[float, ...] = (1.0, 0.7, 0.6)
     drive: str = "rear"
     transmission: str = "automatic"
     gear_ratios: tuple[float, ...] = (3.0, 2.2, 1.7, 1.38, 1.15, 0.98)
@@ -89,7 +101,7 @@ class Dynamics:
 
 
 _KEYS = {f.name: f for f in fields(Dynamics)}
-_TUPLES = ("gear_ratios", "engine_rpm", "torque_shape")
+_TUPLES = ("gear_ratios", "engine_rpm", "torque_shape", "steer_speed_kmh", "steer_speed_factor")
 _STRINGS = {"drive": DRIVES, "transmission": TRANSMISSIONS}
 _FRACTIONS = ("front_weight_fraction", "aero_front_fraction", "brake_front_fraction")
 
@@ -101,6 +113,9 @@ def _validate(d: Dynamics, source: str) -> None:
             if v not in _STRINGS[f.name]:
                 raise InputError(f"{source}: field '{f.name}' must be one of "
                                  f"{', '.join(_STRINGS[f.name])}, got {v!r}")
+        elif f.name == "steer_speed_kmh":
+            if len(v) < 1 or not all(math.isfinite(x) and x >= 0 for x in v):
+                raise InputError(f"{source}: field '{f.name}' needs finite numbers >= 0")
         elif f.name in _TUPLES:
             if len(v) < 1 or not all(math.isfinite(x) and x > 0 for x in v):
                 raise InputError(f"{source}: field '{f.name}' needs positive finite numbers")
@@ -123,6 +138,10 @@ def _validate(d: Dynamics, source: str) -> None:
     if len(d.engine_rpm) != len(d.torque_shape) or len(d.engine_rpm) < 2:
         raise InputError(f"{source}: 'engine_rpm' and 'torque_shape' need the same length "
                          "(at least 2)")
+    if len(d.steer_speed_kmh) != len(d.steer_speed_factor) or any(
+            b <= a for a, b in zip(d.steer_speed_kmh, d.steer_speed_kmh[1:], strict=False)):
+        raise InputError(f"{source}: 'steer_speed_kmh' must increase and match "
+                         "'steer_speed_factor' in length")
     if any(b <= a for a, b in zip(d.engine_rpm, d.engine_rpm[1:], strict=False)):
         raise InputError(f"{source}: 'engine_rpm' must increase")
     if any(b >= a for a, b in zip(d.gear_ratios, d.gear_ratios[1:], strict=False)):
