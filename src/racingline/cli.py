@@ -32,13 +32,17 @@ class _Parser(argparse.ArgumentParser):
         raise InputError(f"{self.prog}: {message}")
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def _track_and_car(p: argparse.ArgumentParser) -> None:
     p.add_argument("track", nargs="?", default=DEFAULT_TRACK,
                    help=f"track CSV or built-in ({', '.join(BUILTIN)}; default {DEFAULT_TRACK})")
     p.add_argument("--car", default="gt",
                    help=f"vehicle TOML or preset ({', '.join(PRESETS)}; default gt)")
     p.add_argument("--spacing-m", type=float, default=None,
                    help="resample the track to this point spacing (default: keep its points)")
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    _track_and_car(p)
     p.add_argument("--standing-start", action="store_true",
                    help="start at rest at the first point (default: a flying lap)")
     p.add_argument("--open", action="store_true",
@@ -80,12 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--no-progress", action="store_true", help="no progress bar")
     dr = sub.add_parser("drive", help="drive a simulated car along a line and write "
                         "telemetry.csv, laps.json, drive.png (and drive.gif)")
-    dr.add_argument("track", nargs="?", default=DEFAULT_TRACK,
-                    help=f"track CSV or built-in ({', '.join(BUILTIN)}; default {DEFAULT_TRACK})")
-    dr.add_argument("--car", default="gt",
-                    help=f"vehicle TOML or preset ({', '.join(PRESETS)}; default gt)")
-    dr.add_argument("--spacing-m", type=float, default=None,
-                    help="resample the track to this point spacing (default: keep its points)")
+    _track_and_car(dr)
     dr.add_argument("--line", help="line CSV (x_m,y_m) to follow (default: optimize one with "
                     "mintime first, with --margin-m to spare)")
     dr.add_argument("--margin-m", type=float, default=None,

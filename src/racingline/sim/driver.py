@@ -88,19 +88,25 @@ TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, 
 
 
 @njit(cache=True)
-def point_at(s, pts, sl, length):
-    """The line's point at arc length s (wrapping), by bisection on the vertices' s."""
+def locate(s, sl, length):
+    """(segment, fraction along it) of arc length s on a closed line with vertex arc lengths
+    sl (n + 1 of them, sl[n] = length), by bisection; s wraps."""
     s = s % length
-    n = pts.shape[0]
-    lo, hi = 0, n  # sl has n + 1 entries (sl[n] = length)
+    lo, hi = 0, sl.shape[0] - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if sl[mid] <= s:
             lo = mid
         else:
             hi = mid
-    j = (lo + 1) % n
-    f = (s - sl[lo]) / (sl[lo + 1] - sl[lo])
+    return lo, (s - sl[lo]) / (sl[lo + 1] - sl[lo])
+
+
+@njit(cache=True)
+def point_at(s, pts, sl, length):
+    """The line's point at arc length s (wrapping)."""
+    lo, f = locate(s, sl, length)
+    j = (lo + 1) % pts.shape[0]
     return (pts[lo, 0] + f * (pts[j, 0] - pts[lo, 0]), pts[lo, 1] + f * (pts[j, 1] - pts[lo, 1]),
             lo, f)
 
@@ -177,17 +183,9 @@ def thesis_driver(state, track_state, pts, sl, v_plan, length, prm):
 
 @njit(cache=True)
 def _plan_at(s, sl, arr, length):
-    n = arr.shape[0]
-    s = s % length
-    lo, hi = 0, n
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if sl[mid] <= s:
-            lo = mid
-        else:
-            hi = mid
-    f = (s - sl[lo]) / (sl[lo + 1] - sl[lo])
-    return arr[lo] + f * (arr[(lo + 1) % n] - arr[lo])
+    """A per-vertex quantity of the line, interpolated at arc length s."""
+    lo, f = locate(s, sl, length)
+    return arr[lo] + f * (arr[(lo + 1) % arr.shape[0]] - arr[lo])
 
 
 @njit(cache=True)

@@ -167,6 +167,18 @@ def _magic(alpha, b, p):
 
 
 @njit(cache=True)
+def _ellipse(fx, fy0, fmax, aids):
+    """An axle's (longitudinal, lateral) force on its friction ellipse of radius fmax."""
+    if fmax <= 0.0:
+        return 0.0, 0.0
+    if aids:
+        cap = math.sqrt(max(0.0, fmax * fmax - fy0 * fy0))
+        return min(max(fx, -cap), cap), fy0
+    fx = min(max(fx, -fmax), fmax)
+    return fx, fy0 * math.sqrt(max(0.0, 1.0 - (fx / fmax) ** 2))
+
+
+@njit(cache=True)
 def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, out):
     """d/dt of (x, y, psi, vx, vy, r) into out[0:6]; returns the longitudinal acceleration."""
     v2 = vx * vx + vy * vy
@@ -200,26 +212,8 @@ def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, out):
     # lateral force gets what is left (a locked or spinning wheel does not steer); with ABS
     # and traction control (aids) each axle's longitudinal force is cut to what the ellipse
     # leaves beside the lateral force of its slip angle, as slip control does wheel by wheel
-    if muf > 0.0:
-        if aids:
-            cap = math.sqrt(max(0.0, muf * muf - fyf0 * fyf0))
-            fxf = min(max(fxf, -cap), cap)
-            fyf = fyf0
-        else:
-            fxf = min(max(fxf, -muf), muf)
-            fyf = fyf0 * math.sqrt(max(0.0, 1.0 - (fxf / muf) ** 2))
-    else:
-        fxf = fyf = 0.0
-    if mur > 0.0:
-        if aids:
-            cap = math.sqrt(max(0.0, mur * mur - fyr0 * fyr0))
-            fxr = min(max(fxr, -cap), cap)
-            fyr = fyr0
-        else:
-            fxr = min(max(fxr, -mur), mur)
-            fyr = fyr0 * math.sqrt(max(0.0, 1.0 - (fxr / mur) ** 2))
-    else:
-        fxr = fyr = 0.0
+    fxf, fyf = _ellipse(fxf, fyf0, muf, aids)
+    fxr, fyr = _ellipse(fxr, fyr0, mur, aids)
     fade = min(1.0, v / VX_MIN)
     fyf *= fade
     fyr *= fade

@@ -30,7 +30,24 @@ import numpy as np
 from numba import njit
 
 from ..vehicle import G
-from .model import AEROF, BRAKE, CVT, DRIVE, FINAL, KDF, KDRAG, LF, LR, POWER, RW, H, M
+from .model import (
+    AEROF,
+    BRAKE,
+    CVT,
+    DRIVE,
+    FINAL,
+    KDF,
+    KDRAG,
+    LF,
+    LR,
+    POWER,
+    RW,
+    H,
+    M,
+    _interp,
+    axle_loads,
+    engine_rpm,
+)
 
 
 @njit(cache=True)
@@ -39,31 +56,12 @@ def _engine_force(v, p, gears, rpm_t, torque_t):
     if p[CVT] > 0.5:
         return p[POWER] / max(v, 1.0)
     best = 0.0
-    top = rpm_t[rpm_t.shape[0] - 1]
     for g in range(gears.shape[0]):
-        ratio = gears[g] * p[FINAL]
-        rpm = max(v, 0.0) / p[RW] * ratio * 30.0 / math.pi
-        if rpm > top:
-            continue
-        r = max(rpm, rpm_t[0])
-        # linear interpolation of the torque curve
-        i = 0
-        while i + 2 < rpm_t.shape[0] and rpm_t[i + 1] < r:
-            i += 1
-        f = min(max((r - rpm_t[i]) / (rpm_t[i + 1] - rpm_t[i]), 0.0), 1.0)
-        torque = torque_t[i] + f * (torque_t[i + 1] - torque_t[i])
-        best = max(best, torque * ratio / p[RW])
+        rpm = engine_rpm(v, g, p, gears)
+        if rpm <= rpm_t[rpm_t.shape[0] - 1]:
+            torque = _interp(max(rpm, rpm_t[0]), rpm_t, torque_t)
+            best = max(best, torque * gears[g] * p[FINAL] / p[RW])
     return best
-
-
-@njit(cache=True)
-def _loads(v2, ax, p):
-    L = p[LF] + p[LR]
-    m = p[M]
-    fdf = p[KDF] * v2
-    fzf = m * G * p[LR] / L - m * ax * p[H] / L + fdf * p[AEROF]
-    fzr = m * G * p[LF] / L + m * ax * p[H] / L + fdf * (1.0 - p[AEROF])
-    return max(fzf, 0.0), max(fzr, 0.0)
 
 
 @njit(cache=True)
@@ -78,11 +76,11 @@ def _accel(v2, kap, mu, p, gears, rpm_t, torque_t):
     drag = p[KDRAG] * v2
     feng = _engine_force(v, p, gears, rpm_t, torque_t)
     ax = (feng - drag) / m
-    fzf0, _ = _loads(v2, 0.0, p)
+    fzf0, _ = axle_loads(v2, 0.0, p)
     # the front keeps the load its cornering share needs
     ax_load = (fzf0 - fyf / mu) * L / (m * p[H])
     for _ in range(4):
-        fzf, fzr = _loads(v2, ax, p)
+        fzf, fzr = axle_loads(v2, ax, p)
         drive = int(p[DRIVE])
         capr = math.sqrt(max(0.0, (mu * fzr) ** 2 - fyr * fyr))
         capf = math.sqrt(max(0.0, (mu * fzf) ** 2 - fyf * fyf))
@@ -100,12 +98,12 @@ def _decel(v2, kap, mu, p):
     fy = m * v2 * kap
     fyf, fyr = fy * p[LR] / L, fy * p[LF] / L
     drag = p[KDRAG] * v2
-    _, fzr0 = _loads(v2, 0.0, p)
+    _, fzr0 = axle_loads(v2, 0.0, p)
     # the rear keeps the load its cornering share needs
     dec_load = (fzr0 - fyr / mu) * L / (m * p[H])
     dec = dec_load
     for _ in range(4):
-        fzf, fzr = _loads(v2, -dec, p)
+        fzf, fzr = axle_loads(v2, -dec, p)
         capf = math.sqrt(max(0.0, (mu * fzf) ** 2 - fyf * fyf))
         capr = math.sqrt(max(0.0, (mu * fzr) ** 2 - fyr * fyr))
         dec = min((min(capf + capr, p[BRAKE]) + drag) / m, max(dec_load, 0.0))
