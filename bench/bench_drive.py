@@ -7,7 +7,8 @@ mintime's for the car with LINE_MARGIN_M (0.5 m) to spare on each side (the opti
 edges; a driven car is never exactly on it), with its predicted lap time `predicted_s` (the lap-time
 estimate, the point mass), `car_ref_s` (the lap time of the speed profile the simulator's single-
 track car can drive on that line at full grip, sim/reference.py: what load transfer, the driven axle
-and the gearbox cost before any driver), then for the tracking driver and the thesis's driver the
+and the gearbox cost before any driver; `cvt_ref_s` the same with the CVT, the optimizer's constant
+power, instead of the gearbox), then for the tracking driver and the thesis's driver the
 last completed lap of `--laps` (a flying start, so every lap is a flying lap), its gap to the
 prediction in %, the largest distance of the car's footprint outside the track edges, the largest
 distance from the line, whether all laps were completed, and the real-time factor (simulated time /
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 
 import numpy as np
 from _common import (
@@ -37,18 +39,17 @@ from _common import (
 
 from racingline.circuits import builtin_track
 from racingline.optimize import optimize
-from racingline.sim import LINE_MARGIN_M, drive, margin_line, model
-from racingline.sim.driver import line_plan
-from racingline.sim.reference import reference_profile
+from racingline.sim import LINE_MARGIN_M, drive, dynamics_for, margin_line
+from racingline.sim.reference import car_speed_profile
 
 
-def car_reference_s(points: np.ndarray, vehicle) -> float:
-    """The lap time of the speed profile the simulated car can drive on the line (grip 1)."""
-    _p, sl, _v, _a, kap, _h = line_plan(points, np.ones(len(points)))
-    p, gears, rpm, torque = model.car_arrays(vehicle)
-    v = np.sqrt(reference_profile(np.abs(kap), np.diff(sl), np.full(len(kap), vehicle.mu), p,
-                                  gears, rpm, torque))
-    d = np.diff(sl)
+def car_reference_s(points: np.ndarray, vehicle, cvt: bool = False) -> float:
+    """The lap time of the speed profile the simulated car can drive on the line (grip 1);
+    cvt: with its CVT instead of its gearbox."""
+    if cvt:
+        vehicle = vehicle.replace(dynamics=replace(dynamics_for(vehicle), transmission="cvt"))
+    v = car_speed_profile(points, vehicle, np.full(len(points), vehicle.mu))
+    d = np.hypot(*(np.roll(points, -1, axis=0) - points).T)
     return float(np.sum(2.0 * d / (v + np.roll(v, -1))))
 
 
@@ -68,7 +69,7 @@ def main() -> None:
         drive(warm, car("gt"), margin_line(warm, car("gt")), laps=1, driver=d)
     cols = [Col("track", width=11), Col("car", width=7), Col("line0_s", ".3f"),
             Col("predicted_s", ".3f"),
-            Col("car_ref_s", ".3f")]
+            Col("car_ref_s", ".3f"), Col("cvt_ref_s", ".3f")]
     for d in ("tracking", "thesis"):
         cols += [Col(f"{d}_s", ".3f"), Col(f"{d}_gap_%", ".2f"), Col(f"{d}_off_m", ".2f"),
                  Col(f"{d}_lat_m", ".2f"), Col(f"{d}_done", width=6)]
@@ -96,6 +97,7 @@ def main() -> None:
                 if d == "tracking":
                     row["realtime_x"] = r.real_time_factor
             row["car_ref_s"] = car_reference_s(line, vehicle)
+            row["cvt_ref_s"] = car_reference_s(line, vehicle, cvt=True)
             table.row(**row)
     rows = table.rows
     n = len(rows)

@@ -218,3 +218,20 @@ def test_gymnasium_environment():
         if terminated:
             break
     assert terminated and info["off_track_m"] > 0.0
+    shown = gym.make("racingline/Race-v0", track="oval", car="road", render_mode="rgb_array")
+    shown.reset(seed=0)
+    shown.step(np.array([0.5, 0.0], dtype=np.float32))
+    frame = shown.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+    assert frame.std() > 0  # the track and the trace were drawn
+
+
+def test_cli_drive_video(tmp_path, capsys):
+    out = tmp_path / "v"
+    code = main(["drive", "oval", "--car", "formula", "--laps", "1", "--video", "--out",
+                 str(out), "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    from PIL import Image
+
+    with Image.open(out / "drive.gif") as gif:
+        assert gif.n_frames > 10

@@ -38,7 +38,7 @@ from .driver import (
     tracking_driver,
 )
 from .model import GEAR, MU, PSI, RPM, STEER, VX, VY, X, Y
-from .reference import reference_profile
+from .reference import car_speed_profile
 
 LOST_M = 25.0  # the car has lost the line when it is this far from it
 #: room left on each side when drive() optimizes the line itself: the optimal line touches the
@@ -237,16 +237,13 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     planner = vehicle if plan_vehicle is None else plan_vehicle
     plan = lap_time(line, planner, mu_scale=mu_line)
     p, gears, rpm_t, torque_t = model.car_arrays(vehicle)
-    v_ref = plan.v_mps[:len(line)]
     # both drivers follow the speed profile this car can follow on the line (reference.py)
     table = TRACKING_PARAMS if driver == "tracking" else THESIS_PARAMS
     grip = float(prm[list(table).index("plan_grip")])
     if not 0.0 < grip <= 1.0:
         raise InputError(f"driver '{driver}': plan_grip must be in (0, 1], got {grip}")
-    _p, sl0, _v, _a, k0, _h = line_plan(line, plan.v_mps[:len(line)])
     mu_v = planner.mu * grip * (np.ones(len(line)) if mu_line is None else mu_line)
-    v_ref = np.sqrt(reference_profile(np.abs(k0), np.diff(sl0), mu_v, p, gears, rpm_t,
-                                      torque_t))
+    v_ref = car_speed_profile(line, vehicle, mu_v)
     pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref)
     length = float(sl[-1])
     tpts = np.ascontiguousarray(track.xy, dtype=np.float64)

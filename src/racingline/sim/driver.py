@@ -84,7 +84,7 @@ THESIS_BY_CAR = {"formula": {"k_throttle": 0.10, "k_target": 16.8, "plan_grip": 
                  "gt": {"k_throttle": 0.16, "k_target": 22.5, "plan_grip": 0.83},
                  "road": {"k_throttle": 1.46, "k_target": 18.6, "plan_grip": 0.81}}
 TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, "x_la": 23.5,
-                   "k_r": 0.17, "plan_grip": 0.95, "margin": 0.97}
+                   "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0}
 
 
 @njit(cache=True)
@@ -229,7 +229,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     ax_max = (m * G * p[LR] / L + dff * p[AEROF] - need_f) * L / (m * p[H])
     ax_min = -(m * G * p[LF] / L + dff * (1.0 - p[AEROF]) - need_r) * L / (m * p[H])
     drag = p[KDRAG] * v * v
-    force = min(max(force, m * ax_min + drag), m * max(ax_max, 0.0) + drag)
+    force = min(max(force, m * min(ax_min, 0.0) + drag), m * max(ax_max, 0.0) + drag)
     if force >= 0.0:
         full = drive_force(vx, state, p, gears, rpm_t, torque_t, 1.0)
         throttle = force / full if full > 0.0 else 1.0

@@ -17,9 +17,12 @@ and loads F_z(a_x) = static + downforce share -+ m a_x h / L:
   most sqrt((q mu F_z)^2 - F_y^2) (the car's ABS works per axle) and the brakes with
   `brake_force_n`;
 
-with q = `plan_grip` a margin for control. The load transfer depends on the acceleration it
-limits; a few fixed-point steps settle it. Written by hand for the same reason as the
-estimate's passes (laptime.py): it is this model's own recursion.
+with q = `plan_grip` a margin for control. A change of curvature also needs a yaw moment
+I_z v^2 dkappa/ds, which loads one axle and unloads the other (the car has to start turning
+before the apex and stop turning after it); that is in the axles' lateral forces too. The load
+transfer depends on the acceleration it limits; a few fixed-point steps settle it. Written by
+hand for the same reason as the estimate's passes (laptime.py): it is this model's own
+recursion.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from .model import (
     CVT,
     DRIVE,
     FINAL,
+    IZ,
     KDF,
     KDRAG,
     LF,
@@ -65,14 +69,13 @@ def _engine_force(v, p, gears, rpm_t, torque_t):
 
 
 @njit(cache=True)
-def _accel(v2, kap, mu, p, gears, rpm_t, torque_t):
-    """The largest longitudinal acceleration at speed^2 v2 on curvature kap (>= 0 or the
-    least deceleration if none is possible)."""
+def _accel(v2, cf, cr, mu, p, gears, rpm_t, torque_t):
+    """The largest longitudinal acceleration at speed^2 v2 where the axles' lateral forces are
+    cf v2 and cr v2 (>= 0, or the least deceleration if none is possible)."""
     m = p[M]
     L = p[LF] + p[LR]
     v = math.sqrt(v2)
-    fy = m * v2 * kap
-    fyf, fyr = fy * p[LR] / L, fy * p[LF] / L
+    fyf, fyr = cf * v2, cr * v2
     drag = p[KDRAG] * v2
     feng = _engine_force(v, p, gears, rpm_t, torque_t)
     ax = (feng - drag) / m
@@ -91,12 +94,11 @@ def _accel(v2, kap, mu, p, gears, rpm_t, torque_t):
 
 
 @njit(cache=True)
-def _decel(v2, kap, mu, p):
-    """The largest deceleration (> 0) at speed^2 v2 on curvature kap."""
+def _decel(v2, cf, cr, mu, p):
+    """The largest deceleration (> 0) at speed^2 v2 with axle lateral forces cf v2, cr v2."""
     m = p[M]
     L = p[LF] + p[LR]
-    fy = m * v2 * kap
-    fyf, fyr = fy * p[LR] / L, fy * p[LF] / L
+    fyf, fyr = cf * v2, cr * v2
     drag = p[KDRAG] * v2
     _, fzr0 = axle_loads(v2, 0.0, p)
     # the rear keeps the load its cornering share needs
@@ -111,32 +113,38 @@ def _decel(v2, kap, mu, p):
 
 
 @njit(cache=True)
-def _vlim2(kap, mu, p, vtop2):
-    """The cornering limit: speed^2 at which an axle's share of m v^2 kap reaches mu F_z."""
-    if kap <= 1e-9:
-        return vtop2
+def _vlim2(cf, cr, mu, p, vtop2):
+    """The cornering limit: speed^2 at which an axle's lateral force (cf v^2, cr v^2) reaches
+    mu F_z."""
     m = p[M]
     L = p[LF] + p[LR]
     out = vtop2
-    for share, static, aero in ((p[LR] / L, m * G * p[LR] / L, p[AEROF]),
-                                (p[LF] / L, m * G * p[LF] / L, 1.0 - p[AEROF])):
-        den = m * kap * share - mu * p[KDF] * aero
+    for c, static, aero in ((cf, m * G * p[LR] / L, p[AEROF]),
+                            (cr, m * G * p[LF] / L, 1.0 - p[AEROF])):
+        den = c - mu * p[KDF] * aero
         if den > 0.0:
             out = min(out, mu * static / den)
     return out
 
 
 @njit(cache=True)
-def reference_profile(kap, d, mu, p, gears, rpm_t, torque_t):
-    """Speed^2 at each vertex of a closed line (curvature magnitude kap, segment lengths d,
-    friction mu per vertex, already times the margin): periodic forward and backward passes
-    from the slowest vertex."""
+def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t):
+    """Speed^2 at each vertex of a closed line (signed curvature kap and its rate dkap along
+    the line, segment lengths d, friction mu per vertex, already times the margin): periodic
+    forward and backward passes from the slowest vertex. The axles' lateral forces are the
+    steady shares of m v^2 kappa plus the yaw moment I_z d(r)/dt = I_z v^2 dkappa/ds that a
+    change of curvature needs (front + , rear -, each over the wheelbase)."""
     n = kap.shape[0]
     vtop2 = 200.0 ** 2
+    L = p[LF] + p[LR]
+    cf = np.empty(n)
+    cr = np.empty(n)
     vl = np.empty(n)
     start = 0
     for i in range(n):
-        vl[i] = _vlim2(kap[i], mu[i], p, vtop2)
+        cf[i] = abs(p[M] * kap[i] * p[LR] + p[IZ] * dkap[i]) / L
+        cr[i] = abs(p[M] * kap[i] * p[LF] - p[IZ] * dkap[i]) / L
+        vl[i] = _vlim2(cf[i], cr[i], mu[i], p, vtop2)
         if vl[i] < vl[start]:
             start = i
     v2 = vl.copy()
@@ -145,7 +153,7 @@ def reference_profile(kap, d, mu, p, gears, rpm_t, torque_t):
         for s in range(n):
             i = (start + s) % n
             j = (i + 1) % n
-            a = _accel(cur, kap[i], mu[i], p, gears, rpm_t, torque_t)
+            a = _accel(cur, cf[i], cr[i], mu[i], p, gears, rpm_t, torque_t)
             nxt = min(vl[j], max(cur + 2.0 * d[i] * a, 0.25))
             v2[j] = nxt
             cur = nxt
@@ -154,8 +162,27 @@ def reference_profile(kap, d, mu, p, gears, rpm_t, torque_t):
         for s in range(n):
             j = (start - s) % n
             i = (j - 1) % n
-            b = _decel(cur, kap[j], mu[j], p)
+            b = _decel(cur, cf[j], cr[j], mu[j], p)
             prv = min(v2[i], cur + 2.0 * d[i] * b)
             v2[i] = prv
             cur = prv
     return v2
+
+
+def car_speed_profile(points: np.ndarray, vehicle, mu: np.ndarray, yaw: bool = True
+                      ) -> np.ndarray:
+    """The speed (m/s) the simulated `vehicle` can drive at each vertex of the closed line
+    `points` with friction `mu` per vertex; yaw=False leaves out the yaw-inertia term."""
+    from .driver import line_plan
+    from .model import car_arrays
+
+    _p, sl, _v, _a, kap, _h = line_plan(points, np.ones(len(points)))
+    d = np.diff(sl)
+    dkap = np.zeros(len(kap))
+    if yaw:
+        # central differences of the curvature along the line, smoothed over 5 vertices
+        raw = (np.roll(kap, -1) - np.roll(kap, 1)) / (d + np.roll(d, 1))
+        dkap = sum(np.roll(raw, k) for k in range(-2, 3)) / 5.0
+    p, gears, rpm, torque = car_arrays(vehicle)
+    return np.sqrt(reference_profile(kap, dkap, d, np.asarray(mu, dtype=np.float64), p, gears,
+                                     rpm, torque))
