@@ -22,10 +22,13 @@ speed v_i at each vertex (the plan).
 - the reference: the speed profile this car can drive on the line (reference.py) with mu
   times `plan_grip` (a margin for control: at its full grip the car has nothing left to
   correct a slide with);
-- speed: feed-forward of the reference's acceleration v dv/ds at the car's progress plus `t_preview`
-  seconds, plus feedback k_v (v_plan - v); the wanted force m a + drag is turned into throttle
-  (by the engine's force at full throttle in the current gear) or brake pedal (by the brakes'
-  force); the car's ABS and traction control (model.py) keep the tyres' cornering force;
+- speed: feed-forward of the reference's acceleration v dv/ds at the car's progress plus
+  `t_preview` seconds, plus feedback k_v (v_plan - v); the wanted force m a + drag is turned
+  into throttle (by the engine's force at full throttle in the current gear) or brake pedal (by
+  the brakes' force); the car's ABS and traction control (model.py) keep the tyres' cornering
+  force. Load transfer caps that force: no more acceleration than leaves the front axle the load
+  its share of the cornering force needs at `margin` of mu, no more braking than leaves the rear
+  its share (and never forced acceleration when the rear is already at its limit);
 - steering, after Kapania & Gerdes, "Design of a feedback-feedforward steering controller for
   accurate path tracking and stability at the limits of handling", Vehicle System Dynamics
   53 (2015): feed-forward atan(L kappa) plus the front minus the rear slip angle the plan's

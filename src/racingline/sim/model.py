@@ -47,8 +47,8 @@ from .params import DRIVES, dynamics_for
 
 # car parameter vector
 M, IZ, LF, LR, H, MU, KDRAG, KDF, AEROF, TB, TC, TE, SMAX, SRATE, DRIVE, CVT, FINAL, RW, \
-    UP, DOWN, SHIFT_T, BRAKE, BRAKE_F, POWER, WIDTH, TBR, QLS, N_STEER = range(28)
-STEER_CURVE = 28  # then N_STEER speeds (m/s) and N_STEER factors
+    UP, DOWN, SHIFT_T, BRAKE, BRAKE_F, POWER, TBR, QLS, N_STEER = range(27)
+STEER_CURVE = 27  # then N_STEER speeds (m/s) and N_STEER factors
 MAX_STEER_KEYS = 8
 N_CAR = STEER_CURVE + 2 * MAX_STEER_KEYS
 # state vector
@@ -82,7 +82,6 @@ def car_arrays(vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     p[UP], p[DOWN], p[SHIFT_T] = d.shift_up_rpm, d.shift_down_rpm, d.shift_time_s
     p[BRAKE], p[BRAKE_F] = d.brake_force_n, d.brake_front_fraction
     p[POWER] = vehicle.power_w
-    p[WIDTH] = vehicle.width_m
     keys = len(d.steer_speed_kmh)
     if keys > MAX_STEER_KEYS:
         raise InputError(f"vehicle '{vehicle.name}': at most {MAX_STEER_KEYS} steer_speed_kmh keys")
