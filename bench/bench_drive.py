@@ -3,7 +3,7 @@
     python bench/bench_drive.py [--tracks Spa,Monza] [--all] [--cars gt] [--laps 3] [--json PATH]
 
 For each track and benchmark car: `line0_s`, the estimate of its mintime line, and the line driven:
-mintime's for the car with LINE_MARGIN_M (0.5 m) to spare on each side (the optimal line touches the
+mintime's for the car with LINE_MARGIN_M (0.6 m) to spare on each side (the optimal line touches the
 edges; a driven car is never exactly on it), with its predicted lap time `predicted_s` (the lap-time
 estimate, the point mass), `car_ref_s` (the lap time of the speed profile the simulator's single-
 track car can drive on that line at full grip, sim/reference.py: what load transfer, the driven axle

@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     dr.add_argument("--line", help="line CSV (x_m,y_m) to follow (default: optimize one with "
                     "mintime first, with --margin-m to spare)")
     dr.add_argument("--margin-m", type=float, default=None,
-                    help="room left on each side of the line it optimizes (default 0.5)")
+                    help="room left on each side of the line it optimizes (default 0.6)")
     dr.add_argument("--laps", type=int, default=3, help="laps to drive (default 3)")
     dr.add_argument("--driver", default="tracking", choices=("tracking", "thesis"),
                     help="tracking (default) or the thesis's driver")

@@ -43,7 +43,7 @@ from .reference import car_speed_profile
 LOST_M = 25.0  # the car has lost the line when it is this far from it
 #: room left on each side when drive() optimizes the line itself: the optimal line touches the
 #: track's edges, and a driven car is never exactly on it
-LINE_MARGIN_M = 0.5
+LINE_MARGIN_M = 0.6
 #: telemetry columns, in the order of the log array
 COLUMNS = ("t_s", "lap", "s_m", "x_m", "y_m", "yaw_rad", "v_mps", "throttle", "brake", "steer",
            "gear", "lateral_error_m", "off_track_m", "rpm")
