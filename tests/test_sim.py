@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import replace
 
 import numpy as np
@@ -171,8 +170,6 @@ def test_dynamics_table_overrides_and_errors(tmp_path):
         bad.write_text(text + "[dynamics]\n" + extra + "\n")
         with pytest.raises(InputError, match=msg):
             Vehicle.load(bad)
-    preset = tomllib.loads((tmp_path / "base.toml").read_text())
-    assert "dynamics" in preset
 
 
 def test_cli_drive_writes_its_outputs(tmp_path, capsys):

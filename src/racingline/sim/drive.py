@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 from numba import njit
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..laptime import lap_time
@@ -82,8 +83,8 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         t = aux[A_T]
         sprev = aux[A_SPREV]
         if sprev > 0.75 * length and s_now < 0.25 * length:
-            frac = (length - sprev) / (length - sprev + s_now)
-            tc = t - dt + frac * dt
+            cross = (length - sprev) / (length - sprev + s_now)
+            tc = t - dt + cross * dt
             lap = int(aux[A_LAP])
             if lap < laps_t.shape[0]:
                 laps_t[lap] = tc - aux[A_TLAST]
@@ -176,7 +177,9 @@ class DriveResult:
                 "sim_time_s": self.sim_time_s, "real_time_factor": self.real_time_factor}
 
 
-def _driver_params(driver: str, params: dict | None, car: str = "") -> np.ndarray:
+def _driver_params(driver: str, params: dict | None, car: str = "") -> dict[str, float]:
+    """The driver's parameters: its defaults (per car for the thesis driver) under `params`,
+    checked, in the kernels' order."""
     table = THESIS_PARAMS if driver == "thesis" else TRACKING_PARAMS
     base = THESIS_BY_CAR.get(car, {}) if driver == "thesis" else {}
     params = {**base, **(params or {})}
@@ -188,7 +191,10 @@ def _driver_params(driver: str, params: dict | None, car: str = "") -> np.ndarra
     for k, v in values.items():
         if not isinstance(v, int | float) or not math.isfinite(v):
             raise InputError(f"driver '{driver}': parameter '{k}' must be a finite number")
-    return np.array([float(values[k]) for k in table])
+    if not 0.0 < values["plan_grip"] <= 1.0:
+        raise InputError(f"driver '{driver}': plan_grip must be in (0, 1], got "
+                         f"{values['plan_grip']}")
+    return {k: float(values[k]) for k in table}
 
 
 def margin_line(track: Track, vehicle: Vehicle, margin_m: float = LINE_MARGIN_M) -> np.ndarray:
@@ -224,7 +230,8 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
         raise InputError(f"dt must be in (0, 0.002] s, got {dt}")
     if not (dt <= log_dt):
         raise InputError(f"log_dt must be at least dt ({dt} s), got {log_dt}")
-    prm = _driver_params(driver, driver_params, vehicle.name)
+    params = _driver_params(driver, driver_params, vehicle.name)
+    prm = np.array(list(params.values()))
     if line is None:
         line = margin_line(track, vehicle)
     line = np.asarray(line, dtype=np.float64)
@@ -232,17 +239,12 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
         raise InputError("line: needs an (n >= 4, 2) array of finite points")
     mu_line = None
     if track.mu_scale is not None:  # the plan's grip: the nearest track vertex's
-        nearest = np.argmin(((line[:, None, :] - track.xy[None, :, :]) ** 2).sum(-1), axis=1)
-        mu_line = track.mu_scale[nearest]
+        mu_line = track.mu_scale[cKDTree(track.xy).query(line)[1]]
     planner = vehicle if plan_vehicle is None else plan_vehicle
     plan = lap_time(line, planner, mu_scale=mu_line)
     p, gears, rpm_t, torque_t = model.car_arrays(vehicle)
     # both drivers follow the speed profile this car can follow on the line (reference.py)
-    table = TRACKING_PARAMS if driver == "tracking" else THESIS_PARAMS
-    grip = float(prm[list(table).index("plan_grip")])
-    if not 0.0 < grip <= 1.0:
-        raise InputError(f"driver '{driver}': plan_grip must be in (0, 1], got {grip}")
-    mu_v = planner.mu * grip * (np.ones(len(line)) if mu_line is None else mu_line)
+    mu_v = planner.mu * params["plan_grip"] * (np.ones(len(line)) if mu_line is None else mu_line)
     v_ref = car_speed_profile(line, vehicle, mu_v)
     pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref)
     length = float(sl[-1])
@@ -259,11 +261,8 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     state[PSI] = hd_plan[0]
     state[VX] = v_plan[0]
     if p[model.CVT] < 0.5:
-        g = 0
-        while g < len(gears) - 1 and model.engine_rpm(v_plan[0], g, p, gears) > p[model.UP]:
-            g += 1
-        state[GEAR] = g
-        state[RPM] = model.engine_rpm(v_plan[0], g, p, gears)
+        state[GEAR] = model.start_gear(v_plan[0], p, gears)
+        state[RPM] = model.engine_rpm(v_plan[0], int(state[GEAR]), p, gears)
     state[STEER] = 0.0
     aux = np.zeros(12)
     d0 = np.hypot(*(tpts - pts[0]).T)

@@ -37,7 +37,7 @@ from ..errors import InputError
 from ..track import Track
 from ..vehicle import Vehicle, resolve_vehicle
 from . import model
-from .driver import project
+from .driver import line_plan, project
 from .model import GEAR, PSI, STEER, VX, VY, R, X, Y
 
 
@@ -69,15 +69,10 @@ class RaceEnv(gym.Env):
         self.aids = aids
         self.p, self.gears, self.rpm_t, self.torque_t = model.car_arrays(self.vehicle)
         xy = np.ascontiguousarray(self.track.xy, dtype=np.float64)
-        seg = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
-        self.pts = xy
-        self.sl = np.concatenate([[0.0], np.cumsum(seg)])
+        self.pts, self.sl, _v, _a, self.kappa, _h = line_plan(xy, np.ones(len(xy)))
         self.length = float(self.sl[-1])
-        nxt, prv = np.roll(xy, -1, axis=0), np.roll(xy, 1, axis=0)
-        e1, e2 = xy - prv, nxt - xy
-        cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-        self.kappa = 2.0 * cross / (np.hypot(*e1.T) * np.hypot(*e2.T) * np.hypot(*(nxt - prv).T))
-        self.heading = np.arctan2(e2[:, 1], e2[:, 0])
+        seg = np.roll(xy, -1, axis=0) - xy
+        self.heading = np.arctan2(seg[:, 1], seg[:, 0])  # of each segment
         self.mu = (np.ones(self.track.n) if self.track.mu_scale is None
                    else np.asarray(self.track.mu_scale, dtype=np.float64))
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -97,12 +92,7 @@ class RaceEnv(gym.Env):
         return seg, frac, lat, s
 
     def _observe(self, seg: int, frac: float, lat: float, s: float) -> np.ndarray:
-        n = self.track.n
-        j = (seg + 1) % n
-        wl = self.track.width_left_m[seg] + frac * (self.track.width_left_m[j]
-                                                    - self.track.width_left_m[seg])
-        wr = self.track.width_right_m[seg] + frac * (self.track.width_right_m[j]
-                                                     - self.track.width_right_m[seg])
+        wl, wr = self._widths(seg, frac)
         half = 0.5 * (wl + wr)
         st = self.state
         course = st[PSI] + math.atan2(st[VY], max(st[VX], 1.0))
@@ -114,12 +104,15 @@ class RaceEnv(gym.Env):
                 st[STEER] / self.p[model.SMAX], st[GEAR] / len(self.gears)]
         return np.concatenate([head, 100.0 * kap]).astype(np.float32)
 
-    def _off_track(self, seg: int, frac: float, lat: float) -> float:
+    def _widths(self, seg: int, frac: float) -> tuple[float, float]:
+        """The track's (left, right) width at fraction frac along segment seg."""
         j = (seg + 1) % self.track.n
-        wl = self.track.width_left_m[seg] + frac * (self.track.width_left_m[j]
-                                                    - self.track.width_left_m[seg])
-        wr = self.track.width_right_m[seg] + frac * (self.track.width_right_m[j]
-                                                     - self.track.width_right_m[seg])
+        left, right = self.track.width_left_m, self.track.width_right_m
+        return (left[seg] + frac * (left[j] - left[seg]),
+                right[seg] + frac * (right[j] - right[seg]))
+
+    def _off_track(self, seg: int, frac: float, lat: float) -> float:
+        wl, wr = self._widths(seg, frac)
         hw = 0.5 * self.vehicle.width_m
         return max(0.0, lat + hw - wl, -lat + hw - wr)
 
@@ -135,11 +128,7 @@ class RaceEnv(gym.Env):
         st[X], st[Y] = self.pts[start]
         st[PSI] = self.heading[start]
         st[VX] = self.start_speed
-        g = 0
-        while (g < len(self.gears) - 1
-               and model.engine_rpm(self.start_speed, g, self.p, self.gears) > self.p[model.UP]):
-            g += 1
-        st[GEAR] = g
+        st[GEAR] = model.start_gear(self.start_speed, self.p, self.gears)
         self._idx = start
         seg, frac, lat, s = self._where()
         self._s = s

@@ -131,6 +131,15 @@ def engine_rpm(vx, gear, p, gears):
     return max(vx, 0.0) / p[RW] * gears[gear] * p[FINAL] * 30.0 / math.pi
 
 
+def start_gear(v: float, p: np.ndarray, gears: np.ndarray) -> int:
+    """The lowest gear whose rpm at speed v is below the up-shift point (the top gear if
+    none is)."""
+    g = 0
+    while g < len(gears) - 1 and engine_rpm(v, g, p, gears) > p[UP]:
+        g += 1
+    return g
+
+
 @njit(cache=True)
 def drive_force(vx, state, p, gears, rpm_t, torque_t, throttle):
     """Drive force at the driven wheels for this throttle (>= 0) in the current gear, N."""
