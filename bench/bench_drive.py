@@ -2,19 +2,21 @@
 
     python bench/bench_drive.py [--tracks Spa,Monza] [--all] [--cars gt] [--laps 3] [--json PATH]
 
-For each track and benchmark car: `line0_s`, the estimate of its mintime line, and the line driven:
-mintime's for the car with LINE_MARGIN_M (0.6 m) to spare on each side (the optimal line touches the
-edges; a driven car is never exactly on it), with its predicted lap time `predicted_s` (the lap-time
-estimate, the point mass), `car_ref_s` (the lap time of the speed profile the simulator's single-
-track car can drive on that line at full grip, sim/reference.py: what load transfer, the driven axle
-and the gearbox cost before any driver; `cvt_ref_s` the same with the CVT, the optimizer's constant
-power, instead of the gearbox), then for the tracking driver and the thesis's driver the
-last completed lap of `--laps` (a flying start, so every lap is a flying lap), its gap to the
-prediction in %, the largest distance of the car's footprint outside the track edges, the largest
-distance from the line, whether all laps were completed, and the real-time factor (simulated time /
-wall time, one core, after the compile). The last lines count the issue's targets: laps completed
-with the footprint on the track, within 5 % (thesis) and 1.5 % (tracking) of the prediction, and the
-real-time factor against 500.
+For each track and benchmark car: `line0_s`, the estimate of its mintime line, and the lines
+driven: mintime's for the car with room to spare on each side (the optimal line touches the edges;
+a driven car is never exactly on it): LINE_MARGIN_M (0.6 m) for the tracking driver, the thesis
+driver's per-car margin (it cuts corners by metres) for the thesis's. `predicted_s` /
+`thesis_pred_s` is the estimate of each (the point mass); `car_ref_s` the lap time of the speed
+profile the simulator's single-track car can drive on the tracking line at full grip
+(sim/reference.py, no driver: what load transfer, the driven axle and the gearbox cost; see
+bench_car_limit.py for each effect alone), `cvt_ref_s` the same with the CVT (the optimizer's
+constant power) instead of the gearbox. Then for each driver the last completed lap of `--laps` (a
+flying start, so every lap is a flying lap), its gap to the prediction in % (`_gap_%`) and to the
+car's own limit on that line (`_vs_car_%`), the largest distance of the car's footprint outside
+the track edges, the largest distance from the line, whether all laps were completed, and the
+real-time factor (simulated time / wall time, one core, after the compile). The last lines count
+the issue's targets: laps completed with the footprint on the track, within 5 % (thesis) and
+1.5 % (tracking) of the prediction, and the real-time factor against 500.
 """
 
 from __future__ import annotations
@@ -39,8 +41,8 @@ from _common import (
 
 from racingline.circuits import builtin_track
 from racingline.optimize import optimize
-from racingline.sim import LINE_MARGIN_M, drive, dynamics_for, margin_line
-from racingline.sim.reference import car_speed_profile
+from racingline.sim import LINE_MARGIN_M, drive, dynamics_for, line_margin_m, margin_line
+from racingline.sim.reference import car_lap_time_s
 
 
 def car_reference_s(points: np.ndarray, vehicle, cvt: bool = False) -> float:
@@ -48,9 +50,7 @@ def car_reference_s(points: np.ndarray, vehicle, cvt: bool = False) -> float:
     cvt: with its CVT instead of its gearbox."""
     if cvt:
         vehicle = vehicle.replace(dynamics=replace(dynamics_for(vehicle), transmission="cvt"))
-    v = car_speed_profile(points, vehicle, np.full(len(points), vehicle.mu))
-    d = np.hypot(*(np.roll(points, -1, axis=0) - points).T)
-    return float(np.sum(2.0 * d / (v + np.roll(v, -1))))
+    return car_lap_time_s(points, vehicle)
 
 
 def main() -> None:
@@ -66,38 +66,47 @@ def main() -> None:
     header(out)
     warm = builtin_track("oval")  # compile off the clock
     for d in ("tracking", "thesis"):
-        drive(warm, car("gt"), margin_line(warm, car("gt")), laps=1, driver=d)
+        drive(warm, car("gt"), margin_line(warm, car("gt"), line_margin_m(d, "gt")), laps=1,
+              driver=d)
     cols = [Col("track", width=11), Col("car", width=7), Col("line0_s", ".3f"),
             Col("predicted_s", ".3f"),
             Col("car_ref_s", ".3f"), Col("cvt_ref_s", ".3f")]
     for d in ("tracking", "thesis"):
-        cols += [Col(f"{d}_s", ".3f"), Col(f"{d}_gap_%", ".2f"), Col(f"{d}_off_m", ".2f"),
+        if d == "thesis":
+            cols += [Col("thesis_pred_s", ".3f")]
+        cols += [Col(f"{d}_s", ".3f"), Col(f"{d}_gap_%", ".2f"), Col(f"{d}_vs_car_%", ".2f"),
+                 Col(f"{d}_off_m", ".2f"),
                  Col(f"{d}_lat_m", ".2f"), Col(f"{d}_done", width=6)]
     cols += [Col("realtime_x", ".0f")]
     table = Table(cols, out, f"simulated drives of the mintime line with {LINE_MARGIN_M} m "
-                  f"margin, {args.laps} laps from a flying start; lap = the last completed one")
+                  "margin (tracking) and the thesis driver's margin per car, "
+                  f"{args.laps} laps from a flying start; lap = the last completed one")
     tnames = all_tracks() if args.all else names(args.tracks, ("Budapest", "Monza", "Spa"))
     for tname in tnames:
         tr = track(tname)
         for cname in names(args.cars, CARS):
             vehicle = car(cname)
-            line = margin_line(tr, vehicle)
             row = {"track": tname, "car": cname,
                    "line0_s": optimize(tr, vehicle).time_s}
             for d in ("tracking", "thesis"):
+                line = margin_line(tr, vehicle, line_margin_m(d, cname))
                 r = drive(tr, vehicle, line, laps=args.laps, driver=d)
-                row["predicted_s"] = r.predicted_lap_s
+                pred = "predicted_s" if d == "tracking" else "thesis_pred_s"
+                row[pred] = r.predicted_lap_s
                 lap = r.lap_times_s[-1] if r.lap_times_s else None
+                ref = car_reference_s(line, vehicle)
+                if d == "tracking":
+                    row["car_ref_s"] = ref
+                    row["cvt_ref_s"] = car_reference_s(line, vehicle, cvt=True)
                 row[f"{d}_s"] = lap
                 row[f"{d}_gap_%"] = (None if lap is None
                                      else 100.0 * (lap / r.predicted_lap_s - 1.0))
+                row[f"{d}_vs_car_%"] = None if lap is None else 100.0 * (lap / ref - 1.0)
                 row[f"{d}_off_m"] = r.max_off_track_m
                 row[f"{d}_lat_m"] = r.max_lateral_error_m
                 row[f"{d}_done"] = "yes" if r.completed else "no"
                 if d == "tracking":
                     row["realtime_x"] = r.real_time_factor
-            row["car_ref_s"] = car_reference_s(line, vehicle)
-            row["cvt_ref_s"] = car_reference_s(line, vehicle, cvt=True)
             table.row(**row)
     rows = table.rows
     n = len(rows)
@@ -107,9 +116,11 @@ def main() -> None:
         close = [r for r in done if r[f"{d}_gap_%"] <= target]
         gaps = [r[f"{d}_gap_%"] for r in done]
         span = f"{min(gaps):+.1f} to {max(gaps):+.1f} %" if gaps else "-"
+        vs = [r[f"{d}_vs_car_%"] for r in done]
+        vspan = f"{min(vs):+.1f} to {max(vs):+.1f} %" if vs else "-"
         print(f"{d}: completed {len(done)} of {n}, on track throughout {len(clean)} of {n}, "
-              f"within {target} % of the prediction {len(close)} of {n} (gaps {span})",
-              file=out)
+              f"within {target} % of the prediction {len(close)} of {n} (gaps {span}; "
+              f"against the car's own limit {vspan})", file=out)
     refs = [100.0 * (r["car_ref_s"] / r["predicted_s"] - 1.0) for r in rows]
     print(f"the car's own limit (car_ref_s) is {min(refs):+.1f} to {max(refs):+.1f} % from the "
           "point-mass prediction", file=out)

@@ -232,3 +232,25 @@ def test_cli_drive_video(tmp_path, capsys):
 
     with Image.open(out / "drive.gif") as gif:
         assert gif.n_frames > 10
+
+
+@pytest.mark.parametrize("name", ["formula", "gt", "road"])
+def test_car_limit_against_the_point_mass(name):
+    """The two models cross-checked: with the estimate's own assumptions (all wheels driven,
+    no load transfer, constant power, no yaw inertia term) the simulated car's own limit on a
+    line is the point mass's to 2 % (their passes are discretised differently), never faster;
+    as it drives by default it is slower, and each effect taken away makes it no slower."""
+    from racingline.laptime import lap_time
+    from racingline.sim.reference import car_lap_time_s
+
+    track = builtin_track("club")
+    car = Vehicle.preset(name)
+    pts = optimize(track, car).points
+    pred = lap_time(pts, car).time_s
+    matched = _car(name, cg_height_m=1e-6, drive="all", transmission="cvt")
+    t_matched = car_lap_time_s(pts, matched, yaw=False)
+    assert pred * (1 - 1e-3) <= t_matched <= pred * 1.02
+    t_car = car_lap_time_s(pts, car)
+    assert t_car > t_matched
+    assert car_lap_time_s(pts, _car(name, drive="all")) <= t_car + 1e-9
+    assert car_lap_time_s(pts, _car(name, transmission="cvt")) <= t_car + 1e-3

@@ -17,13 +17,14 @@ from pathlib import Path
 from scipy.spatial import cKDTree
 
 from .circuits import BUILTIN, DEFAULT_TRACK, resolve_track
-from .csvfile import read_table
+from .csvfile import read_table, write_table
 from .errors import InputError
 from .laptime import lap_time
-from .linefile import load_line, write_line
+from .linefile import load_line, write_line, write_planned
 from .objectives import OBJECTIVES
 from .optimize import METHODS, optimize
 from .optimize.curvature import QPSolveError
+from .track import write_track
 from .vehicle import PRESETS, resolve_vehicle
 
 
@@ -88,7 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     dr.add_argument("--line", help="line CSV (x_m,y_m) to follow (default: optimize one with "
                     "mintime first, with --margin-m to spare)")
     dr.add_argument("--margin-m", type=float, default=None,
-                    help="room left on each side of the line it optimizes (default 0.6)")
+                    help="room left on each side of the line it optimizes (default 0.6 m for the "
+                    "tracking driver, 2.5 m for the thesis's, which cuts corners)")
     dr.add_argument("--laps", type=int, default=3, help="laps to drive (default 3)")
     dr.add_argument("--driver", default="tracking", choices=("tracking", "thesis"),
                     help="tracking (default) or the thesis's driver")
@@ -97,6 +99,51 @@ def build_parser() -> argparse.ArgumentParser:
     dr.add_argument("--video", action="store_true", help="also write drive.gif, an animation")
     dr.add_argument("--out", default="out", help="output folder (default ./out)")
     dr.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    rp = sub.add_parser("report", help="one self-contained HTML report of run folders (of "
+                        "optimize, drive, compare): map, traces, lap and corner times, replay")
+    rp.add_argument("runs", nargs="+", metavar="RUN_DIR", help="output folders of optimize, "
+                    "drive or compare, all on the same track")
+    rp.add_argument("-o", "--output", default="report.html", help="the HTML file to write "
+                    "(default ./report.html)")
+    rp.add_argument("--no-centre-line", action="store_true", help="leave out the centre line "
+                    "(shown by default, timed for the first optimized line's car)")
+    rp.add_argument("--title", default="", help="the report's title")
+
+    vw = sub.add_parser("view", help="serve the report of run folders on localhost and open it "
+                        "in a browser (Ctrl-C stops)")
+    vw.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    vw.add_argument("--port", type=int, default=0, help="port (default: any free one)")
+    vw.add_argument("--no-browser", action="store_true", help="only print the address")
+    vw.add_argument("--no-centre-line", action="store_true")
+    vw.add_argument("--title", default="")
+
+    cp = sub.add_parser("compare", help="a recorded lap (GPX or CSV) against the optimal line "
+                        "for the car: delta time by distance and the corners that lose most")
+    cp.add_argument("track", help="track CSV (one built from GPS keeps its geo origin beside "
+                    "it) or built-in")
+    cp.add_argument("recorded", help="the recorded lap: GPX, or CSV with lat,lon,t or "
+                    "x_m,y_m,t_s")
+    cp.add_argument("--car", default="gt",
+                    help=f"vehicle TOML or preset ({', '.join(PRESETS)}; default gt)")
+    cp.add_argument("--reference", default="estimate", choices=("estimate", "drive"),
+                    help="the optimum as the lap-time estimate of the optimal line (default) "
+                    "or as the simulator's drive of it (like for like with a simulated lap)")
+    cp.add_argument("--smooth", type=int, default=9, metavar="SAMPLES",
+                    help="samples to smooth the recorded positions over (default 9; 1: none)")
+    cp.add_argument("--out", default="out-compare", help="output folder (default "
+                    "./out-compare): report.html, compare.json and the runs")
+    cp.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    tk = sub.add_parser("track", help="make a track file")
+    tsub = tk.add_subparsers(dest="track_command", required=True, parser_class=_Parser)
+    fg = tsub.add_parser("from-gps", help="a track of constant width from a recorded centre "
+                         "line (GPX, or CSV lat,lon or x_m,y_m)")
+    fg.add_argument("file", help="the recorded centre line")
+    fg.add_argument("--width-m", type=float, required=True, help="the track's width (m)")
+    fg.add_argument("--spacing-m", type=float, default=5.0, help="point spacing (default 5)")
+    fg.add_argument("--out", default=None, help="the track CSV to write (default: NAME.csv "
+                    "beside the input); its geo origin goes to NAME.geo.json beside it")
     return parser
 
 
@@ -216,8 +263,11 @@ def _optimize(args: argparse.Namespace) -> None:
         (tmpdir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         plot_line(tmpdir / "plot.png", track, result.points, result.lap,
                   f"{track.name} / {vehicle.name}: {args.method}, {args.objective}")
+        if track.closed:
+            write_track(tmpdir / "track.csv", track)
         out.mkdir(exist_ok=True)
-        for name in ("line.csv", "summary.json", "plot.png"):
+        for name in ("line.csv", "summary.json", "plot.png") + (("track.csv",)
+                                                               if track.closed else ()):
             shutil.move(tmpdir / name, out / name)
     what = f"{args.method} ({args.objective})" if args.method in ("linear", "ga") else args.method
     print(f"{track.name} / {vehicle.name}: {what} lap "
@@ -229,7 +279,7 @@ def _drive(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
     from .report.drive import plot_drive, write_laps, write_telemetry, write_video
-    from .sim import LINE_MARGIN_M, drive
+    from .sim import drive, line_margin_m
 
     vehicle = resolve_vehicle(args.car)
     track = resolve_track(args.track, spacing_m=args.spacing_m, closed=True)
@@ -244,7 +294,8 @@ def _drive(args: argparse.Namespace) -> None:
         points = load_line(args.line, closed=True)
         source = args.line
     else:
-        margin = LINE_MARGIN_M if args.margin_m is None else args.margin_m
+        margin = line_margin_m(args.driver, vehicle.name) if args.margin_m is None \
+            else args.margin_m
         if not (math.isfinite(margin) and margin >= 0.0):
             raise InputError(f"--margin-m must be a number >= 0, got {margin}")
         points = optimize(track, vehicle.replace(width_m=vehicle.width_m + 2.0 * margin),
@@ -266,7 +317,8 @@ def _drive(args: argparse.Namespace) -> None:
         if bar is not None:
             bar.close()
     out.parent.mkdir(parents=True, exist_ok=True)
-    names = ["telemetry.csv", "laps.json", "drive.png"] + (["drive.gif"] if args.video else [])
+    names = ["telemetry.csv", "laps.json", "drive.png", "track.csv", "line.csv"] + (
+        ["drive.gif"] if args.video else [])
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:
         tmpdir = Path(tmp)
         write_telemetry(tmpdir / "telemetry.csv", result)
@@ -274,6 +326,8 @@ def _drive(args: argparse.Namespace) -> None:
                                                   "line": source, "aids": not args.no_aids})
         title = f"{track.name} / {vehicle.name}"
         plot_drive(tmpdir / "drive.png", track, result, title)
+        write_track(tmpdir / "track.csv", track)
+        write_planned(tmpdir / "line.csv", result.line_xy, result.line_v_mps)
         if args.video:
             write_video(tmpdir / "drive.gif", track, result)
         out.mkdir(exist_ok=True)
@@ -286,10 +340,160 @@ def _drive(args: argparse.Namespace) -> None:
           f"{result.max_off_track_m:.2f} m, {result.real_time_factor:.0f}x real time -> {out}/")
 
 
+def _build_report(runs: list[str], output: Path, centre: bool, title: str) -> tuple:
+    from .report.html import centre_lap, write_report
+    from .report.runs import load_runs
+    from .vehicle import Vehicle
+
+    track, laps = load_runs(runs)
+    if centre:
+        props = next((lap.info.get("vehicle_properties") for lap in laps
+                      if isinstance(lap.info.get("vehicle_properties"), dict)), None)
+        if props is not None:
+            laps.append(centre_lap(track, Vehicle.from_dict(props, "summary.json")))
+    write_report(output, track, laps, title)
+    return track, laps
+
+
+def _report(args: argparse.Namespace) -> None:
+    out = Path(args.output)
+    if out.exists() and out.is_dir():
+        raise InputError(f"{out}: is a folder; -o takes the HTML file to write")
+    if not out.parent.exists():
+        raise InputError(f"{out.parent}: no such folder")
+    track, laps = _build_report(args.runs, out, not args.no_centre_line, args.title)
+    best = min(laps, key=lambda lap: lap.lap_time_s)
+    print(f"{track.name}: {len(laps)} laps (best {best.name} {best.lap_time_s:.3f} s) -> {out}")
+
+
+def _view(args: argparse.Namespace) -> None:
+    import functools
+    import http.server
+    import threading
+    import webbrowser
+
+    tmp = Path(tempfile.mkdtemp(prefix="racingline-view-"))
+    try:
+        _build_report(args.runs, tmp / "index.html", not args.no_centre_line, args.title)
+        handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp))
+        try:
+            server = http.server.ThreadingHTTPServer(("127.0.0.1", args.port), handler)
+        except OSError as err:
+            raise InputError(f"--port {args.port}: cannot listen ({err.strerror})") from None
+        url = f"http://127.0.0.1:{server.server_address[1]}/index.html"
+        print(f"serving the report at {url} (Ctrl-C stops)", flush=True)
+        if not args.no_browser:
+            threading.Timer(0.3, webbrowser.open, args=(url,)).start()
+        try:
+            server.serve_forever()
+        finally:
+            server.server_close()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _compare(args: argparse.Namespace) -> None:
+    from .gps import read_geo, read_recording
+    from .report.html import write_report
+    from .report.runs import load_runs, path_lap
+    from .report.timing import corners, sector_times
+    from .sim import drive, line_margin_m, margin_line
+
+    vehicle = resolve_vehicle(args.car)
+    track = resolve_track(args.track, closed=True)
+    origin = read_geo(track.source) if track.source else None
+    rec, _ = read_recording(args.recorded, origin)
+    if rec.latlon is not None and origin is None:
+        raise InputError(f"{args.recorded}: latitude/longitude needs a track with a geo origin "
+                         "(make it with `racingline track from-gps`, or record x_m,y_m,t_s)")
+    if args.smooth < 1:
+        raise InputError(f"--smooth must be at least 1, got {args.smooth}")
+    recorded = path_lap(track, "recorded", "recorded", str(args.recorded), rec.xy, rec.t_s,
+                        smooth=args.smooth)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:
+        tmpdir = Path(tmp)
+        opt_dir, rec_dir = tmpdir / "optimum", tmpdir / "recorded"
+        opt_dir.mkdir()
+        rec_dir.mkdir()
+        write_track(opt_dir / "track.csv", track)
+        write_track(rec_dir / "track.csv", track)
+        if args.reference == "drive":
+            from .report.drive import write_laps, write_telemetry
+
+            line = margin_line(track, vehicle, line_margin_m("tracking", vehicle.name))
+            result = drive(track, vehicle, line, laps=2)
+            if not result.completed:
+                raise InputError(f"the simulated drive of the optimal line did not complete "
+                                 f"({result.status})")
+            write_telemetry(opt_dir / "telemetry.csv", result)
+            write_laps(opt_dir / "laps.json", result, {"driver": "tracking",
+                                                        "track": track.name})
+            write_planned(opt_dir / "line.csv", result.line_xy, result.line_v_mps)
+        else:
+            result = optimize(track, vehicle, progress=not args.no_progress)
+            write_line(opt_dir / "line.csv", result.points, result.offsets, result.lap)
+            (opt_dir / "summary.json").write_text(json.dumps(result.summary(), indent=2) + "\n")
+        write_table(rec_dir / "recorded.csv", {"t_s": rec.t_s, "x_m": rec.xy[:, 0],
+                                               "y_m": rec.xy[:, 1]}, fmt="%.6f")
+        (rec_dir / "recorded.json").write_text(json.dumps(
+            {"name": "recorded", "track": track.name, "source": str(args.recorded),
+             "smooth_samples": args.smooth},
+            indent=2) + "\n")
+        _, laps = load_runs([opt_dir, rec_dir])
+        reference = laps[0]  # the optimum (its drive, or its line)
+        cs = corners(track, reference.st["v_mps"])
+        ref_s = sector_times(reference.timing, track, cs)
+        rec_s = sector_times(recorded.timing, track, cs)
+        rows = [{"corner": c.name, "direction": c.direction,
+                 "sector_start_m": round(c.sector_start_m, 1),
+                 "sector_end_m": round(c.sector_end_m, 1), "optimum_s": round(float(a), 4),
+                 "recorded_s": round(float(b), 4), "lost_s": round(float(b - a), 4)}
+                for c, a, b in zip(cs, ref_s, rec_s, strict=True)]
+        summary = {"track": track.name, "car": vehicle.name, "reference": args.reference,
+                   "optimum_lap_s": reference.lap_time_s, "recorded_lap_s": recorded.lap_time_s,
+                   "lost_s": recorded.lap_time_s - reference.lap_time_s,
+                   "corners": rows,
+                   "worst": [r["corner"] for r in sorted(rows, key=lambda r: -r["lost_s"])]}
+        (tmpdir / "compare.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_report(tmpdir / "report.html", track, laps,
+                     f"{track.name} / {vehicle.name}: recorded lap against the optimum")
+        out.mkdir(exist_ok=True)
+        for name in ("optimum", "recorded"):
+            if (out / name).exists():
+                shutil.rmtree(out / name)
+        for name in ("optimum", "recorded", "compare.json", "report.html"):
+            shutil.move(tmpdir / name, out / name)
+    worst = sorted(rows, key=lambda r: -r["lost_s"])[:3]
+    print(f"{track.name} / {vehicle.name}: recorded {recorded.lap_time_s:.3f} s, optimum "
+          f"{reference.lap_time_s:.3f} s ({args.reference}), "
+          f"{recorded.lap_time_s - reference.lap_time_s:+.3f} s; most lost in "
+          + ", ".join(f"{r['corner']} {r['lost_s']:+.3f} s" for r in worst) + f" -> {out}/")
+
+
+def _track(args: argparse.Namespace) -> None:
+    from .gps import track_from_gps, write_geo
+
+    track, origin = track_from_gps(args.file, args.width_m, spacing_m=args.spacing_m)
+    out = Path(args.out) if args.out else Path(args.file).with_suffix(".csv")
+    if out.resolve() == Path(args.file).resolve():
+        raise InputError(f"{out}: would overwrite the input; give --out")
+    if not out.parent.exists():
+        raise InputError(f"{out.parent}: no such folder")
+    write_track(out, track)
+    write_geo(out, origin)
+    print(f"{track.name}: {track.length_m:.0f} m, {track.n} points, width {args.width_m:g} m "
+          f"-> {out} (geo origin in {out.stem}.geo.json)")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        {"laptime": _laptime, "optimize": _optimize, "drive": _drive}[args.command](args)
+        {"laptime": _laptime, "optimize": _optimize, "drive": _drive, "report": _report,
+         "view": _view, "compare": _compare, "track": _track}[args.command](args)
     except InputError as err:
         print(f"racingline: error: {err}", file=sys.stderr)
         return 2

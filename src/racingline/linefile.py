@@ -35,3 +35,15 @@ def write_line(path: str | Path, points: np.ndarray, offsets: np.ndarray,
         "s_m": lap.s_m, "x_m": points[:, 0], "y_m": points[:, 1], "offset_m": offsets,
         "curvature_1pm": lap.curvature_1pm, "v_mps": lap.v_mps, "t_s": lap.t_s,
     }, fmt="%.17g")  # exact round trip: the file is the line that was timed
+
+
+def write_planned(path: str | Path, points: np.ndarray, v_mps: np.ndarray) -> None:
+    """Write the line a drive followed, with its estimate's speed and time at each vertex:
+    s_m,x_m,y_m,v_mps,t_s (a closed line; the last vertex joins the first)."""
+    pts = np.asarray(points, dtype=np.float64)
+    v = np.asarray(v_mps, dtype=np.float64)[:len(pts)]
+    d = np.hypot(*np.diff(pts, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(d)])
+    t = np.concatenate([[0.0], np.cumsum(2.0 * d / (v[1:] + v[:-1]))])
+    write_table(path, {"s_m": s, "x_m": pts[:, 0], "y_m": pts[:, 1], "v_mps": v, "t_s": t},
+                fmt="%.17g")

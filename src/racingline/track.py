@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .csvfile import read_table
+from .csvfile import read_table, write_table
 from .errors import InputError
 
 #: a track is taken as a closed loop if its last point is at most this many median spacings
@@ -261,6 +261,16 @@ def load_track(path: str | Path, *, closed: bool = True, name: str | None = None
                              f"the first (points are ~{np.median(step):.1f} m apart; --open for "
                              "a point-to-point stage)")
     return Track(name or path.stem, xy, right, left, mu, closed, str(path), rows)
+
+
+def write_track(path: str | Path, track: Track) -> None:
+    """Write a track CSV in the TUM form `x_m,y_m,w_tr_right_m,w_tr_left_m` (+ `mu_scale`),
+    which load_track reads back to the same vertices."""
+    cols = {"x_m": track.xy[:, 0], "y_m": track.xy[:, 1], "w_tr_right_m": track.width_right_m,
+            "w_tr_left_m": track.width_left_m}
+    if track.mu_scale is not None:
+        cols["mu_scale"] = track.mu_scale
+    write_table(path, cols, fmt="%.17g")
 
 
 def offsets_from_line(track: Track, points: np.ndarray, what: str = "line") -> np.ndarray:

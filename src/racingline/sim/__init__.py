@@ -2,8 +2,8 @@
 (`driver`: the thesis's and a tracking one), the drive loop (`drive`) and a Gymnasium
 environment (`env`)."""
 
-from .drive import COLUMNS, LINE_MARGIN_M, DriveResult, drive, margin_line
+from .drive import COLUMNS, LINE_MARGIN_M, DriveResult, drive, line_margin_m, margin_line
 from .params import Dynamics, dynamics_for
 
 __all__ = ["COLUMNS", "LINE_MARGIN_M", "DriveResult", "Dynamics", "drive", "dynamics_for",
-           "margin_line"]
+           "line_margin_m", "margin_line"]

@@ -31,6 +31,8 @@ from . import model
 from .driver import (
     DRIVERS,
     THESIS_BY_CAR,
+    THESIS_MARGIN_BY_CAR,
+    THESIS_MARGIN_M,
     THESIS_PARAMS,
     TRACKING_PARAMS,
     line_plan,
@@ -197,6 +199,13 @@ def _driver_params(driver: str, params: dict | None, car: str = "") -> dict[str,
     return {k: float(values[k]) for k in table}
 
 
+def line_margin_m(driver: str, car: str = "") -> float:
+    """The room a driver's default line leaves on each side: LINE_MARGIN_M for the tracking
+    driver; for the thesis's, which cuts corners by metres (it aims at a point k_target ahead),
+    its per-car figure from THESIS_MARGIN_BY_CAR."""
+    return THESIS_MARGIN_BY_CAR.get(car, THESIS_MARGIN_M) if driver == "thesis" else LINE_MARGIN_M
+
+
 def margin_line(track: Track, vehicle: Vehicle, margin_m: float = LINE_MARGIN_M) -> np.ndarray:
     """The default optimizer's line for the car with `margin_m` to spare on each side (it is
     optimized for a car 2 margin_m wider), the line drive() follows when given none."""
@@ -213,12 +222,12 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
           callback: Callable[[dict], Any] | None = None,
           chunk_s: float = 5.0) -> DriveResult:
     """Drive `laps` laps of the closed `line` ((n, 2) points; None: `margin_line`, the default
-    optimizer's line with LINE_MARGIN_M to spare on each side) on `track` with `vehicle` and a
-    driver ('tracking', the default, or 'thesis'), the car's ABS and traction control on
-    (`aids`) or off. `plan_vehicle` (default: the same car) is the car the drivers believe they
-    drive: its estimate is `predicted_lap_s` and its mu sets the speeds they aim for (a plan
-    with more grip than the car has shows as the car running wide, off track, or not
-    completing).
+    optimizer's line with `line_margin_m(driver, car)` to spare on each side) on `track` with
+    `vehicle` and a driver ('tracking', the default, or 'thesis'), the car's ABS and traction
+    control on (`aids`) or off. `plan_vehicle` (default: the same car) is the car the drivers
+    believe they drive: its estimate is `predicted_lap_s` and its mu sets the speeds they aim
+    for (a plan with more grip than the car has shows as the car running wide, off track, or
+    not completing).
     `callback(info)` after each chunk of simulated time (progress bars)."""
     if driver not in DRIVERS:
         raise InputError(f"unknown driver '{driver}' (drivers: {', '.join(DRIVERS)})")
@@ -233,7 +242,7 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     params = _driver_params(driver, driver_params, vehicle.name)
     prm = np.array(list(params.values()))
     if line is None:
-        line = margin_line(track, vehicle)
+        line = margin_line(track, vehicle, line_margin_m(driver, vehicle.name))
     line = np.asarray(line, dtype=np.float64)
     if line.ndim != 2 or line.shape[1] != 2 or len(line) < 4 or not np.isfinite(line).all():
         raise InputError("line: needs an (n >= 4, 2) array of finite points")

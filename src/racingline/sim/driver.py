@@ -78,14 +78,20 @@ THESIS, TRACKING = 0, 1
 DRIVERS = {"thesis": THESIS, "tracking": TRACKING}
 
 #: driver parameters by name, in the order of the kernels' parameter vector, with defaults
-THESIS_PARAMS = {"k_throttle": 0.16, "k_target": 22.5, "plan_grip": 0.83}
-#: the thesis driver's parameters per benchmark car: the best of a seeded random search (24
-#: draws of k_target in [8, 40] m, k_throttle in [0.1, 3] log-uniform, plan_grip in [0.75,
-#: 0.95]; score: the gap to the prediction in % + 10 x the metres off track + 50 per drive
-#: not completed, 2 laps of club, Budapest and Monza each)
-THESIS_BY_CAR = {"formula": {"k_throttle": 0.10, "k_target": 16.8, "plan_grip": 0.88},
-                 "gt": {"k_throttle": 0.16, "k_target": 22.5, "plan_grip": 0.83},
-                 "road": {"k_throttle": 1.46, "k_target": 18.6, "plan_grip": 0.81}}
+THESIS_PARAMS = {"k_throttle": 0.211, "k_target": 10.7, "plan_grip": 0.62}
+#: the thesis driver's parameters per benchmark car, and the room its default line leaves on
+#: each side (m): the best of a seeded random search on the 13 shared tracks, 3 laps each
+#: (k_target in [4, 35] m, k_throttle in [0.05, 3] log-uniform, plan_grip in [0.6, 0.95],
+#: margin 0.6, 1.5 or 2.5 m; 80 draws per car, then 15 log-normal steps of 15 % around the
+#: best), ranked by the number of drives that stay on the track throughout, then by the mean
+#: gap to the prediction. Its aim at a point k_target ahead cuts every corner by metres, and
+#: its sqrt laws have no gain to spare: it stays on the track only well below the car's grip
+#: (61-75 % of it), and its laps are 21-33 % slower than the prediction.
+THESIS_BY_CAR = {"formula": {"k_throttle": 0.201, "k_target": 4.73, "plan_grip": 0.745},
+                 "gt": {"k_throttle": 0.211, "k_target": 10.7, "plan_grip": 0.62},
+                 "road": {"k_throttle": 1.80, "k_target": 11.9, "plan_grip": 0.607}}
+THESIS_MARGIN_M = 2.5
+THESIS_MARGIN_BY_CAR = {"formula": 1.5, "gt": 2.5, "road": 2.5}
 TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, "x_la": 23.5,
                    "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0}
 

@@ -186,3 +186,13 @@ def car_speed_profile(points: np.ndarray, vehicle, mu: np.ndarray, yaw: bool = T
     p, gears, rpm, torque = car_arrays(vehicle)
     return np.sqrt(reference_profile(kap, dkap, d, np.asarray(mu, dtype=np.float64), p, gears,
                                      rpm, torque))
+
+
+def car_lap_time_s(points: np.ndarray, vehicle, mu: np.ndarray | None = None,
+                   yaw: bool = True) -> float:
+    """The lap time of car_speed_profile on the closed line (grip `mu` per vertex, default the
+    vehicle's): the simulated car's own limit there, before any driver."""
+    mu = np.full(len(points), vehicle.mu) if mu is None else mu
+    v = car_speed_profile(points, vehicle, mu, yaw=yaw)
+    d = np.hypot(*(np.roll(points, -1, axis=0) - points).T)
+    return float(np.sum(2.0 * d / (v + np.roll(v, -1))))
