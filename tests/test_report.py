@@ -17,14 +17,13 @@ from pyproj import Geod
 
 from racingline.circuits import builtin_track
 from racingline.cli import main
+from racingline.demo import write_demo_recording
 from racingline.gps import GeoOrigin, read_recording, track_from_gps, write_gpx
-from racingline.laptime import lap_time
 from racingline.optimize import optimize
 from racingline.report.html import report_data, write_report
 from racingline.report.runs import path_lap
 from racingline.report.timing import corners, lap_timing, project_path, sector_times
-from racingline.sim import drive, margin_line
-from racingline.track import offsets_from_line
+from racingline.sim import drive
 from racingline.vehicle import Vehicle
 
 GT = Vehicle.preset("gt")
@@ -199,36 +198,10 @@ def test_report_cli_errors(tmp_path, capsys):
     assert code == 2 and "another track" in err and not (tmp_path / "r.html").exists()
 
 
-def _recorded_fixture(tmp_path):
-    """A recorded lap: the simulator's drive of a line that leaves the optimum in two corners
-    (T2 and T5 of club, where it follows the centre line), as GPX with 0.7 m of noise at
-    10 Hz, and the track's centre line as GPX. Returns the corners' sectors changed."""
-    track = builtin_track("club")
-    opt = margin_line(track, GT)
-    cs = corners(track, lap_time(opt, GT).v_mps[:track.n])
-    off = offsets_from_line(track, opt)
-    s = track.s_m
-    w = np.zeros(track.n)
-    changed = []
-    for name in ("T2", "T5"):
-        c = next(c for c in cs if c.name == name)
-        x = np.clip(np.minimum(s - c.sector_start_m, c.sector_end_m - s) / 60.0, 0.0, 1.0)
-        w = np.maximum(w, 0.5 - 0.5 * np.cos(np.pi * x))
-        changed.append((c.sector_start_m + c.sector_end_m) / 2.0)
-    r = drive(track, GT, track.points(off * (1.0 - w)), laps=2)
-    assert r.completed
-    tele = r.telemetry
-    sel = np.flatnonzero(tele["lap"] == 1)[::10]
-    rng = np.random.default_rng(7)
-    xy = np.column_stack([tele["x_m"][sel], tele["y_m"][sel]]) + rng.normal(0, 0.7, (len(sel), 2))
-    o = GeoOrigin(46.05, 14.47)
-    write_gpx(tmp_path / "recorded.gpx", xy, tele["t_s"][sel] - tele["t_s"][sel[0]], o)
-    write_gpx(tmp_path / "centre.gpx", track.xy + rng.normal(0, 0.3, track.xy.shape), None, o)
-    return changed
-
-
 def test_compare_finds_the_corners_where_the_line_differs(tmp_path, capsys):
-    changed = _recorded_fixture(tmp_path)
+    # the simulator's drive of a line that leaves the optimum in T2 and T5 of club (there it
+    # follows the centre line), as 10 Hz GPX with 0.7 m of noise, and the centre line as GPX
+    changed = write_demo_recording(tmp_path, "club", "gt", ("T2", "T5"))
     code, text, err = _run(["track", "from-gps", str(tmp_path / "centre.gpx"), "--width-m", "12",
                             "--out", str(tmp_path / "club_gps.csv")], capsys)
     assert code == 0, err

@@ -445,6 +445,7 @@ def _compare(args: argparse.Namespace) -> None:
             indent=2) + "\n")
         _, laps = load_runs([opt_dir, rec_dir])
         reference = laps[0]  # the optimum (its drive, or its line)
+        recorded = laps[-1]
         cs = corners(track, reference.st["v_mps"])
         ref_s = sector_times(reference.timing, track, cs)
         rec_s = sector_times(recorded.timing, track, cs)
@@ -459,8 +460,9 @@ def _compare(args: argparse.Namespace) -> None:
                    "corners": rows,
                    "worst": [r["corner"] for r in sorted(rows, key=lambda r: -r["lost_s"])]}
         (tmpdir / "compare.json").write_text(json.dumps(summary, indent=2) + "\n")
-        write_report(tmpdir / "report.html", track, laps,
-                     f"{track.name} / {vehicle.name}: recorded lap against the optimum")
+        write_report(tmpdir / "report.html", track, [reference, recorded],
+                     f"{track.name} / {vehicle.name}: recorded lap against the optimum",
+                     pair=(0, 1))
         out.mkdir(exist_ok=True)
         for name in ("optimum", "recorded"):
             if (out / name).exists():

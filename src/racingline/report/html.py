@@ -48,8 +48,10 @@ def _unique_names(laps: list[Lap]) -> list[str]:
     return out
 
 
-def report_data(track: Track, laps: list[Lap], title: str = "") -> dict:
-    """The report's data: track, laps on the stations, corners with each lap's sector times."""
+def report_data(track: Track, laps: list[Lap], title: str = "",
+                pair: tuple[int, int] | None = None) -> dict:
+    """The report's data: track, laps on the stations, corners with each lap's sector times;
+    `pair` the two laps the corner table compares first (default: the fastest and another)."""
     nrm = track.normals
     left = track.xy + track.width_left_m[:, None] * nrm
     right = track.xy - track.width_right_m[:, None] * nrm
@@ -81,6 +83,7 @@ def report_data(track: Track, laps: list[Lap], title: str = "") -> dict:
                      "x": round(float(apex[c.name][0]), 2),
                      "y": round(float(apex[c.name][1]), 2)} for c in cs],
         "laps": out_laps,
+        "pair": list(pair) if pair is not None else None,
     }
 
 
@@ -89,11 +92,12 @@ def _station_xy(track: Track, lap: Lap) -> np.ndarray:
     return track.xy + lap.st["offset_m"][:, None] * track.normals
 
 
-def write_report(path: str | Path, track: Track, laps: list[Lap], title: str = "") -> Path:
+def write_report(path: str | Path, track: Track, laps: list[Lap], title: str = "",
+                 pair: tuple[int, int] | None = None) -> Path:
     """Write the self-contained report to `path` (written whole to a temporary file first)."""
     from plotly.offline import get_plotlyjs
 
-    data = report_data(track, laps, title)
+    data = report_data(track, laps, title, pair)
     pkg = resources.files("racingline.report")
     template = pkg.joinpath("report.html").read_text(encoding="utf-8")
     script = pkg.joinpath("report.js").read_text(encoding="utf-8")

@@ -72,8 +72,8 @@
     selB.add(new Option(lap.name, i));
   });
   const best = laps.reduce((b, lap, i) => (lap.lap_time_s < laps[b].lap_time_s ? i : b), 0);
-  selA.value = String(best);
-  selB.value = String(laps.length > 1 ? (best === 0 ? 1 : 0) : 0);
+  selA.value = String(R.pair ? R.pair[0] : best);
+  selB.value = String(R.pair ? R.pair[1] : (laps.length > 1 ? (best === 0 ? 1 : 0) : 0));
 
   function traceData() {
     const a = Number(selA.value);
@@ -129,9 +129,17 @@
   // ---- time per corner between two laps ----------------------------------------------------
   function sectorTable() {
     const a = laps[Number(selA.value)], b = laps[Number(selB.value)];
+    const diffs = R.corners.map((c, k) => b.sectors_s[k] - a.sectors_s[k]);
+    const worst = diffs.map((d, k) => k).filter((k) => diffs[k] > 0.0005)
+      .sort((i, j) => diffs[j] - diffs[i]).slice(0, 3);
+    document.getElementById("sector-worst").textContent = worst.length
+      ? b.name + " loses most in " + worst.map((k) => R.corners[k].name + " (+" +
+        diffs[k].toFixed(3) + " s)").join(", ") + " against " + a.name
+      : b.name + " loses in no corner against " + a.name;
     const rows = R.corners.map((c, k) => {
-      const d = b.sectors_s[k] - a.sectors_s[k];
-      const cls = d > 0.0005 ? "loss" : (d < -0.0005 ? "gain" : "");
+      const d = diffs[k];
+      const cls = worst.includes(k) ? "loss worst" : (d > 0.0005 ? "loss" :
+        (d < -0.0005 ? "gain" : ""));
       return "<tr><td>" + c.name + " (" + c.direction + ", " + c.sector_start_m.toFixed(0) +
         "-" + c.sector_end_m.toFixed(0) + " m)</td><td>" + a.sectors_s[k].toFixed(3) +
         "</td><td>" + b.sectors_s[k].toFixed(3) + "</td><td class='" + cls + "'>" +

@@ -79,14 +79,16 @@ def path_lap(track: Track, name: str, kind: str, source: str, xy: np.ndarray, t:
     arc = np.concatenate([[0.0], np.cumsum(step)])
     if v is None:
         v = np.gradient(arc, t)
+        if smooth > 1:  # a difference of noisy positions: smooth it once more
+            v = _smooth(v, smooth)
     v = np.asarray(v, dtype=np.float64)
     # accelerations along and across the path, from its arc length and heading
     heading = np.unwrap(np.arctan2(np.gradient(xy[:, 1]), np.gradient(xy[:, 0]))) \
         if yaw is None else np.unwrap(yaw)
     ax = np.gradient(v, t) / G
     ay = v * np.gradient(heading, t) / G
-    if smooth > 1:
-        ax, ay = _smooth(ax, smooth), _smooth(ay, smooth)
+    if smooth > 1:  # second derivatives of positions: over twice the window
+        ax, ay = _smooth(ax, 2 * smooth + 1), _smooth(ay, 2 * smooth + 1)
     timing = lap_timing(track, s_m, t, v, what=f"{source}: {name}", periodic=closed)
     st = {"v_mps": timing.v_mps, "ax_g": timing.at_stations(s_m, ax),
           "ay_g": timing.at_stations(s_m, ay), "offset_m": timing.at_stations(s_m, off)}
