@@ -234,6 +234,15 @@ def test_compare_errors(tmp_path, capsys):
     code, _, err = _run(["compare", "club", str(tmp_path / "short.csv"), "--no-progress"],
                         capsys)
     assert code == 2 and "less than one lap" in err
+    (tmp_path / "bad.gpx").write_text("<gpx")
+    code, _, err = _run(["compare", "club", str(tmp_path / "bad.gpx")], capsys)
+    assert code == 2 and "bad.gpx: not a valid GPX file" in err
+    (tmp_path / "bad.csv").write_text("lat,lon,foo\n1,2,3\n")
+    code, _, err = _run(["compare", "club", str(tmp_path / "bad.csv")], capsys)
+    assert code == 2 and "bad.csv:1: unknown column 'foo'" in err
+    code, _, err = _run(["track", "from-gps", str(tmp_path / "r.gpx"), "--width-m", "nan"],
+                        capsys)
+    assert code == 2 and "--width-m must be a positive number" in err
 
 
 def test_path_lap_of_a_drive_matches_its_lap_time():
