@@ -144,6 +144,32 @@ def build_parser() -> argparse.ArgumentParser:
     fg.add_argument("--spacing-m", type=float, default=5.0, help="point spacing (default 5)")
     fg.add_argument("--out", default=None, help="the track CSV to write (default: NAME.csv "
                     "beside the input); its geo origin goes to NAME.geo.json beside it")
+
+    to = sub.add_parser("torcs", help="race in TORCS: setup, export a track, derive a car, race "
+                        "racingline's robot against TORCS's robots")
+    tsub2 = to.add_subparsers(dest="torcs_command", required=True, parser_class=_Parser)
+    tsub2.add_parser("setup", help="check TORCS, fetch its robot headers, build racingline's "
+                     "robot, lay out the private libdir (idempotent)")
+    te = tsub2.add_parser("export", help="a TORCS track as a racingline track CSV")
+    te.add_argument("track", help="TORCS track name, e.g. g-track-1")
+    te.add_argument("--out", default=None, help="CSV to write (default ./TRACK.csv)")
+    tc = tsub2.add_parser("car", help="a racingline vehicle TOML from a TORCS car, each figure "
+                          "explained; --calibrate adds test laps in TORCS")
+    tc.add_argument("car", help="TORCS car name, e.g. car1-trb1")
+    tc.add_argument("--out", default=None, help="TOML to write (default ./CAR.toml)")
+    tc.add_argument("--calibrate", metavar="TRACK", default=None,
+                    help="calibrate the grip by test laps on this TORCS track")
+    tr = tsub2.add_parser("race", help="racingline's robot on its calibrated line against "
+                          "TORCS robots, each in its own headless race")
+    tr.add_argument("track", help="TORCS track name, e.g. g-track-1")
+    tr.add_argument("--car", default="car1-trb1", help="TORCS car (default car1-trb1)")
+    tr.add_argument("--laps", type=int, default=3, help="laps per race (default 3)")
+    tr.add_argument("--vs", default="inferno,berniw,olethros,bt",
+                    help="comma-separated TORCS robots (default inferno,berniw,olethros,bt; "
+                    "'' for none)")
+    tr.add_argument("--grip", type=float, default=None,
+                    help="the grip factor of the line (default: calibrated by test laps)")
+    tr.add_argument("--json", action="store_true", help="print the table as JSON")
     return parser
 
 
@@ -491,11 +517,87 @@ def _track(args: argparse.Namespace) -> None:
           f"-> {out} (geo origin in {out.stem}.geo.json)")
 
 
+def _torcs(args: argparse.Namespace) -> None:
+    from .torcs.install import setup
+
+    cmd = args.torcs_command
+    torcs = setup(progress=cmd == "setup")
+    if cmd == "setup":
+        print(f"TORCS ready: robot {torcs.robot}, libdir {torcs.libdir}")
+        return
+    if cmd == "export":
+        from .torcs.tracks import export_track
+
+        track = export_track(torcs, args.track)
+        out = Path(args.out) if args.out else Path(f"{args.track}.csv")
+        if not out.parent.exists():
+            raise InputError(f"{out.parent}: no such folder")
+        write_track(out, track)
+        print(f"{args.track}: {track.length_m:.1f} m, {track.n} points, width "
+              f"{track.width_m.min():.1f}-{track.width_m.max():.1f} m -> {out}")
+        return
+    from .torcs.car import torcs_car
+
+    if cmd == "car":
+        car = torcs_car(torcs.datadir, args.car)
+        vehicle = car.vehicle
+        notes = list(car.notes)
+        if args.calibrate:
+            from .torcs.race import SPACING_M, calibrate
+            from .torcs.tracks import export_track
+
+            track = export_track(torcs, args.calibrate).resample(SPACING_M)
+            plan, res, tests = calibrate(torcs, args.calibrate, track, vehicle)
+            vehicle = vehicle.replace(mu=vehicle.mu * plan.grip, downforce_coefficient=vehicle
+                                      .downforce_coefficient * plan.grip)
+            notes.append(f"calibrated on {args.calibrate}: grip x{plan.grip:.3f} (mu and "
+                         f"downforce), the largest whose 3 test laps stayed clean (best lap "
+                         f"{res.best_lap_s} s; {len(tests)} tests)")
+        out = Path(args.out) if args.out else Path(f"{args.car}.toml")
+        if not out.parent.exists():
+            raise InputError(f"{out.parent}: no such folder")
+        lines = [f"# from TORCS car {args.car} (racingline torcs car)"]
+        lines += [f"# {n}" for n in notes]
+        for key, value in vehicle.to_dict().items():
+            if key == "dynamics":
+                continue
+            lines.append(f'{key} = "{value}"' if isinstance(value, str) else
+                         f"{key} = {value!r}")
+        out.write_text("\n".join(lines) + "\n")
+        print("\n".join(notes) + f"\n-> {out}")
+        return
+    from .torcs.race import race
+    from .torcs.tracks import export_track
+
+    if args.laps < 1:
+        raise InputError(f"--laps must be at least 1, got {args.laps}")
+    robots = tuple(r for r in args.vs.split(",") if r)
+    from .torcs.run import robot_index
+
+    for r in robots:
+        robot_index(torcs.datadir, r, args.car)  # unknown robot or car: an error now
+    car = torcs_car(torcs.datadir, args.car).vehicle
+    track = export_track(torcs, args.track)
+    table = race(torcs, args.track, track, car, laps=args.laps, vs=robots, grip=args.grip)
+    if args.json:
+        print(json.dumps(table.to_json(), indent=2))
+        return
+    print(f"{args.track} / {args.car}, {args.laps} laps from a standing start; racingline's "
+          f"line at grip x{table.grip:.3f} (estimate {table.estimate_s:.3f} s)")
+    print(f"{'driver':12s} {'best_lap_s':>10s} {'gap_s':>8s} {'laps':>4s} {'damage':>6s}")
+    for row in table.rows():
+        best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"
+        gap = "-" if row["gap_to_best_robot_s"] is None else f"{row['gap_to_best_robot_s']:+.3f}"
+        print(f"{row['driver']:12s} {best:>10s} {gap:>8s} {row['laps']:4d} "
+              f"{row['damage']:6.0f}")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         {"laptime": _laptime, "optimize": _optimize, "drive": _drive, "report": _report,
-         "view": _view, "compare": _compare, "track": _track}[args.command](args)
+         "view": _view, "compare": _compare, "track": _track,
+         "torcs": _torcs}[args.command](args)
     except InputError as err:
         print(f"racingline: error: {err}", file=sys.stderr)
         return 2

@@ -1,0 +1,160 @@
+"""A racingline vehicle from a TORCS car: the point mass's eight figures from the car's XML (its
+category's XML filling what the car leaves out), each explained, and their calibration by test
+laps in TORCS.
+
+From TORCS 1.3.7's simuv2 (aero.cpp, car.cpp, engine.cpp):
+
+- mass: the car's `Car/mass` plus its initial fuel, which simuv2 adds to the mass (kg);
+- mu: the tyres' `mu` (the smallest of the four); the track's surface friction multiplies it
+  (`mu_scale` of the exported track);
+- power: the largest torque x angular speed of the engine's curve up to the rev limiter, times
+  the gearbox's and differential's efficiencies;
+- drag: simuv2's body drag 0.645 Cx A v^2 plus each wing's 1.23 A_w sin(angle) v^2, written as
+  rho S c_d / 2 with S the front area;
+- downforce: each wing's 4 x 1.23 A_w sin(angle) v^2 plus the ground effect (front and rear
+  Clift) v^2 hm, hm = 2 exp(-3 (1.5 sum of ride heights)^4), written as rho S c_df / 2.
+
+The model is a point mass; TORCS's car has load transfer, tyre slip and a driver that needs a
+margin. **Calibration** runs test laps with racingline's robot on the car's own line and keeps
+the largest grip (a factor on mu and downforce) whose laps stay clean (no damage, the car
+inside the edges, all laps completed): the effective mu of the car as TORCS simulates it with
+this driver.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..vehicle import RHO, Vehicle
+
+TORCS_RHO = 1.23  # simuv2's air density in the wing forces, kg/m^3
+
+
+def _read_params(path: Path) -> dict[str, dict[str, str]]:
+    """A TORCS params XML as {section path: {attribute: value}}."""
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as err:
+        raise InputError(f"{path}: cannot read ({err})") from None
+    text = re.sub(r"<!DOCTYPE[^>]*>", "", text)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as err:
+        raise InputError(f"{path}: not a TORCS params file ({err})") from None
+    out: dict[str, dict[str, str]] = {}
+
+    def walk(node: ET.Element, prefix: str) -> None:
+        for sec in node.findall("section"):
+            name = f"{prefix}/{sec.get('name')}" if prefix else sec.get("name", "")
+            out[name] = {a.get("name"): a.get("val") for a in sec
+                         if a.tag in ("attnum", "attstr")}
+            walk(sec, name)
+
+    walk(root, "")
+    return out
+
+
+@dataclass(frozen=True)
+class TorcsCar:
+    """A TORCS car's figures (SI) and the racingline vehicle made of them."""
+
+    name: str
+    vehicle: Vehicle
+    notes: tuple[str, ...]
+    gear_ratios: tuple[float, ...]
+    wheelbase_m: float
+
+
+def car_names(datadir: Path) -> list[str]:
+    return sorted(p.name for p in (datadir / "cars").iterdir()
+                  if (p / f"{p.name}.xml").exists())
+
+
+def torcs_car(datadir: Path, name: str) -> TorcsCar:
+    """The racingline vehicle of TORCS car `name` (e.g. 'car1-trb1'), with how each figure
+    was found."""
+    path = datadir / "cars" / name / f"{name}.xml"
+    if not path.exists():
+        raise InputError(f"unknown TORCS car '{name}' (cars: {', '.join(car_names(datadir))})")
+    car = _read_params(path)
+    cat_name = car.get("Car", {}).get("category")
+    cat = {}
+    if cat_name and (datadir / "categories" / f"{cat_name}.xml").exists():
+        cat = _read_params(datadir / "categories" / f"{cat_name}.xml")
+
+    def num(section: str, key: str, default: float | None = None) -> float:
+        for src in (car, cat):
+            val = src.get(section, {}).get(key)
+            if val not in (None, ""):
+                try:
+                    return float(val)
+                except ValueError:
+                    pass
+        if default is None:
+            raise InputError(f"{path}: no '{section}/{key}'")
+        return default
+
+    notes = []
+    mass = num("Car", "mass") + num("Car", "initial fuel", 0.0)
+    notes.append(f"mass_kg = {mass:.1f}: Car/mass {num('Car', 'mass'):g} kg + initial fuel "
+                 f"{num('Car', 'initial fuel', 0.0):g} (simuv2 adds the fuel to the mass)")
+    width = num("Car", "overall width", num("Car", "body width", 1.9))
+    notes.append(f"width_m = {width:g}: Car/overall width")
+    wheels = ("Front Right Wheel", "Front Left Wheel", "Rear Right Wheel", "Rear Left Wheel")
+    mus = [num(w, "mu", 1.0) for w in wheels]
+    mu = min(mus)
+    notes.append(f"mu = {mu:g}: the tyres' mu ({', '.join(f'{m:g}' for m in mus)}); the "
+                 "track's surface friction multiplies it (mu_scale)")
+    # engine: torque curve up to the rev limiter
+    pts = sorted((num(k, "rpm"), num(k, "Tq")) for k in car if k.startswith("Engine/data points/")
+                 and k.count("/") == 2)
+    if len(pts) < 2:
+        raise InputError(f"{path}: no engine torque curve (Engine/data points)")
+    limit = num("Engine", "revs limiter", pts[-1][0])
+    rpm = np.linspace(pts[0][0], min(limit, pts[-1][0]), 2000)
+    torque = np.interp(rpm, [p[0] for p in pts], [p[1] for p in pts])
+    power_engine = float(np.max(torque * rpm * 2.0 * math.pi / 60.0))
+    gears = [k for k in car if re.fullmatch(r"Gearbox/gears/\d+", k)]
+    ratios = tuple(num(k, "ratio") for k in sorted(gears, key=lambda k: int(k.split("/")[-1])))
+    effs = [num(k, "efficiency", 1.0) for k in gears]
+    diff = next((s for s in ("Rear Differential", "Front Differential", "Central Differential")
+                 if s in car), None)
+    e_diff = num(diff, "efficiency", 1.0) if diff else 1.0
+    e_gear = float(np.mean(effs)) if effs else 1.0
+    power = power_engine * e_gear * e_diff
+    notes.append(f"power_kw = {power / 1000:.1f}: the torque curve's peak power "
+                 f"{power_engine / 1000:.1f} kW (below the {limit:.0f} rpm limiter) x the gears' "
+                 f"mean efficiency {e_gear:.3f} x the differential's {e_diff:.4f}")
+    # aerodynamics
+    area = num("Aerodynamics", "front area")
+    cx = num("Aerodynamics", "Cx")
+    body = 0.645 * cx * area
+    wing_drag = wing_down = 0.0
+    for w in ("Front Wing", "Rear Wing"):
+        if w in car or w in cat:
+            a_w = num(w, "area", 0.0)
+            ang = math.radians(num(w, "angle", 0.0))
+            wing_drag += TORCS_RHO * a_w * math.sin(ang)
+            wing_down += 4.0 * TORCS_RHO * a_w * math.sin(ang)
+    heights = [num(w, "ride height", 100.0) / 1000.0 for w in wheels]
+    hm = 2.0 * math.exp(-3.0 * (1.5 * sum(heights)) ** 4)
+    ground = (num("Aerodynamics", "front Clift", 0.0) + num("Aerodynamics", "rear Clift", 0.0)) * hm
+    c_d = 2.0 * (body + wing_drag) / (RHO * area)
+    c_df = 2.0 * (wing_down + ground) / (RHO * area)
+    notes.append(f"frontal_area_m2 = {area:g}: Aerodynamics/front area")
+    notes.append(f"drag_coefficient = {c_d:.4f}: drag {body + wing_drag:.4f} v^2 N (body "
+                 f"0.645 Cx A = {body:.4f}, wings {wing_drag:.4f}) = rho S c_d / 2")
+    notes.append(f"downforce_coefficient = {c_df:.4f}: downforce {wing_down + ground:.4f} v^2 N "
+                 f"(wings {wing_down:.4f}, ground effect {ground:.4f} at the static ride "
+                 f"heights, hm = {hm:.3f}) = rho S c_df / 2")
+    xf = num("Front Axle", "xpos", 1.3)
+    xr = num("Rear Axle", "xpos", -1.3)
+    vehicle = Vehicle(name, width, mass, mu, power / 1000.0, area, c_d, c_df)
+    return TorcsCar(name, vehicle, tuple(notes), ratios, xf - xr)

@@ -1,0 +1,336 @@
+/*
+ * racingline's TORCS robot (TORCS 1.3.7): drives the line racingline optimized for the car.
+ *
+ * The line is a CSV file (x_m,y_m,v_mps, a closed loop in TORCS's world coordinates) named by
+ * the environment variable RACINGLINE_LINE. The controller (racingline.sim's tracking driver,
+ * carried over to TORCS's car):
+ *   - speed: the plan's speed a short preview ahead, with feed-forward of the plan's
+ *     acceleration and proportional feedback; ABS (brake eased when a wheel locks) and
+ *     traction control (throttle eased when a driven wheel spins);
+ *   - steering: feed-forward of the line's curvature ahead, feedback on the lateral error
+ *     projected ahead along the course error (Kapania & Gerdes' lookahead scheme);
+ *   - gears: up near the rev limit, down when the lower gear is below it with a margin; the
+ *     clutch slips only at the start.
+ * RACINGLINE_LOG names a CSV the robot writes its telemetry to (every 0.1 s and at every lap);
+ * RACINGLINE_SPEED_SCALE scales the plan's speeds (calibration runs).
+ *
+ * With RACINGLINE_EXPORT set, rbNewTrack instead writes the track (centre line every metre with
+ * the main surface's width to the right and left, and the surface friction) to that file and
+ * ends the process: racingline reads TORCS's own track geometry that way.
+ */
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include <tgf.h>
+#include <track.h>
+#include <car.h>
+#include <raceman.h>
+#include <robottools.h>
+#include <robot.h>
+
+namespace {
+
+struct Line {
+    std::vector<double> x, y, v, s, kappa, heading, accel;
+    double length = 0.0;
+};
+
+Line line;
+int near_idx = 0;
+bool have_line = false;
+double wheelbase = 2.6;
+double speed_scale = 1.0;
+FILE *logf = nullptr;
+double last_log = -1.0;
+int last_laps = 0;
+double clutch_time = 0.0;
+double edge_min = 1e9;  // the least distance of a corner of the car inside an edge so far
+
+// controller gains
+const double T_PREVIEW = 0.12;    // s: plan speed read ahead (actuator lag)
+const double K_V = 0.35;          // 1/(m/s): speed error -> pedal
+const double A_NORM = 12.0;       // m/s^2: plan acceleration -> pedal (feed-forward)
+const double T_STEER = 0.10;      // s: curvature feed-forward ahead
+const double K_P = 0.06;          // rad/m: lateral error feedback
+const double X_LA = 8.0;          // m: lookahead of the error along the course error
+
+double wrap(double a) {
+    while (a > M_PI) a -= 2.0 * M_PI;
+    while (a < -M_PI) a += 2.0 * M_PI;
+    return a;
+}
+
+bool load_line(const char *path) {
+    FILE *f = fopen(path, "r");
+    if (!f) return false;
+    char buf[512];
+    if (!fgets(buf, sizeof buf, f)) { fclose(f); return false; }  // header
+    double x, y, v;
+    while (fgets(buf, sizeof buf, f)) {
+        if (sscanf(buf, "%lf,%lf,%lf", &x, &y, &v) == 3) {
+            line.x.push_back(x);
+            line.y.push_back(y);
+            line.v.push_back(v);
+        }
+    }
+    fclose(f);
+    size_t n = line.x.size();
+    if (n < 4) return false;
+    line.s.assign(n + 1, 0.0);
+    for (size_t i = 0; i < n; i++) {
+        size_t j = (i + 1) % n;
+        line.s[i + 1] = line.s[i] + hypot(line.x[j] - line.x[i], line.y[j] - line.y[i]);
+    }
+    line.length = line.s[n];
+    line.kappa.assign(n, 0.0);
+    line.heading.assign(n, 0.0);
+    line.accel.assign(n, 0.0);
+    for (size_t i = 0; i < n; i++) {
+        size_t p = (i + n - 1) % n, j = (i + 1) % n;
+        double ax = line.x[i] - line.x[p], ay = line.y[i] - line.y[p];
+        double bx = line.x[j] - line.x[i], by = line.y[j] - line.y[i];
+        double cx = line.x[j] - line.x[p], cy = line.y[j] - line.y[p];
+        double cross = ax * by - ay * bx;
+        line.kappa[i] = 2.0 * cross / (hypot(ax, ay) * hypot(bx, by) * hypot(cx, cy));
+        line.heading[i] = atan2(cy, cx);
+        double d = hypot(bx, by);
+        line.accel[i] = (line.v[j] * line.v[j] - line.v[i] * line.v[i]) / (2.0 * d);
+    }
+    return true;
+}
+
+// index of segment holding arc length s, and the fraction along it
+void locate(double s, size_t &i, double &f) {
+    size_t n = line.x.size();
+    s = fmod(s, line.length);
+    if (s < 0) s += line.length;
+    size_t lo = 0, hi = n;
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (line.s[mid] <= s) lo = mid; else hi = mid;
+    }
+    i = lo;
+    f = (s - line.s[lo]) / (line.s[lo + 1] - line.s[lo]);
+}
+
+double at(const std::vector<double> &a, double s) {
+    size_t i;
+    double f;
+    locate(s, i, f);
+    return a[i] + f * (a[(i + 1) % a.size()] - a[i]);
+}
+
+// nearest-segment projection of (qx, qy), searched around the last one
+void project(double qx, double qy, double &s_out, double &lat_out, size_t &seg_out) {
+    size_t n = line.x.size();
+    double best = 1e300;
+    for (int k = -10; k < 40; k++) {
+        size_t i = (size_t)(((long)near_idx + k + (long)n) % (long)n), j = (i + 1) % n;
+        double ex = line.x[j] - line.x[i], ey = line.y[j] - line.y[i];
+        double l2 = ex * ex + ey * ey;
+        double f = ((qx - line.x[i]) * ex + (qy - line.y[i]) * ey) / l2;
+        f = f < 0 ? 0 : (f > 1 ? 1 : f);
+        double dx = qx - line.x[i] - f * ex, dy = qy - line.y[i] - f * ey;
+        double d2 = dx * dx + dy * dy;
+        if (d2 < best) {
+            best = d2;
+            seg_out = i;
+            s_out = line.s[i] + f * sqrt(l2);
+            lat_out = (ex * (qy - line.y[i]) - ey * (qx - line.x[i])) / sqrt(l2);
+        }
+    }
+    near_idx = (int)seg_out;
+}
+
+void global_nearest(double qx, double qy) {
+    double best = 1e300;
+    for (size_t i = 0; i < line.x.size(); i++) {
+        double d = hypot(qx - line.x[i], qy - line.y[i]);
+        if (d < best) { best = d; near_idx = (int)i; }
+    }
+}
+
+void export_track(tTrack *track, const char *path) {
+    FILE *f = fopen(path, "w");
+    if (!f) _exit(3);
+    fprintf(f, "x_m,y_m,w_tr_right_m,w_tr_left_m,friction\n");
+    tTrackSeg *first = track->seg->next, *seg = first;
+    do {
+        int steps = (int)ceil(seg->length / 1.0);
+        if (steps < 1) steps = 1;
+        for (int k = 0; k < steps; k++) {
+            double frac = (double)k / steps;
+            tTrkLocPos p;
+            p.seg = seg;
+            p.type = TR_LPOS_MAIN;
+            p.toStart = (tdble)(frac * (seg->type == TR_STR ? seg->length : seg->arc));
+            p.toMiddle = 0.0;
+            tdble X, Y;
+            RtTrackLocal2Global(&p, &X, &Y, TR_TOMIDDLE);
+            double w = RtTrackGetWidth(seg, p.toStart);
+            fprintf(f, "%.4f,%.4f,%.4f,%.4f,%.4f\n", X, Y, 0.5 * w, 0.5 * w,
+                    seg->surface->kFriction);
+        }
+        seg = seg->next;
+    } while (seg != first);
+    fclose(f);
+    _exit(0);
+}
+
+int shift(tCarElt *car) {
+    if (car->_gear <= 0) return 1;
+    const double SHIFT = 0.95, MARGIN = 4.0;
+    double wr = car->_wheelRadius(REAR_RGT);
+    double gr_up = car->_gearRatio[car->_gear + car->_gearOffset];
+    double omega = car->_enginerpmRedLine / gr_up;
+    if (car->_gear < car->_gearNb - 1 && omega * wr * SHIFT < car->_speed_x)
+        return car->_gear + 1;
+    if (car->_gear > 1) {
+        double gr_down = car->_gearRatio[car->_gear + car->_gearOffset - 1];
+        omega = car->_enginerpmRedLine / gr_down;
+        if (omega * wr * SHIFT > car->_speed_x + MARGIN) return car->_gear - 1;
+    }
+    return car->_gear;
+}
+
+void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, tSituation *s) {
+    *carParmHandle = nullptr;
+    const char *exp = getenv("RACINGLINE_EXPORT");
+    if (exp && *exp) export_track(track, exp);
+    const char *lp = getenv("RACINGLINE_LINE");
+    have_line = lp && load_line(lp);
+    if (!have_line) fprintf(stderr, "racingline robot: no line (RACINGLINE_LINE=%s)\n",
+                            lp ? lp : "");
+    const char *sc = getenv("RACINGLINE_SPEED_SCALE");
+    if (sc) speed_scale = atof(sc);
+}
+
+void newRace(int index, tCarElt *car, tSituation *s) {
+    double xf = GfParmGetNum(car->_carHandle, SECT_FRNTAXLE, PRM_XPOS, nullptr, 1.3f);
+    double xr = GfParmGetNum(car->_carHandle, SECT_REARAXLE, PRM_XPOS, nullptr, -1.3f);
+    wheelbase = xf - xr;
+    const char *lg = getenv("RACINGLINE_LOG");
+    if (lg && *lg) {
+        logf = fopen(lg, "w");
+        if (logf) fprintf(logf, "t_s,lap,dist_m,x_m,y_m,yaw_rad,v_mps,ax_mps2,ay_mps2,gear,rpm,"
+                                "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
+                                "to_right_m,edge_min_m,damage,last_lap_s,best_lap_s\n");
+    }
+    if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
+    last_laps = car->_laps;
+}
+
+void drive(int index, tCarElt *car, tSituation *s) {
+    memset(&car->ctrl, 0, sizeof(tCarCtrl));
+    if (!have_line) {
+        car->_brakeCmd = 1.0;
+        return;
+    }
+    double vx_g = car->_speed_X, vy_g = car->_speed_Y;
+    double v = hypot(vx_g, vy_g);
+    double sc = 0.0, lat = 0.0;
+    size_t seg = 0;
+    project(car->_pos_X, car->_pos_Y, sc, lat, seg);
+    // speed
+    double sp = sc + std::max(v, 1.0) * T_PREVIEW;
+    double v_ref = at(line.v, sp) * speed_scale;
+    double a_ff = at(line.accel, sp) * speed_scale * speed_scale;
+    double u = K_V * (v_ref - v) + a_ff / A_NORM;
+    double throttle = 0.0, brake = 0.0;
+    if (u >= 0) throttle = std::min(1.0, u); else brake = std::min(1.0, -u);
+    // ABS: ease the brake when a wheel turns much slower than the car moves
+    if (brake > 0 && v > 3.0) {
+        double slip = 0.0;
+        for (int i = 0; i < 4; i++) slip = std::max(slip, v - car->_wheelSpinVel(i) *
+                                                     car->_wheelRadius(i));
+        if (slip > 2.0) brake *= 0.6;
+    }
+    // traction control: ease the throttle when a driven wheel spins
+    if (throttle > 0 && v > 1.0) {
+        double spin = 0.0;
+        for (int i = 0; i < 4; i++) spin = std::max(spin, car->_wheelSpinVel(i) *
+                                                    car->_wheelRadius(i) - v);
+        if (spin > 2.5) throttle *= std::max(0.2, 1.0 - 0.15 * (spin - 2.5));
+    }
+    // steering: curvature feed-forward plus lookahead feedback on the course
+    double ks = at(line.kappa, sc + v * T_STEER);
+    double h0 = line.heading[seg], h1 = line.heading[(seg + 1) % line.x.size()];
+    double f = (sc - line.s[seg]) / (line.s[seg + 1] - line.s[seg]);
+    double hd = h0 + f * wrap(h1 - h0);
+    double course = v > 5.0 ? atan2(vy_g, vx_g) : car->_yaw;
+    double dpsi = wrap(course - hd);
+    double delta = atan(wheelbase * ks) - K_P * (lat + X_LA * dpsi);
+    double steer = delta / car->_steerLock;
+    car->_steerCmd = (tdble)std::max(-1.0, std::min(1.0, steer));
+    car->_accelCmd = (tdble)throttle;
+    car->_brakeCmd = (tdble)brake;
+    car->_gearCmd = shift(car);
+    // the clutch slips for the start only
+    if (car->_gear <= 1 && v < 15.0) {
+        clutch_time += s->deltaTime;
+        car->_clutchCmd = (tdble)std::max(0.0, 0.7 - clutch_time);
+    } else {
+        car->_clutchCmd = 0.0;
+    }
+    // the footprint: each corner of the car against the main track's edges
+    for (int i = 0; i < 4; i++) {
+        tTrkLocPos p;
+        RtTrackGlobal2Local(car->_trkPos.seg, car->_corner_x(i), car->_corner_y(i), &p,
+                            TR_LPOS_MAIN);
+        edge_min = std::min(edge_min, (double)std::min(p.toLeft, p.toRight));
+    }
+    if (logf) {
+        bool lap_done = car->_laps != last_laps;
+        if (lap_done || s->currentTime - last_log >= 0.1) {
+            last_log = s->currentTime;
+            last_laps = car->_laps;
+            fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
+                    "%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f\n", s->currentTime, car->_laps,
+                    car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
+                    car->_accel_x, car->_accel_y, car->_gear,
+                    car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
+                    car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
+                    edge_min, car->_dammage, car->_lastLapTime,
+                    car->_bestLapTime);
+            if (lap_done) fflush(logf);
+        }
+    }
+}
+
+void endRace(int index, tCarElt *car, tSituation *s) {
+    if (logf) { fclose(logf); logf = nullptr; }
+}
+
+void shutdownRobot(int index) {
+    if (logf) { fclose(logf); logf = nullptr; }
+}
+
+int initFuncPt(int index, void *pt) {
+    tRobotItf *itf = (tRobotItf *)pt;
+    itf->rbNewTrack = initTrack;
+    itf->rbNewRace = newRace;
+    itf->rbDrive = drive;
+    itf->rbPitCmd = nullptr;
+    itf->rbEndRace = endRace;
+    itf->rbShutdown = shutdownRobot;
+    itf->index = index;
+    return 0;
+}
+
+}  // namespace
+
+extern "C" int racingline(tModInfo *modInfo) {
+    memset(modInfo, 0, 10 * sizeof(tModInfo));
+    modInfo->name = strdup("racingline");
+    modInfo->desc = strdup("racingline: follows the line racingline optimized for the car");
+    modInfo->fctInit = initFuncPt;
+    modInfo->gfId = ROB_IDENT;
+    modInfo->index = 1;
+    return 0;
+}

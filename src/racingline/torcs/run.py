@@ -1,0 +1,215 @@
+"""Running TORCS races headless (`torcs-bin -r race.xml`, results-only mode) and reading their
+results.
+
+Each race runs in a fresh private home folder (TORCS's `~/.torcs`): no race sees what another
+wrote, robots that learn between races (bt) start from scratch, and races can run side by side.
+The race file, the robot's description (its car) and, for racingline's robot, the line it
+follows and its telemetry log all live in that folder.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .install import SYSTEM_LIBDIR, Torcs
+
+ROBOT_XML = """<?xml version="1.0" encoding="UTF-8"?>
+<params name="racingline" type="robotdef">
+  <section name="Robots">
+    <section name="index">
+      <section name="1">
+        <attstr name="name" val="racingline"/>
+        <attstr name="team" val="racingline"/>
+        <attstr name="desc" val="follows racingline's line for its car"/>
+        <attstr name="author" val="racingline"/>
+        <attstr name="car name" val="{car}"/>
+        <attnum name="race number" val="1"/>
+      </section>
+    </section>
+  </section>
+</params>
+"""
+
+RACE_XML = """<?xml version="1.0" encoding="UTF-8"?>
+<params name="Quick Race" type="param" mode="mw">
+  <section name="Header"><attstr name="name" val="Quick Race"/></section>
+  <section name="Tracks">
+    <attnum name="maximum number" val="1"/>
+    <section name="1">
+      <attstr name="name" val="{track}"/>
+      <attstr name="category" val="{category}"/>
+    </section>
+  </section>
+  <section name="Races"><section name="1"><attstr name="name" val="Quick Race"/></section>
+  </section>
+  <section name="Quick Race">
+    <attnum name="distance" val="0"/>
+    <attstr name="type" val="race"/>
+    <attstr name="starting order" val="drivers list"/>
+    <attstr name="restart" val="yes"/>
+    <attnum name="laps" val="{laps}"/>
+  </section>
+  <section name="Drivers">
+    <attnum name="maximum number" val="40"/>
+    <attstr name="focused module" val="{module}"/>
+    <attnum name="focused idx" val="{idx}"/>
+    <section name="1">
+      <attnum name="idx" val="{idx}"/>
+      <attstr name="module" val="{module}"/>
+    </section>
+  </section>
+</params>
+"""
+
+
+@dataclass(frozen=True)
+class RaceResult:
+    """One driver's race: best lap, laps completed, total time, damage, top speed (m/s), and
+    for racingline's robot its lap times and telemetry (the log's columns)."""
+
+    module: str
+    car: str
+    track: str
+    laps: int
+    best_lap_s: float | None
+    time_s: float | None
+    damage: float
+    top_speed_mps: float | None
+    lap_times_s: tuple[float, ...] = ()
+    telemetry: dict[str, np.ndarray] | None = field(default=None, repr=False)
+
+
+def track_category(datadir: Path, track: str) -> str:
+    """The category folder (road, oval, dirt) that holds a TORCS track."""
+    for cat in sorted(p.name for p in (datadir / "tracks").iterdir() if p.is_dir()):
+        if (datadir / "tracks" / cat / track / f"{track}.xml").exists():
+            return cat
+    names = sorted(p.parent.name for p in (datadir / "tracks").glob("*/*/*.xml")
+                   if p.stem == p.parent.name)
+    raise InputError(f"unknown TORCS track '{track}' (tracks: {', '.join(names)})")
+
+
+def road_tracks(datadir: Path) -> list[str]:
+    return sorted(p.name for p in (datadir / "tracks" / "road").iterdir()
+                  if (p / f"{p.name}.xml").exists())
+
+
+def _attrs(section: ET.Element) -> dict[str, str]:
+    return {a.get("name"): a.get("val") for a in section if a.tag in ("attstr", "attnum")}
+
+
+def robot_index(datadir: Path, module: str, car: str) -> int:
+    """The index of `module`'s robot that drives `car` (from its robotdef XML)."""
+    path = datadir / "drivers" / module / f"{module}.xml"
+    if not path.exists():
+        robots = sorted(p.name for p in (datadir / "drivers").iterdir() if p.is_dir())
+        raise InputError(f"unknown TORCS robot '{module}' (robots: {', '.join(robots)})")
+    root = ET.parse(path).getroot()
+    for sec in root.iter("section"):
+        if sec.get("name") == "index":
+            for robot in sec.findall("section"):
+                if _attrs(robot).get("car name") == car:
+                    return int(robot.get("name"))
+    raise InputError(f"TORCS robot '{module}' has no driver for the car '{car}'")
+
+
+def _parse_results(home: Path) -> dict:
+    files = sorted((home / ".torcs" / "results").glob("*/results-*.xml"))
+    if not files:
+        return {}
+    text = files[-1].read_text(encoding="utf-8", errors="replace")
+    text = re.sub(r"<!DOCTYPE[^>]*>", "", text)
+    root = ET.fromstring(text)
+    for sec in root.iter("section"):
+        if sec.get("name") == "Rank":
+            first = sec.find("section")
+            return _attrs(first) if first is not None else {}
+    return {}
+
+
+def read_log(path: Path) -> dict[str, np.ndarray] | None:
+    if not path.exists() or path.stat().st_size == 0:
+        return None
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    if data.size < 2:
+        return None
+    return {name: np.atleast_1d(data[name]) for name in data.dtype.names}
+
+
+def lap_times(log: dict[str, np.ndarray] | None) -> tuple[float, ...]:
+    """The lap times in the robot's log: each lap's time as it completed."""
+    if log is None:
+        return ()
+    laps, last = log["lap"], log["last_lap_s"]
+    out = []
+    for k in range(1, len(laps)):
+        if laps[k] > laps[k - 1] and last[k] > 0 and laps[k - 1] >= 1:
+            out.append(float(last[k]))
+    return tuple(out)
+
+
+def run_race(torcs: Torcs, track: str, module: str, car: str, laps: int = 3,
+             line_csv: Path | None = None, env: dict[str, str] | None = None,
+             timeout_s: float = 600.0, workdir: Path | None = None) -> RaceResult:
+    """Run one race of `laps` laps on `track` with one driver, headless, and read its result."""
+    category = track_category(torcs.datadir, track)
+    idx = 1 if module == "racingline" else robot_index(torcs.datadir, module, car)
+    with tempfile.TemporaryDirectory(prefix="racingline-torcs-",
+                                     dir=workdir) as tmp:
+        home = Path(tmp)
+        conf = home / ".torcs"
+        conf.mkdir()
+        setup = subprocess.run(["/bin/bash", str(SYSTEM_LIBDIR / "setup_linux.sh"), str(conf)],
+                               cwd=torcs.datadir, capture_output=True, text=True)
+        if setup.returncode != 0:
+            raise InputError(f"TORCS's setup_linux.sh failed: {setup.stderr.strip()[:200]}")
+        own = conf / "drivers" / "racingline"
+        own.mkdir(parents=True, exist_ok=True)
+        (own / "racingline.xml").write_text(ROBOT_XML.format(car=car))
+        race = home / "race.xml"
+        race.write_text(RACE_XML.format(track=track, category=category, laps=laps,
+                                        module=module, idx=idx))
+        log = home / "telemetry.csv"
+        run_env = dict(os.environ, HOME=str(home),
+                       LD_LIBRARY_PATH=str(SYSTEM_LIBDIR / "lib"))
+        if module == "racingline":
+            if line_csv is None and not (env or {}).get("RACINGLINE_EXPORT"):
+                raise InputError("racingline's robot needs a line")
+            if line_csv is not None:
+                run_env["RACINGLINE_LINE"] = str(Path(line_csv).resolve())
+            run_env["RACINGLINE_LOG"] = str(log)
+        run_env.update(env or {})
+        try:
+            proc = subprocess.run([str(torcs.binary), "-l", str(conf), "-L", str(torcs.libdir),
+                                   "-D", str(torcs.datadir), "-r", str(race)],
+                                  cwd=torcs.datadir, env=run_env, capture_output=True,
+                                  text=True, timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise InputError(f"TORCS race on {track} with {module} did not end within "
+                             f"{timeout_s:.0f} s") from None
+        if proc.returncode != 0:
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
+            raise InputError(f"TORCS exited with {proc.returncode} on {track} ({tail[0][:200]})")
+        res = _parse_results(home)
+        tele = read_log(log) if module == "racingline" else None
+
+        def num(key: str) -> float | None:
+            v = res.get(key)
+            return float(v) if v not in (None, "") else None
+
+        done = int(num("laps") or 0)
+        best = num("best lap time")
+        return RaceResult(module=module, car=car, track=track, laps=done,
+                          best_lap_s=best if best and best > 0 else None,
+                          time_s=num("time"), damage=float(num("dammages") or 0.0),
+                          top_speed_mps=num("top speed"), lap_times_s=lap_times(tele),
+                          telemetry=tele)

@@ -1,0 +1,43 @@
+"""TORCS tracks as racingline tracks: TORCS builds its track from segments; racingline's robot,
+started with RACINGLINE_EXPORT, walks them in rbNewTrack (RtTrackLocal2Global at every metre of
+the centre line, the main surface's width and friction) and writes them out. The result is a
+track CSV with `mu_scale` = the surface's friction coefficient (TORCS multiplies each tyre's mu
+by it), so the vehicle's mu is the tyre's.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..csvfile import read_table
+from ..errors import InputError
+from ..track import Track, load_track, write_track
+from .install import Torcs
+from .run import run_race, track_category
+
+
+def export_track(torcs: Torcs, name: str, refresh: bool = False) -> Track:
+    """The TORCS track `name` (e.g. 'g-track-1'), exported once into the cache."""
+    track_category(torcs.datadir, name)  # an unknown name is an error here
+    out = torcs.cache / "tracks" / f"{name}.csv"
+    if out.exists() and not refresh:
+        return load_track(out, name=name)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="racingline-export-") as tmp:
+        raw = Path(tmp) / "raw.csv"
+        run_race(torcs, name, "racingline", "car1-trb1", laps=1,
+                 env={"RACINGLINE_EXPORT": str(raw)})
+        if not raw.exists():
+            raise InputError(f"TORCS track '{name}': the robot wrote no export")
+        cols = read_table(raw, required=("x_m", "y_m", "w_tr_right_m", "w_tr_left_m",
+                                         "friction"), what="TORCS export")
+    xy = np.column_stack([cols["x_m"], cols["y_m"]])
+    track = Track(name, xy, cols["w_tr_right_m"], cols["w_tr_left_m"], cols["friction"], True,
+                  f"TORCS track {name}")
+    tmp_out = out.with_suffix(".part")
+    write_track(tmp_out, track)
+    tmp_out.replace(out)
+    return load_track(out, name=name)
