@@ -27,7 +27,7 @@ from .run import RaceResult, run_race
 
 ROBOTS = ("inferno", "berniw", "olethros", "bt")
 SPACING_M = 3.0
-MARGIN_M = 0.5
+MARGIN_M = 1.5
 GRIP_RANGE = (0.8, 1.4)
 CALIBRATION_STEPS = 6
 

@@ -51,6 +51,7 @@ double last_log = -1.0;
 int last_laps = 0;
 double clutch_time = 0.0;
 double edge_min = 1e9;  // the least distance of a corner of the car inside an edge so far
+double eng_brake = 0.33, tickover = 94.0, revs_max = 1047.0;  // simuv2's engine braking
 
 // controller gains
 const double T_PREVIEW = 0.12;    // s: plan speed read ahead (actuator lag)
@@ -215,6 +216,10 @@ void newRace(int index, tCarElt *car, tSituation *s) {
     double xf = GfParmGetNum(car->_carHandle, SECT_FRNTAXLE, PRM_XPOS, nullptr, 1.3f);
     double xr = GfParmGetNum(car->_carHandle, SECT_REARAXLE, PRM_XPOS, nullptr, -1.3f);
     wheelbase = xf - xr;
+    // GfParmGetNum gives SI units: rad/s for the rpm figures
+    eng_brake = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_ENGBRKCOEFF, nullptr, 0.33f);
+    tickover = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_TICKOVER, nullptr, 94.0f);
+    revs_max = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_REVSMAX, nullptr, 1047.0f);
     const char *lg = getenv("RACINGLINE_LOG");
     if (lg && *lg) {
         logf = fopen(lg, "w");
@@ -242,8 +247,13 @@ void drive(int index, tCarElt *car, tSituation *s) {
     double v_ref = at(line.v, sp) * speed_scale;
     double a_ff = at(line.accel, sp) * speed_scale * speed_scale;
     double u = K_V * (v_ref - v) + a_ff / A_NORM;
-    double throttle = 0.0, brake = 0.0;
-    if (u >= 0) throttle = std::min(1.0, u); else brake = std::min(1.0, -u);
+    // the throttle at which simuv2's engine neither drives nor brakes: off the throttle the
+    // engine would brake the driven wheels alone (a rear-drive car steps out mid-corner), so
+    // the brakes, with their front/rear balance, do all the slowing
+    double kb = eng_brake * (car->_enginerpm - tickover) / std::max(1.0, revs_max - tickover);
+    double neutral = kb > 0 ? kb / (1.0 + kb) : 0.0;
+    double throttle = neutral, brake = 0.0;
+    if (u >= 0) throttle = std::max(neutral, std::min(1.0, u)); else brake = std::min(1.0, -u);
     // ABS: ease the brake when a wheel turns much slower than the car moves
     if (brake > 0 && v > 3.0) {
         double slip = 0.0;
