@@ -1,0 +1,128 @@
+"""racingline in TORCS (issue 5): the car's figures from its XML, the track export against
+TORCS's own length, the results parsing, and real headless races.
+
+The races need TORCS (`apt-get install torcs libplib-dev`, which .ci/run does) and the robot
+headers, which `racingline torcs setup` fetches; locally the tests skip without TORCS, under CI
+they fail instead.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+from racingline.cli import main
+from racingline.errors import InputError
+from racingline.torcs.install import DATADIR, SYSTEM_LIBDIR
+
+HAVE_TORCS = (SYSTEM_LIBDIR / "torcs-bin").exists() and (DATADIR / "tracks").is_dir()
+
+
+def _need_torcs():
+    if not HAVE_TORCS:
+        if os.environ.get("CI"):
+            pytest.fail("TORCS is not installed (.ci/run installs it)")
+        pytest.skip("TORCS is not installed (apt-get install torcs libplib-dev)")
+
+
+@pytest.fixture(scope="module")
+def torcs():
+    _need_torcs()
+    from racingline.torcs.install import setup
+
+    return setup(progress=False)
+
+
+def test_car_figures_follow_simuv2():
+    _need_torcs()
+    from racingline.torcs.car import torcs_car
+
+    car = torcs_car(DATADIR, "car1-trb1")
+    v = car.vehicle
+    text = (DATADIR / "cars" / "car1-trb1" / "car1-trb1.xml").read_text()
+
+    def val(name):
+        return float(re.search(rf'name="{name}"[^>]*val="([\d.]+)"', text).group(1))
+
+    assert v.mass_kg == pytest.approx(val("mass") + val("initial fuel"))
+    assert v.mu == pytest.approx(1.6)
+    # body drag 0.645 Cx A is part of the drag: rho S c_d / 2 >= 0.645 Cx A
+    rho = 1.2041
+    assert rho * v.frontal_area_m2 * v.drag_coefficient / 2 > 0.645 * val("Cx") * val(
+        "front area")
+    # the power: below the torque curve's peak power, above it times 0.85
+    assert 0.85 * 483 * 8000 * 2 * math.pi / 60 / 1000 < v.power_kw < 483 * 8000 * 2 * math.pi \
+        / 60 / 1000
+    assert len(car.notes) == 7 and all("=" in n for n in car.notes)
+    with pytest.raises(InputError, match="unknown TORCS car"):
+        torcs_car(DATADIR, "no-such-car")
+
+
+def test_export_matches_torcs_track_length(torcs):
+    from racingline.torcs.tracks import export_track
+
+    track = export_track(torcs, "g-track-1")
+    # TORCS reports g-track-1 as 2057 m (its race distance per lap)
+    assert track.length_m == pytest.approx(2057.0, abs=3.0)
+    assert track.closed and (track.width_m > 5).all()
+    assert track.mu_scale is not None and (track.mu_scale > 0.5).all()
+    with pytest.raises(InputError, match="unknown TORCS track"):
+        export_track(torcs, "no-such-track")
+
+
+def test_robot_index_and_errors(torcs):
+    from racingline.torcs.run import robot_index
+
+    assert robot_index(DATADIR, "inferno", "car1-trb1") == 3
+    with pytest.raises(InputError, match="unknown TORCS robot"):
+        robot_index(DATADIR, "nobody", "car1-trb1")
+    with pytest.raises(InputError, match="has no driver for the car"):
+        robot_index(DATADIR, "inferno", "no-such-car")
+
+
+def test_a_real_race_against_a_robot(torcs, capsys):
+    """racingline's robot on its calibrated line and bt, each in a headless 3-lap race on
+    g-track-1: racingline completes every lap without damage, inside the edges, and laps
+    faster than bt (the facts: bt's best lap there is 41.85 s)."""
+    code = main(["torcs", "race", "g-track-1", "--vs", "bt", "--json"])
+    out = capsys.readouterr().out
+    assert code == 0
+    res = json.loads(out)
+    rows = {r["driver"]: r for r in res["rows"]}
+    ours, bt = rows["racingline"], rows["bt"]
+    assert ours["laps"] == 3 and ours["damage"] == 0
+    assert bt["laps"] == 3 and 40.0 < bt["best_lap_s"] < 43.0
+    assert ours["best_lap_s"] < bt["best_lap_s"]
+    chosen = [c for c in res["calibration"] if c["clean"]]
+    assert chosen and res["grip"] in [c["grip"] for c in chosen]
+    assert res["best_lap_s"]["racingline"] == ours["best_lap_s"]
+
+
+def test_races_are_deterministic(torcs):
+    from racingline.torcs.run import run_race
+
+    a = run_race(torcs, "g-track-1", "bt", "car1-trb1", laps=1)
+    b = run_race(torcs, "g-track-1", "bt", "car1-trb1", laps=1)
+    assert a.time_s == b.time_s and a.time_s is not None
+
+
+def test_cli_errors(capsys, tmp_path):
+    _need_torcs()
+    code = main(["torcs", "race", "no-such-track", "--vs", ""])
+    err = capsys.readouterr().err
+    assert code == 2 and "unknown TORCS track" in err
+    code = main(["torcs", "race", "g-track-1", "--vs", "nobody"])
+    err = capsys.readouterr().err
+    assert code == 2 and "unknown TORCS robot 'nobody'" in err
+    out = tmp_path / "car.toml"
+    assert main(["torcs", "car", "car1-trb1", "--out", str(out)]) == 0
+    from racingline.vehicle import Vehicle
+
+    v = Vehicle.load(out)
+    assert v.name == "car1-trb1" and v.mass_kg == pytest.approx(1244.0)
+    assert Path(out).read_text().startswith("# from TORCS car car1-trb1")
