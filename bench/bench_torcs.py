@@ -1,0 +1,91 @@
+"""Benchmark: racingline's robot against TORCS's robots on TORCS's road tracks.
+
+    python bench/bench_torcs.py [--tracks g-track-1,forza] [--classes car1-trb1] [--laps 3]
+                                [--json PATH]
+
+For each road track shipped with TORCS (21) and each class (car1-trb1 against inferno, berniw,
+olethros and bt; car1-ow1 against inferno and olethros, the robots that drive it): racingline's
+robot on its calibrated line (`racingline torcs race`), the grip factor calibration chose, its
+best lap, each robot's best lap (a race of its own each, 3 laps from a standing start), the gap
+to the fastest robot, damage, and whether racingline won cleanly (faster than every robot, no
+damage, inside the edges). The last lines count the wins per class. Needs TORCS and
+`racingline torcs setup`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from _common import Col, Table, header, write_json
+
+from racingline.torcs.car import torcs_car
+from racingline.torcs.install import setup
+from racingline.torcs.race import race
+from racingline.torcs.run import road_tracks
+
+CLASSES = {"car1-trb1": ("inferno", "berniw", "olethros", "bt"),
+           "car1-ow1": ("inferno", "olethros")}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tracks", help="comma-separated TORCS road tracks (default: all 21)")
+    ap.add_argument("--classes", default=",".join(CLASSES),
+                    help=f"comma-separated cars (default {','.join(CLASSES)})")
+    ap.add_argument("--laps", type=int, default=3)
+    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
+    args = ap.parse_args()
+    out = sys.stderr if args.json == "-" else sys.stdout
+    header(out)
+    torcs = setup(progress=False)
+    from racingline.torcs.tracks import export_track
+
+    tracks = args.tracks.split(",") if args.tracks else road_tracks(torcs.datadir)
+    robots = sorted({r for c in args.classes.split(",") for r in CLASSES[c]})
+    cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
+            Col("racingline_s", ".3f")]
+    cols += [Col(f"{r}_s", ".3f") for r in robots]
+    cols += [Col("gap_s", "+.3f"), Col("damage", ".0f"), Col("edge_m", ".2f"),
+             Col("won", width=4), Col("wall_s", ".1f")]
+    table = Table(cols, out, f"TORCS races, {args.laps} laps from a standing start, each driver "
+                  "alone; best laps")
+    for car_name in args.classes.split(","):
+        vehicle = torcs_car(torcs.datadir, car_name).vehicle
+        for name in tracks:
+            t0 = time.perf_counter()
+            track = export_track(torcs, name)
+            tab = race(torcs, name, track, vehicle, laps=args.laps, vs=CLASSES[car_name])
+            own = tab.racingline
+            row = {"track": name, "car": car_name, "grip": tab.grip,
+                   "racingline_s": own.best_lap_s if own else None}
+            for r in CLASSES[car_name]:
+                row[f"{r}_s"] = tab.robots[r].best_lap_s
+            best_robot = min((tab.robots[r].best_lap_s for r in CLASSES[car_name]
+                              if tab.robots[r].best_lap_s), default=None)
+            edge = None
+            if own is not None and own.telemetry is not None:
+                edge = float(own.telemetry["edge_min_m"].min())
+            chosen = [t for t in tab.tests if t.grip == tab.grip]
+            clean = bool(chosen and chosen[0].clean)
+            row["gap_s"] = (None if own is None or own.best_lap_s is None or best_robot is None
+                            else own.best_lap_s - best_robot)
+            row["damage"] = own.damage if own else None
+            row["edge_m"] = edge
+            row["won"] = "yes" if (clean and row["gap_s"] is not None and row["gap_s"] < 0) \
+                else "no"
+            row["wall_s"] = time.perf_counter() - t0
+            table.row(**row)
+    for car_name in args.classes.split(","):
+        rows = [r for r in table.rows if r["car"] == car_name]
+        wins = sum(r["won"] == "yes" for r in rows)
+        gaps = [r["gap_s"] for r in rows if r["gap_s"] is not None]
+        span = f"{min(gaps):+.3f} to {max(gaps):+.3f} s" if gaps else "-"
+        print(f"{car_name}: racingline won {wins} of {len(rows)} (clean and faster than "
+              f"{', '.join(CLASSES[car_name])}); gap to the fastest robot {span}", file=out)
+    write_json(args.json, {"rows": table.rows})
+
+
+if __name__ == "__main__":
+    main()
