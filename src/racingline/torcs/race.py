@@ -29,7 +29,14 @@ ROBOTS = ("inferno", "berniw", "olethros", "bt")
 SPACING_M = 3.0
 MARGIN_M = 1.5
 GRIP_RANGE = (0.8, 1.4)
-CALIBRATION_STEPS = 6
+CALIBRATION_STEPS = 5
+EDGE_SPARE_M = 0.3  # a test lap's corner of the car nearer an edge than this is trouble
+LATERAL_LIMIT_M = 1.2  # and so is the car further than this from its line
+LEARN_ROUNDS = 12
+LEARN_STEP = 0.93
+LEARN_BEFORE_M = 120.0
+LEARN_AFTER_M = 30.0
+LEARN_ABOVE = 1.10  # without a whole test, the learning starts this much above the best
 
 
 @dataclass(frozen=True)
@@ -40,6 +47,7 @@ class Plan:
     points: np.ndarray
     v_mps: np.ndarray
     estimate_s: float
+    local: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -84,13 +92,20 @@ class RaceTable:
                                  "clean": t.clean, "why": t.why} for t in self.tests]}
 
 
-def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float = MARGIN_M) -> Plan:
-    """mintime's line for the car with its grip (mu and downforce) scaled by `grip`."""
+def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float = MARGIN_M,
+              local: np.ndarray | None = None) -> Plan:
+    """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
+    `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere)."""
     car = vehicle.replace(mu=vehicle.mu * grip,
                           downforce_coefficient=vehicle.downforce_coefficient * grip)
+    if local is not None:
+        base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
+        track = Track(track.name, track.xy, track.width_right_m, track.width_left_m,
+                      base * local, track.closed, track.source)
     res = optimize(track, car.replace(width_m=car.width_m + 2.0 * margin_m))
     est = lap_time(res.points, car, mu_scale=track.mu_scale)
-    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s)
+    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
+                None if local is None else local.copy())
 
 
 def write_plan(path: Path, plan: Plan) -> None:
@@ -159,6 +174,57 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
     return best[0], best[1], tests
 
 
+def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M,
+                  lateral_m: float = LATERAL_LIMIT_M) -> np.ndarray:
+    """The track stations where the car came within `edge_m` of an edge or more than
+    `lateral_m` off its line (the first such sample of each episode), from the telemetry."""
+    tele = result.telemetry
+    if tele is None:
+        return np.zeros(0, dtype=int)
+    bad = (tele["edge_m"] < edge_m) | (np.abs(tele["lateral_error_m"]) > lateral_m)
+    bad &= tele["t_s"] > 3.0  # not the grid and the first metres from it
+    starts = np.flatnonzero(bad & ~np.concatenate([[False], bad[:-1]]))
+    if len(starts) == 0:
+        return np.zeros(0, dtype=int)
+    from scipy.spatial import cKDTree
+
+    xy = np.column_stack([tele["x_m"][starts], tele["y_m"][starts]])
+    return np.unique(cKDTree(track.xy).query(xy)[1])
+
+
+def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
+               laps: int = 3, rounds: int = LEARN_ROUNDS, callback=None
+               ) -> tuple[Plan, RaceResult, list[Test]]:
+    """A grip map learnt by test laps at the global `grip`: where the car came near an edge or
+    off its line, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M before the spot
+    (the braking and turn-in that led there) to LEARN_AFTER_M after it, and the line planned
+    again; the fastest clean run wins."""
+    local = np.ones(track.n)
+    s = track.s_m
+    length = track.length_m
+    tests: list[Test] = []
+    best: tuple[Plan, RaceResult] | None = None
+    for _ in range(rounds):
+        plan = plan_line(track, vehicle, grip, local=local)
+        res = drive_plan(torcs, name, vehicle.name, plan, laps)
+        ok, why = judge(res, laps)
+        tests.append(Test(grip, res, ok, why + f" (learnt grip map, min {local.min():.2f})"))
+        if callback is not None:
+            callback(tests[-1])
+        if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
+            best = (plan, res)
+        spots = trouble_spots(res, track)
+        if len(spots) == 0:
+            break
+        for k in spots:
+            ahead = (s - s[k]) % length
+            window = (ahead <= LEARN_AFTER_M) | (ahead >= length - LEARN_BEFORE_M)
+            local[window] *= LEARN_STEP
+    if best is None:
+        return plan, res, tests
+    return best[0], best[1], tests
+
+
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None, callback=None) -> RaceTable:
     """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`."""
@@ -167,6 +233,16 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
         futures = {r: pool.submit(run_race, torcs, name, r, vehicle.name, laps) for r in vs}
         if grip is None:
             plan, own, tests = calibrate(torcs, name, track, vehicle, laps, callback=callback)
+            # learn from the highest grip whose test completed every lap without damage
+            whole = [t for t in tests if t.result.laps >= laps and t.result.damage == 0]
+            top = max((t.grip for t in whole), default=plan.grip * LEARN_ABOVE)
+            plan2, own2, tests2 = learn_grip(torcs, name, track, vehicle, top, laps,
+                                             callback=callback)
+            tests += tests2
+            ok2, _ = judge(own2, laps)
+            if ok2 and (own2.best_lap_s or 1e9) < (own.best_lap_s or 1e9) or not \
+                    judge(own, laps)[0] and ok2:
+                plan, own = plan2, own2
         else:
             plan = plan_line(track, vehicle, grip)
             own = drive_plan(torcs, name, vehicle.name, plan, laps)

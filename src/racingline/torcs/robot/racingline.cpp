@@ -51,6 +51,7 @@ double last_log = -1.0;
 int last_laps = 0;
 double clutch_time = 0.0;
 double edge_min = 1e9;  // the least distance of a corner of the car inside an edge so far
+double edge_win = 1e9;  // the same since the last log row
 double eng_brake = 0.33, tickover = 94.0, revs_max = 1047.0;  // simuv2's engine braking
 
 // controller gains
@@ -225,7 +226,7 @@ void newRace(int index, tCarElt *car, tSituation *s) {
         logf = fopen(lg, "w");
         if (logf) fprintf(logf, "t_s,lap,dist_m,x_m,y_m,yaw_rad,v_mps,ax_mps2,ay_mps2,gear,rpm,"
                                 "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
-                                "to_right_m,edge_min_m,damage,last_lap_s,best_lap_s\n");
+                                "to_right_m,edge_m,edge_min_m,damage,last_lap_s,best_lap_s\n");
     }
     if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
     last_laps = car->_laps;
@@ -294,6 +295,7 @@ void drive(int index, tCarElt *car, tSituation *s) {
         RtTrackGlobal2Local(car->_trkPos.seg, car->_corner_x(i), car->_corner_y(i), &p,
                             TR_LPOS_MAIN);
         edge_min = std::min(edge_min, (double)std::min(p.toLeft, p.toRight));
+        edge_win = std::min(edge_win, (double)std::min(p.toLeft, p.toRight));
     }
     if (logf) {
         bool lap_done = car->_laps != last_laps;
@@ -301,13 +303,14 @@ void drive(int index, tCarElt *car, tSituation *s) {
             last_log = s->currentTime;
             last_laps = car->_laps;
             fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
-                    "%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f\n", s->currentTime, car->_laps,
+                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f\n", s->currentTime, car->_laps,
                     car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
                     car->_accel_x, car->_accel_y, car->_gear,
                     car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
                     car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
-                    edge_min, car->_dammage, car->_lastLapTime,
+                    edge_win, edge_min, car->_dammage, car->_lastLapTime,
                     car->_bestLapTime);
+            edge_win = 1e9;
             if (lap_done) fflush(logf);
         }
     }
