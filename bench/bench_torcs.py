@@ -22,7 +22,7 @@ from _common import Col, Table, header, write_json
 
 from racingline.torcs.car import torcs_car
 from racingline.torcs.install import setup
-from racingline.torcs.race import race
+from racingline.torcs.race import judge, race
 from racingline.torcs.run import road_tracks
 
 CLASSES = {"car1-trb1": ("inferno", "berniw", "olethros", "bt"),
@@ -67,8 +67,7 @@ def main() -> None:
             edge = None
             if own is not None and own.telemetry is not None:
                 edge = float(own.telemetry["edge_min_m"].min())
-            chosen = [t for t in tab.tests if t.grip == tab.grip]
-            clean = bool(chosen and chosen[0].clean)
+            clean = own is not None and judge(own, args.laps)[0]
             row["gap_s"] = (None if own is None or own.best_lap_s is None or best_robot is None
                             else own.best_lap_s - best_robot)
             row["damage"] = own.damage if own else None

@@ -32,11 +32,12 @@ GRIP_RANGE = (0.8, 1.4)
 CALIBRATION_STEPS = 5
 EDGE_SPARE_M = 0.3  # a test lap's corner of the car nearer an edge than this is trouble
 LATERAL_LIMIT_M = 1.2  # and so is the car further than this from its line
-LEARN_ROUNDS = 12
+LEARN_ROUNDS = 16
 LEARN_STEP = 0.93
+LEARN_RAISE = 1.04
 LEARN_BEFORE_M = 120.0
 LEARN_AFTER_M = 30.0
-LEARN_ABOVE = 1.10  # without a whole test, the learning starts this much above the best
+LEARN_ABOVE = 1.25  # the learning starts this much above the best clean global grip
 
 
 @dataclass(frozen=True)
@@ -181,7 +182,8 @@ def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M
     tele = result.telemetry
     if tele is None:
         return np.zeros(0, dtype=int)
-    bad = (tele["edge_m"] < edge_m) | (np.abs(tele["lateral_error_m"]) > lateral_m)
+    hit = np.concatenate([[False], np.diff(tele["damage"]) > 0])  # a knock, a hard landing
+    bad = (tele["edge_m"] < edge_m) | (np.abs(tele["lateral_error_m"]) > lateral_m) | hit
     bad &= tele["t_s"] > 3.0  # not the grid and the first metres from it
     starts = np.flatnonzero(bad & ~np.concatenate([[False], bad[:-1]]))
     if len(starts) == 0:
@@ -195,10 +197,11 @@ def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
                laps: int = 3, rounds: int = LEARN_ROUNDS, callback=None
                ) -> tuple[Plan, RaceResult, list[Test]]:
-    """A grip map learnt by test laps at the global `grip`: where the car came near an edge or
-    off its line, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M before the spot
-    (the braking and turn-in that led there) to LEARN_AFTER_M after it, and the line planned
-    again; the fastest clean run wins."""
+    """A grip map learnt by test laps from the global `grip`: where the car came near an edge,
+    off its line or was knocked, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M
+    before the spot (the braking and turn-in that led there) to LEARN_AFTER_M after it; a run
+    with no such spot raises the global grip by LEARN_RAISE; each round plans the line again.
+    The fastest clean run wins."""
     local = np.ones(track.n)
     s = track.s_m
     length = track.length_m
@@ -208,18 +211,20 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         plan = plan_line(track, vehicle, grip, local=local)
         res = drive_plan(torcs, name, vehicle.name, plan, laps)
         ok, why = judge(res, laps)
-        tests.append(Test(grip, res, ok, why + f" (learnt grip map, min {local.min():.2f})"))
+        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})"))
         if callback is not None:
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
             best = (plan, res)
         spots = trouble_spots(res, track)
-        if len(spots) == 0:
-            break
+        if len(spots) == 0:  # clean with room: ask for more everywhere
+            grip *= LEARN_RAISE
+            continue
+        window = np.zeros(track.n, dtype=bool)
         for k in spots:
             ahead = (s - s[k]) % length
-            window = (ahead <= LEARN_AFTER_M) | (ahead >= length - LEARN_BEFORE_M)
-            local[window] *= LEARN_STEP
+            window |= (ahead <= LEARN_AFTER_M) | (ahead >= length - LEARN_BEFORE_M)
+        local[window] *= LEARN_STEP
     if best is None:
         return plan, res, tests
     return best[0], best[1], tests
@@ -233,10 +238,10 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
         futures = {r: pool.submit(run_race, torcs, name, r, vehicle.name, laps) for r in vs}
         if grip is None:
             plan, own, tests = calibrate(torcs, name, track, vehicle, laps, callback=callback)
-            # learn from the highest grip whose test completed every lap without damage
-            whole = [t for t in tests if t.result.laps >= laps and t.result.damage == 0]
-            top = max((t.grip for t in whole), default=plan.grip * LEARN_ABOVE)
-            plan2, own2, tests2 = learn_grip(torcs, name, track, vehicle, top, laps,
+            # learn a grip map from above the best clean global grip
+            clean = [t.grip for t in tests if t.clean]
+            start = (max(clean) if clean else plan.grip) * LEARN_ABOVE
+            plan2, own2, tests2 = learn_grip(torcs, name, track, vehicle, start, laps,
                                              callback=callback)
             tests += tests2
             ok2, _ = judge(own2, laps)

@@ -45,6 +45,12 @@ Line line;
 int near_idx = 0;
 bool have_line = false;
 double wheelbase = 2.6;
+double ride0 = -1.0;  // the centre of gravity's height over the ground at rest
+double air = 0.0;
+double landed_at = -1e9;
+const double LANDING_S = 0.8;     // s after a landing with softer steering feedback
+const double LANDING_GAIN = 0.3;
+const double AIR_M = 0.25;  // this much higher than at rest: the wheels are off the ground
 double speed_scale = 1.0;
 FILE *logf = nullptr;
 double last_log = -1.0;
@@ -226,7 +232,7 @@ void newRace(int index, tCarElt *car, tSituation *s) {
         logf = fopen(lg, "w");
         if (logf) fprintf(logf, "t_s,lap,dist_m,x_m,y_m,yaw_rad,v_mps,ax_mps2,ay_mps2,gear,rpm,"
                                 "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
-                                "to_right_m,edge_m,edge_min_m,damage,last_lap_s,best_lap_s\n");
+                                "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s\n");
     }
     if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
     last_laps = car->_laps;
@@ -277,6 +283,20 @@ void drive(int index, tCarElt *car, tSituation *s) {
     double course = v > 5.0 ? atan2(vy_g, vx_g) : car->_yaw;
     double dpsi = wrap(course - hd);
     double delta = atan(wheelbase * ks) - K_P * (lat + X_LA * dpsi);
+    // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
+    // it lands straight
+    double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
+    if (ride0 < 0.0) ride0 = clearance;  // the first call: at rest on the grid
+    air = clearance - ride0;
+    if (air > AIR_M) {
+        delta = wrap(course - car->_yaw);
+        throttle = neutral;
+        brake = 0.0;
+        landed_at = s->currentTime;
+    } else if (s->currentTime - landed_at < LANDING_S) {
+        // just landed: back onto the line gently (a full correction at once spins the car)
+        delta = atan(wheelbase * ks) - LANDING_GAIN * K_P * (lat + X_LA * dpsi);
+    }
     double steer = delta / car->_steerLock;
     car->_steerCmd = (tdble)std::max(-1.0, std::min(1.0, steer));
     car->_accelCmd = (tdble)throttle;
@@ -303,12 +323,12 @@ void drive(int index, tCarElt *car, tSituation *s) {
             last_log = s->currentTime;
             last_laps = car->_laps;
             fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
-                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f\n", s->currentTime, car->_laps,
+                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f\n", s->currentTime, car->_laps,
                     car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
                     car->_accel_x, car->_accel_y, car->_gear,
                     car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
                     car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
-                    edge_win, edge_min, car->_dammage, car->_lastLapTime,
+                    edge_win, edge_min, air, car->_dammage, car->_lastLapTime,
                     car->_bestLapTime);
             edge_win = 1e9;
             if (lap_done) fflush(logf);
