@@ -126,3 +126,29 @@ def test_cli_errors(capsys, tmp_path):
     v = Vehicle.load(out)
     assert v.name == "car1-trb1" and v.mass_kg == pytest.approx(1244.0)
     assert Path(out).read_text().startswith("# from TORCS car car1-trb1")
+
+
+def test_identify_power_and_drag_from_synthetic_telemetry():
+    """m a = P / v - k v^2 sampled at full throttle (with shifts and a corner to leave out) is
+    fitted back to P and k; too few samples give None."""
+    import numpy as np
+
+    from racingline.torcs.car import identify_power_drag
+    from racingline.vehicle import Vehicle
+
+    car = Vehicle("t", 1.9, 1200.0, 1.5, 300.0, 2.0, 0.5, 0.5)
+    p_w, k = 300e3, 0.6
+    v = np.linspace(26.0, 70.0, 400)
+    ax = (p_w / v - k * v * v) / car.mass_kg
+    gear = np.repeat([3, 4, 5, 6], 100)
+    tele = {"t_s": np.linspace(6, 46, 400), "v_mps": v, "ax_mps2": ax, "gear": gear,
+            "throttle": np.ones(400), "brake": np.zeros(400), "ay_mps2": np.zeros(400)}
+    tele["ay_mps2"][150:170] = 9.0  # a corner: left out
+    tele["ax_mps2"][150:170] = -3.0
+    got = identify_power_drag(tele, car)
+    assert got is not None and got.samples < 400 - 20
+    assert got.power_kw == pytest.approx(300.0, rel=1e-6)
+    assert got.drag_n_per_v2 == pytest.approx(0.6, rel=1e-6)
+    assert got.vehicle(car).drag_coefficient == pytest.approx(2 * 0.6 / (1.2041 * 2.0))
+    short = {key: val[:20] for key, val in tele.items()}
+    assert identify_power_drag(short, car) is None

@@ -26,6 +26,7 @@ from .optimize import METHODS, optimize
 from .optimize.curvature import QPSolveError
 from .track import write_track
 from .vehicle import PRESETS, resolve_vehicle
+from .vehicle import RHO as RHO_AIR
 
 
 class _Parser(argparse.ArgumentParser):
@@ -553,6 +554,19 @@ def _torcs(args: argparse.Namespace) -> None:
             notes.append(f"calibrated on {args.calibrate}: grip x{plan.grip:.3f} (mu and "
                          f"downforce), the largest whose 3 test laps stayed clean (best lap "
                          f"{res.best_lap_s} s; {len(tests)} tests)")
+            from .torcs.car import identify_power_drag
+
+            ident = identify_power_drag(res.telemetry, car.vehicle) if res.telemetry else None
+            if ident is None:
+                notes.append("power and drag: too few full-throttle samples on that track to "
+                             "identify them; the derived figures stay")
+            else:
+                k0 = RHO_AIR * vehicle.frontal_area_m2 * vehicle.drag_coefficient / 2.0
+                notes.append(f"identified from {ident.samples} full-throttle samples (m a = "
+                             f"P/v - k v^2): P {ident.power_kw:.1f} kW (derived "
+                             f"{vehicle.power_kw:.1f}), k {ident.drag_n_per_v2:.3f} N/(m/s)^2 "
+                             f"(derived {k0:.3f}), rms {ident.rms_mps2:.2f} m/s^2; the derived "
+                             "figures stay (slopes bias a fit on short straights)")
         out = Path(args.out) if args.out else Path(f"{args.car}.toml")
         if not out.parent.exists():
             raise InputError(f"{out.parent}: no such folder")

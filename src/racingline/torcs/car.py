@@ -158,3 +158,41 @@ def torcs_car(datadir: Path, name: str) -> TorcsCar:
     xr = num("Rear Axle", "xpos", -1.3)
     vehicle = Vehicle(name, width, mass, mu, power / 1000.0, area, c_d, c_df)
     return TorcsCar(name, vehicle, tuple(notes), ratios, xf - xr)
+
+
+@dataclass(frozen=True)
+class Identified:
+    """Power and drag identified from full-throttle telemetry: m a_x = P / v - k v^2 fitted by
+    least squares (the point mass's own model), over `samples` samples."""
+
+    power_kw: float
+    drag_n_per_v2: float
+    samples: int
+    rms_mps2: float
+
+    def vehicle(self, vehicle: Vehicle) -> Vehicle:
+        """The vehicle with this power and drag (drag as its c_d on its frontal area)."""
+        c_d = 2.0 * self.drag_n_per_v2 / (RHO * vehicle.frontal_area_m2)
+        return vehicle.replace(power_kw=self.power_kw, drag_coefficient=c_d)
+
+
+def identify_power_drag(tele: dict[str, np.ndarray], vehicle: Vehicle,
+                        min_speed_mps: float = 25.0, min_gear: int = 3) -> Identified | None:
+    """Fit m a_x = P / v - k v^2 on the samples at full throttle, no brake, little cornering,
+    in one gear over three samples (no shift), at least `min_gear` and `min_speed_mps` (above
+    where the wheels spin). None when fewer than 30 samples qualify or the fit is not
+    physical (P or k not positive)."""
+    g = tele["gear"]
+    same = np.concatenate([[False], g[1:] == g[:-1]]) & np.concatenate([g[1:] == g[:-1], [False]])
+    sel = ((tele["throttle"] >= 0.999) & (tele["brake"] == 0) & (np.abs(tele["ay_mps2"]) < 2.0)
+           & same & (g >= min_gear) & (tele["v_mps"] > min_speed_mps) & (tele["t_s"] > 5.0))
+    if sel.sum() < 30:
+        return None
+    v = tele["v_mps"][sel]
+    f = vehicle.mass_kg * tele["ax_mps2"][sel]
+    a = np.column_stack([1.0 / v, -v * v])
+    coef, *_ = np.linalg.lstsq(a, f, rcond=None)
+    if not (coef[0] > 0 and coef[1] > 0):
+        return None
+    rms = float(np.sqrt(np.mean((a @ coef - f) ** 2))) / vehicle.mass_kg
+    return Identified(float(coef[0]) / 1000.0, float(coef[1]), int(sel.sum()), rms)
