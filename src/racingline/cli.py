@@ -592,7 +592,20 @@ def _torcs(args: argparse.Namespace) -> None:
         robot_index(torcs.datadir, r, args.car)  # unknown robot or car: an error now
     car = torcs_car(torcs.datadir, args.car).vehicle
     track = export_track(torcs, args.track)
-    table = race(torcs, args.track, track, car, laps=args.laps, vs=robots, grip=args.grip)
+    from tqdm import tqdm
+
+    bar = tqdm(desc="test laps", unit="race", leave=False, disable=args.json or None)
+
+    def progress(test) -> None:
+        best = "-" if test.result.best_lap_s is None else f"{test.result.best_lap_s:.3f} s"
+        bar.set_postfix_str(f"grip x{test.grip:.3f}: {best}, {test.why.split(' (')[0]}")
+        bar.update(1)
+
+    try:
+        table = race(torcs, args.track, track, car, laps=args.laps, vs=robots, grip=args.grip,
+                     callback=progress)
+    finally:
+        bar.close()
     if args.json:
         print(json.dumps(table.to_json(), indent=2))
         return

@@ -67,6 +67,8 @@ const double A_NORM = 12.0;       // m/s^2: plan acceleration -> pedal (feed-for
 const double T_STEER = 0.10;      // s: curvature feed-forward ahead
 const double K_P = 0.06;          // rad/m: lateral error feedback
 const double X_LA = 8.0;          // m: lookahead of the error along the course error
+const double LAT_CAP = 2.0;       // m: the lateral error the feedback acts on at most
+const double FB_CAP = 0.15;       // rad: the feedback's steering angle at most
 
 double wrap(double a) {
     while (a > M_PI) a -= 2.0 * M_PI;
@@ -282,7 +284,12 @@ void drive(int index, tCarElt *car, tSituation *s) {
     double hd = h0 + f * wrap(h1 - h0);
     double course = v > 5.0 ? atan2(vy_g, vx_g) : car->_yaw;
     double dpsi = wrap(course - hd);
-    double delta = atan(wheelbase * ks) - K_P * (lat + X_LA * dpsi);
+    // the feedback saturates: far from the line (the grid, after a slide) the car merges back
+    // at a bounded angle instead of swerving at full lock
+    double lat_c = std::max(-LAT_CAP, std::min(LAT_CAP, lat));
+    double fb = K_P * (lat_c + X_LA * dpsi);
+    fb = std::max(-FB_CAP, std::min(FB_CAP, fb));
+    double delta = atan(wheelbase * ks) - fb;
     // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
     // it lands straight
     double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
@@ -295,7 +302,7 @@ void drive(int index, tCarElt *car, tSituation *s) {
         landed_at = s->currentTime;
     } else if (s->currentTime - landed_at < LANDING_S) {
         // just landed: back onto the line gently (a full correction at once spins the car)
-        delta = atan(wheelbase * ks) - LANDING_GAIN * K_P * (lat + X_LA * dpsi);
+        delta = atan(wheelbase * ks) - LANDING_GAIN * fb;
     }
     double steer = delta / car->_steerLock;
     car->_steerCmd = (tdble)std::max(-1.0, std::min(1.0, steer));
