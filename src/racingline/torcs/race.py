@@ -93,12 +93,13 @@ class RaceTable:
                                  "clean": t.clean, "why": t.why} for t in self.tests]}
 
 
-def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float = MARGIN_M,
+def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
               local: np.ndarray | None = None) -> Plan:
     """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
     `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere)."""
     car = vehicle.replace(mu=vehicle.mu * grip,
                           downforce_coefficient=vehicle.downforce_coefficient * grip)
+    margin_m = MARGIN_M if margin_m is None else margin_m
     if local is not None:
         base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
         track = Track(track.name, track.xy, track.width_right_m, track.width_left_m,
