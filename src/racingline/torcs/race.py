@@ -1,11 +1,17 @@
 """A race in TORCS: racingline's line for the car, calibrated by test laps, driven by racingline's
 robot, against TORCS's own robots, each in a race of its own (nobody blocks anybody).
 
-The line is mintime's on the exported track for the car with `margin_m` to spare on each side;
-the robot follows its estimate's speed profile. Calibration (car.py) scales the car's grip (mu
-and downforce together) to the largest value whose test laps stay clean: bisection between
-`GRIP_RANGE`, 3 laps a test, clean = all laps, no damage, every corner of the car inside the
-edges.
+The line is mintime's on the exported track for the car with MARGIN_M to spare on each side;
+the robot follows its estimate's speed profile. Calibration, by test races of `laps` laps from
+a standing start, judged clean when every lap is completed with no damage and every corner of
+the car inside the edges:
+
+1. a global grip factor (mu and downforce together) by bisection from GRIP_RANGE's low end;
+2. a grip map learnt from above the best clean factor (`learn_grip`): where a test came near an
+   edge, off its line or was knocked, the grip of the stretch before the spot is lowered and
+   the line planned again; a clean round raises the global factor.
+
+The fastest clean test is racingline's race (the races are deterministic).
 """
 
 from __future__ import annotations
@@ -245,9 +251,9 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
             plan2, own2, tests2 = learn_grip(torcs, name, track, vehicle, start, laps,
                                              callback=callback)
             tests += tests2
-            ok2, _ = judge(own2, laps)
-            if ok2 and (own2.best_lap_s or 1e9) < (own.best_lap_s or 1e9) or not \
-                    judge(own, laps)[0] and ok2:
+            clean1, clean2 = judge(own, laps)[0], judge(own2, laps)[0]
+            faster = (own2.best_lap_s or 1e9) < (own.best_lap_s or 1e9)
+            if clean2 and (faster or not clean1):
                 plan, own = plan2, own2
         else:
             plan = plan_line(track, vehicle, grip)
