@@ -19,7 +19,7 @@ from ..laptime import lap_time
 from ..track import Track
 from ..vehicle import Vehicle
 from .runs import Lap
-from .timing import Corner, corners, lap_timing, project_path, sector_times
+from .timing import Corner, corners, sector_times
 
 
 def _r(values: np.ndarray, digits: int = 3) -> list:
@@ -116,5 +116,3 @@ def write_report(path: str | Path, track: Track, laps: list[Lap], title: str = "
 def _escape(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
-
-__all__ = ["centre_lap", "lap_timing", "project_path", "report_data", "write_report"]

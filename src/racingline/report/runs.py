@@ -51,11 +51,9 @@ class Lap:
 def _smooth(values: np.ndarray, window: int) -> np.ndarray:
     """A Savitzky-Golay smoothing (order 2) over `window` samples, for derivatives of noisy
     channels; short series are returned as they are."""
-    w = min(window, len(values) - (1 - len(values) % 2))
-    if w < 5:
-        return values
-    w -= 1 - w % 2
-    return savgol_filter(values, w, 2)
+    w = min(window, len(values))
+    w -= 1 - w % 2  # an odd window
+    return values if w < 5 else savgol_filter(values, w, 2)
 
 
 def path_lap(track: Track, name: str, kind: str, source: str, xy: np.ndarray, t: np.ndarray,
