@@ -153,25 +153,3 @@ def test_identify_power_and_drag_from_synthetic_telemetry():
     short = {key: val[:20] for key, val in tele.items()}
     assert identify_power_drag(short, car) is None
 
-
-def test_speed_cap_with_its_braking_ramp():
-    """A cap on one vertex of a loop holds the speed there and ramps down to it at the given
-    deceleration: v^2 = v_cap^2 + 2 a d before it; elsewhere the speeds are untouched."""
-    import numpy as np
-
-    from racingline.torcs.race import cap_speeds
-
-    n = 400
-    theta = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    pts = np.column_stack([500 * np.cos(theta), 500 * np.sin(theta)])  # steps of 7.9 m
-    v = np.full(n, 60.0)
-    cap = np.full(n, np.inf)
-    cap[200] = 40.0
-    out = cap_speeds(pts, v, cap, decel_mps2=8.0)
-    d = np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)
-    assert out[200] == 40.0
-    dist = np.cumsum(d[199::-1])  # from vertex 199 back to 0, distance to vertex 200
-    ramp = np.sqrt(40.0**2 + 2 * 8.0 * dist)
-    expect = np.minimum(60.0, ramp)
-    assert np.allclose(out[199::-1], expect)
-    assert (out[201:] == 60.0).all()  # after the cap: the plan's own speeds

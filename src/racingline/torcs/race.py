@@ -43,9 +43,6 @@ LEARN_STEP = 0.93
 LEARN_RAISE = 1.04
 LEARN_BEFORE_M = 120.0
 LEARN_AFTER_M = 30.0
-CAP_DECEL_MPS2 = 8.0  # braking towards a learnt speed cap
-CAP_FACTOR = 0.95  # a knock on a straight caps the speed there at this much of the speed then
-CAP_WINDOW_M = 40.0
 LEARN_ABOVE = 1.25  # the learning starts this much above the best clean global grip
 
 
@@ -102,22 +99,8 @@ class RaceTable:
                                  "clean": t.clean, "why": t.why} for t in self.tests]}
 
 
-def cap_speeds(points: np.ndarray, v: np.ndarray, cap: np.ndarray,
-               decel_mps2: float = CAP_DECEL_MPS2) -> np.ndarray:
-    """The speeds `v` of a closed line held under `cap` at each vertex, with the braking
-    before each cap at `decel_mps2` (a backward pass twice around the loop)."""
-    out = np.minimum(v, cap)
-    d = np.hypot(*(np.roll(points, -1, axis=0) - points).T)
-    n = len(out)
-    for _ in range(2):
-        for i in range(n - 1, -1, -1):
-            j = (i + 1) % n
-            out[i] = min(out[i], float(np.sqrt(out[j] ** 2 + 2.0 * decel_mps2 * d[i])))
-    return out
-
-
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
-              local: np.ndarray | None = None, cap: np.ndarray | None = None) -> Plan:
+              local: np.ndarray | None = None) -> Plan:
     """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
     `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere)."""
     car = vehicle.replace(mu=vehicle.mu * grip,
@@ -129,13 +112,8 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
                       base * local, track.closed, track.source)
     res = optimize(track, car.replace(width_m=car.width_m + 2.0 * margin_m))
     est = lap_time(res.points, car, mu_scale=track.mu_scale)
-    v = np.asarray(est.v_mps[:len(res.points)], dtype=np.float64)
-    time_s = est.time_s
-    if cap is not None and np.isfinite(cap).any():
-        v = cap_speeds(res.points, v, cap)
-        d = np.hypot(*(np.roll(res.points, -1, axis=0) - res.points).T)
-        time_s = float(np.sum(2.0 * d / (v + np.roll(v, -1))))
-    return Plan(grip, res.points, v, time_s, None if local is None else local.copy())
+    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
+                None if local is None else local.copy())
 
 
 def write_plan(path: Path, plan: Plan) -> None:
@@ -223,21 +201,6 @@ def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M
     return np.unique(cKDTree(track.xy).query(xy)[1])
 
 
-def knocks(result: RaceResult, track: Track) -> list[tuple[int, float]]:
-    """(track station, speed) of each knock (a damage increase) in the telemetry."""
-    tele = result.telemetry
-    if tele is None:
-        return []
-    idx = np.flatnonzero(np.diff(tele["damage"]) > 0) + 1
-    if len(idx) == 0:
-        return []
-    from scipy.spatial import cKDTree
-
-    xy = np.column_stack([tele["x_m"][idx], tele["y_m"][idx]])
-    stations = cKDTree(track.xy).query(xy)[1]
-    return [(int(k), float(tele["v_mps"][i])) for k, i in zip(stations, idx, strict=True)]
-
-
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
                laps: int = 3, rounds: int = LEARN_ROUNDS, callback=None
                ) -> tuple[Plan, RaceResult, list[Test]]:
@@ -247,14 +210,12 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     with no such spot raises the global grip by LEARN_RAISE; each round plans the line again.
     The fastest clean run wins."""
     local = np.ones(track.n)
-    cap = np.full(track.n, np.inf)
-    kap = np.abs(_curvature(track.xy))
     s = track.s_m
     length = track.length_m
     tests: list[Test] = []
     best: tuple[Plan, RaceResult] | None = None
     for _ in range(rounds):
-        plan = plan_line(track, vehicle, grip, local=local, cap=cap)
+        plan = plan_line(track, vehicle, grip, local=local)
         res = drive_plan(torcs, name, vehicle.name, plan, laps)
         ok, why = judge(res, laps)
         tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})"))
@@ -266,12 +227,6 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         if len(spots) == 0:  # clean with room: ask for more everywhere
             grip *= LEARN_RAISE
             continue
-        # a knock on a straight (bottoming out at speed, a landing): grip does not set the
-        # speed there, a cap does
-        for k, v_hit in knocks(res, track):
-            if kap[k] < 1.0 / 300.0:
-                near = np.abs((s - s[k] + 0.5 * length) % length - 0.5 * length) <= CAP_WINDOW_M
-                cap[near] = np.minimum(cap[near], CAP_FACTOR * v_hit)
         window = np.zeros(track.n, dtype=bool)
         for k in spots:
             ahead = (s - s[k]) % length
@@ -280,13 +235,6 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     if best is None:
         return plan, res, tests
     return best[0], best[1], tests
-
-
-def _curvature(xy: np.ndarray) -> np.ndarray:
-    prv, nxt = np.roll(xy, 1, axis=0), np.roll(xy, -1, axis=0)
-    e1, e2 = xy - prv, nxt - xy
-    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    return 2.0 * cross / (np.hypot(*e1.T) * np.hypot(*e2.T) * np.hypot(*(nxt - prv).T))
 
 
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
