@@ -152,4 +152,3 @@ def test_identify_power_and_drag_from_synthetic_telemetry():
     assert got.vehicle(car).drag_coefficient == pytest.approx(2 * 0.6 / (1.2041 * 2.0))
     short = {key: val[:20] for key, val in tele.items()}
     assert identify_power_drag(short, car) is None
-
