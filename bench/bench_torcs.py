@@ -24,6 +24,7 @@ from racingline.torcs.car import torcs_car
 from racingline.torcs.install import setup
 from racingline.torcs.race import judge, race
 from racingline.torcs.run import road_tracks
+from racingline.torcs.tracks import export_track
 
 CLASSES = {"car1-trb1": ("inferno", "berniw", "olethros", "bt"),
            "car1-ow1": ("inferno", "olethros")}
@@ -40,7 +41,6 @@ def main() -> None:
     out = sys.stderr if args.json == "-" else sys.stdout
     header(out)
     torcs = setup(progress=False)
-    from racingline.torcs.tracks import export_track
 
     tracks = args.tracks.split(",") if args.tracks else road_tracks(torcs.datadir)
     robots = sorted({r for c in args.classes.split(",") for r in CLASSES[c]})

@@ -470,9 +470,9 @@ def _compare(args: argparse.Namespace) -> None:
             {"name": "recorded", "track": track.name, "source": str(args.recorded),
              "smooth_samples": args.smooth},
             indent=2) + "\n")
-        _, laps = load_runs([opt_dir, rec_dir])
-        reference = laps[0]  # the optimum (its drive, or its line)
-        recorded = laps[-1]
+        # the optimum as its folder gives it back (its drive, or its line); the recorded lap
+        # was timed above, before any optimizing
+        reference = load_runs([opt_dir])[1][0]
         cs = corners(track, reference.st["v_mps"])
         ref_s = sector_times(reference.timing, track, cs)
         rec_s = sector_times(recorded.timing, track, cs)

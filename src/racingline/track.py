@@ -263,6 +263,16 @@ def load_track(path: str | Path, *, closed: bool = True, name: str | None = None
     return Track(name or path.stem, xy, right, left, mu, closed, str(path), rows)
 
 
+def loop_curvature(points: np.ndarray) -> np.ndarray:
+    """The signed curvature (1/m, left positive) at each vertex of a closed polyline: of the
+    circle through it and its two neighbours (Menger curvature)."""
+    pts = np.asarray(points, dtype=np.float64)
+    prv, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
+    e1, e2 = pts - prv, nxt - pts
+    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    return 2.0 * cross / (np.hypot(*e1.T) * np.hypot(*e2.T) * np.hypot(*(nxt - prv).T))
+
+
 def write_track(path: str | Path, track: Track) -> None:
     """Write a track CSV in the TUM form `x_m,y_m,w_tr_right_m,w_tr_left_m` (+ `mu_scale`),
     which load_track reads back to the same vertices."""

@@ -17,7 +17,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..track import Track
+from ..track import Track, loop_curvature
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,13 +158,9 @@ def corners(track: Track, v_mps: np.ndarray | None = None, min_turn_deg: float =
     the braking into the corner, the corner and the exit onto the next straight, as lap
     analysis counts a corner), or without one from the middle of the straight before it to
     the middle of the one after it."""
-    xy = track.xy
     n = track.n
-    prv, nxt = np.roll(xy, 1, axis=0), np.roll(xy, -1, axis=0)
-    e1, e2 = xy - prv, nxt - xy
-    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    kap = 2.0 * cross / (np.hypot(*e1.T) * np.hypot(*e2.T) * np.hypot(*(nxt - prv).T))
     ds = track.length_m / n
+    kap = loop_curvature(track.xy)
     kap = gaussian_filter1d(kap, smooth_m / ds, mode="wrap")
     hot = np.abs(kap) > 1.0 / max_radius_m
     if hot.all() or not hot.any():

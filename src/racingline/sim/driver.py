@@ -47,6 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..track import loop_curvature
 from ..vehicle import G
 from .model import (
     AEROF,
@@ -284,10 +285,6 @@ def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
     # the heading at each vertex: of the chord from the vertex before to the one after
     chord_v = nxt - prv
     heading = np.arctan2(chord_v[:, 1], chord_v[:, 0])
-    e1, e2 = pts - prv, nxt - pts
-    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    chord = np.hypot(*(nxt - prv).T)
-    kappa = 2.0 * cross / (np.hypot(*e1.T) * np.hypot(*e2.T) * chord)
-    return pts, sl, v, a, kappa, heading
+    return pts, sl, v, a, loop_curvature(pts), heading
 
 

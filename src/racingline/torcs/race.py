@@ -54,7 +54,6 @@ class Plan:
     points: np.ndarray
     v_mps: np.ndarray
     estimate_s: float
-    local: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -112,8 +111,7 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
                       base * local, track.closed, track.source)
     res = optimize(track, car.replace(width_m=car.width_m + 2.0 * margin_m))
     est = lap_time(res.points, car, mu_scale=track.mu_scale)
-    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
-                None if local is None else local.copy())
+    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s)
 
 
 def write_plan(path: Path, plan: Plan) -> None:
