@@ -50,7 +50,9 @@ def test_car_figures_follow_simuv2():
         return float(re.search(rf'name="{name}"[^>]*val="([\d.]+)"', text).group(1))
 
     assert v.mass_kg == pytest.approx(val("mass") + val("initial fuel"))
-    assert v.mu == pytest.approx(1.6)
+    # simuv2's load sensitivity: under its operating load (1.2 x the static load) a tyre grips
+    # more than its mu, so at low speed the fit's mu is above the tyres' 1.6
+    assert 1.6 < v.mu < 1.6 * 1.6
     # body drag 0.645 Cx A is part of the drag: rho S c_d / 2 >= 0.645 Cx A
     rho = 1.2041
     assert rho * v.frontal_area_m2 * v.drag_coefficient / 2 > 0.645 * val("Cx") * val(
@@ -58,9 +60,54 @@ def test_car_figures_follow_simuv2():
     # the power: below the torque curve's peak power, above it times 0.85
     assert 0.85 * 483 * 8000 * 2 * math.pi / 60 / 1000 < v.power_kw < 483 * 8000 * 2 * math.pi \
         / 60 / 1000
-    assert len(car.notes) == 7 and all("=" in n for n in car.notes)
+    assert len(car.notes) == 6 and all("=" in n for n in car.notes)
     with pytest.raises(InputError, match="unknown TORCS car"):
         torcs_car(DATADIR, "no-such-car")
+
+
+def test_car_grip_fit_matches_the_four_tyres():
+    """The point mass's grip mu (m g + rho S c_df v^2 / 2) against the four tyres' largest
+    forces written out here from wheel.cpp for car1-ow1 (load factors 0.8 and 1.6, operating
+    load 1.2 x the static load without fuel, camber), within 4 % from 15 to 75 m/s, while
+    the tyres' own mu with the full downforce is 12 % off at 75 m/s."""
+    _need_torcs()
+    from racingline.torcs.car import torcs_car
+
+    v = torcs_car(DATADIR, "car1-ow1").vehicle
+    from racingline.torcs import car as car_mod
+
+    params = car_mod._read_params(DATADIR / "cars" / "car1-ow1" / "car1-ow1.xml")
+    rho, g = 1.2041, 9.81
+    m_dry = float(params["Car"]["mass"])
+    m = m_dry + float(params["Car"]["initial fuel"])
+    front = float(params["Car"]["front-rear weight repartition"])
+    camber = {axle: 1.0 + 0.05 * math.sin(-math.radians(float(params[w]["camber"])) * 18)
+              for axle, w in ((0, "Front Right Wheel"), (1, "Rear Right Wheel"))}
+    hm = 2 * math.exp(-3 * (1.5 * sum(float(params[w]["ride height"]) / 1000 for w in
+                                      ("Front Right Wheel", "Front Left Wheel",
+                                       "Rear Right Wheel", "Rear Left Wheel"))) ** 4)
+    xf = float(params["Front Axle"]["xpos"])
+    xr = float(params["Rear Axle"]["xpos"])
+    axle_down = [float(params["Aerodynamics"]["front Clift"]) * hm,
+                 float(params["Aerodynamics"]["rear Clift"]) * hm]
+    for wing in ("Front Wing", "Rear Wing"):
+        k = 4 * 1.23 * float(params[wing]["area"]) * math.sin(math.radians(
+            float(params[wing]["angle"])))
+        share = min(1.0, max(0.0, (float(params[wing]["xpos"]) - xr) / (xf - xr)))
+        axle_down[0] += k * share
+        axle_down[1] += k * (1 - share)
+    for speed in (15.0, 30.0, 50.0, 75.0):
+        tyres = 0.0
+        for axle, share in ((0, front), (1, 1 - front)):
+            fz = m * g * share / 2 + axle_down[axle] * speed ** 2 / 2
+            f_op = 1.2 * m_dry * g * share / 2
+            mu = 1.6 * (0.8 + 0.8 * math.exp(math.log(0.2 / 0.8) * fz / f_op))
+            tyres += 2 * mu * fz * camber[axle]
+        point = v.mu * (m * g + rho * v.frontal_area_m2 * v.downforce_coefficient
+                        * speed ** 2 / 2)
+        assert point == pytest.approx(tyres, rel=0.04), speed
+        naive = 1.6 * (m * g + sum(axle_down) * speed ** 2)
+    assert naive > 1.12 * tyres
 
 
 def test_export_matches_torcs_track_length(torcs):
@@ -109,6 +156,27 @@ def test_races_are_deterministic(torcs):
     a = run_race(torcs, "g-track-1", "bt", "car1-trb1", laps=1)
     b = run_race(torcs, "g-track-1", "bt", "car1-trb1", laps=1)
     assert a.time_s == b.time_s and a.time_s is not None
+
+
+def test_robot_gives_up_past_its_time_limit(torcs, tmp_path):
+    """A line planned at walking pace cannot finish in the time given
+    (RACINGLINE_MAX_TIME_S): the robot stops the race there instead of TORCS running until
+    the laps are done, and the race reads as not completed, from the robot's log."""
+    import numpy as np
+
+    from racingline.csvfile import write_table
+    from racingline.torcs.run import run_race
+    from racingline.torcs.tracks import export_track
+
+    track = export_track(torcs, "g-track-1").resample(5.0)
+    line = tmp_path / "line.csv"
+    write_table(line, {"x_m": track.xy[:, 0], "y_m": track.xy[:, 1],
+                       "v_mps": np.full(track.n, 2.0)}, fmt="%.4f")
+    res = run_race(torcs, "g-track-1", "racingline", "car1-trb1", laps=1, line_csv=line,
+                   env={"RACINGLINE_MAX_TIME_S": "30"})
+    assert res.laps == 0 and res.best_lap_s is None
+    assert res.telemetry is not None and 29.0 < res.telemetry["t_s"][-1] <= 30.2
+    assert res.telemetry["v_mps"].max() < 5.0
 
 
 def test_cli_errors(capsys, tmp_path):

@@ -72,6 +72,35 @@ class TorcsCar:
     wheelbase_m: float
 
 
+def _grip_fit(num, wheels: tuple[str, ...], mass_kg: float, weight0_n: float,
+              front_share: float, down: tuple[float, float], area_m2: float, power_w: float,
+              drag_n_per_v2: float) -> tuple[float, float, str]:
+    """The point mass's (mu, c_df) fitted by least squares to the sum of the four tyres'
+    largest forces (simuv2's wheel.cpp: load sensitivity and camber) from 10 m/s to 90 % of
+    the top speed, with `down` (N per v^2 on the front and rear axle) on the static loads."""
+    g = 9.81
+    v_top = (power_w / max(drag_n_per_v2, 1e-6)) ** (1.0 / 3.0)
+    v = np.linspace(10.0, 0.9 * v_top, 200)
+    total = np.zeros_like(v)
+    for i, w in enumerate(wheels):
+        axle = 0 if i < 2 else 1
+        share = front_share if axle == 0 else 1.0 - front_share
+        w0 = weight0_n * share / 2.0  # simuv2's weight0: the car's mass without fuel
+        f_op = num(w, "operating load", 1.2 * w0)
+        lf_min = min(0.8, num(w, "load factor min", 0.8))
+        lf_max = max(1.6, num(w, "load factor max", 1.6))
+        lf_k = math.log((1.0 - lf_min) / (lf_max - lf_min))
+        camber = 1.0 + 0.05 * math.sin(-math.radians(num(w, "camber", 0.0)) * 18.0)
+        fz = mass_kg * g * share / 2.0 + down[axle] * v * v / 2.0
+        mu = num(w, "mu", 1.0) * (lf_min + (lf_max - lf_min) * np.exp(lf_k * fz / f_op))
+        total += mu * fz * camber
+    a = np.column_stack([np.ones_like(v), v * v])
+    (c0, c1), *_ = np.linalg.lstsq(a, total / mass_kg, rcond=None)
+    mu_eq = c0 / g
+    c_df = 2.0 * mass_kg * c1 / (mu_eq * RHO * area_m2)
+    return float(mu_eq), float(c_df), f"{v[0]:.0f}-{v[-1]:.0f} m/s"
+
+
 def car_names(datadir: Path) -> list[str]:
     return sorted(p.name for p in (datadir / "cars").iterdir()
                   if (p / f"{p.name}.xml").exists())
@@ -109,9 +138,6 @@ def torcs_car(datadir: Path, name: str) -> TorcsCar:
     notes.append(f"width_m = {width:g}: Car/overall width")
     wheels = ("Front Right Wheel", "Front Left Wheel", "Rear Right Wheel", "Rear Left Wheel")
     mus = [num(w, "mu", 1.0) for w in wheels]
-    mu = min(mus)
-    notes.append(f"mu = {mu:g}: the tyres' mu ({', '.join(f'{m:g}' for m in mus)}); the "
-                 "track's surface friction multiplies it (mu_scale)")
     # engine: torque curve up to the rev limiter
     pts = sorted((num(k, "rpm"), num(k, "Tq")) for k in car if k.startswith("Engine/data points/")
                  and k.count("/") == 2)
@@ -145,18 +171,36 @@ def torcs_car(datadir: Path, name: str) -> TorcsCar:
             wing_down += 4.0 * TORCS_RHO * a_w * math.sin(ang)
     heights = [num(w, "ride height", 100.0) / 1000.0 for w in wheels]
     hm = 2.0 * math.exp(-3.0 * (1.5 * sum(heights)) ** 4)
-    ground = (num("Aerodynamics", "front Clift", 0.0) + num("Aerodynamics", "rear Clift", 0.0)) * hm
+    lift = (num("Aerodynamics", "front Clift", 0.0) * hm,
+            num("Aerodynamics", "rear Clift", 0.0) * hm)
+    ground = lift[0] + lift[1]
     c_d = 2.0 * (body + wing_drag) / (RHO * area)
-    c_df = 2.0 * (wing_down + ground) / (RHO * area)
     notes.append(f"frontal_area_m2 = {area:g}: Aerodynamics/front area")
     notes.append(f"drag_coefficient = {c_d:.4f}: drag {body + wing_drag:.4f} v^2 N (body "
                  f"0.645 Cx A = {body:.4f}, wings {wing_drag:.4f}) = rho S c_d / 2")
-    notes.append(f"downforce_coefficient = {c_df:.4f}: downforce {wing_down + ground:.4f} v^2 N "
-                 f"(wings {wing_down:.4f}, ground effect {ground:.4f} at the static ride "
-                 f"heights, hm = {hm:.3f}) = rho S c_df / 2")
     xf = num("Front Axle", "xpos", 1.3)
     xr = num("Rear Axle", "xpos", -1.3)
-    vehicle = Vehicle(name, width, mass, mu, power / 1000.0, area, c_d, c_df)
+    # each axle's share of the downforce (lever rule about the axles), the static loads
+    front_down = lift[0]
+    for w in ("Front Wing", "Rear Wing"):
+        if w in car or w in cat:
+            k = 4.0 * TORCS_RHO * num(w, "area", 0.0) * math.sin(math.radians(num(w, "angle", 0.0)))
+            share = min(1.0, max(0.0, (num(w, "xpos", 0.0) - xr) / (xf - xr)))
+            front_down += k * share
+    down = (front_down, wing_down + ground - front_down)
+    front_share = num("Car", "front-rear weight repartition", 0.5)
+    mu_eq, c_df, fit = _grip_fit(num, wheels, mass, num("Car", "mass") * 9.81, front_share,
+                                 down, area, power, body + wing_drag)
+    notes.append(f"mu = {mu_eq:.4f}, downforce_coefficient = {c_df:.4f}: fitted to the four "
+                 f"tyres' grip over {fit}: simuv2's tyre gives mu x (lf_min + (lf_max - "
+                 "lf_min) exp(lf_K F_z / F_op)) x F_z x the camber's (1 + 0.05 sin(-18 camber))"
+                 f" (wheel.cpp), with the downforce {wing_down + ground:.4f} v^2 N (wings "
+                 f"{wing_down:.4f}, ground effect {ground:.4f} at the static ride heights, hm = "
+                 f"{hm:.3f}; {down[0]:.4f} on the front axle) on the static loads "
+                 f"({front_share:g} front); the tyres' own mu ({', '.join(f'{m:g}' for m in mus)}"
+                 ") falls with load, so the fit trades mu for downforce; the track's surface "
+                 "friction multiplies it (mu_scale)")
+    vehicle = Vehicle(name, width, mass, mu_eq, power / 1000.0, area, c_d, c_df)
     return TorcsCar(name, vehicle, tuple(notes), ratios, xf - xr)
 
 

@@ -137,7 +137,10 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int) -> Race
     with tempfile.TemporaryDirectory(prefix="racingline-line-") as tmp:
         path = Path(tmp) / "line.csv"
         write_plan(path, plan)
-        return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path)
+        # a car stuck off the track gives up after three times the plan's laps and a minute
+        limit = 3.0 * laps * plan.estimate_s + 60.0
+        return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path,
+                        env={"RACINGLINE_MAX_TIME_S": f"{limit:.0f}"})
 
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,

@@ -88,6 +88,9 @@ class RaceResult:
     telemetry: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
 
+ROBOT_TIMED_OUT = 7  # racingline's robot's exit status past RACINGLINE_MAX_TIME_S
+
+
 def track_category(datadir: Path, track: str) -> str:
     """The category folder (road, oval, dirt) that holds a TORCS track."""
     for cat in sorted(p.name for p in (datadir / "tracks").iterdir() if p.is_dir()):
@@ -196,6 +199,16 @@ def run_race(torcs: Torcs, track: str, module: str, car: str, laps: int = 3,
         except subprocess.TimeoutExpired:
             raise InputError(f"TORCS race on {track} with {module} did not end within "
                              f"{timeout_s:.0f} s") from None
+        if module == "racingline" and proc.returncode == ROBOT_TIMED_OUT:
+            # the robot gave up at RACINGLINE_MAX_TIME_S of race time: what its log says
+            tele = read_log(log)
+            done = int(tele["lap"][-1]) - 1 if tele is not None else 0
+            times = lap_times(tele)
+            return RaceResult(module=module, car=car, track=track, laps=max(done, 0),
+                              best_lap_s=min(times) if times else None, time_s=None,
+                              damage=float(tele["damage"][-1]) if tele is not None else 0.0,
+                              top_speed_mps=float(tele["v_mps"].max()) if tele is not None
+                              else None, lap_times_s=times, telemetry=tele)
         if proc.returncode != 0:
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
             raise InputError(f"TORCS exited with {proc.returncode} on {track} ({tail[0][:200]})")

@@ -52,6 +52,8 @@ const double LANDING_S = 0.8;     // s after a landing with softer steering feed
 const double LANDING_GAIN = 0.3;
 const double AIR_M = 0.25;  // this much higher than at rest: the wheels are off the ground
 double speed_scale = 1.0;
+double max_time = 0.0;  // RACINGLINE_MAX_TIME_S: give up (exit EXIT_TIMED_OUT) after this
+const int EXIT_TIMED_OUT = 7;
 FILE *logf = nullptr;
 double last_log = -1.0;
 int last_laps = 0;
@@ -59,16 +61,30 @@ double clutch_time = 0.0;
 double edge_min = 1e9;  // the least distance of a corner of the car inside an edge so far
 double edge_win = 1e9;  // the same since the last log row
 double eng_brake = 0.33, tickover = 94.0, revs_max = 1047.0;  // simuv2's engine braking
+bool driven[4] = {false, false, true, true};
+double slip_peak = 0.2;  // the combined slip at the peak of the tyres' magic formula
+double tc_sx = 0.0, tc_sy = 0.0, v_ref_log = 0.0;  // the driven wheels' worst longitudinal and side slip (log)
 
 // controller gains
 const double T_PREVIEW = 0.12;    // s: plan speed read ahead (actuator lag)
-const double K_V = 0.35;          // 1/(m/s): speed error -> pedal
+double K_V = 0.35;          // 1/(m/s): speed error -> pedal
 const double A_NORM = 12.0;       // m/s^2: plan acceleration -> pedal (feed-forward)
-const double T_STEER = 0.10;      // s: curvature feed-forward ahead
-const double K_P = 0.06;          // rad/m: lateral error feedback
-const double X_LA = 8.0;          // m: lookahead of the error along the course error
-const double LAT_CAP = 2.0;       // m: the lateral error the feedback acts on at most
-const double FB_CAP = 0.15;       // rad: the feedback's steering angle at most
+double T_STEER = 0.10;      // s: curvature feed-forward ahead
+double K_P = 0.06;          // rad/m: lateral error feedback
+double X_LA = 8.0;          // m: lookahead of the error along the course error
+double LAT_CAP = 2.0;       // m: the lateral error the feedback acts on at most
+double FB_CAP = 0.15;       // rad: the feedback's steering angle at most
+double TC_FRAC = 0.8;       // traction control: the driven wheels' slip kept inside
+                            // this fraction of the friction circle in slip space
+double TC_RANGE = 0.08;     // slip beyond that over which the throttle goes to nothing
+double TC_MODE = 1;
+double K_R = 0.0;           // s: yaw-rate feedback (rad of steering per rad/s)
+double K_I = 0.0;           // 1/m: speed error integral -> pedal (drag, cornering drag)
+double I_MAX = 0.6;         // the integral's share of the pedal at most
+double speed_int = 0.0;
+double LAP1_SCALE = 1.0;    // the plan's speeds on the first lap (from the grid) scaled
+double OUT0 = 1e9, OUT_RANGE = 1.5;  // m: running wide of the line by OUT0 lifts, fully at
+                                     // OUT0 + OUT_RANGE
 
 double wrap(double a) {
     while (a > M_PI) a -= 2.0 * M_PI;
@@ -217,8 +233,36 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
     have_line = lp && load_line(lp);
     if (!have_line) fprintf(stderr, "racingline robot: no line (RACINGLINE_LINE=%s)\n",
                             lp ? lp : "");
+    // RACINGLINE_GAINS=NAME=VALUE,...: the controller's gains (tuning runs)
+    const char *gains = getenv("RACINGLINE_GAINS");
+    if (gains) {
+        std::string g(gains);
+        size_t pos = 0;
+        while (pos < g.size()) {
+            size_t end = g.find(',', pos);
+            if (end == std::string::npos) end = g.size();
+            std::string item = g.substr(pos, end - pos);
+            size_t eq = item.find('=');
+            if (eq != std::string::npos) {
+                std::string k = item.substr(0, eq);
+                double val = atof(item.c_str() + eq + 1);
+                if (k == "K_P") K_P = val; else if (k == "X_LA") X_LA = val;
+                else if (k == "LAT_CAP") LAT_CAP = val; else if (k == "FB_CAP") FB_CAP = val;
+                else if (k == "TC_FRAC") TC_FRAC = val; else if (k == "TC_RANGE") TC_RANGE = val;
+                else if (k == "T_STEER") T_STEER = val; else if (k == "K_V") K_V = val;
+                else if (k == "TC_MODE") TC_MODE = val; else if (k == "K_R") K_R = val;
+                else if (k == "K_I") K_I = val; else if (k == "I_MAX") I_MAX = val;
+                else if (k == "LAP1_SCALE") LAP1_SCALE = val; else if (k == "OUT0") OUT0 = val;
+                else if (k == "OUT_RANGE") OUT_RANGE = val;
+                else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
+            }
+            pos = end + 1;
+        }
+    }
     const char *sc = getenv("RACINGLINE_SPEED_SCALE");
     if (sc) speed_scale = atof(sc);
+    const char *mt = getenv("RACINGLINE_MAX_TIME_S");
+    if (mt) max_time = atof(mt);
 }
 
 void newRace(int index, tCarElt *car, tSituation *s) {
@@ -229,12 +273,28 @@ void newRace(int index, tCarElt *car, tSituation *s) {
     eng_brake = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_ENGBRKCOEFF, nullptr, 0.33f);
     tickover = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_TICKOVER, nullptr, 94.0f);
     revs_max = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_REVSMAX, nullptr, 1047.0f);
+    const char *dt = GfParmGetStr(car->_carHandle, SECT_DRIVETRAIN, PRM_TYPE, VAL_TRANS_RWD);
+    bool fwd = strcmp(dt, VAL_TRANS_FWD) == 0, awd = strcmp(dt, VAL_TRANS_4WD) == 0;
+    for (int i = 0; i < 4; i++) driven[i] = awd || (i < 2 ? fwd : !fwd);
+    // simuv2's magic formula (wheel.cpp): its peak in the combined slip s
+    const char *sect = SECT_REARRGTWHEEL;
+    double ca = GfParmGetNum(car->_carHandle, sect, PRM_CA, nullptr, 30.0f);
+    double rf = std::max(0.1, std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect,
+                                                                 PRM_RFACTOR, nullptr, 0.8f)));
+    double ef = std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect, PRM_EFACTOR,
+                                                   nullptr, 0.7f));
+    double mfc = 2.0 - asin(rf) * 2.0 / M_PI, mfb = ca / mfc, best = -1.0;
+    for (double sl = 0.005; sl < 1.5; sl += 0.001) {
+        double bx = mfb * sl, fm = sin(mfc * atan(bx * (1.0 - ef) + ef * atan(bx)));
+        if (fm > best) { best = fm; slip_peak = sl; }
+    }
     const char *lg = getenv("RACINGLINE_LOG");
     if (lg && *lg) {
         logf = fopen(lg, "w");
         if (logf) fprintf(logf, "t_s,lap,dist_m,x_m,y_m,yaw_rad,v_mps,ax_mps2,ay_mps2,gear,rpm,"
                                 "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
-                                "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s\n");
+                                "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s,"
+                                "slip_x,slip_y,v_ref_mps\n");
     }
     if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
     last_laps = car->_laps;
@@ -242,6 +302,12 @@ void newRace(int index, tCarElt *car, tSituation *s) {
 
 void drive(int index, tCarElt *car, tSituation *s) {
     memset(&car->ctrl, 0, sizeof(tCarCtrl));
+    if (max_time > 0.0 && s->currentTime > max_time) {
+        // stuck or far too slow: TORCS would go on until the laps are done, so stop here;
+        // the log tells what happened
+        if (logf) fclose(logf);
+        _exit(EXIT_TIMED_OUT);
+    }
     if (!have_line) {
         car->_brakeCmd = 1.0;
         return;
@@ -253,9 +319,15 @@ void drive(int index, tCarElt *car, tSituation *s) {
     project(car->_pos_X, car->_pos_Y, sc, lat, seg);
     // speed
     double sp = sc + std::max(v, 1.0) * T_PREVIEW;
-    double v_ref = at(line.v, sp) * speed_scale;
-    double a_ff = at(line.accel, sp) * speed_scale * speed_scale;
-    double u = K_V * (v_ref - v) + a_ff / A_NORM;
+    double scale = speed_scale * (car->_laps <= 1 ? LAP1_SCALE : 1.0);
+    double v_ref = at(line.v, sp) * scale;
+    double a_ff = at(line.accel, sp) * scale * scale;
+    v_ref_log = v_ref;
+    double u = K_V * (v_ref - v) + a_ff / A_NORM + speed_int;
+    // the integral holds the plan's speed where drag and cornering take pedal that the
+    // feed-forward does not give; it stops while the pedal is beyond its range (anti-windup)
+    if ((u < 1.0 || v_ref < v) && (u > -1.0 || v_ref > v) && v > 5.0)
+        speed_int = std::max(-I_MAX, std::min(I_MAX, speed_int + K_I * (v_ref - v) * s->deltaTime));
     // the throttle at which simuv2's engine neither drives nor brakes: off the throttle the
     // engine would brake the driven wheels alone (a rear-drive car steps out mid-corner), so
     // the brakes, with their front/rear balance, do all the slowing
@@ -270,15 +342,37 @@ void drive(int index, tCarElt *car, tSituation *s) {
                                                      car->_wheelRadius(i));
         if (slip > 2.0) brake *= 0.6;
     }
-    // traction control: ease the throttle when a driven wheel spins
-    if (throttle > 0 && v > 1.0) {
+    // traction control in slip space: simuv2 splits a tyre's force between the directions in
+    // proportion to its longitudinal and side slips, so a driven wheel's spin takes side force
+    // away; its longitudinal slip is kept inside TC_FRAC of the friction circle left by its
+    // side slip
+    tc_sx = tc_sy = 0.0;
+    if (TC_MODE == 0 && throttle > 0 && v > 1.0) {
         double spin = 0.0;
         for (int i = 0; i < 4; i++) spin = std::max(spin, car->_wheelSpinVel(i) *
                                                     car->_wheelRadius(i) - v);
         if (spin > 2.5) throttle *= std::max(0.2, 1.0 - 0.15 * (spin - 2.5));
     }
+    if (TC_MODE == 1 && throttle > neutral && v > 3.0) {
+        double excess = -1.0;
+        for (int i = 0; i < 4; i++) {
+            if (!driven[i]) continue;
+            double sx = -car->_wheelSlipAccel(i) / v, sy = fabs(car->_wheelSlipSide(i)) / v;
+            double room = TC_FRAC * sqrt(std::max(slip_peak * slip_peak - sy * sy,
+                                                  0.0625 * slip_peak * slip_peak));
+            excess = std::max(excess, sx - room);
+            tc_sx = std::max(tc_sx, sx);
+            tc_sy = std::max(tc_sy, sy);
+        }
+        if (excess > 0.0)
+            throttle = neutral + (throttle - neutral) * std::max(0.0, 1.0 - excess / TC_RANGE);
+    }
     // steering: curvature feed-forward plus lookahead feedback on the course
     double ks = at(line.kappa, sc + v * T_STEER);
+    // running wide of the line in a curve (understeer on the way out): lift
+    double wide = ks > 0.002 ? -lat : (ks < -0.002 ? lat : 0.0);
+    if (wide > OUT0 && throttle > neutral)
+        throttle = neutral + (throttle - neutral) * std::max(0.0, 1.0 - (wide - OUT0) / OUT_RANGE);
     double h0 = line.heading[seg], h1 = line.heading[(seg + 1) % line.x.size()];
     double f = (sc - line.s[seg]) / (line.s[seg + 1] - line.s[seg]);
     double hd = h0 + f * wrap(h1 - h0);
@@ -289,7 +383,9 @@ void drive(int index, tCarElt *car, tSituation *s) {
     double lat_c = std::max(-LAT_CAP, std::min(LAT_CAP, lat));
     double fb = K_P * (lat_c + X_LA * dpsi);
     fb = std::max(-FB_CAP, std::min(FB_CAP, fb));
-    double delta = atan(wheelbase * ks) - fb;
+    // yaw-rate feedback: a car turning faster than its path (oversteer) is steered out
+    double yaw_err = car->_yaw_rate - v * ks;
+    double delta = atan(wheelbase * ks) - fb - K_R * yaw_err;
     // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
     // it lands straight
     double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
@@ -330,13 +426,13 @@ void drive(int index, tCarElt *car, tSituation *s) {
             last_log = s->currentTime;
             last_laps = car->_laps;
             fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
-                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f\n", s->currentTime, car->_laps,
+                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n", s->currentTime, car->_laps,
                     car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
                     car->_accel_x, car->_accel_y, car->_gear,
                     car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
                     car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
                     edge_win, edge_min, air, car->_dammage, car->_lastLapTime,
-                    car->_bestLapTime);
+                    car->_bestLapTime, tc_sx, tc_sy, v_ref_log);
             edge_win = 1e9;
             if (lap_done) fflush(logf);
         }
