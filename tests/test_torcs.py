@@ -110,6 +110,26 @@ def test_car_grip_fit_matches_the_four_tyres():
     assert naive > 1.12 * tyres
 
 
+def test_race_setup_stiffens_the_springs_within_their_range(tmp_path):
+    """racingline's setup: every suspension spring twice as stiff, at most its range's
+    maximum (car1-trb1's 5500 lbs/in -> its maximum 10000; car1-ow1's 2000 and 3000 -> 4000
+    and 6000), written as a params file that reads back."""
+    _need_torcs()
+    from racingline.torcs import car as car_mod
+
+    for name, want in (("car1-trb1", {"Front": 10000.0, "Rear": 10000.0}),
+                       ("car1-ow1", {"Front": 4000.0, "Rear": 6000.0})):
+        path = tmp_path / f"{name}.xml"
+        path.write_text(car_mod.race_setup(DATADIR, name))
+        got = car_mod._read_params(path)
+        springs = {sec: float(vals["spring"]) for sec, vals in got.items()}
+        assert len(springs) == 4
+        for sec, val in springs.items():
+            assert val == want[sec.split()[0]], (name, sec)
+    with pytest.raises(InputError, match="unknown TORCS car"):
+        car_mod.race_setup(DATADIR, "no-such-car")
+
+
 def test_export_matches_torcs_track_length(torcs):
     from racingline.torcs.tracks import export_track
 

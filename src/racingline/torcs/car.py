@@ -204,6 +204,38 @@ def torcs_car(datadir: Path, name: str) -> TorcsCar:
     return TorcsCar(name, vehicle, tuple(notes), ratios, xf - xr)
 
 
+SPRING_FACTOR = 2.0  # racingline's setup: the suspension springs this much stiffer
+
+
+def race_setup(datadir: Path, name: str, spring_factor: float = SPRING_FACTOR) -> str:
+    """racingline's car setup for TORCS car `name`, as the params XML a robot hands TORCS
+    (which merges it over the car's own figures): every suspension spring `spring_factor`
+    times stiffer, at most its range's maximum. With the default springs the downforce at
+    top speed (car1-ow1: over 20 kN at 85 m/s) or a bump compresses a suspension fully;
+    simuv2 then counts damage (TORCS's own robots take 1 to 95 points so on eroad,
+    ruudskogen, e-track-4 in car1-ow1). The point mass's figures do not change: the springs
+    act only through the ride height's ground effect under load, which it does not model."""
+    path = datadir / "cars" / name / f"{name}.xml"
+    if not path.exists():
+        raise InputError(f"unknown TORCS car '{name}' (cars: {', '.join(car_names(datadir))})")
+    text = re.sub(r"<!DOCTYPE[^>]*>", "", path.read_text(encoding="utf-8", errors="replace"))
+    root = ET.fromstring(text)
+    sections = []
+    for sec in root.iter("section"):
+        if not sec.get("name", "").endswith(" Suspension"):
+            continue
+        for att in sec.findall("attnum"):
+            if att.get("name") == "spring":
+                val = float(att.get("val")) * spring_factor
+                if att.get("max") is not None:
+                    val = min(val, float(att.get("max")))
+                sections.append(f'  <section name="{sec.get("name")}">\n    <attnum '
+                                f'name="spring" unit="{att.get("unit", "lbs/in")}" '
+                                f'val="{val:g}"/>\n  </section>')
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            f'<params name="{name}" type="template">\n' + "\n".join(sections) + "\n</params>\n")
+
+
 @dataclass(frozen=True)
 class Identified:
     """Power and drag identified from full-throttle telemetry: m a_x = P / v - k v^2 fitted by

@@ -6,7 +6,9 @@ the robot follows its estimate's speed profile. Calibration, by test races of `l
 a standing start, judged clean when every lap is completed with no damage and every corner of
 the car inside the edges:
 
-1. a global grip factor (mu and downforce together) by bisection from GRIP_RANGE's low end;
+1. a global grip factor (mu and downforce together) scanned over GRIP_SCAN (lower while no
+   test is clean): the car's clean and unclean grips interleave near its limit (a crash is
+   chaotic), so a bisection would stop at the first unclean one;
 2. a grip map learnt from above the best clean factor (`learn_grip`): where a test came near an
    edge, off its line or was knocked, the grip of the stretch before the spot is lowered and
    the line planned again; a clean round raises the global factor.
@@ -28,22 +30,23 @@ from ..laptime import lap_time
 from ..optimize import optimize
 from ..track import Track
 from ..vehicle import Vehicle
+from .car import race_setup
 from .install import Torcs
 from .run import RaceResult, run_race
 
 ROBOTS = ("inferno", "berniw", "olethros", "bt")
 SPACING_M = 3.0
 MARGIN_M = 1.5
-GRIP_RANGE = (0.8, 1.4)
-CALIBRATION_STEPS = 5
+GRIP_SCAN = (0.64, 0.70, 0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
+GRIP_LOWER = 0.9  # while no test of the scan is clean: the next grip below
 EDGE_SPARE_M = 0.3  # a test lap's corner of the car nearer an edge than this is trouble
 LATERAL_LIMIT_M = 1.2  # and so is the car further than this from its line
-LEARN_ROUNDS = 16
+LEARN_ROUNDS = 12
 LEARN_STEP = 0.93
 LEARN_RAISE = 1.04
 LEARN_BEFORE_M = 120.0
 LEARN_AFTER_M = 30.0
-LEARN_ABOVE = 1.25  # the learning starts this much above the best clean global grip
+LEARN_ABOVE = (1.04, 1.12)  # two learning chains start this much above the best clean grip
 
 
 @dataclass(frozen=True)
@@ -134,53 +137,55 @@ def judge(result: RaceResult, laps: int) -> tuple[bool, str]:
 
 
 def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int) -> RaceResult:
+    """racingline's robot on `plan` in racingline's car setup (`car.race_setup`)."""
     with tempfile.TemporaryDirectory(prefix="racingline-line-") as tmp:
         path = Path(tmp) / "line.csv"
         write_plan(path, plan)
+        setup = Path(tmp) / "setup.xml"
+        setup.write_text(race_setup(torcs.datadir, car))
         # a car stuck off the track gives up after three times the plan's laps and a minute
         limit = 3.0 * laps * plan.estimate_s + 60.0
         return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path,
-                        env={"RACINGLINE_MAX_TIME_S": f"{limit:.0f}"})
+                        env={"RACINGLINE_MAX_TIME_S": f"{limit:.0f}",
+                             "RACINGLINE_SETUP": str(setup)})
 
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
-              steps: int = CALIBRATION_STEPS, callback=None
+              grips: tuple[float, ...] = GRIP_SCAN, callback=None
               ) -> tuple[Plan, RaceResult, list[Test]]:
-    """The grip factor whose line laps fastest and clean: from the low end of GRIP_RANGE
-    (lowered further while not clean), bisection towards the high end; every test is a race
-    of `laps` laps from a standing start."""
+    """The grip factor whose line laps fastest and clean, of `grips` (and below the lowest,
+    by GRIP_LOWER, while none is clean, four times at most); every test is a race of `laps`
+    laps from a standing start. Two tests run side by side."""
     tests: list[Test] = []
-    best: tuple[Plan, RaceResult] | None = None
 
-    def trial(grip: float) -> bool:
-        nonlocal best
-        plan = plan_line(track, vehicle, grip)
+    def trial(plan: Plan) -> tuple[Plan, RaceResult, Test]:
         res = drive_plan(torcs, name, vehicle.name, plan, laps)
         ok, why = judge(res, laps)
-        tests.append(Test(grip, res, ok, why))
-        if callback is not None:
-            callback(tests[-1])
-        if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
-            best = (plan, res)
-        return ok
+        return plan, res, Test(plan.grip, res, ok, why)
 
-    lo, hi = GRIP_RANGE
+    def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
+        plans = [plan_line(track, vehicle, grip) for grip in batch]  # the optimizer: serial
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            out = list(pool.map(trial, plans))
+        for _, _, test in out:
+            tests.append(test)
+            if callback is not None:
+                callback(test)
+        return out
+
+    done = run(list(grips))
+    low = min(grips)
     for _ in range(4):
-        if trial(lo):
+        if any(t.clean for _, _, t in done):
             break
-        hi, lo = lo, lo * 0.85
-    else:
-        assert tests
-        last = tests[-1]
-        return plan_line(track, vehicle, last.grip), last.result, tests
-    for _ in range(steps):
-        mid = 0.5 * (lo + hi)
-        if trial(mid):
-            lo = mid
-        else:
-            hi = mid
-    assert best is not None
-    return best[0], best[1], tests
+        low *= GRIP_LOWER
+        done += run([low])
+    clean = [(p, r) for p, r, t in done if t.clean]
+    if not clean:
+        plan, res, _ = done[-1]
+        return plan, res, tests
+    plan, res = min(clean, key=lambda pr: pr[1].best_lap_s or 1e9)
+    return plan, res, tests
 
 
 def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M,
@@ -246,16 +251,19 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
         futures = {r: pool.submit(run_race, torcs, name, r, vehicle.name, laps) for r in vs}
         if grip is None:
             plan, own, tests = calibrate(torcs, name, track, vehicle, laps, callback=callback)
-            # learn a grip map from above the best clean global grip
+            # learn grip maps from above the best clean global grip: two chains side by side
             clean = [t.grip for t in tests if t.clean]
-            start = (max(clean) if clean else plan.grip) * LEARN_ABOVE
-            plan2, own2, tests2 = learn_grip(torcs, name, track, vehicle, start, laps,
-                                             callback=callback)
-            tests += tests2
-            clean1, clean2 = judge(own, laps)[0], judge(own2, laps)[0]
-            faster = (own2.best_lap_s or 1e9) < (own.best_lap_s or 1e9)
-            if clean2 and (faster or not clean1):
-                plan, own = plan2, own2
+            top = max(clean) if clean else plan.grip
+            with ThreadPoolExecutor(max_workers=2) as learners:
+                chains = list(learners.map(
+                    lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
+                                         callback=callback), LEARN_ABOVE))
+            for plan2, own2, tests2 in chains:
+                tests += tests2
+                clean1, clean2 = judge(own, laps)[0], judge(own2, laps)[0]
+                faster = (own2.best_lap_s or 1e9) < (own.best_lap_s or 1e9)
+                if clean2 and (faster or not clean1):
+                    plan, own = plan2, own2
         else:
             plan = plan_line(track, vehicle, grip)
             own = drive_plan(torcs, name, vehicle.name, plan, laps)

@@ -71,19 +71,18 @@ double K_V = 0.35;          // 1/(m/s): speed error -> pedal
 const double A_NORM = 12.0;       // m/s^2: plan acceleration -> pedal (feed-forward)
 double T_STEER = 0.10;      // s: curvature feed-forward ahead
 double K_P = 0.06;          // rad/m: lateral error feedback
-double X_LA = 8.0;          // m: lookahead of the error along the course error
-double LAT_CAP = 2.0;       // m: the lateral error the feedback acts on at most
-double FB_CAP = 0.15;       // rad: the feedback's steering angle at most
-double TC_FRAC = 0.8;       // traction control: the driven wheels' slip kept inside
+double X_LA = 16.0;          // m: lookahead of the error along the course error
+double LAT_CAP = 3.0;       // m: the lateral error the feedback acts on at most
+double FB_CAP = 0.25;       // rad: the feedback's steering angle at most
+double TC_FRAC = 1.0;       // traction control: the driven wheels' slip kept inside
                             // this fraction of the friction circle in slip space
 double TC_RANGE = 0.08;     // slip beyond that over which the throttle goes to nothing
-double TC_MODE = 1;
-double K_R = 0.0;           // s: yaw-rate feedback (rad of steering per rad/s)
-double K_I = 0.0;           // 1/m: speed error integral -> pedal (drag, cornering drag)
+double K_R = 0.1;           // s: yaw-rate feedback (rad of steering per rad/s)
+double K_I = 0.05;           // 1/m: speed error integral -> pedal (drag, cornering drag)
 double I_MAX = 0.6;         // the integral's share of the pedal at most
 double speed_int = 0.0;
-double LAP1_SCALE = 1.0;    // the plan's speeds on the first lap (from the grid) scaled
-double OUT0 = 1e9, OUT_RANGE = 1.5;  // m: running wide of the line by OUT0 lifts, fully at
+double LAP1_SCALE = 0.9;    // the plan's speeds on the first lap (from the grid) scaled
+double OUT0 = 0.3, OUT_RANGE = 1.5;  // m: running wide of the line by OUT0 lifts, fully at
                                      // OUT0 + OUT_RANGE
 
 double wrap(double a) {
@@ -226,7 +225,10 @@ int shift(tCarElt *car) {
 }
 
 void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, tSituation *s) {
-    *carParmHandle = nullptr;
+    // RACINGLINE_SETUP: a car setup (a params file of the car's sections, as TORCS's robots
+    // ship them) that TORCS merges over the car's own figures within their ranges
+    const char *su = getenv("RACINGLINE_SETUP");
+    *carParmHandle = (su && *su) ? GfParmReadFile(su, GFPARM_RMODE_STD) : nullptr;
     const char *exp = getenv("RACINGLINE_EXPORT");
     if (exp && *exp) export_track(track, exp);
     const char *lp = getenv("RACINGLINE_LINE");
@@ -250,7 +252,7 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
                 else if (k == "LAT_CAP") LAT_CAP = val; else if (k == "FB_CAP") FB_CAP = val;
                 else if (k == "TC_FRAC") TC_FRAC = val; else if (k == "TC_RANGE") TC_RANGE = val;
                 else if (k == "T_STEER") T_STEER = val; else if (k == "K_V") K_V = val;
-                else if (k == "TC_MODE") TC_MODE = val; else if (k == "K_R") K_R = val;
+                else if (k == "K_R") K_R = val;
                 else if (k == "K_I") K_I = val; else if (k == "I_MAX") I_MAX = val;
                 else if (k == "LAP1_SCALE") LAP1_SCALE = val; else if (k == "OUT0") OUT0 = val;
                 else if (k == "OUT_RANGE") OUT_RANGE = val;
@@ -347,13 +349,7 @@ void drive(int index, tCarElt *car, tSituation *s) {
     // away; its longitudinal slip is kept inside TC_FRAC of the friction circle left by its
     // side slip
     tc_sx = tc_sy = 0.0;
-    if (TC_MODE == 0 && throttle > 0 && v > 1.0) {
-        double spin = 0.0;
-        for (int i = 0; i < 4; i++) spin = std::max(spin, car->_wheelSpinVel(i) *
-                                                    car->_wheelRadius(i) - v);
-        if (spin > 2.5) throttle *= std::max(0.2, 1.0 - 0.15 * (spin - 2.5));
-    }
-    if (TC_MODE == 1 && throttle > neutral && v > 3.0) {
+    if (throttle > neutral && v > 3.0) {
         double excess = -1.0;
         for (int i = 0; i < 4; i++) {
             if (!driven[i]) continue;
