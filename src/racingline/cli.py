@@ -544,7 +544,7 @@ def _torcs(args: argparse.Namespace) -> None:
         vehicle = car.vehicle
         notes = list(car.notes)
         if args.calibrate:
-            from .torcs.race import SPACING_M, calibrate
+            from .torcs.race import SPACING_M, calibrate, chosen_springs
             from .torcs.tracks import export_track
 
             track = export_track(torcs, args.calibrate).resample(SPACING_M)
@@ -552,8 +552,9 @@ def _torcs(args: argparse.Namespace) -> None:
             vehicle = vehicle.replace(mu=vehicle.mu * plan.grip, downforce_coefficient=vehicle
                                       .downforce_coefficient * plan.grip)
             notes.append(f"calibrated on {args.calibrate}: grip x{plan.grip:.3f} (mu and "
-                         f"downforce), the largest whose 3 test laps stayed clean (best lap "
-                         f"{res.best_lap_s} s; {len(tests)} tests)")
+                         f"downforce), the fastest of a scan whose 3 test laps stayed clean "
+                         f"(best lap {res.best_lap_s} s, springs x"
+                         f"{chosen_springs(tests, res):g}; {len(tests)} tests)")
             from .torcs.car import identify_power_drag
 
             ident = identify_power_drag(res.telemetry, car.vehicle) if res.telemetry else None
@@ -598,7 +599,8 @@ def _torcs(args: argparse.Namespace) -> None:
 
     def progress(test) -> None:
         best = "-" if test.result.best_lap_s is None else f"{test.result.best_lap_s:.3f} s"
-        bar.set_postfix_str(f"grip x{test.grip:.3f}: {best}, {test.why.split(' (')[0]}")
+        bar.set_postfix_str(f"grip x{test.grip:.3f}, springs x{test.springs:g}: {best}, "
+                            f"{test.why.split(' (')[0]}")
         bar.update(1)
 
     try:
@@ -610,7 +612,8 @@ def _torcs(args: argparse.Namespace) -> None:
         print(json.dumps(table.to_json(), indent=2))
         return
     print(f"{args.track} / {args.car}, {args.laps} laps from a standing start; racingline's "
-          f"line at grip x{table.grip:.3f} (estimate {table.estimate_s:.3f} s)")
+          f"line at grip x{table.grip:.3f} (estimate {table.estimate_s:.3f} s), springs "
+          f"x{table.springs:g}")
     print(f"{'driver':12s} {'best_lap_s':>10s} {'gap_s':>8s} {'laps':>4s} {'damage':>6s}")
     for row in table.rows():
         best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"

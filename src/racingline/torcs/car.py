@@ -5,14 +5,20 @@ laps in TORCS.
 From TORCS 1.3.7's simuv2 (aero.cpp, car.cpp, engine.cpp):
 
 - mass: the car's `Car/mass` plus its initial fuel, which simuv2 adds to the mass (kg);
-- mu: the tyres' `mu` (the smallest of the four); the track's surface friction multiplies it
-  (`mu_scale` of the exported track);
+- mu and downforce: fitted by least squares to the sum of the four tyres' largest forces
+  from 10 m/s to 90 % of the top speed (wheel.cpp): each tyre's mu falls with its load as
+  mu (lf_min + (lf_max - lf_min) exp(lf_K F_z / F_op)), times the camber's (1 + 0.05 sin(-18
+  camber)), with each axle's static load and its share of the downforce (each wing's
+  4 x 1.23 A_w sin(angle) v^2 by the lever rule between the axles, the ground effect's front
+  and rear Clift v^2 hm, hm = 2 exp(-3 (1.5 sum of ride heights)^4)). A point mass with the
+  tyres' own mu and the full downforce would overrate the grip at speed (car1-ow1: 12 % at
+  75 m/s); the track's surface friction multiplies mu (`mu_scale` of the exported track);
 - power: the largest torque x angular speed of the engine's curve up to the rev limiter, times
   the gearbox's and differential's efficiencies;
 - drag: simuv2's body drag 0.645 Cx A v^2 plus each wing's 1.23 A_w sin(angle) v^2, written as
-  rho S c_d / 2 with S the front area;
-- downforce: each wing's 4 x 1.23 A_w sin(angle) v^2 plus the ground effect (front and rear
-  Clift) v^2 hm, hm = 2 exp(-3 (1.5 sum of ride heights)^4), written as rho S c_df / 2.
+  rho S c_d / 2 with S the front area.
+
+`race_setup` is racingline's car setup for a race: the suspension springs stiffer.
 
 The model is a point mass; TORCS's car has load transfer, tyre slip and a driver that needs a
 margin. **Calibration** runs test laps with racingline's robot on the car's own line and keeps

@@ -7,8 +7,10 @@ a standing start, judged clean when every lap is completed with no damage and ev
 the car inside the edges:
 
 1. a global grip factor (mu and downforce together) scanned over GRIP_SCAN (lower while no
-   test is clean): the car's clean and unclean grips interleave near its limit (a crash is
-   chaotic), so a bisection would stop at the first unclean one;
+   test is clean), each in two car setups (SETUPS: the car's springs and stiffer ones, which
+   keep a suspension from bottoming out at speed or on a bump, for some ground effect): the
+   car's clean and unclean grips interleave near its limit (a crash is chaotic), so a
+   bisection would stop at the first unclean one;
 2. a grip map learnt from above the best clean factor (`learn_grip`): where a test came near an
    edge, off its line or was knocked, the grip of the stretch before the spot is lowered and
    the line planned again; a clean round raises the global factor.
@@ -30,7 +32,7 @@ from ..laptime import lap_time
 from ..optimize import optimize
 from ..track import Track
 from ..vehicle import Vehicle
-from .car import race_setup
+from .car import SPRING_FACTOR, race_setup
 from .install import Torcs
 from .run import RaceResult, run_race
 
@@ -39,6 +41,7 @@ SPACING_M = 3.0
 MARGIN_M = 1.5
 GRIP_SCAN = (0.64, 0.70, 0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
 GRIP_LOWER = 0.9  # while no test of the scan is clean: the next grip below
+SETUPS = (1.0, SPRING_FACTOR)  # the scan's car setups: the car's springs, and stiffer
 EDGE_SPARE_M = 0.3  # a test lap's corner of the car nearer an edge than this is trouble
 LATERAL_LIMIT_M = 1.2  # and so is the car further than this from its line
 LEARN_ROUNDS = 12
@@ -65,6 +68,7 @@ class Test:
     result: RaceResult
     clean: bool
     why: str
+    springs: float = SPRING_FACTOR  # the car setup's spring factor (`car.race_setup`)
 
 
 @dataclass
@@ -77,6 +81,7 @@ class RaceTable:
     robots: dict[str, RaceResult] = field(default_factory=dict)
     estimate_s: float | None = None
     tests: list[Test] = field(default_factory=list)
+    springs: float = SPRING_FACTOR
 
     def rows(self) -> list[dict]:
         entries = ([("racingline", self.racingline)] if self.racingline else []) + \
@@ -95,10 +100,12 @@ class RaceTable:
 
     def to_json(self) -> dict:
         return {"track": self.track, "car": self.car, "laps": self.laps, "grip": self.grip,
-                "estimate_s": self.estimate_s, "rows": self.rows(),
+                "spring_factor": self.springs, "estimate_s": self.estimate_s,
+                "rows": self.rows(),
                 "best_lap_s": {row["driver"]: row["best_lap_s"] for row in self.rows()},
-                "calibration": [{"grip": t.grip, "best_lap_s": t.result.best_lap_s,
-                                 "clean": t.clean, "why": t.why} for t in self.tests]}
+                "calibration": [{"grip": t.grip, "spring_factor": t.springs,
+                                 "best_lap_s": t.result.best_lap_s, "clean": t.clean,
+                                 "why": t.why} for t in self.tests]}
 
 
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
@@ -136,13 +143,15 @@ def judge(result: RaceResult, laps: int) -> tuple[bool, str]:
     return True, "clean"
 
 
-def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int) -> RaceResult:
-    """racingline's robot on `plan` in racingline's car setup (`car.race_setup`)."""
+def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
+               springs: float = SPRING_FACTOR) -> RaceResult:
+    """racingline's robot on `plan` in racingline's car setup (`car.race_setup`: the springs
+    `springs` times the car's)."""
     with tempfile.TemporaryDirectory(prefix="racingline-line-") as tmp:
         path = Path(tmp) / "line.csv"
         write_plan(path, plan)
         setup = Path(tmp) / "setup.xml"
-        setup.write_text(race_setup(torcs.datadir, car))
+        setup.write_text(race_setup(torcs.datadir, car, springs))
         # a car stuck off the track gives up after three times the plan's laps and a minute
         limit = 3.0 * laps * plan.estimate_s + 60.0
         return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path,
@@ -151,22 +160,26 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int) -> Race
 
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
-              grips: tuple[float, ...] = GRIP_SCAN, callback=None
-              ) -> tuple[Plan, RaceResult, list[Test]]:
-    """The grip factor whose line laps fastest and clean, of `grips` (and below the lowest,
-    by GRIP_LOWER, while none is clean, four times at most); every test is a race of `laps`
-    laps from a standing start. Two tests run side by side."""
+              grips: tuple[float, ...] = GRIP_SCAN, setups: tuple[float, ...] = SETUPS,
+              callback=None) -> tuple[Plan, RaceResult, list[Test]]:
+    """The grip factor and car setup (spring factor, `car.race_setup`) whose line laps
+    fastest and clean, of `grips` x `setups` (and below the lowest grip, by GRIP_LOWER,
+    while none is clean, four times at most); every test is a race of `laps` laps from a
+    standing start, two side by side. `chosen_springs(tests, result)` tells the setup of
+    the returned result."""
     tests: list[Test] = []
 
-    def trial(plan: Plan) -> tuple[Plan, RaceResult, Test]:
-        res = drive_plan(torcs, name, vehicle.name, plan, laps)
+    def trial(job: tuple[Plan, float]) -> tuple[Plan, RaceResult, Test]:
+        plan, springs = job
+        res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
-        return plan, res, Test(plan.grip, res, ok, why)
+        return plan, res, Test(plan.grip, res, ok, why, springs)
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
         plans = [plan_line(track, vehicle, grip) for grip in batch]  # the optimizer: serial
+        jobs = [(plan, springs) for plan in plans for springs in setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
-            out = list(pool.map(trial, plans))
+            out = list(pool.map(trial, jobs))
         for _, _, test in out:
             tests.append(test)
             if callback is not None:
@@ -186,6 +199,11 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         return plan, res, tests
     plan, res = min(clean, key=lambda pr: pr[1].best_lap_s or 1e9)
     return plan, res, tests
+
+
+def chosen_springs(tests: list[Test], result: RaceResult) -> float:
+    """The spring factor of the test that gave `result`."""
+    return next((t.springs for t in tests if t.result is result), SPRING_FACTOR)
 
 
 def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M,
@@ -208,8 +226,8 @@ def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M
 
 
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
-               laps: int = 3, rounds: int = LEARN_ROUNDS, callback=None
-               ) -> tuple[Plan, RaceResult, list[Test]]:
+               laps: int = 3, rounds: int = LEARN_ROUNDS, springs: float = SPRING_FACTOR,
+               callback=None) -> tuple[Plan, RaceResult, list[Test]]:
     """A grip map learnt by test laps from the global `grip`: where the car came near an edge,
     off its line or was knocked, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M
     before the spot (the braking and turn-in that led there) to LEARN_AFTER_M after it; a run
@@ -222,9 +240,9 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     best: tuple[Plan, RaceResult] | None = None
     for _ in range(rounds):
         plan = plan_line(track, vehicle, grip, local=local)
-        res = drive_plan(torcs, name, vehicle.name, plan, laps)
+        res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
-        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})"))
+        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})", springs))
         if callback is not None:
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
@@ -252,12 +270,13 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
         if grip is None:
             plan, own, tests = calibrate(torcs, name, track, vehicle, laps, callback=callback)
             # learn grip maps from above the best clean global grip: two chains side by side
-            clean = [t.grip for t in tests if t.clean]
+            springs = chosen_springs(tests, own)
+            clean = [t.grip for t in tests if t.clean and t.springs == springs]
             top = max(clean) if clean else plan.grip
             with ThreadPoolExecutor(max_workers=2) as learners:
                 chains = list(learners.map(
                     lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
-                                         callback=callback), LEARN_ABOVE))
+                                         springs=springs, callback=callback), LEARN_ABOVE))
             for plan2, own2, tests2 in chains:
                 tests += tests2
                 clean1, clean2 = judge(own, laps)[0], judge(own2, laps)[0]
@@ -265,9 +284,11 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
                 if clean2 and (faster or not clean1):
                     plan, own = plan2, own2
         else:
+            springs = SPRING_FACTOR
             plan = plan_line(track, vehicle, grip)
             own = drive_plan(torcs, name, vehicle.name, plan, laps)
             ok, why = judge(own, laps)
             tests = [Test(grip, own, ok, why)]
         robots = {r: f.result() for r, f in futures.items()}
-    return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests)
+    return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests,
+                     chosen_springs(tests, own) if grip is None else springs)

@@ -5,14 +5,23 @@
  * the environment variable RACINGLINE_LINE. The controller (racingline.sim's tracking driver,
  * carried over to TORCS's car):
  *   - speed: the plan's speed a short preview ahead, with feed-forward of the plan's
- *     acceleration and proportional feedback; ABS (brake eased when a wheel locks) and
- *     traction control (throttle eased when a driven wheel spins);
+ *     acceleration, proportional feedback and an integral (drag and cornering take pedal the
+ *     feed-forward does not give); the first lap, from the grid, at LAP1_SCALE of the plan;
+ *   - ABS (brake eased when a wheel locks); traction control in slip space: simuv2 shares a
+ *     tyre's force between its longitudinal and side slip, so a driven wheel's longitudinal
+ *     slip is kept inside the friction circle its side slip leaves (the peak of the car's
+ *     own magic formula);
  *   - steering: feed-forward of the line's curvature ahead, feedback on the lateral error
- *     projected ahead along the course error (Kapania & Gerdes' lookahead scheme);
+ *     projected ahead along the course error (Kapania & Gerdes' lookahead scheme), saturating,
+ *     and yaw-rate feedback against the path's (it catches oversteer before the error
+ *     grows); running wide of the line in a curve lifts the throttle;
  *   - gears: up near the rev limit, down when the lower gear is below it with a margin; the
  *     clutch slips only at the start.
  * RACINGLINE_LOG names a CSV the robot writes its telemetry to (every 0.1 s and at every lap);
- * RACINGLINE_SPEED_SCALE scales the plan's speeds (calibration runs).
+ * RACINGLINE_SPEED_SCALE scales the plan's speeds; RACINGLINE_GAINS=NAME=VALUE,... sets the
+ * controller's gains (tuning runs); RACINGLINE_SETUP names a car setup (params XML) TORCS
+ * merges over the car; past RACINGLINE_MAX_TIME_S of race time the robot ends the process
+ * with status 7 (a car stuck off the track: TORCS would run until the laps are done).
  *
  * With RACINGLINE_EXPORT set, rbNewTrack instead writes the track (centre line every metre with
  * the main surface's width to the right and left, and the surface friction) to that file and
@@ -63,27 +72,29 @@ double edge_win = 1e9;  // the same since the last log row
 double eng_brake = 0.33, tickover = 94.0, revs_max = 1047.0;  // simuv2's engine braking
 bool driven[4] = {false, false, true, true};
 double slip_peak = 0.2;  // the combined slip at the peak of the tyres' magic formula
-double tc_sx = 0.0, tc_sy = 0.0, v_ref_log = 0.0;  // the driven wheels' worst longitudinal and side slip (log)
+double tc_sx = 0.0, tc_sy = 0.0;  // the driven wheels' worst longitudinal and side slip (log)
+double v_ref_log = 0.0;
 
-// controller gains
-const double T_PREVIEW = 0.12;    // s: plan speed read ahead (actuator lag)
-double K_V = 0.35;          // 1/(m/s): speed error -> pedal
-const double A_NORM = 12.0;       // m/s^2: plan acceleration -> pedal (feed-forward)
-double T_STEER = 0.10;      // s: curvature feed-forward ahead
-double K_P = 0.06;          // rad/m: lateral error feedback
-double X_LA = 16.0;          // m: lookahead of the error along the course error
-double LAT_CAP = 3.0;       // m: the lateral error the feedback acts on at most
-double FB_CAP = 0.25;       // rad: the feedback's steering angle at most
-double TC_FRAC = 1.0;       // traction control: the driven wheels' slip kept inside
-                            // this fraction of the friction circle in slip space
-double TC_RANGE = 0.08;     // slip beyond that over which the throttle goes to nothing
-double K_R = 0.1;           // s: yaw-rate feedback (rad of steering per rad/s)
-double K_I = 0.05;           // 1/m: speed error integral -> pedal (drag, cornering drag)
-double I_MAX = 0.6;         // the integral's share of the pedal at most
-double speed_int = 0.0;
-double LAP1_SCALE = 0.9;    // the plan's speeds on the first lap (from the grid) scaled
-double OUT0 = 0.3, OUT_RANGE = 1.5;  // m: running wide of the line by OUT0 lifts, fully at
-                                     // OUT0 + OUT_RANGE
+// controller gains (tuned on a grid of test races: 7 tracks x 2 classes x 6 grips); all but
+// the constants can be set by RACINGLINE_GAINS
+const double T_PREVIEW = 0.12;  // s: plan speed read ahead (actuator lag)
+const double A_NORM = 12.0;     // m/s^2: plan acceleration -> pedal (feed-forward)
+double K_V = 0.35;              // 1/(m/s): speed error -> pedal
+double K_I = 0.05;              // 1/m: speed error integral -> pedal
+double I_MAX = 0.6;             // the integral's share of the pedal at most
+double LAP1_SCALE = 0.9;        // the plan's speeds on the first lap (from the grid) scaled
+double T_STEER = 0.10;          // s: curvature feed-forward ahead
+double K_P = 0.06;              // rad/m: lateral error feedback
+double X_LA = 16.0;             // m: lookahead of the error along the course error
+double LAT_CAP = 3.0;           // m: the lateral error the feedback acts on at most
+double FB_CAP = 0.25;           // rad: the feedback's steering angle at most
+double K_R = 0.1;               // s: yaw-rate feedback (rad of steering per rad/s)
+double TC_FRAC = 1.0;           // traction control: the driven wheels' slip kept inside this
+                                // fraction of the friction circle in slip space
+double TC_RANGE = 0.08;         // slip beyond that over which the throttle goes to nothing
+double OUT0 = 0.3;              // m: running this far wide of the line in a curve lifts,
+double OUT_RANGE = 1.5;         // fully this much further
+double speed_int = 0.0;         // the speed integral's state
 
 double wrap(double a) {
     while (a > M_PI) a -= 2.0 * M_PI;
@@ -304,9 +315,11 @@ void newRace(int index, tCarElt *car, tSituation *s) {
 
 void drive(int index, tCarElt *car, tSituation *s) {
     memset(&car->ctrl, 0, sizeof(tCarCtrl));
-    if (max_time > 0.0 && s->currentTime > max_time) {
-        // stuck or far too slow: TORCS would go on until the laps are done, so stop here;
-        // the log tells what happened
+    bool broken = !std::isfinite(car->_pos_X) || !std::isfinite(car->_pos_Y);
+    if ((max_time > 0.0 && s->currentTime > max_time) || broken) {
+        // stuck or far too slow (TORCS would go on until the laps are done), or the car's
+        // state gone to NaN after a violent crash (simuv2 then crawls): stop here; the log
+        // tells what happened
         if (logf) fclose(logf);
         _exit(EXIT_TIMED_OUT);
     }
@@ -329,7 +342,8 @@ void drive(int index, tCarElt *car, tSituation *s) {
     // the integral holds the plan's speed where drag and cornering take pedal that the
     // feed-forward does not give; it stops while the pedal is beyond its range (anti-windup)
     if ((u < 1.0 || v_ref < v) && (u > -1.0 || v_ref > v) && v > 5.0)
-        speed_int = std::max(-I_MAX, std::min(I_MAX, speed_int + K_I * (v_ref - v) * s->deltaTime));
+        speed_int = std::max(-I_MAX, std::min(I_MAX, speed_int + K_I * (v_ref - v) *
+                                                             s->deltaTime));
     // the throttle at which simuv2's engine neither drives nor brakes: off the throttle the
     // engine would brake the driven wheels alone (a rear-drive car steps out mid-corner), so
     // the brakes, with their front/rear balance, do all the slowing
@@ -422,7 +436,8 @@ void drive(int index, tCarElt *car, tSituation *s) {
             last_log = s->currentTime;
             last_laps = car->_laps;
             fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
-                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n", s->currentTime, car->_laps,
+                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n",
+                    s->currentTime, car->_laps,
                     car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
                     car->_accel_x, car->_accel_y, car->_gear,
                     car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
