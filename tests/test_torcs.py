@@ -155,7 +155,8 @@ def test_robot_index_and_errors(torcs):
 def test_a_real_race_against_a_robot(torcs, capsys):
     """racingline's robot on its calibrated line and bt, each in a headless 3-lap race on
     g-track-1: racingline completes every lap without damage, inside the edges, and laps
-    faster than bt (the facts: bt's best lap there is 41.85 s)."""
+    faster than bt, and faster than inferno's best lap there (the facts: bt 41.852 s, inferno
+    40.958 s)."""
     code = main(["torcs", "race", "g-track-1", "--vs", "bt", "--json"])
     out = capsys.readouterr().out
     assert code == 0
@@ -165,9 +166,33 @@ def test_a_real_race_against_a_robot(torcs, capsys):
     assert ours["laps"] == 3 and ours["damage"] == 0
     assert bt["laps"] == 3 and 40.0 < bt["best_lap_s"] < 43.0
     assert ours["best_lap_s"] < bt["best_lap_s"]
+    assert ours["best_lap_s"] < 40.958
     chosen = [c for c in res["calibration"] if c["clean"]]
     assert chosen and res["grip"] in [c["grip"] for c in chosen]
     assert res["best_lap_s"]["racingline"] == ours["best_lap_s"]
+
+
+def test_car_calibration_by_test_laps(torcs, tmp_path):
+    """`torcs car --calibrate`: the grip factor of the fastest clean test of the scan (and
+    its setup) lands in the vehicle file: mu and downforce scaled by it together."""
+    from racingline.torcs.car import torcs_car
+    from racingline.torcs.race import GRIP_SCAN
+    from racingline.vehicle import Vehicle
+
+    out = tmp_path / "car.toml"
+    assert main(["torcs", "car", "car1-trb1", "--calibrate", "g-track-1", "--out",
+                 str(out)]) == 0
+    text = out.read_text()
+    m = re.search(r"calibrated on g-track-1: grip x([\d.]+) .*springs x([\d.]+)", text)
+    assert m, text
+    grip = float(m.group(1))
+    assert min(GRIP_SCAN) <= grip <= max(GRIP_SCAN)
+    base = torcs_car(DATADIR, "car1-trb1").vehicle
+    got = Vehicle.load(out)
+    assert got.mu == pytest.approx(base.mu * grip, rel=2e-3)
+    assert got.downforce_coefficient == pytest.approx(base.downforce_coefficient * grip,
+                                                      rel=2e-3)
+    assert got.power_kw == pytest.approx(base.power_kw)
 
 
 def test_races_are_deterministic(torcs):
