@@ -1,7 +1,8 @@
 """A race in TORCS: racingline's line for the car, calibrated by test laps, driven by racingline's
 robot, against TORCS's own robots, each in a race of its own (nobody blocks anybody).
 
-The line is mintime's on the exported track for the car with MARGIN_M to spare on each side;
+The line is mintime's on the exported track for the car with a margin (MARGINS_M) to spare on
+each side;
 the robot follows its estimate's speed profile. Calibration, by test races of `laps` laps from
 a standing start, judged clean when every lap is completed with no damage and every corner of
 the car inside the edges:
@@ -39,6 +40,7 @@ from .run import RaceResult, run_race
 ROBOTS = ("inferno", "berniw", "olethros", "bt")
 SPACING_M = 3.0
 MARGIN_M = 1.5
+MARGINS_M = (1.0, MARGIN_M)  # the scan's margins on each side of the car
 GRIP_SCAN = (0.64, 0.70, 0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
 GRIP_LOWER = 0.9  # while no test of the scan is clean: the next grip below
 SETUPS = (1.0, SPRING_FACTOR)  # the scan's car setups: the car's springs, and stiffer
@@ -60,6 +62,7 @@ class Plan:
     points: np.ndarray
     v_mps: np.ndarray
     estimate_s: float
+    margin_m: float = MARGIN_M
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,7 @@ class Test:
     clean: bool
     why: str
     springs: float = SPRING_FACTOR  # the car setup's spring factor (`car.race_setup`)
+    margin_m: float = MARGIN_M  # the line's margin on each side of the car
 
 
 @dataclass
@@ -82,6 +86,7 @@ class RaceTable:
     estimate_s: float | None = None
     tests: list[Test] = field(default_factory=list)
     springs: float = SPRING_FACTOR
+    margin_m: float = MARGIN_M
 
     def rows(self) -> list[dict]:
         entries = ([("racingline", self.racingline)] if self.racingline else []) + \
@@ -103,7 +108,9 @@ class RaceTable:
                 "spring_factor": self.springs, "estimate_s": self.estimate_s,
                 "rows": self.rows(),
                 "best_lap_s": {row["driver"]: row["best_lap_s"] for row in self.rows()},
+                "margin_m": self.margin_m,
                 "calibration": [{"grip": t.grip, "spring_factor": t.springs,
+                                 "margin_m": t.margin_m,
                                  "best_lap_s": t.result.best_lap_s, "clean": t.clean,
                                  "why": t.why} for t in self.tests]}
 
@@ -121,7 +128,8 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
                       base * local, track.closed, track.source)
     res = optimize(track, car.replace(width_m=car.width_m + 2.0 * margin_m))
     est = lap_time(res.points, car, mu_scale=track.mu_scale)
-    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s)
+    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
+                margin_m)
 
 
 def write_plan(path: Path, plan: Plan) -> None:
@@ -161,9 +169,11 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
               grips: tuple[float, ...] = GRIP_SCAN, setups: tuple[float, ...] = SETUPS,
-              callback=None) -> tuple[Plan, RaceResult, list[Test]]:
-    """The grip factor and car setup (spring factor, `car.race_setup`) whose line laps
-    fastest and clean, of `grips` x `setups` (and below the lowest grip, by GRIP_LOWER,
+              margins_m: tuple[float, ...] = MARGINS_M, callback=None
+              ) -> tuple[Plan, RaceResult, list[Test]]:
+    """The grip factor, line margin and car setup (spring factor, `car.race_setup`) whose
+    line laps fastest and clean, of `grips` x `margins_m` x `setups` (and below the lowest
+    grip, by GRIP_LOWER,
     while none is clean, four times at most); every test is a race of `laps` laps from a
     standing start, two side by side. `chosen_springs(tests, result)` tells the setup of
     the returned result."""
@@ -173,10 +183,11 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         plan, springs = job
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
-        return plan, res, Test(plan.grip, res, ok, why, springs)
+        return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m)
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
-        plans = [plan_line(track, vehicle, grip) for grip in batch]  # the optimizer: serial
+        plans = [plan_line(track, vehicle, grip, margin)  # the optimizer: serial
+                 for grip in batch for margin in margins_m]
         jobs = [(plan, springs) for plan in plans for springs in setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
             out = list(pool.map(trial, jobs))
@@ -227,7 +238,8 @@ def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M
 
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
                laps: int = 3, rounds: int = LEARN_ROUNDS, springs: float = SPRING_FACTOR,
-               callback=None) -> tuple[Plan, RaceResult, list[Test]]:
+               margin_m: float = MARGIN_M, callback=None
+               ) -> tuple[Plan, RaceResult, list[Test]]:
     """A grip map learnt by test laps from the global `grip`: where the car came near an edge,
     off its line or was knocked, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M
     before the spot (the braking and turn-in that led there) to LEARN_AFTER_M after it; a run
@@ -239,10 +251,11 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     tests: list[Test] = []
     best: tuple[Plan, RaceResult] | None = None
     for _ in range(rounds):
-        plan = plan_line(track, vehicle, grip, local=local)
+        plan = plan_line(track, vehicle, grip, margin_m, local=local)
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
-        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})", springs))
+        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})", springs,
+                          margin_m))
         if callback is not None:
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
@@ -270,13 +283,15 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
         if grip is None:
             plan, own, tests = calibrate(torcs, name, track, vehicle, laps, callback=callback)
             # learn grip maps from above the best clean global grip: two chains side by side
-            springs = chosen_springs(tests, own)
-            clean = [t.grip for t in tests if t.clean and t.springs == springs]
+            springs, margin = chosen_springs(tests, own), plan.margin_m
+            clean = [t.grip for t in tests
+                     if t.clean and t.springs == springs and t.margin_m == margin]
             top = max(clean) if clean else plan.grip
             with ThreadPoolExecutor(max_workers=2) as learners:
                 chains = list(learners.map(
                     lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
-                                         springs=springs, callback=callback), LEARN_ABOVE))
+                                         springs=springs, margin_m=margin,
+                                         callback=callback), LEARN_ABOVE))
             for plan2, own2, tests2 in chains:
                 tests += tests2
                 clean1, clean2 = judge(own, laps)[0], judge(own2, laps)[0]
@@ -291,4 +306,4 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
             tests = [Test(grip, own, ok, why)]
         robots = {r: f.result() for r, f in futures.items()}
     return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests,
-                     chosen_springs(tests, own) if grip is None else springs)
+                     chosen_springs(tests, own) if grip is None else springs, plan.margin_m)
