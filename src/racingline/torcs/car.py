@@ -43,17 +43,21 @@ from ..vehicle import RHO, Vehicle
 TORCS_RHO = 1.23  # simuv2's air density in the wing forces, kg/m^3
 
 
-def _read_params(path: Path) -> dict[str, dict[str, str]]:
-    """A TORCS params XML as {section path: {attribute: value}}."""
+def _xml_root(path: Path) -> ET.Element:
+    """A TORCS params XML's root element (its DOCTYPE, naming a local DTD, left out)."""
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as err:
         raise InputError(f"{path}: cannot read ({err})") from None
-    text = re.sub(r"<!DOCTYPE[^>]*>", "", text)
     try:
-        root = ET.fromstring(text)
+        return ET.fromstring(re.sub(r"<!DOCTYPE[^>]*>", "", text))
     except ET.ParseError as err:
         raise InputError(f"{path}: not a TORCS params file ({err})") from None
+
+
+def _read_params(path: Path) -> dict[str, dict[str, str]]:
+    """A TORCS params XML as {section path: {attribute: value}}."""
+    root = _xml_root(path)
     out: dict[str, dict[str, str]] = {}
 
     def walk(node: ET.Element, prefix: str) -> None:
@@ -224,8 +228,7 @@ def race_setup(datadir: Path, name: str, spring_factor: float = SPRING_FACTOR) -
     path = datadir / "cars" / name / f"{name}.xml"
     if not path.exists():
         raise InputError(f"unknown TORCS car '{name}' (cars: {', '.join(car_names(datadir))})")
-    text = re.sub(r"<!DOCTYPE[^>]*>", "", path.read_text(encoding="utf-8", errors="replace"))
-    root = ET.fromstring(text)
+    root = _xml_root(path)
     sections = []
     for sec in root.iter("section"):
         if not sec.get("name", "").endswith(" Suspension"):

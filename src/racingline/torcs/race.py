@@ -186,7 +186,7 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m)
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
-        plans = [plan_line(track, vehicle, grip, margin)  # the optimizer: serial
+        plans = [plan_line(track, vehicle, grip, margin)  # planned first, then raced
                  for grip in batch for margin in margins_m]
         jobs = [(plan, springs) for plan in plans for springs in setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
