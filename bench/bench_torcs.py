@@ -25,7 +25,7 @@ from racingline.torcs.car import torcs_car
 from racingline.torcs.install import setup
 from racingline.torcs.race import judge, race
 from racingline.torcs.run import road_tracks
-from racingline.torcs.tracks import export_track
+from racingline.torcs.tracks import export_track, track_heights
 
 CLASSES = {"car1-trb1": ("inferno", "berniw", "olethros", "bt"),
            "car1-ow1": ("inferno", "olethros")}
@@ -58,7 +58,8 @@ def main() -> None:
         for name in tracks:
             t0 = time.perf_counter()
             track = export_track(torcs, name)
-            tab = race(torcs, name, track, vehicle, laps=args.laps, vs=CLASSES[car_name])
+            tab = race(torcs, name, track, vehicle, laps=args.laps, vs=CLASSES[car_name],
+                       heights=track_heights(torcs, name))
             own = tab.racingline
             row = {"track": name, "car": car_name, "grip": tab.grip, "springs": tab.springs,
                    "margin_m": tab.margin_m,

@@ -142,6 +142,33 @@ def test_export_matches_torcs_track_length(torcs):
         export_track(torcs, "no-such-track")
 
 
+def test_export_heights_find_g_track_3s_jump(torcs):
+    """The exported heights carry g-track-3's jump: a crest a car leaves the road on at about
+    35-40 m/s (the speed at which the robot landed with damage before the cap), and the
+    plan's speed there is capped below that."""
+    import numpy as np
+
+    from racingline.torcs.car import torcs_car
+    from racingline.torcs.elevation import vertical_curvature
+    from racingline.torcs.race import SPACING_M, plan_line, resample_heights
+    from racingline.torcs.tracks import export_track, track_heights
+
+    track = export_track(torcs, "g-track-3")
+    z = track_heights(torcs, "g-track-3")
+    assert len(z) == track.n and 10.0 < np.ptp(z) < 40.0
+    kz = vertical_curvature(track.s_m, z, track.length_m)
+    crest = (track.s_m > 740) & (track.s_m < 770)
+    v_air = math.sqrt(9.81 / -kz[crest].min())
+    assert 25.0 < v_air < 40.0
+    car = torcs_car(torcs.datadir, "car1-trb1").vehicle
+    res = track.resample(SPACING_M)
+    zr = resample_heights(track, z, res)
+    flat, capped = plan_line(res, car, 0.9), plan_line(res, car, 0.9, z_m=zr)
+    top = int(np.argmin(np.abs(res.s_m - track.s_m[crest][np.argmin(kz[crest])])))
+    assert flat.v_mps[top] > v_air > capped.v_mps[top]
+    assert capped.estimate_s > flat.estimate_s
+
+
 def test_robot_index_and_errors(torcs):
     from racingline.torcs.run import robot_index
 

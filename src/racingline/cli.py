@@ -582,7 +582,7 @@ def _torcs(args: argparse.Namespace) -> None:
         print("\n".join(notes) + f"\n-> {out}")
         return
     from .torcs.race import race
-    from .torcs.tracks import export_track
+    from .torcs.tracks import export_track, track_heights
 
     if args.laps < 1:
         raise InputError(f"--laps must be at least 1, got {args.laps}")
@@ -605,7 +605,7 @@ def _torcs(args: argparse.Namespace) -> None:
 
     try:
         table = race(torcs, args.track, track, car, laps=args.laps, vs=robots, grip=args.grip,
-                     callback=progress)
+                     heights=track_heights(torcs, args.track), callback=progress)
     finally:
         bar.close()
     if args.json:

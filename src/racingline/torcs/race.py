@@ -34,6 +34,7 @@ from ..optimize import optimize
 from ..track import Track
 from ..vehicle import Vehicle
 from .car import SPRING_FACTOR, race_setup
+from .elevation import cap_profile
 from .install import Torcs
 from .run import RaceResult, run_race
 
@@ -116,9 +117,10 @@ class RaceTable:
 
 
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
-              local: np.ndarray | None = None) -> Plan:
+              local: np.ndarray | None = None, z_m: np.ndarray | None = None) -> Plan:
     """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
-    `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere)."""
+    `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere); with the
+    track's heights `z_m` at its vertices, the speeds are capped on crests (`elevation`)."""
     car = vehicle.replace(mu=vehicle.mu * grip,
                           downforce_coefficient=vehicle.downforce_coefficient * grip)
     margin_m = MARGIN_M if margin_m is None else margin_m
@@ -128,8 +130,17 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
                       base * local, track.closed, track.source)
     res = optimize(track, car.replace(width_m=car.width_m + 2.0 * margin_m))
     est = lap_time(res.points, car, mu_scale=track.mu_scale)
-    return Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
-                margin_m)
+    v, time_s = np.asarray(est.v_mps[:len(res.points)]), est.time_s
+    if z_m is not None:  # the line's point i is the offset of the track's vertex i
+        v, time_s = cap_profile(res.points, v, z_m, car, track.mu_scale)
+    return Plan(grip, res.points, v, time_s, margin_m)
+
+
+def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndarray:
+    """The heights `z_m` at `track`'s vertices carried to `resampled`'s (`Track.resample`
+    keeps the loop's start and spaces its vertices evenly along it)."""
+    s = resampled.s_m / resampled.length_m * track.length_m
+    return np.interp(s, track.s_m, np.asarray(z_m, dtype=np.float64), period=track.length_m)
 
 
 def write_plan(path: Path, plan: Plan) -> None:
@@ -169,8 +180,8 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
               grips: tuple[float, ...] = GRIP_SCAN, setups: tuple[float, ...] = SETUPS,
-              margins_m: tuple[float, ...] = MARGINS_M, callback=None
-              ) -> tuple[Plan, RaceResult, list[Test]]:
+              margins_m: tuple[float, ...] = MARGINS_M, z_m: np.ndarray | None = None,
+              callback=None) -> tuple[Plan, RaceResult, list[Test]]:
     """The grip factor, line margin and car setup (spring factor, `car.race_setup`) whose
     line laps fastest and clean, of `grips` x `margins_m` x `setups` (and below the lowest
     grip, by GRIP_LOWER,
@@ -186,7 +197,7 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m)
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
-        plans = [plan_line(track, vehicle, grip, margin)  # planned first, then raced
+        plans = [plan_line(track, vehicle, grip, margin, z_m=z_m)  # planned, then raced
                  for grip in batch for margin in margins_m]
         jobs = [(plan, springs) for plan in plans for springs in setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
@@ -238,7 +249,7 @@ def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M
 
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
                laps: int = 3, rounds: int = LEARN_ROUNDS, springs: float = SPRING_FACTOR,
-               margin_m: float = MARGIN_M, callback=None
+               margin_m: float = MARGIN_M, z_m: np.ndarray | None = None, callback=None
                ) -> tuple[Plan, RaceResult, list[Test]]:
     """A grip map learnt by test laps from the global `grip`: where the car came near an edge,
     off its line or was knocked, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M
@@ -251,7 +262,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     tests: list[Test] = []
     best: tuple[Plan, RaceResult] | None = None
     for _ in range(rounds):
-        plan = plan_line(track, vehicle, grip, margin_m, local=local)
+        plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m)
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
         tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})", springs,
@@ -275,13 +286,18 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
 
 
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
-         vs: tuple[str, ...] = ROBOTS, grip: float | None = None, callback=None) -> RaceTable:
-    """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`."""
-    track = track.resample(SPACING_M)
+         vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
+         heights: np.ndarray | None = None, callback=None) -> RaceTable:
+    """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`;
+    `heights` (m, at `track`'s vertices: `tracks.track_heights`) cap the plan on crests."""
+    resampled = track.resample(SPACING_M)
+    z_m = None if heights is None else resample_heights(track, heights, resampled)
+    track = resampled
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = {r: pool.submit(run_race, torcs, name, r, vehicle.name, laps) for r in vs}
         if grip is None:
-            plan, own, tests = calibrate(torcs, name, track, vehicle, laps, callback=callback)
+            plan, own, tests = calibrate(torcs, name, track, vehicle, laps, z_m=z_m,
+                                         callback=callback)
             # learn grip maps from above the best clean global grip: two chains side by side
             springs, margin = chosen_springs(tests, own), plan.margin_m
             clean = [t.grip for t in tests
@@ -290,7 +306,7 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
             with ThreadPoolExecutor(max_workers=2) as learners:
                 chains = list(learners.map(
                     lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
-                                         springs=springs, margin_m=margin,
+                                         springs=springs, margin_m=margin, z_m=z_m,
                                          callback=callback), LEARN_ABOVE))
             for plan2, own2, tests2 in chains:
                 tests += tests2
@@ -300,7 +316,7 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
                     plan, own = plan2, own2
         else:
             springs = SPRING_FACTOR
-            plan = plan_line(track, vehicle, grip)
+            plan = plan_line(track, vehicle, grip, z_m=z_m)
             own = drive_plan(torcs, name, vehicle.name, plan, laps)
             ok, why = judge(own, laps)
             tests = [Test(grip, own, ok, why)]

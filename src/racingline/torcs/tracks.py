@@ -1,8 +1,9 @@
 """TORCS tracks as racingline tracks: TORCS builds its track from segments; racingline's robot,
 started with RACINGLINE_EXPORT, walks them in rbNewTrack (RtTrackLocal2Global at every metre of
-the centre line, the main surface's width and friction) and writes them out. The result is a
-track CSV with `mu_scale` = the surface's friction coefficient (TORCS multiplies each tyre's mu
-by it), so the vehicle's mu is the tyre's.
+the centre line, the main surface's width, friction and height) and writes them out. The
+result is a track CSV with `mu_scale` = the surface's friction coefficient (TORCS multiplies
+each tyre's mu by it), so the vehicle's mu is the tyre's, and beside it the centre line's
+heights (`track_heights`, for the crests' speed caps, `elevation`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..csvfile import read_table
+from ..csvfile import read_table, write_table
 from ..errors import InputError
 from ..track import Track, load_track, write_track
 from .install import Torcs
@@ -23,7 +24,8 @@ def export_track(torcs: Torcs, name: str, refresh: bool = False) -> Track:
     """The TORCS track `name` (e.g. 'g-track-1'), exported once into the cache."""
     track_category(torcs.datadir, name)  # an unknown name is an error here
     out = torcs.cache / "tracks" / f"{name}.csv"
-    if out.exists() and not refresh:
+    heights = _heights_path(out)
+    if out.exists() and heights.exists() and not refresh:
         return load_track(out, name=name)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="racingline-export-") as tmp:
@@ -33,11 +35,29 @@ def export_track(torcs: Torcs, name: str, refresh: bool = False) -> Track:
         if not raw.exists():
             raise InputError(f"TORCS track '{name}': the robot wrote no export")
         cols = read_table(raw, required=("x_m", "y_m", "w_tr_right_m", "w_tr_left_m",
-                                         "friction"), what="TORCS export")
+                                         "friction", "z_m"), what="TORCS export")
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
     track = Track(name, xy, cols["w_tr_right_m"], cols["w_tr_left_m"], cols["friction"], True,
                   f"TORCS track {name}")
     tmp_out = out.with_suffix(".part")
     write_track(tmp_out, track)
+    tmp_z = heights.with_suffix(".part")
+    write_table(tmp_z, {"z_m": cols["z_m"]}, fmt="%.4f")
+    tmp_z.replace(heights)
     tmp_out.replace(out)
     return load_track(out, name=name)
+
+
+def _heights_path(track_csv: Path) -> Path:
+    return track_csv.with_name(track_csv.stem + ".z.csv")
+
+
+def track_heights(torcs: Torcs, name: str) -> np.ndarray:
+    """The height (m) of each centre point of `export_track(torcs, name)`."""
+    for refresh in (False, True):  # the cache's two files out of step: export again
+        track = export_track(torcs, name, refresh=refresh)
+        z = read_table(_heights_path(torcs.cache / "tracks" / f"{name}.csv"),
+                       required=("z_m",), what="TORCS track heights")["z_m"]
+        if len(z) == track.n:
+            return z
+    raise InputError(f"TORCS track '{name}': {len(z)} heights for {track.n} points")

@@ -24,8 +24,8 @@
  * with status 7 (a car stuck off the track: TORCS would run until the laps are done).
  *
  * With RACINGLINE_EXPORT set, rbNewTrack instead writes the track (centre line every metre with
- * the main surface's width to the right and left, and the surface friction) to that file and
- * ends the process: racingline reads TORCS's own track geometry that way.
+ * the main surface's width to the right and left, the surface friction and the height) to that
+ * file and ends the process: racingline reads TORCS's own track geometry that way.
  */
 
 #include <cmath>
@@ -195,7 +195,7 @@ void global_nearest(double qx, double qy) {
 void export_track(tTrack *track, const char *path) {
     FILE *f = fopen(path, "w");
     if (!f) _exit(3);
-    fprintf(f, "x_m,y_m,w_tr_right_m,w_tr_left_m,friction\n");
+    fprintf(f, "x_m,y_m,w_tr_right_m,w_tr_left_m,friction,z_m\n");
     tTrackSeg *first = track->seg->next, *seg = first;
     do {
         int steps = (int)ceil(seg->length / 1.0);
@@ -210,8 +210,8 @@ void export_track(tTrack *track, const char *path) {
             tdble X, Y;
             RtTrackLocal2Global(&p, &X, &Y, TR_TOMIDDLE);
             double w = RtTrackGetWidth(seg, p.toStart);
-            fprintf(f, "%.4f,%.4f,%.4f,%.4f,%.4f\n", X, Y, 0.5 * w, 0.5 * w,
-                    seg->surface->kFriction);
+            fprintf(f, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", X, Y, 0.5 * w, 0.5 * w,
+                    seg->surface->kFriction, RtTrackHeightL(&p));
         }
         seg = seg->next;
     } while (seg != first);

@@ -1,0 +1,99 @@
+"""Crests: the speed cap where the track's vertical curvature would lift the car off the road.
+
+racingline's lap-time model is flat. On a crest of vertical curvature kappa_z (1/m, concave
+down) a car at speed v presses on the road with g - v^2 kappa_z (per unit mass): above
+v = sqrt(g / kappa_z) it takes off, and in TORCS it then lands with its suspension fully
+compressed, which simuv2 counts as damage (g-track-3's jump, ole-road-1's crests). The plan's
+speed is capped at sqrt(CREST_SHARE g / kappa_z) on every crest, and the braking before the
+cap and the acceleration after it follow the point mass's own limits (laptime's passes, 2.16,
+2.17), so the capped profile is one the car can drive.
+
+The heights come from TORCS's track (RtTrackHeightL on the centre line, `tracks.export_track`);
+the curvature is taken along the line's own arc length after a Gaussian smoothing over
+SMOOTH_M (TORCS's heights are piecewise per segment). The cap ignores downforce, which keeps
+the car down a little longer (on the safe side).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.ndimage import gaussian_filter1d
+
+from ..laptime import _accel, _brake, geometry, mu_array, vehicle_args
+from ..vehicle import G, Vehicle
+
+CREST_SHARE = 0.8  # of g, the most of the car's weight a crest may take away
+DIP_SHARE = 0.8  # of g, the most load a dip may add (beyond it the suspension bottoms out)
+SMOOTH_M = 2.0  # m: the heights' Gaussian smoothing (standard deviation)
+
+
+def vertical_curvature(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
+                       smooth_m: float = SMOOTH_M) -> np.ndarray:
+    """The signed vertical curvature z'' / (1 + z'^2)^1.5 (1/m; negative on a crest) at each
+    point of a closed loop at distances `s_m` (of `length_m` around) with heights `z_m`."""
+    s = np.asarray(s_m, dtype=np.float64)
+    z = np.asarray(z_m, dtype=np.float64)
+    step = length_m / len(s)
+    zs = gaussian_filter1d(z, max(smooth_m / step, 1e-9), mode="wrap")
+    # periodic central differences on the (nearly even) stations
+    sp = np.concatenate([s[-1:] - length_m, s, s[:1] + length_m])
+    zp = np.concatenate([zs[-1:], zs, zs[:1]])
+    h0 = sp[1:-1] - sp[:-2]
+    h1 = sp[2:] - sp[1:-1]
+    dz = (zp[2:] - zp[:-2]) / (h0 + h1)
+    ddz = 2.0 * (zp[2:] * h0 - zp[1:-1] * (h0 + h1) + zp[:-2] * h1) / (h0 * h1 * (h0 + h1))
+    return ddz / (1.0 + dz * dz) ** 1.5
+
+
+def crest_caps(kappa_z: np.ndarray, share: float = CREST_SHARE,
+               dip_share: float = DIP_SHARE) -> np.ndarray:
+    """The speed cap (m/s, inf where the road is flat) sqrt(share g / |kappa_z|) on a crest
+    (kappa_z < 0), sqrt(dip_share g / kappa_z) in a dip."""
+    kz = np.asarray(kappa_z, dtype=np.float64)
+    lim = np.where(kz < 0.0, share, dip_share) * G
+    with np.errstate(divide="ignore", over="ignore"):
+        return np.where(kz != 0.0, np.sqrt(lim / np.where(kz != 0.0, np.abs(kz), 1.0)), np.inf)
+
+
+@njit(cache=True)
+def _capped(v2, cap2, k, d, mu, kdf, kd, pm):
+    """v2 = min(v2, cap2), then backward (braking) and forward (driving) passes, twice around
+    the loop, so that every step stays within the point mass's limits."""
+    n = v2.shape[0]
+    for i in range(n):
+        if cap2[i] < v2[i]:
+            v2[i] = cap2[i]
+    for _ in range(2):
+        for m in range(n - 1, -1, -1):
+            j = m + 1 if m + 1 < n else 0
+            prv = v2[j] + 2.0 * d[m] * _brake(v2[j], abs(k[j]), mu[j], kdf, kd)
+            if prv < v2[m]:
+                v2[m] = prv
+    for _ in range(2):
+        for m in range(n):
+            j = m + 1 if m + 1 < n else 0
+            nxt = v2[m] + 2.0 * d[m] * _accel(v2[m], abs(k[m]), mu[m], kdf, kd, pm)
+            if nxt < v2[j]:
+                v2[j] = nxt
+
+
+def cap_profile(points: np.ndarray, v_mps: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
+                mu_scale: np.ndarray | None = None, share: float = CREST_SHARE,
+                dip_share: float = DIP_SHARE) -> tuple[np.ndarray, float]:
+    """The closed line's speed profile `v_mps` (the estimate's, for `vehicle` on `mu_scale`)
+    capped on the crests of the heights `z_m` at its points; returns the capped speeds and
+    the lap time they give (5.5)."""
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    n = len(p)
+    k = np.empty(n)
+    d = np.empty(n)
+    geometry(p, True, k, d)
+    s = np.concatenate([[0.0], np.cumsum(d[:-1])])
+    cap = crest_caps(vertical_curvature(s, z_m, float(d.sum())), share, dip_share)
+    v2 = np.asarray(v_mps, dtype=np.float64)[:n] ** 2
+    kdf, kd, pm = vehicle_args(vehicle)
+    _capped(v2, np.where(np.isfinite(cap), cap * cap, np.inf), k, d,
+            mu_array(vehicle, n, mu_scale), kdf, kd, pm)
+    v = np.sqrt(v2)
+    return v, float(np.sum(2.0 * d / (v + np.roll(v, -1))))

@@ -1,0 +1,67 @@
+"""The crests' speed cap (torcs/elevation.py): analytic curvature, caps and a drivable profile."""
+
+import math
+
+import numpy as np
+import pytest
+
+from racingline.laptime import lap_time
+from racingline.torcs.elevation import cap_profile, crest_caps, vertical_curvature
+from racingline.vehicle import G, Vehicle
+
+CAR = Vehicle("test", 1.9, 1200.0, 1.5, 300.0, 2.0, 0.8, 1.5)
+
+
+def _loop(n: int = 1200, radius_m: float = 300.0) -> np.ndarray:
+    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    return np.column_stack([radius_m * np.cos(a), radius_m * np.sin(a)])
+
+
+def test_vertical_curvature_of_a_sine_road():
+    """z = A sin(2 pi s / L) has z'' = -A (2 pi / L)^2 sin(...): the crest's curvature."""
+    length, amp = 1000.0, 2.0
+    s = np.linspace(0.0, length, 1000, endpoint=False)
+    w = 2.0 * math.pi / 100.0  # ten bumps around the loop
+    z = amp * np.sin(w * s)
+    kz = vertical_curvature(s, z, length, smooth_m=0.5)
+    exact = -amp * w * w * np.sin(w * s) / (1.0 + (amp * w * np.cos(w * s)) ** 2) ** 1.5
+    assert np.max(np.abs(kz - exact)) < 0.02 * np.max(np.abs(exact))
+
+
+def test_caps_on_crest_and_dip():
+    caps = crest_caps(np.array([-0.01, 0.0, 0.02]), share=0.8, dip_share=0.5)
+    assert caps[0] == pytest.approx(math.sqrt(0.8 * G / 0.01))
+    assert math.isinf(caps[1])
+    assert caps[2] == pytest.approx(math.sqrt(0.5 * G / 0.02))
+
+
+def test_flat_road_keeps_the_profile():
+    pts = _loop()
+    est = lap_time(pts, CAR)
+    v, t = cap_profile(pts, est.v_mps, np.zeros(len(pts)), CAR)
+    assert np.allclose(v, est.v_mps)
+    assert t == pytest.approx(est.time_s, rel=1e-9)
+
+
+def test_a_crest_caps_the_speed_within_the_cars_limits():
+    pts = _loop(2500, 2000.0)  # a loop at the drag-limited top speed, grip to spare
+    est = lap_time(pts, CAR)
+    d = np.hypot(*np.diff(np.vstack([pts, pts[:1]]), axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(d[:-1])])
+    # one smooth crest a third of the way round, z''(s0) = -3.6 / 30^2 = -1/250 at its top
+    s0, width = s[-1] / 3.0, 30.0
+    z = 3.6 * np.exp(-0.5 * ((s - s0) / width) ** 2)
+    v, t = cap_profile(pts, est.v_mps, z, CAR, share=0.8)
+    top = int(np.argmin(np.abs(s - s0)))
+    assert v[top] <= math.sqrt(0.8 * G * 250.0) * 1.01
+    assert v[top] < est.v_mps[top] - 5.0  # the cap bites on this fast loop
+    assert np.all(v <= est.v_mps + 1e-9)
+    assert t > est.time_s
+    # every step within the point mass's braking and driving limits (2.16, 2.17)
+    dv2 = np.roll(v, -1) ** 2 - v ** 2
+    a = dv2 / (2.0 * d)
+    assert a.min() > -(CAR.mu * (G + CAR.k_downforce * v.max() ** 2) + CAR.k_drag * v.max() ** 2)
+    assert a.max() < CAR.power_per_mass / v.min() + 1e-6
+    # far from the crest the profile is the estimate's
+    far = np.abs(((s - s0 + s[-1] / 2) % s[-1]) - s[-1] / 2) > 3000.0
+    assert np.max(np.abs(v[far] - est.v_mps[far])) < 0.05
