@@ -29,10 +29,12 @@ def test_vertical_curvature_of_a_sine_road():
 
 
 def test_caps_on_crest_and_dip():
-    caps = crest_caps(np.array([-0.01, 0.0, 0.02]), share=0.8, dip_share=0.5)
-    assert caps[0] == pytest.approx(math.sqrt(0.8 * G / 0.01))
+    caps = crest_caps(np.array([-0.01, 0.0, 0.02, -0.002]), 0.004, share=0.8, dip_share=0.5)
+    # on the crest the downforce (0.004 v^2) holds back part of the lift (0.01 v^2)
+    assert caps[0] == pytest.approx(math.sqrt(0.8 * G / (0.01 - 0.004)))
     assert math.isinf(caps[1])
-    assert caps[2] == pytest.approx(math.sqrt(0.5 * G / 0.02))
+    assert caps[2] == pytest.approx(math.sqrt(0.5 * G / (0.02 - 0.004)))
+    assert math.isinf(caps[3])  # a gentle crest the downforce outweighs
 
 
 def test_flat_road_keeps_the_profile():
@@ -53,7 +55,7 @@ def test_a_crest_caps_the_speed_within_the_cars_limits():
     z = 3.6 * np.exp(-0.5 * ((s - s0) / width) ** 2)
     v, t = cap_profile(pts, est.v_mps, z, CAR, share=0.8)
     top = int(np.argmin(np.abs(s - s0)))
-    assert v[top] <= math.sqrt(0.8 * G * 250.0) * 1.01
+    assert v[top] <= math.sqrt(0.8 * G / (1.0 / 250.0 - CAR.k_downforce)) * 1.01
     assert v[top] < est.v_mps[top] - 5.0  # the cap bites on this fast loop
     assert np.all(v <= est.v_mps + 1e-9)
     assert t > est.time_s

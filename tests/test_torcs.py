@@ -130,6 +130,33 @@ def test_race_setup_stiffens_the_springs_within_their_range(tmp_path):
         car_mod.race_setup(DATADIR, "no-such-car")
 
 
+
+def test_wing_setup_within_range_and_in_the_point_mass(tmp_path, torcs):
+    """A wing setup: the params file carries the angles clamped to the car's ranges, the point
+    mass of that setup has more downforce and drag with more wing, and `choose_wings` keeps
+    the car's front/rear balance (sin front / sin rear) within the ranges."""
+    from racingline.torcs import car as car_mod
+    from racingline.torcs.race import SPACING_M, choose_wings
+    from racingline.torcs.tracks import export_track
+
+    (flo, f0, fhi), (rlo, r0, rhi) = car_mod.wing_ranges(DATADIR, "car1-ow1")
+    assert (flo, f0, fhi, rlo, r0, rhi) == (0, 13, 25, 0, 10, 35)
+    path = tmp_path / "setup.xml"
+    path.write_text(car_mod.race_setup(DATADIR, "car1-ow1", 2.0, (30.0, 20.0)))
+    got = car_mod._read_params(path)
+    assert float(got["Front Wing"]["angle"]) == 25.0  # clamped to the range
+    assert float(got["Rear Wing"]["angle"]) == 20.0
+    base = car_mod.torcs_car(DATADIR, "car1-ow1").vehicle
+    more = car_mod.torcs_car(DATADIR, "car1-ow1", (25.0, 20.0)).vehicle
+    assert more.drag_coefficient > base.drag_coefficient
+    assert more.mu * more.downforce_coefficient > base.mu * base.downforce_coefficient
+    track = export_track(torcs, "g-track-1").resample(SPACING_M)
+    wings = choose_wings(torcs, track, "car1-ow1")
+    assert wings is not None and flo <= wings[0] <= fhi and rlo <= wings[1] <= rhi
+    ratio = math.sin(math.radians(wings[0])) / math.sin(math.radians(wings[1]))
+    assert ratio == pytest.approx(math.sin(math.radians(f0)) / math.sin(math.radians(r0)),
+                                  rel=0.02)
+
 def test_export_matches_torcs_track_length(torcs):
     from racingline.torcs.tracks import export_track
 
@@ -165,7 +192,9 @@ def test_export_heights_find_g_track_3s_jump(torcs):
     zr = resample_heights(track, z, res)
     flat, capped = plan_line(res, car, 0.9), plan_line(res, car, 0.9, z_m=zr)
     top = int(np.argmin(np.abs(res.s_m - track.s_m[crest][np.argmin(kz[crest])])))
-    assert flat.v_mps[top] > v_air > capped.v_mps[top]
+    # its downforce holds the car down a little longer
+    v_off = math.sqrt(9.81 / (-kz[crest].min() - car.k_downforce))
+    assert flat.v_mps[top] > v_off > capped.v_mps[top]
     assert capped.estimate_s > flat.estimate_s
 
 

@@ -170,8 +170,26 @@ def build_parser() -> argparse.ArgumentParser:
                     "'' for none)")
     tr.add_argument("--grip", type=float, default=None,
                     help="the grip factor of the line (default: calibrated by test laps)")
+    tr.add_argument("--wings-deg", default="car", metavar="car|best|FRONT/REAR",
+                    help="the setup's wing angles: the car's (default), 'best' (the point "
+                    "mass's fastest, the car's balance kept) or FRONT/REAR in degrees")
     tr.add_argument("--json", action="store_true", help="print the table as JSON")
     return parser
+
+
+def _wings(text: str) -> str | tuple[float, float] | None:
+    """--wings-deg: 'car' (None), 'best', or FRONT/REAR degrees."""
+    if text in ("car", "best"):
+        return None if text == "car" else "best"
+    parts = text.split("/")
+    try:
+        wings = tuple(float(p) for p in parts)
+    except ValueError:
+        wings = ()
+    if len(wings) != 2 or not all(math.isfinite(w) and 0.0 <= w < 90.0 for w in wings):
+        raise InputError(f"--wings-deg: expected car, best or FRONT/REAR in degrees "
+                         f"(0 to 90), got '{text}'")
+    return wings
 
 
 def _pins(args: argparse.Namespace) -> list[tuple[float, float]]:
@@ -593,6 +611,7 @@ def _torcs(args: argparse.Namespace) -> None:
         robot_index(torcs.datadir, r, args.car)  # unknown robot or car: an error now
     car = torcs_car(torcs.datadir, args.car).vehicle
     track = export_track(torcs, args.track)
+    wings = _wings(args.wings_deg)
     from tqdm import tqdm
 
     bar = tqdm(desc="test laps", unit="race", leave=False, disable=args.json or None)
@@ -605,7 +624,8 @@ def _torcs(args: argparse.Namespace) -> None:
 
     try:
         table = race(torcs, args.track, track, car, laps=args.laps, vs=robots, grip=args.grip,
-                     heights=track_heights(torcs, args.track), callback=progress)
+                     heights=track_heights(torcs, args.track), wings=wings,
+                     callback=progress)
     finally:
         bar.close()
     if args.json:
@@ -613,7 +633,9 @@ def _torcs(args: argparse.Namespace) -> None:
         return
     print(f"{args.track} / {args.car}, {args.laps} laps from a standing start; racingline's "
           f"line at grip x{table.grip:.3f} (estimate {table.estimate_s:.3f} s), springs "
-          f"x{table.springs:g}")
+          f"x{table.springs:g}, wings "
+          + ("the car's" if table.wings_deg is None else
+             "{:g}/{:g} deg".format(*table.wings_deg)))
     print(f"{'driver':12s} {'best_lap_s':>10s} {'gap_s':>8s} {'laps':>4s} {'damage':>6s}")
     for row in table.rows():
         best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"

@@ -116,13 +116,44 @@ def car_names(datadir: Path) -> list[str]:
                   if (p / f"{p.name}.xml").exists())
 
 
-def torcs_car(datadir: Path, name: str) -> TorcsCar:
-    """The racingline vehicle of TORCS car `name` (e.g. 'car1-trb1'), with how each figure
-    was found."""
+WINGS = ("Front Wing", "Rear Wing")
+
+
+def wing_ranges(datadir: Path, name: str) -> tuple[tuple[float, float, float], ...]:
+    """(min, car's value, max) of the front and rear wing's angle (deg) of TORCS car `name`:
+    the setup's range (the car's value alone where the car has no range or no wing)."""
+    root = _xml_root(_car_path(datadir, name))
+    out = []
+    for wing in WINGS:
+        sec = next((s for s in root.iter("section") if s.get("name") == wing), None)
+        att = None if sec is None else next(
+            (a for a in sec.findall("attnum") if a.get("name") == "angle"), None)
+        val = 0.0 if att is None else float(att.get("val"))
+        lo = val if att is None or att.get("min") is None else float(att.get("min"))
+        hi = val if att is None or att.get("max") is None else float(att.get("max"))
+        out.append((lo, val, hi))
+    return tuple(out)
+
+
+def _car_path(datadir: Path, name: str) -> Path:
     path = datadir / "cars" / name / f"{name}.xml"
     if not path.exists():
         raise InputError(f"unknown TORCS car '{name}' (cars: {', '.join(car_names(datadir))})")
+    return path
+
+
+def torcs_car(datadir: Path, name: str, wings_deg: tuple[float, float] | None = None
+              ) -> TorcsCar:
+    """The racingline vehicle of TORCS car `name` (e.g. 'car1-trb1'), with how each figure
+    was found; `wings_deg` (front, rear), a setup's wing angles, replace the car's (within
+    their range)."""
+    path = _car_path(datadir, name)
     car = _read_params(path)
+    if wings_deg is not None:
+        for wing, angle, (lo, _, hi) in zip(WINGS, wings_deg, wing_ranges(datadir, name),
+                                             strict=True):
+            if wing in car:
+                car[wing]["angle"] = repr(min(hi, max(lo, float(angle))))
     cat_name = car.get("Car", {}).get("category")
     cat = {}
     if cat_name and (datadir / "categories" / f"{cat_name}.xml").exists():
@@ -217,18 +248,18 @@ def torcs_car(datadir: Path, name: str) -> TorcsCar:
 SPRING_FACTOR = 2.0  # racingline's setup: the suspension springs this much stiffer
 
 
-def race_setup(datadir: Path, name: str, spring_factor: float = SPRING_FACTOR) -> str:
+def race_setup(datadir: Path, name: str, spring_factor: float = SPRING_FACTOR,
+               wings_deg: tuple[float, float] | None = None) -> str:
     """racingline's car setup for TORCS car `name`, as the params XML a robot hands TORCS
     (which merges it over the car's own figures): every suspension spring `spring_factor`
     times stiffer, at most its range's maximum. With the default springs the downforce at
     top speed (car1-ow1: over 20 kN at 85 m/s) or a bump compresses a suspension fully;
     simuv2 then counts damage (TORCS's own robots take 1 to 95 points so on eroad,
     ruudskogen, e-track-4 in car1-ow1). The point mass's figures do not change: the springs
-    act only through the ride height's ground effect under load, which it does not model."""
-    path = datadir / "cars" / name / f"{name}.xml"
-    if not path.exists():
-        raise InputError(f"unknown TORCS car '{name}' (cars: {', '.join(car_names(datadir))})")
-    root = _xml_root(path)
+    act only through the ride height's ground effect under load, which it does not model.
+    `wings_deg` (front, rear) sets the wings' angles, within their range (`torcs_car` with
+    the same angles is the point mass of that setup)."""
+    root = _xml_root(_car_path(datadir, name))
     sections = []
     for sec in root.iter("section"):
         if not sec.get("name", "").endswith(" Suspension"):
@@ -241,6 +272,13 @@ def race_setup(datadir: Path, name: str, spring_factor: float = SPRING_FACTOR) -
                 sections.append(f'  <section name="{sec.get("name")}">\n    <attnum '
                                 f'name="spring" unit="{att.get("unit", "lbs/in")}" '
                                 f'val="{val:g}"/>\n  </section>')
+    if wings_deg is not None:
+        for wing, angle, (lo, _, hi) in zip(WINGS, wings_deg, wing_ranges(datadir, name),
+                                             strict=True):
+            if lo < hi:
+                sections.append(f'  <section name="{wing}">\n    <attnum name="angle" '
+                                f'unit="deg" val="{min(hi, max(lo, float(angle))):g}"/>\n'
+                                '  </section>')
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             f'<params name="{name}" type="template">\n' + "\n".join(sections) + "\n</params>\n")
 

@@ -3,15 +3,16 @@
 racingline's lap-time model is flat. On a crest of vertical curvature kappa_z (1/m, concave
 down) a car at speed v presses on the road with g - v^2 kappa_z (per unit mass): above
 v = sqrt(g / kappa_z) it takes off, and in TORCS it then lands with its suspension fully
-compressed, which simuv2 counts as damage (g-track-3's jump, ole-road-1's crests). The plan's
-speed is capped at sqrt(CREST_SHARE g / kappa_z) on every crest, and the braking before the
-cap and the acceleration after it follow the point mass's own limits (laptime's passes, 2.16,
-2.17), so the capped profile is one the car can drive.
+compressed, which simuv2 counts as damage (g-track-3's jump, ole-road-1's crests); its
+downforce holds it down a little longer. In a dip the road presses the car down by
+v^2 kappa_z and can bottom its suspension out. The plan's speed is capped on every crest and
+dip (`crest_caps`), and the braking before the cap and the acceleration after it follow the
+point mass's own limits (laptime's passes, 2.16, 2.17), so the capped profile is one the car
+can drive.
 
 The heights come from TORCS's track (RtTrackHeightL on the centre line, `tracks.export_track`);
 the curvature is taken along the line's own arc length after a Gaussian smoothing over
-SMOOTH_M (TORCS's heights are piecewise per segment). The cap ignores downforce, which keeps
-the car down a little longer (on the safe side).
+SMOOTH_M (TORCS's heights are piecewise per segment).
 """
 
 from __future__ import annotations
@@ -46,14 +47,22 @@ def vertical_curvature(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
     return ddz / (1.0 + dz * dz) ** 1.5
 
 
-def crest_caps(kappa_z: np.ndarray, share: float = CREST_SHARE,
+def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CREST_SHARE,
                dip_share: float = DIP_SHARE) -> np.ndarray:
-    """The speed cap (m/s, inf where the road is flat) sqrt(share g / |kappa_z|) on a crest
-    (kappa_z < 0), sqrt(dip_share g / kappa_z) in a dip."""
+    """The speed cap (m/s, inf where none) at each point of vertical curvature `kappa_z`: on a
+    crest (kappa_z < 0) the car keeps (1 - share) of its weight, g + (k_df + kappa_z) v^2 >=
+    (1 - share) g with its downforce k_df (per unit mass and v^2); in a dip the road adds at
+    most dip_share g beyond what the downforce adds, (kappa_z - k_df) v^2 <= dip_share g (a
+    car's suspension is sprung for its own downforce: ole-road-1's dip bottoms car1-trb1 out
+    at 1.1 g, while car1-ow1, with twice its downforce, takes g-track-2's 1.9 g dips)."""
     kz = np.asarray(kappa_z, dtype=np.float64)
-    lim = np.where(kz < 0.0, share, dip_share) * G
+    lift = np.maximum(-kz - k_downforce, 0.0)
+    dip = np.maximum(kz - k_downforce, 0.0)
     with np.errstate(divide="ignore", over="ignore"):
-        return np.where(kz != 0.0, np.sqrt(lim / np.where(kz != 0.0, np.abs(kz), 1.0)), np.inf)
+        crest = np.where(lift > 0.0, np.sqrt(share * G / np.where(lift > 0, lift, 1.0)), np.inf)
+        press = np.where(dip > 0.0, np.sqrt(dip_share * G / np.where(dip > 0, dip, 1.0)),
+                         np.inf)
+    return np.minimum(crest, press)
 
 
 @njit(cache=True)
@@ -90,7 +99,8 @@ def cap_profile(points: np.ndarray, v_mps: np.ndarray, z_m: np.ndarray, vehicle:
     d = np.empty(n)
     geometry(p, True, k, d)
     s = np.concatenate([[0.0], np.cumsum(d[:-1])])
-    cap = crest_caps(vertical_curvature(s, z_m, float(d.sum())), share, dip_share)
+    cap = crest_caps(vertical_curvature(s, z_m, float(d.sum())), vehicle.k_downforce,
+                     share, dip_share)
     v2 = np.asarray(v_mps, dtype=np.float64)[:n] ** 2
     kdf, kd, pm = vehicle_args(vehicle)
     _capped(v2, np.where(np.isfinite(cap), cap * cap, np.inf), k, d,

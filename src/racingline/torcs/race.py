@@ -33,7 +33,7 @@ from ..laptime import lap_time
 from ..optimize import optimize
 from ..track import Track
 from ..vehicle import Vehicle
-from .car import SPRING_FACTOR, race_setup
+from .car import SPRING_FACTOR, race_setup, torcs_car, wing_ranges
 from .elevation import cap_profile
 from .install import Torcs
 from .run import RaceResult, run_race
@@ -53,6 +53,9 @@ LEARN_RAISE = 1.04
 LEARN_BEFORE_M = 120.0
 LEARN_AFTER_M = 30.0
 LEARN_ABOVE = (1.04, 1.12)  # two learning chains start this much above the best clean grip
+WING_GRIP = 0.9  # the wings are chosen by the point mass at this grip factor,
+WING_SCALES = tuple(np.round(np.arange(0.4, 2.51, 0.15), 2))  # wings' downforce scaled,
+WING_GAIN = 0.003  # and kept only if they gain this share of the lap on the car's own
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,7 @@ class Plan:
     v_mps: np.ndarray
     estimate_s: float
     margin_m: float = MARGIN_M
+    wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,7 @@ class Test:
     why: str
     springs: float = SPRING_FACTOR  # the car setup's spring factor (`car.race_setup`)
     margin_m: float = MARGIN_M  # the line's margin on each side of the car
+    wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
 
 
 @dataclass
@@ -88,6 +93,7 @@ class RaceTable:
     tests: list[Test] = field(default_factory=list)
     springs: float = SPRING_FACTOR
     margin_m: float = MARGIN_M
+    wings_deg: tuple[float, float] | None = None
 
     def rows(self) -> list[dict]:
         entries = ([("racingline", self.racingline)] if self.racingline else []) + \
@@ -110,17 +116,22 @@ class RaceTable:
                 "rows": self.rows(),
                 "best_lap_s": {row["driver"]: row["best_lap_s"] for row in self.rows()},
                 "margin_m": self.margin_m,
+                "wings_deg": None if self.wings_deg is None else list(self.wings_deg),
                 "calibration": [{"grip": t.grip, "spring_factor": t.springs,
                                  "margin_m": t.margin_m,
+                                 "wings_deg": None if t.wings_deg is None
+                                 else list(t.wings_deg),
                                  "best_lap_s": t.result.best_lap_s, "clean": t.clean,
                                  "why": t.why} for t in self.tests]}
 
 
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
-              local: np.ndarray | None = None, z_m: np.ndarray | None = None) -> Plan:
+              local: np.ndarray | None = None, z_m: np.ndarray | None = None,
+              wings_deg: tuple[float, float] | None = None) -> Plan:
     """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
     `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere); with the
-    track's heights `z_m` at its vertices, the speeds are capped on crests (`elevation`)."""
+    track's heights `z_m` at its vertices, the speeds are capped on crests (`elevation`).
+    `wings_deg` names the setup's wings `vehicle` was made with (`car.torcs_car`)."""
     car = vehicle.replace(mu=vehicle.mu * grip,
                           downforce_coefficient=vehicle.downforce_coefficient * grip)
     margin_m = MARGIN_M if margin_m is None else margin_m
@@ -133,7 +144,7 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     v, time_s = np.asarray(est.v_mps[:len(res.points)]), est.time_s
     if z_m is not None:  # the line's point i is the offset of the track's vertex i
         v, time_s = cap_profile(res.points, v, z_m, car, track.mu_scale)
-    return Plan(grip, res.points, v, time_s, margin_m)
+    return Plan(grip, res.points, v, time_s, margin_m, wings_deg)
 
 
 def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndarray:
@@ -170,7 +181,7 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
         path = Path(tmp) / "line.csv"
         write_plan(path, plan)
         setup = Path(tmp) / "setup.xml"
-        setup.write_text(race_setup(torcs.datadir, car, springs))
+        setup.write_text(race_setup(torcs.datadir, car, springs, plan.wings_deg))
         # a car stuck off the track gives up after three times the plan's laps and a minute
         limit = 3.0 * laps * plan.estimate_s + 60.0
         return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path,
@@ -181,7 +192,8 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
               grips: tuple[float, ...] = GRIP_SCAN, setups: tuple[float, ...] = SETUPS,
               margins_m: tuple[float, ...] = MARGINS_M, z_m: np.ndarray | None = None,
-              callback=None) -> tuple[Plan, RaceResult, list[Test]]:
+              wings_deg: tuple[float, float] | None = None, callback=None
+              ) -> tuple[Plan, RaceResult, list[Test]]:
     """The grip factor, line margin and car setup (spring factor, `car.race_setup`) whose
     line laps fastest and clean, of `grips` x `margins_m` x `setups` (and below the lowest
     grip, by GRIP_LOWER,
@@ -194,10 +206,10 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         plan, springs = job
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
-        return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m)
+        return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m, plan.wings_deg)
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
-        plans = [plan_line(track, vehicle, grip, margin, z_m=z_m)  # planned, then raced
+        plans = [plan_line(track, vehicle, grip, margin, z_m=z_m, wings_deg=wings_deg)
                  for grip in batch for margin in margins_m]
         jobs = [(plan, springs) for plan in plans for springs in setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
@@ -249,7 +261,8 @@ def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M
 
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
                laps: int = 3, rounds: int = LEARN_ROUNDS, springs: float = SPRING_FACTOR,
-               margin_m: float = MARGIN_M, z_m: np.ndarray | None = None, callback=None
+               margin_m: float = MARGIN_M, z_m: np.ndarray | None = None,
+               wings_deg: tuple[float, float] | None = None, callback=None
                ) -> tuple[Plan, RaceResult, list[Test]]:
     """A grip map learnt by test laps from the global `grip`: where the car came near an edge,
     off its line or was knocked, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M
@@ -262,11 +275,12 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     tests: list[Test] = []
     best: tuple[Plan, RaceResult] | None = None
     for _ in range(rounds):
-        plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m)
+        plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
+                         wings_deg=wings_deg)
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
         tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})", springs,
-                          margin_m))
+                          margin_m, wings_deg))
         if callback is not None:
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
@@ -285,19 +299,63 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     return best[0], best[1], tests
 
 
+def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
+                 z_m: np.ndarray | None = None) -> tuple[float, float] | None:
+    """The wing angles (front, rear; deg) whose point mass laps `track` fastest, of TORCS car
+    `car`'s wings with their downforce scaled together by each of WING_SCALES (the car's
+    front/rear balance kept: the point mass does not see it) and within their ranges; on the
+    line planned with the car's own wings, at `grip`. None where the car's wings are fixed or
+    no angle gains WING_GAIN of the lap."""
+    ranges = wing_ranges(torcs.datadir, car)
+    if all(lo == hi for lo, _, hi in ranges) or all(val == 0 for _, val, _ in ranges):
+        return None
+    base = torcs_car(torcs.datadir, car).vehicle
+    line = plan_line(track, base, grip, z_m=z_m).points
+
+    def estimate(wings: tuple[float, float] | None) -> float:
+        v = torcs_car(torcs.datadir, car, wings).vehicle
+        v = v.replace(mu=v.mu * grip, downforce_coefficient=v.downforce_coefficient * grip)
+        est = lap_time(line, v, mu_scale=track.mu_scale)
+        if z_m is None:
+            return est.time_s
+        return cap_profile(line, est.v_mps[:len(line)], z_m, v, track.mu_scale)[1]
+
+    own = estimate(None)
+    grid = []
+    for f in WING_SCALES:
+        sines = [f * np.sin(np.radians(val)) for _, val, _ in ranges]
+        if max(sines) >= 1.0:
+            continue
+        wings = tuple(round(float(np.degrees(np.arcsin(x))), 1) for x in sines)
+        if all(lo - 1e-9 <= w <= hi + 1e-9 for w, (lo, _, hi) in zip(wings, ranges,
+                                                                    strict=True)):
+            grid.append(wings)
+    if not grid:
+        return None
+    times = [estimate(w) for w in grid]
+    k = int(np.argmin(times))
+    return grid[k] if times[k] < own * (1.0 - WING_GAIN) else None
+
+
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
-         heights: np.ndarray | None = None, callback=None) -> RaceTable:
+         heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = None,
+         callback=None) -> RaceTable:
     """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`;
-    `heights` (m, at `track`'s vertices: `tracks.track_heights`) cap the plan on crests."""
+    `heights` (m, at `track`'s vertices: `tracks.track_heights`) cap the plan on crests;
+    `wings`: the setup's wing angles (front, rear; deg), "best" for `choose_wings`'s, None
+    for the car's (`vehicle` is then the car's point mass as given)."""
     resampled = track.resample(SPACING_M)
     z_m = None if heights is None else resample_heights(track, heights, resampled)
     track = resampled
+    wings_deg = choose_wings(torcs, track, vehicle.name, z_m=z_m) if wings == "best" else wings
+    if wings_deg is not None:
+        vehicle = torcs_car(torcs.datadir, vehicle.name, wings_deg).vehicle
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = {r: pool.submit(run_race, torcs, name, r, vehicle.name, laps) for r in vs}
         if grip is None:
             plan, own, tests = calibrate(torcs, name, track, vehicle, laps, z_m=z_m,
-                                         callback=callback)
+                                         wings_deg=wings_deg, callback=callback)
             # learn grip maps from above the best clean global grip: two chains side by side
             springs, margin = chosen_springs(tests, own), plan.margin_m
             clean = [t.grip for t in tests
@@ -307,7 +365,8 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
                 chains = list(learners.map(
                     lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
                                          springs=springs, margin_m=margin, z_m=z_m,
-                                         callback=callback), LEARN_ABOVE))
+                                         wings_deg=wings_deg, callback=callback),
+                    LEARN_ABOVE))
             for plan2, own2, tests2 in chains:
                 tests += tests2
                 clean1, clean2 = judge(own, laps)[0], judge(own2, laps)[0]
@@ -316,10 +375,11 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
                     plan, own = plan2, own2
         else:
             springs = SPRING_FACTOR
-            plan = plan_line(track, vehicle, grip, z_m=z_m)
+            plan = plan_line(track, vehicle, grip, z_m=z_m, wings_deg=wings_deg)
             own = drive_plan(torcs, name, vehicle.name, plan, laps)
             ok, why = judge(own, laps)
-            tests = [Test(grip, own, ok, why)]
+            tests = [Test(grip, own, ok, why, wings_deg=wings_deg)]
         robots = {r: f.result() for r, f in futures.items()}
     return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests,
-                     chosen_springs(tests, own) if grip is None else springs, plan.margin_m)
+                     chosen_springs(tests, own) if grip is None else springs, plan.margin_m,
+                     wings_deg)
