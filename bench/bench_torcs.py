@@ -6,7 +6,8 @@
 For each road track shipped with TORCS (21) and each class (car1-trb1 against inferno, berniw,
 olethros and bt; car1-ow1 against inferno and olethros, the robots that drive it): racingline's
 robot on its calibrated line (`racingline torcs race`), the grip factor, the car setup's
-spring factor (`springs`) and the line's margin (`margin_m`) calibration chose, its best lap,
+spring factor (`springs`), the line's margin (`margin_m`) and whether the speeds are capped on
+crests and in dips (`caps`, from the track's heights) the calibration chose, its best lap,
 each robot's best lap (a race of its own each, 3 laps from a standing start), the gap to the
 fastest robot, damage, and whether racingline won cleanly (faster than every robot, no damage,
 inside the edges). The last lines count the wins per class. Needs TORCS and
@@ -47,7 +48,7 @@ def main() -> None:
     robots = sorted({r for c in args.classes.split(",") for r in CLASSES[c]})
     cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
             Col("springs", "g", width=7), Col("margin_m", ".1f", width=8),
-            Col("racingline_s", ".3f")]
+            Col("caps", width=4), Col("racingline_s", ".3f")]
     cols += [Col(f"{r}_s", ".3f") for r in robots]
     cols += [Col("gap_s", "+.3f"), Col("damage", ".0f"), Col("edge_m", ".2f"),
              Col("won", width=4), Col("wall_s", ".1f")]
@@ -62,6 +63,7 @@ def main() -> None:
                        heights=track_heights(torcs, name))
             own = tab.racingline
             row = {"track": name, "car": car_name, "grip": tab.grip, "springs": tab.springs,
+                   "caps": "yes" if tab.capped else "no",
                    "margin_m": tab.margin_m,
                    "racingline_s": own.best_lap_s if own else None}
             for r in CLASSES[car_name]:

@@ -2,8 +2,9 @@
 robot, against TORCS's own robots, each in a race of its own (nobody blocks anybody).
 
 The line is mintime's on the exported track for the car with a margin (MARGINS_M) to spare on
-each side;
-the robot follows its estimate's speed profile. Calibration, by test races of `laps` laps from
+each side; the robot follows its estimate's speed profile, capped on crests and in dips from
+the track's heights (`elevation`). The car's wings are its own unless `race(wings=...)` names
+angles or asks for `choose_wings`'s. Calibration, by test races of `laps` laps from
 a standing start, judged clean when every lap is completed with no damage and every corner of
 the car inside the edges:
 
@@ -42,7 +43,7 @@ ROBOTS = ("inferno", "berniw", "olethros", "bt")
 SPACING_M = 3.0
 MARGIN_M = 1.5
 MARGINS_M = (1.0, MARGIN_M)  # the scan's margins on each side of the car
-GRIP_SCAN = (0.64, 0.70, 0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
+GRIP_SCAN = (0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
 GRIP_LOWER = 0.9  # while no test of the scan is clean: the next grip below
 SETUPS = (1.0, SPRING_FACTOR)  # the scan's car setups: the car's springs, and stiffer
 EDGE_SPARE_M = 0.3  # a test lap's corner of the car nearer an edge than this is trouble
@@ -68,6 +69,7 @@ class Plan:
     estimate_s: float
     margin_m: float = MARGIN_M
     wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
+    capped: bool = False  # the speeds capped on crests and in dips (`elevation`)
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,7 @@ class Test:
     springs: float = SPRING_FACTOR  # the car setup's spring factor (`car.race_setup`)
     margin_m: float = MARGIN_M  # the line's margin on each side of the car
     wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
+    capped: bool = False  # the plan's speeds capped on crests and in dips
 
 
 @dataclass
@@ -94,6 +97,7 @@ class RaceTable:
     springs: float = SPRING_FACTOR
     margin_m: float = MARGIN_M
     wings_deg: tuple[float, float] | None = None
+    capped: bool = False
 
     def rows(self) -> list[dict]:
         entries = ([("racingline", self.racingline)] if self.racingline else []) + \
@@ -117,8 +121,9 @@ class RaceTable:
                 "best_lap_s": {row["driver"]: row["best_lap_s"] for row in self.rows()},
                 "margin_m": self.margin_m,
                 "wings_deg": None if self.wings_deg is None else list(self.wings_deg),
+                "crest_caps": self.capped,
                 "calibration": [{"grip": t.grip, "spring_factor": t.springs,
-                                 "margin_m": t.margin_m,
+                                 "margin_m": t.margin_m, "crest_caps": t.capped,
                                  "wings_deg": None if t.wings_deg is None
                                  else list(t.wings_deg),
                                  "best_lap_s": t.result.best_lap_s, "clean": t.clean,
@@ -144,7 +149,7 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     v, time_s = np.asarray(est.v_mps[:len(res.points)]), est.time_s
     if z_m is not None:  # the line's point i is the offset of the track's vertex i
         v, time_s = cap_profile(res.points, v, z_m, car, track.mu_scale)
-    return Plan(grip, res.points, v, time_s, margin_m, wings_deg)
+    return Plan(grip, res.points, v, time_s, margin_m, wings_deg, z_m is not None)
 
 
 def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndarray:
@@ -194,23 +199,33 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
               margins_m: tuple[float, ...] = MARGINS_M, z_m: np.ndarray | None = None,
               wings_deg: tuple[float, float] | None = None, callback=None
               ) -> tuple[Plan, RaceResult, list[Test]]:
-    """The grip factor, line margin and car setup (spring factor, `car.race_setup`) whose
-    line laps fastest and clean, of `grips` x `margins_m` x `setups` (and below the lowest
-    grip, by GRIP_LOWER,
-    while none is clean, four times at most); every test is a race of `laps` laps from a
-    standing start, two side by side. `chosen_springs(tests, result)` tells the setup of
-    the returned result."""
+    """The grip factor, line margin, car setup (spring factor, `car.race_setup`) and speed
+    caps whose line laps fastest and clean, of `grips` x `margins_m` x `setups` x (with the
+    track's heights `z_m`) the plan without and with the crests' and dips' caps where they
+    change it (and below the lowest grip, by GRIP_LOWER, while none is clean, four times at
+    most); every test is a race of `laps` laps from a standing start, two side by side.
+    `chosen_springs(tests, result)` tells the setup of the returned result, the plan
+    whether it was capped."""
     tests: list[Test] = []
 
     def trial(job: tuple[Plan, float]) -> tuple[Plan, RaceResult, Test]:
         plan, springs = job
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
-        return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m, plan.wings_deg)
+        return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m, plan.wings_deg,
+                               plan.capped)
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
-        plans = [plan_line(track, vehicle, grip, margin, z_m=z_m, wings_deg=wings_deg)
-                 for grip in batch for margin in margins_m]
+        plans = []  # planned first, then raced
+        for grip in batch:
+            for margin in margins_m:
+                flat = plan_line(track, vehicle, grip, margin, wings_deg=wings_deg)
+                plans.append(flat)
+                if z_m is not None:  # and capped on crests and dips, where that bites
+                    capped = plan_line(track, vehicle, grip, margin, z_m=z_m,
+                                       wings_deg=wings_deg)
+                    if capped.estimate_s > flat.estimate_s * (1.0 + 1e-6):
+                        plans.append(capped)
         jobs = [(plan, springs) for plan in plans for springs in setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
             out = list(pool.map(trial, jobs))
@@ -280,7 +295,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
         tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})", springs,
-                          margin_m, wings_deg))
+                          margin_m, wings_deg, plan.capped))
         if callback is not None:
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
@@ -342,7 +357,8 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = None,
          callback=None) -> RaceTable:
     """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`;
-    `heights` (m, at `track`'s vertices: `tracks.track_heights`) cap the plan on crests;
+    `heights` (m, at `track`'s vertices: `tracks.track_heights`): the calibration also
+    tries the plan capped on crests and in dips (with a given `grip`, it is capped);
     `wings`: the setup's wing angles (front, rear; deg), "best" for `choose_wings`'s, None
     for the car's (`vehicle` is then the car's point mass as given)."""
     resampled = track.resample(SPACING_M)
@@ -358,13 +374,14 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
                                          wings_deg=wings_deg, callback=callback)
             # learn grip maps from above the best clean global grip: two chains side by side
             springs, margin = chosen_springs(tests, own), plan.margin_m
-            clean = [t.grip for t in tests
-                     if t.clean and t.springs == springs and t.margin_m == margin]
+            clean = [t.grip for t in tests if t.clean and t.springs == springs
+                     and t.margin_m == margin and t.capped == plan.capped]
             top = max(clean) if clean else plan.grip
+            z_learn = z_m if plan.capped else None
             with ThreadPoolExecutor(max_workers=2) as learners:
                 chains = list(learners.map(
                     lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
-                                         springs=springs, margin_m=margin, z_m=z_m,
+                                         springs=springs, margin_m=margin, z_m=z_learn,
                                          wings_deg=wings_deg, callback=callback),
                     LEARN_ABOVE))
             for plan2, own2, tests2 in chains:
@@ -382,4 +399,4 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
         robots = {r: f.result() for r, f in futures.items()}
     return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests,
                      chosen_springs(tests, own) if grip is None else springs, plan.margin_m,
-                     wings_deg)
+                     wings_deg, plan.capped)
