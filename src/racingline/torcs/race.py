@@ -2,17 +2,19 @@
 robot, against TORCS's own robots, each in a race of its own (nobody blocks anybody).
 
 The line is mintime's on the exported track for the car with a margin (MARGINS_M) to spare on
-each side; the robot follows its estimate's speed profile, capped on crests and in dips from
-the track's heights (`elevation`). The car's wings are its own unless `race(wings=...)` names
+each side; the robot follows its estimate's speed profile, with the track's heights capped on
+crests and in dips (`elevation`) where the calibration finds that faster. The car's wings are
+its own unless `race(wings=...)` names
 angles or asks for `choose_wings`'s. Calibration, by test races of `laps` laps from
 a standing start, judged clean when every lap is completed with no damage and every corner of
 the car inside the edges:
 
 1. a global grip factor (mu and downforce together) scanned over GRIP_SCAN (lower while no
-   test is clean), each in two car setups (SETUPS: the car's springs and stiffer ones, which
-   keep a suspension from bottoming out at speed or on a bump, for some ground effect): the
-   car's clean and unclean grips interleave near its limit (a crash is chaotic), so a
-   bisection would stop at the first unclean one;
+   test is clean), each with two margins, in two car setups (SETUPS: the car's springs and
+   stiffer ones, which keep a suspension from bottoming out at speed or on a bump, for some
+   ground effect) and with the plan without and with the caps: the car's clean and unclean
+   grips interleave near its limit (a crash is chaotic), so a bisection would stop at the
+   first unclean one;
 2. a grip map learnt from above the best clean factor (`learn_grip`): where a test came near an
    edge, off its line or was knocked, the grip of the stretch before the spot is lowered and
    the line planned again; a clean round raises the global factor.
