@@ -24,6 +24,7 @@ The fastest clean test is racingline's race (the races are deterministic).
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -132,6 +133,12 @@ class RaceTable:
                                  "why": t.why} for t in self.tests]}
 
 
+def at_grip(vehicle: Vehicle, grip: float) -> Vehicle:
+    """The vehicle with its mu and downforce scaled by the grip factor `grip`."""
+    return vehicle.replace(mu=vehicle.mu * grip,
+                           downforce_coefficient=vehicle.downforce_coefficient * grip)
+
+
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
               local: np.ndarray | None = None, z_m: np.ndarray | None = None,
               wings_deg: tuple[float, float] | None = None) -> Plan:
@@ -139,8 +146,7 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere); with the
     track's heights `z_m` at its vertices, the speeds are capped on crests (`elevation`).
     `wings_deg` names the setup's wings `vehicle` was made with (`car.torcs_car`)."""
-    car = vehicle.replace(mu=vehicle.mu * grip,
-                          downforce_coefficient=vehicle.downforce_coefficient * grip)
+    car = at_grip(vehicle, grip)
     margin_m = MARGIN_M if margin_m is None else margin_m
     if local is not None:
         base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
@@ -148,10 +154,18 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
                       base * local, track.closed, track.source)
     res = optimize(track, car.replace(width_m=car.width_m + 2.0 * margin_m))
     est = lap_time(res.points, car, mu_scale=track.mu_scale)
-    v, time_s = np.asarray(est.v_mps[:len(res.points)]), est.time_s
-    if z_m is not None:  # the line's point i is the offset of the track's vertex i
-        v, time_s = cap_profile(res.points, v, z_m, car, track.mu_scale)
-    return Plan(grip, res.points, v, time_s, margin_m, wings_deg, z_m is not None)
+    plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
+                margin_m, wings_deg)
+    return plan if z_m is None else cap_plan(plan, track, vehicle, z_m)
+
+
+def cap_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray) -> Plan:
+    """`plan` (uncapped, on `track` for `vehicle`) with its speeds capped on the crests and
+    dips of the heights `z_m` at the track's vertices (the line's point i is the offset of
+    vertex i)."""
+    v, time_s = cap_profile(plan.points, plan.v_mps, z_m, at_grip(vehicle, plan.grip),
+                            track.mu_scale)
+    return dataclasses.replace(plan, v_mps=v, estimate_s=time_s, capped=True)
 
 
 def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndarray:
@@ -224,8 +238,7 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
                 flat = plan_line(track, vehicle, grip, margin, wings_deg=wings_deg)
                 plans.append(flat)
                 if z_m is not None:  # and capped on crests and dips, where that bites
-                    capped = plan_line(track, vehicle, grip, margin, z_m=z_m,
-                                       wings_deg=wings_deg)
+                    capped = cap_plan(flat, track, vehicle, z_m)
                     if capped.estimate_s > flat.estimate_s * (1.0 + 1e-6):
                         plans.append(capped)
         jobs = [(plan, springs) for plan in plans for springs in setups]
@@ -330,8 +343,7 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
     line = plan_line(track, base, grip, z_m=z_m).points
 
     def estimate(wings: tuple[float, float] | None) -> float:
-        v = torcs_car(torcs.datadir, car, wings).vehicle
-        v = v.replace(mu=v.mu * grip, downforce_coefficient=v.downforce_coefficient * grip)
+        v = at_grip(torcs_car(torcs.datadir, car, wings).vehicle, grip)
         est = lap_time(line, v, mu_scale=track.mu_scale)
         if z_m is None:
             return est.time_s
