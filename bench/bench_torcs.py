@@ -1,7 +1,7 @@
 """Benchmark: racingline's robot against TORCS's robots on TORCS's road tracks.
 
     python bench/bench_torcs.py [--tracks g-track-1,forza] [--classes car1-trb1] [--laps 3]
-                                [--json PATH]
+                                [--json PATH] [--wings-deg car|best]
 
 For each road track shipped with TORCS (21) and each class (car1-trb1 against inferno, berniw,
 olethros and bt; car1-ow1 against inferno and olethros, the robots that drive it): racingline's
@@ -39,6 +39,8 @@ def main() -> None:
                     help=f"comma-separated cars (default {','.join(CLASSES)})")
     ap.add_argument("--laps", type=int, default=3)
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
+    ap.add_argument("--wings-deg", default="car", choices=("car", "best"),
+                    help="the setup's wings: the car's (default) or `race.choose_wings`'s")
     args = ap.parse_args()
     out = sys.stderr if args.json == "-" else sys.stdout
     header(out)
@@ -60,6 +62,7 @@ def main() -> None:
             t0 = time.perf_counter()
             track = export_track(torcs, name)
             tab = race(torcs, name, track, vehicle, laps=args.laps, vs=CLASSES[car_name],
+                       wings=None if args.wings_deg == "car" else "best",
                        heights=track_heights(torcs, name))
             own = tab.racingline
             row = {"track": name, "car": car_name, "grip": tab.grip, "springs": tab.springs,
