@@ -58,11 +58,8 @@ def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CRE
     kz = np.asarray(kappa_z, dtype=np.float64)
     lift = np.maximum(-kz - k_downforce, 0.0)
     dip = np.maximum(kz - k_downforce, 0.0)
-    with np.errstate(divide="ignore", over="ignore"):
-        crest = np.where(lift > 0.0, np.sqrt(share * G / np.where(lift > 0, lift, 1.0)), np.inf)
-        press = np.where(dip > 0.0, np.sqrt(dip_share * G / np.where(dip > 0, dip, 1.0)),
-                         np.inf)
-    return np.minimum(crest, press)
+    with np.errstate(divide="ignore", over="ignore"):  # no lift, no dip: no cap (inf)
+        return np.minimum(np.sqrt(share * G / lift), np.sqrt(dip_share * G / dip))
 
 
 @njit(cache=True)
@@ -91,7 +88,7 @@ def cap_profile(points: np.ndarray, v_mps: np.ndarray, z_m: np.ndarray, vehicle:
                 mu_scale: np.ndarray | None = None, share: float = CREST_SHARE,
                 dip_share: float = DIP_SHARE) -> tuple[np.ndarray, float]:
     """The closed line's speed profile `v_mps` (the estimate's, for `vehicle` on `mu_scale`)
-    capped on the crests of the heights `z_m` at its points; returns the capped speeds and
+    capped on the crests and dips of the heights `z_m` at its points; returns the capped speeds and
     the lap time they give (5.5)."""
     p = np.ascontiguousarray(points, dtype=np.float64)
     n = len(p)
@@ -103,7 +100,6 @@ def cap_profile(points: np.ndarray, v_mps: np.ndarray, z_m: np.ndarray, vehicle:
                      share, dip_share)
     v2 = np.asarray(v_mps, dtype=np.float64)[:n] ** 2
     kdf, kd, pm = vehicle_args(vehicle)
-    _capped(v2, np.where(np.isfinite(cap), cap * cap, np.inf), k, d,
-            mu_array(vehicle, n, mu_scale), kdf, kd, pm)
+    _capped(v2, cap * cap, k, d, mu_array(vehicle, n, mu_scale), kdf, kd, pm)
     v = np.sqrt(v2)
     return v, float(np.sum(2.0 * d / (v + np.roll(v, -1))))

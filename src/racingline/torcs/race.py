@@ -144,7 +144,8 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
               wings_deg: tuple[float, float] | None = None) -> Plan:
     """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
     `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere); with the
-    track's heights `z_m` at its vertices, the speeds are capped on crests (`elevation`).
+    track's heights `z_m` at its vertices, the speeds are capped on crests and in dips
+    (`cap_plan`).
     `wings_deg` names the setup's wings `vehicle` was made with (`car.torcs_car`)."""
     car = at_grip(vehicle, grip)
     margin_m = MARGIN_M if margin_m is None else margin_m
@@ -340,7 +341,7 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
     if all(lo == hi for lo, _, hi in ranges) or all(val == 0 for _, val, _ in ranges):
         return None
     base = torcs_car(torcs.datadir, car).vehicle
-    line = plan_line(track, base, grip, z_m=z_m).points
+    line = plan_line(track, base, grip).points  # the caps change speeds, not the line
 
     def estimate(wings: tuple[float, float] | None) -> float:
         v = at_grip(torcs_car(torcs.datadir, car, wings).vehicle, grip)
