@@ -6,8 +6,9 @@
 For each road track shipped with TORCS (21) and each class (car1-trb1 against inferno, berniw,
 olethros and bt; car1-ow1 against inferno and olethros, the robots that drive it): racingline's
 robot on its calibrated line (`racingline torcs race`), the grip factor, the car setup's
-spring factor (`springs`), the line's margin (`margin_m`) and whether the speeds are capped on
-crests and in dips (`caps`, from the track's heights) the calibration chose, its best lap,
+spring factor (`springs`), the line's margin (`margin_m`) and the speed profile (`profile`:
+flat, over the track's heights `road`, or over them capped on crests and in dips `caps`) the
+calibration chose, its best lap,
 each robot's best lap (a race of its own each, 3 laps from a standing start), the gap to the
 fastest robot, damage, and whether racingline won cleanly (faster than every robot, no damage,
 inside the edges). The last lines count the wins per class. Needs TORCS and
@@ -39,8 +40,8 @@ def main() -> None:
                     help=f"comma-separated cars (default {','.join(CLASSES)})")
     ap.add_argument("--laps", type=int, default=3)
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
-    ap.add_argument("--wings-deg", default="car", choices=("car", "best"),
-                    help="the setup's wings: the car's (default) or `race.choose_wings`'s")
+    ap.add_argument("--wings-deg", default="best", choices=("car", "best"),
+                    help="the setup's wings: `race.choose_wings`'s (default) or the car's")
     args = ap.parse_args()
     out = sys.stderr if args.json == "-" else sys.stdout
     header(out)
@@ -50,7 +51,7 @@ def main() -> None:
     robots = sorted({r for c in args.classes.split(",") for r in CLASSES[c]})
     cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
             Col("springs", "g", width=7), Col("margin_m", ".1f", width=8),
-            Col("caps", width=4), Col("racingline_s", ".3f")]
+            Col("profile", width=7), Col("racingline_s", ".3f")]
     cols += [Col(f"{r}_s", ".3f") for r in robots]
     cols += [Col("gap_s", "+.3f"), Col("damage", ".0f"), Col("edge_m", ".2f"),
              Col("won", width=4), Col("wall_s", ".1f")]
@@ -66,7 +67,7 @@ def main() -> None:
                        heights=track_heights(torcs, name))
             own = tab.racingline
             row = {"track": name, "car": car_name, "grip": tab.grip, "springs": tab.springs,
-                   "caps": "yes" if tab.capped else "no",
+                   "profile": tab.profile,
                    "margin_m": tab.margin_m,
                    "racingline_s": own.best_lap_s if own else None}
             for r in CLASSES[car_name]:

@@ -1,4 +1,5 @@
-"""The crests' speed cap (torcs/elevation.py): analytic curvature, caps and a drivable profile."""
+"""The road's heights in the speed profile (torcs/elevation.py): analytic curvature, the load a
+crest takes and a dip adds, the caps, and a drivable profile."""
 
 import math
 
@@ -6,7 +7,13 @@ import numpy as np
 import pytest
 
 from racingline.laptime import lap_time
-from racingline.torcs.elevation import cap_profile, crest_caps, vertical_curvature
+from racingline.torcs.elevation import (
+    GRIP_SMOOTH_M,
+    crest_caps,
+    road_profile,
+    road_slope,
+    vertical_curvature,
+)
 from racingline.vehicle import G, Vehicle
 
 CAR = Vehicle("test", 1.9, 1200.0, 1.5, 300.0, 2.0, 0.8, 1.5)
@@ -40,8 +47,8 @@ def test_caps_on_crest_and_dip():
 def test_flat_road_keeps_the_profile():
     pts = _loop()
     est = lap_time(pts, CAR)
-    v, t = cap_profile(pts, est.v_mps, np.zeros(len(pts)), CAR)
-    assert np.allclose(v, est.v_mps)
+    v, t = road_profile(pts, np.zeros(len(pts)), CAR)
+    assert np.allclose(v, est.v_mps, rtol=1e-12)
     assert t == pytest.approx(est.time_s, rel=1e-9)
 
 
@@ -53,7 +60,7 @@ def test_a_crest_caps_the_speed_within_the_cars_limits():
     # one smooth crest a third of the way round, z''(s0) = -3.6 / 30^2 = -1/250 at its top
     s0, width = s[-1] / 3.0, 30.0
     z = 3.6 * np.exp(-0.5 * ((s - s0) / width) ** 2)
-    v, t = cap_profile(pts, est.v_mps, z, CAR, share=0.8)
+    v, t = road_profile(pts, z, CAR, share=0.8)
     top = int(np.argmin(np.abs(s - s0)))
     assert v[top] <= math.sqrt(0.8 * G / (1.0 / 250.0 - CAR.k_downforce)) * 1.01
     assert v[top] < est.v_mps[top] - 5.0  # the cap bites on this fast loop
@@ -62,8 +69,46 @@ def test_a_crest_caps_the_speed_within_the_cars_limits():
     # every step within the point mass's braking and driving limits (2.16, 2.17)
     dv2 = np.roll(v, -1) ** 2 - v ** 2
     a = dv2 / (2.0 * d)
-    assert a.min() > -(CAR.mu * (G + CAR.k_downforce * v.max() ** 2) + CAR.k_drag * v.max() ** 2)
+    # (braking into point j with the load the road's curvature there adds, 2.17)
+    kz = np.roll(vertical_curvature(s, z, float(d.sum()), GRIP_SMOOTH_M), -1)
+    vj = np.roll(v, -1)
+    assert np.all(a >= -(CAR.mu * (G + (CAR.k_downforce + kz) * vj ** 2) + CAR.k_drag * vj ** 2)
+                  - 1e-6)
     assert a.max() < CAR.power_per_mass / v.min() + 1e-6
     # far from the crest the profile is the estimate's
     far = np.abs(((s - s0 + s[-1] / 2) % s[-1]) - s[-1] / 2) > 3000.0
     assert np.max(np.abs(v[far] - est.v_mps[far])) < 0.05
+
+
+def test_a_corner_on_a_crest_is_slower_and_in_a_dip_faster():
+    """A circle whose heights rise and fall twice: at a crest's top the load per unit mass is
+    g + (k_df + kappa_z) v^2, so the corner's speed is sqrt(mu g / (1/R - mu (k_df +
+    kappa_z))) (2.15 with the road's curvature), below the flat circle's; at a dip's bottom
+    it is above the flat circle's (short of that formula: the grip left to speed up from the
+    crest is small)."""
+    radius = 150.0
+    pts = _loop(1500, radius)
+    n = len(pts)
+    d = np.hypot(*np.diff(np.vstack([pts, pts[:1]]), axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(d[:-1])])
+    length = float(d.sum())
+    amp, w = 1.5, 2.0 * 2.0 * math.pi / length
+    z = amp * np.cos(w * s)  # crests at s = 0 and L/2, dips between
+    flat = lap_time(pts, CAR)
+    v, t = road_profile(pts, z, CAR, caps=False)
+    k = 1.0 / radius
+    kz = -amp * w * w
+    assert v[0] == pytest.approx(math.sqrt(CAR.mu * G / (k - CAR.mu * (CAR.k_downforce + kz))),
+                                 rel=2e-3)
+    assert v[0] < flat.v_mps[0] - 2.0
+    assert v[n // 4] > flat.v_mps[n // 4] + 1.0
+    assert t > flat.time_s
+    assert GRIP_SMOOTH_M * w < 0.1  # the smoothing leaves these long waves alone
+
+
+def test_road_slope_of_a_sine_hill():
+    length = 1200.0
+    s = np.linspace(0.0, length, 600, endpoint=False)
+    w = 2.0 * math.pi * 3.0 / length
+    got = road_slope(s, 4.0 * np.sin(w * s), length)
+    assert np.max(np.abs(got - 4.0 * w * np.cos(w * s))) < 0.01 * 4.0 * w

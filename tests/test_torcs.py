@@ -321,3 +321,53 @@ def test_identify_power_and_drag_from_synthetic_telemetry():
     assert got.vehicle(car).drag_coefficient == pytest.approx(2 * 0.6 / (1.2041 * 2.0))
     short = {key: val[:20] for key, val in tele.items()}
     assert identify_power_drag(short, car) is None
+
+
+def test_identify_takes_the_hills_out():
+    """On a road going up and down, the measured a_x carries -g dz/ds: a fit without the
+    slope is biased, with it exact."""
+    import numpy as np
+
+    from racingline.torcs.car import identify_power_drag
+    from racingline.vehicle import G, Vehicle
+
+    car = Vehicle("t", 1.9, 1200.0, 1.5, 300.0, 2.0, 0.5, 0.5)
+    v = np.linspace(26.0, 70.0, 400)
+    slope = 0.05 * np.sin(np.linspace(0.0, 3.0, 400))  # up to 5 %, mostly uphill
+    ax = (300e3 / v - 0.6 * v * v) / car.mass_kg - G * slope
+    tele = {"t_s": np.linspace(6, 46, 400), "v_mps": v, "ax_mps2": ax,
+            "gear": np.repeat([3, 4, 5, 6], 100), "throttle": np.ones(400),
+            "brake": np.zeros(400), "ay_mps2": np.zeros(400)}
+    fair = identify_power_drag(tele, car, slope=slope)
+    assert fair.power_kw == pytest.approx(300.0, rel=1e-6)
+    assert fair.drag_n_per_v2 == pytest.approx(0.6, rel=1e-6)
+    blind = identify_power_drag(tele, car)  # the climbs read as drag
+    assert blind.power_kw < 295.0 and blind.drag_n_per_v2 > 0.65
+
+
+def test_trouble_spots_tell_knocks_on_the_line_from_slides():
+    """A knock (damage) with the car on its line is the road's (a dip, a bump): it is
+    returned with its speed, for a speed cap; a knock or an edge off the line is a spot for
+    the grip map."""
+    import numpy as np
+
+    from racingline.torcs.race import trouble_spots
+    from racingline.torcs.run import RaceResult
+    from racingline.track import Track
+
+    a = np.linspace(0.0, 2.0 * math.pi, 400, endpoint=False)
+    xy = np.column_stack([200.0 * np.cos(a), 200.0 * np.sin(a)])
+    track = Track("ring", xy, np.full(400, 6.0), np.full(400, 6.0))
+    n = 400
+    tele = {"t_s": np.linspace(0.0, 40.0, n), "x_m": xy[:, 0], "y_m": xy[:, 1],
+            "v_mps": np.full(n, 30.0), "damage": np.zeros(n), "edge_m": np.full(n, 3.0),
+            "lateral_error_m": np.zeros(n)}
+    tele["v_mps"][100] = 41.0
+    tele["damage"][100:] += 5.0  # on the line: a dip
+    tele["lateral_error_m"][250:260] = 1.5  # a slide, with a knock in it
+    tele["damage"][255:] += 3.0
+    tele["edge_m"][300:305] = 0.1  # near an edge
+    res = RaceResult("racingline", "car", "ring", 1, 40.0, 40.0, 8.0, 41.0, telemetry=tele)
+    spots, knocks, v = trouble_spots(res, track)
+    assert list(knocks) == [100] and list(v) == [41.0]
+    assert list(spots) == [250, 300]

@@ -170,9 +170,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "'' for none)")
     tr.add_argument("--grip", type=float, default=None,
                     help="the grip factor of the line (default: calibrated by test laps)")
-    tr.add_argument("--wings-deg", default="car", metavar="car|best|FRONT/REAR",
-                    help="the setup's wing angles: the car's (default), 'best' (the point "
-                    "mass's fastest, the car's balance kept) or FRONT/REAR in degrees")
+    tr.add_argument("--wings-deg", default="best", metavar="car|best|FRONT/REAR",
+                    help="the setup's wing angles: 'best' (default: the point mass's "
+                    "fastest, the car's balance kept), the car's, or FRONT/REAR in degrees")
+    tr.add_argument("--power", default="identify", choices=("identify", "derived"),
+                    help="the plan's power and drag: identified from a test race's "
+                    "full-throttle telemetry (default) or derived from the car's XML")
     tr.add_argument("--json", action="store_true", help="print the table as JSON")
     return parser
 
@@ -625,7 +628,7 @@ def _torcs(args: argparse.Namespace) -> None:
     try:
         table = race(torcs, args.track, track, car, laps=args.laps, vs=robots, grip=args.grip,
                      heights=track_heights(torcs, args.track), wings=wings,
-                     callback=progress)
+                     power=args.power, callback=progress)
     finally:
         bar.close()
     if args.json:
@@ -635,7 +638,10 @@ def _torcs(args: argparse.Namespace) -> None:
           f"line at grip x{table.grip:.3f} (estimate {table.estimate_s:.3f} s), springs "
           f"x{table.springs:g}, wings "
           + ("the car's" if table.wings_deg is None else
-             "{:g}/{:g} deg".format(*table.wings_deg)))
+             "{:g}/{:g} deg".format(*table.wings_deg))
+          + f", speed profile {table.profile}"
+          + ("" if table.identified is None else
+             f", power {table.identified.power_kw:.0f} kW identified"))
     print(f"{'driver':12s} {'best_lap_s':>10s} {'gap_s':>8s} {'laps':>4s} {'damage':>6s}")
     for row in table.rows():
         best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"

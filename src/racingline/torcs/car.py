@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..vehicle import RHO, Vehicle
+from ..vehicle import RHO, G, Vehicle
 
 TORCS_RHO = 1.23  # simuv2's air density in the wing forces, kg/m^3
 
@@ -300,11 +300,13 @@ class Identified:
 
 
 def identify_power_drag(tele: dict[str, np.ndarray], vehicle: Vehicle,
-                        min_speed_mps: float = 25.0, min_gear: int = 3) -> Identified | None:
+                        min_speed_mps: float = 25.0, min_gear: int = 3,
+                        slope: np.ndarray | None = None) -> Identified | None:
     """Fit m a_x = P / v - k v^2 on the samples at full throttle, no brake, little cornering,
     in one gear over three samples (no shift), at least `min_gear` and `min_speed_mps` (above
-    where the wheels spin). None when fewer than 30 samples qualify or the fit is not
-    physical (P or k not positive)."""
+    where the wheels spin); with the road's `slope` (dz/ds) at each sample, its share of
+    gravity is taken out first (m (a_x + g dz/ds)), so that hills do not bias the fit. None
+    when fewer than 30 samples qualify or the fit is not physical (P or k not positive)."""
     g = tele["gear"]
     same = np.concatenate([[False], g[1:] == g[:-1]]) & np.concatenate([g[1:] == g[:-1], [False]])
     sel = ((tele["throttle"] >= 0.999) & (tele["brake"] == 0) & (np.abs(tele["ay_mps2"]) < 2.0)
@@ -312,7 +314,10 @@ def identify_power_drag(tele: dict[str, np.ndarray], vehicle: Vehicle,
     if sel.sum() < 30:
         return None
     v = tele["v_mps"][sel]
-    f = vehicle.mass_kg * tele["ax_mps2"][sel]
+    ax = tele["ax_mps2"][sel]
+    if slope is not None:
+        ax = ax + G * np.asarray(slope, dtype=np.float64)[sel]
+    f = vehicle.mass_kg * ax
     a = np.column_stack([1.0 / v, -v * v])
     coef, *_ = np.linalg.lstsq(a, f, rcond=None)
     if not (coef[0] > 0 and coef[1] > 0):

@@ -26,7 +26,8 @@ from ..vehicle import G, Vehicle
 
 CREST_SHARE = 0.8  # of g, the most of the car's weight a crest may take away
 DIP_SHARE = 0.8  # of g, the most load a dip may add (beyond it the suspension bottoms out)
-SMOOTH_M = 2.0  # m: the heights' Gaussian smoothing (standard deviation)
+SMOOTH_M = 2.0  # m: the heights' Gaussian smoothing (standard deviation) for the caps
+GRIP_SMOOTH_M = 5.0  # m: and for the load the road's curvature adds (the suspension's filter)
 
 
 def vertical_curvature(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
@@ -47,6 +48,20 @@ def vertical_curvature(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
     return ddz / (1.0 + dz * dz) ** 1.5
 
 
+def road_slope(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
+               smooth_m: float = GRIP_SMOOTH_M) -> np.ndarray:
+    """The slope dz/ds (uphill positive) at each point of a closed loop at distances `s_m`
+    (of `length_m` around) with heights `z_m`, after a Gaussian smoothing over `smooth_m`."""
+    s = np.asarray(s_m, dtype=np.float64)
+    step = length_m / len(s)
+    zs = gaussian_filter1d(np.asarray(z_m, dtype=np.float64), max(smooth_m / step, 1e-9),
+                           mode="wrap")
+    ds = np.roll(s, -1) - np.roll(s, 1)
+    ds[0] += length_m
+    ds[-1] += length_m
+    return (np.roll(zs, -1) - np.roll(zs, 1)) / ds
+
+
 def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CREST_SHARE,
                dip_share: float = DIP_SHARE) -> np.ndarray:
     """The speed cap (m/s, inf where none) at each point of vertical curvature `kappa_z`: on a
@@ -63,43 +78,56 @@ def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CRE
 
 
 @njit(cache=True)
-def _capped(v2, cap2, k, d, mu, kdf, kd, pm):
-    """v2 = min(v2, cap2), then backward (braking) and forward (driving) passes, twice around
-    the loop, so that every step stays within the point mass's limits."""
+def _profile(v2, k, d, mu, kdf, kd, pm):
+    """From the caps v2 (speed^2, inf where none), backward (braking) and forward (driving)
+    passes twice around the loop, with the load per unit mass g + kdf[i] v^2 at point i, so
+    that every step stays within the point mass's limits (2.16, 2.17)."""
     n = v2.shape[0]
-    for i in range(n):
-        if cap2[i] < v2[i]:
-            v2[i] = cap2[i]
     for _ in range(2):
         for m in range(n - 1, -1, -1):
             j = m + 1 if m + 1 < n else 0
-            prv = v2[j] + 2.0 * d[m] * _brake(v2[j], abs(k[j]), mu[j], kdf, kd)
+            prv = v2[j] + 2.0 * d[m] * _brake(v2[j], abs(k[j]), mu[j], kdf[j], kd)
             if prv < v2[m]:
                 v2[m] = prv
     for _ in range(2):
         for m in range(n):
             j = m + 1 if m + 1 < n else 0
-            nxt = v2[m] + 2.0 * d[m] * _accel(v2[m], abs(k[m]), mu[m], kdf, kd, pm)
+            nxt = v2[m] + 2.0 * d[m] * _accel(v2[m], abs(k[m]), mu[m], kdf[m], kd, pm)
             if nxt < v2[j]:
                 v2[j] = nxt
 
 
-def cap_profile(points: np.ndarray, v_mps: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
-                mu_scale: np.ndarray | None = None, share: float = CREST_SHARE,
-                dip_share: float = DIP_SHARE) -> tuple[np.ndarray, float]:
-    """The closed line's speed profile `v_mps` (the estimate's, for `vehicle` on `mu_scale`)
-    capped on the crests and dips of the heights `z_m` at its points; returns the capped speeds and
-    the lap time they give (5.5)."""
+def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
+                 mu_scale: np.ndarray | None = None, caps: bool = True,
+                 share: float = CREST_SHARE, dip_share: float = DIP_SHARE,
+                 cap_mps: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """The closed line's speed profile for `vehicle` (on `mu_scale`) over the heights `z_m` at
+    its points: the road's vertical curvature kappa_z (smoothed over GRIP_SMOOTH_M) adds to
+    the load as the downforce does, g + (k_df + kappa_z) v^2 in the grip of 2.15-2.17 (less
+    on a crest, more in a dip; on a straight crest the speed is held below take-off), and
+    with `caps` the speed is also capped on crests and dips (`crest_caps`); `cap_mps` (m/s at
+    each point, inf for none) caps it further (the spots a test lap was knocked at). Returns
+    the speeds and the lap time they give (5.5)."""
     p = np.ascontiguousarray(points, dtype=np.float64)
     n = len(p)
     k = np.empty(n)
     d = np.empty(n)
     geometry(p, True, k, d)
     s = np.concatenate([[0.0], np.cumsum(d[:-1])])
-    cap = crest_caps(vertical_curvature(s, z_m, float(d.sum())), vehicle.k_downforce,
-                     share, dip_share)
-    v2 = np.asarray(v_mps, dtype=np.float64)[:n] ** 2
+    length = float(d.sum())
     kdf, kd, pm = vehicle_args(vehicle)
-    _capped(v2, cap * cap, k, d, mu_array(vehicle, n, mu_scale), kdf, kd, pm)
+    mu = mu_array(vehicle, n, mu_scale)
+    load = kdf + vertical_curvature(s, z_m, length, GRIP_SMOOTH_M)
+    den = np.abs(k) - mu * load
+    with np.errstate(divide="ignore"):  # no corner and no crest: no limit (inf)
+        v2 = np.where(den > 1e-12, mu * G / np.maximum(den, 1e-12), np.inf)
+    if caps:
+        v2 = np.minimum(v2, crest_caps(vertical_curvature(s, z_m, length), kdf, share,
+                                       dip_share) ** 2)
+    if cap_mps is not None:
+        v2 = np.minimum(v2, np.asarray(cap_mps, dtype=np.float64) ** 2)
+    if kd > 0.0:  # no faster than the drag-limited top speed (as laptime's profile)
+        v2 = np.minimum(v2, (pm / kd) ** (2.0 / 3.0))
+    _profile(v2, k, d, mu, load, kd, pm)
     v = np.sqrt(v2)
     return v, float(np.sum(2.0 * d / (v + np.roll(v, -1))))

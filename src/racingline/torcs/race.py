@@ -2,8 +2,9 @@
 robot, against TORCS's own robots, each in a race of its own (nobody blocks anybody).
 
 The line is mintime's on the exported track for the car with a margin (MARGINS_M) to spare on
-each side; the robot follows its estimate's speed profile, with the track's heights capped on
-crests and in dips (`elevation`) where the calibration finds that faster. The car's wings are
+each side; the robot follows its estimate's speed profile (PROFILES: flat, or over the track's
+heights with the road's vertical curvature in the grip, with or without the caps on crests and
+in dips, `elevation`; the calibration tries each). The car's wings are
 its own unless `race(wings=...)` names
 angles or asks for `choose_wings`'s. Calibration, by test races of `laps` laps from
 a standing start, judged clean when every lap is completed with no damage and every corner of
@@ -12,12 +13,13 @@ the car inside the edges:
 1. a global grip factor (mu and downforce together) scanned over GRIP_SCAN (lower while no
    test is clean), each with two margins, in two car setups (SETUPS: the car's springs and
    stiffer ones, which keep a suspension from bottoming out at speed or on a bump, for some
-   ground effect) and with the plan without and with the caps: the car's clean and unclean
+   ground effect) and with each of the PROFILES: the car's clean and unclean
    grips interleave near its limit (a crash is chaotic), so a bisection would stop at the
    first unclean one;
 2. a grip map learnt from above the best clean factor (`learn_grip`): where a test came near an
-   edge, off its line or was knocked, the grip of the stretch before the spot is lowered and
-   the line planned again; a clean round raises the global factor.
+   edge or off its line, the grip of the stretch before the spot is lowered; where it was
+   knocked on its line (a dip, a bump, a landing), its speed there is capped; the line is
+   planned again; a clean round raises the global factor.
 
 The fastest clean test is racingline's race (the races are deterministic).
 """
@@ -33,12 +35,13 @@ from pathlib import Path
 import numpy as np
 
 from ..csvfile import write_table
+from ..errors import InputError
 from ..laptime import lap_time
 from ..optimize import optimize
 from ..track import Track
 from ..vehicle import Vehicle
-from .car import SPRING_FACTOR, race_setup, torcs_car, wing_ranges
-from .elevation import cap_profile
+from .car import SPRING_FACTOR, Identified, identify_power_drag, race_setup, torcs_car, wing_ranges
+from .elevation import road_profile, road_slope
 from .install import Torcs
 from .run import RaceResult, run_race
 
@@ -57,6 +60,13 @@ LEARN_RAISE = 1.04
 LEARN_BEFORE_M = 120.0
 LEARN_AFTER_M = 30.0
 LEARN_ABOVE = (1.04, 1.12)  # two learning chains start this much above the best clean grip
+PROFILES = ("flat", "road", "caps")  # the plan's speeds: flat, over the road's heights,
+# and over them capped on crests and in dips (`elevation.road_profile`)
+KNOCK_LATERAL_M = 0.6  # a knock with the car nearer its line than this came from the road,
+KNOCK_STEP = 0.93  # and the speed there is capped to this share of the knock's
+KNOCK_AROUND_M = 9.0  # over this much before and after the spot
+IDENTIFY_GRIP = 0.85  # the grip factor of the test race power and drag are identified from
+IDENTIFY_RANGE = (0.5, 1.2)  # kept only within these shares of the derived power
 WING_GRIP = 0.9  # the wings are chosen by the point mass at this grip factor,
 WING_SCALES = tuple(np.round(np.arange(0.4, 2.51, 0.15), 2))  # wings' downforce scaled,
 WING_GAIN = 0.003  # and kept only if they gain this share of the lap on the car's own
@@ -72,7 +82,12 @@ class Plan:
     estimate_s: float
     margin_m: float = MARGIN_M
     wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
-    capped: bool = False  # the speeds capped on crests and in dips (`elevation`)
+    profile: str = "flat"  # of PROFILES
+    cap_mps: np.ndarray | None = None  # the learnt speed caps at the track's vertices
+
+    @property
+    def capped(self) -> bool:
+        return self.profile == "caps"
 
 
 @dataclass(frozen=True)
@@ -84,7 +99,7 @@ class Test:
     springs: float = SPRING_FACTOR  # the car setup's spring factor (`car.race_setup`)
     margin_m: float = MARGIN_M  # the line's margin on each side of the car
     wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
-    capped: bool = False  # the plan's speeds capped on crests and in dips
+    profile: str = "flat"  # the plan's speed profile, of PROFILES
 
 
 @dataclass
@@ -100,7 +115,8 @@ class RaceTable:
     springs: float = SPRING_FACTOR
     margin_m: float = MARGIN_M
     wings_deg: tuple[float, float] | None = None
-    capped: bool = False
+    profile: str = "flat"
+    identified: Identified | None = None  # the power and drag the plans used (`identify`)
 
     def rows(self) -> list[dict]:
         entries = ([("racingline", self.racingline)] if self.racingline else []) + \
@@ -124,9 +140,13 @@ class RaceTable:
                 "best_lap_s": {row["driver"]: row["best_lap_s"] for row in self.rows()},
                 "margin_m": self.margin_m,
                 "wings_deg": None if self.wings_deg is None else list(self.wings_deg),
-                "crest_caps": self.capped,
+                "profile": self.profile, "crest_caps": self.profile == "caps",
+                "identified": None if self.identified is None else
+                {"power_kw": self.identified.power_kw,
+                 "drag_n_per_v2": self.identified.drag_n_per_v2,
+                 "samples": self.identified.samples},
                 "calibration": [{"grip": t.grip, "spring_factor": t.springs,
-                                 "margin_m": t.margin_m, "crest_caps": t.capped,
+                                 "margin_m": t.margin_m, "profile": t.profile,
                                  "wings_deg": None if t.wings_deg is None
                                  else list(t.wings_deg),
                                  "best_lap_s": t.result.best_lap_s, "clean": t.clean,
@@ -141,11 +161,12 @@ def at_grip(vehicle: Vehicle, grip: float) -> Vehicle:
 
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
               local: np.ndarray | None = None, z_m: np.ndarray | None = None,
-              wings_deg: tuple[float, float] | None = None) -> Plan:
+              wings_deg: tuple[float, float] | None = None, profile: str = "caps",
+              cap_mps: np.ndarray | None = None) -> Plan:
     """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
     `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere); with the
-    track's heights `z_m` at its vertices, the speeds are capped on crests and in dips
-    (`cap_plan`).
+    track's heights `z_m` at its vertices, the speeds follow `profile` (of PROFILES,
+    `road_plan`); `cap_mps` caps them further at the track's vertices (learnt).
     `wings_deg` names the setup's wings `vehicle` was made with (`car.torcs_car`)."""
     car = at_grip(vehicle, grip)
     margin_m = MARGIN_M if margin_m is None else margin_m
@@ -157,16 +178,23 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     est = lap_time(res.points, car, mu_scale=track.mu_scale)
     plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
                 margin_m, wings_deg)
-    return plan if z_m is None else cap_plan(plan, track, vehicle, z_m)
+    if z_m is None or profile == "flat":
+        if cap_mps is None:
+            return plan
+        z_m, profile = np.zeros(track.n), "flat"  # the flat profile, capped
+    return road_plan(plan, track, vehicle, z_m, profile, cap_mps)
 
 
-def cap_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray) -> Plan:
-    """`plan` (uncapped, on `track` for `vehicle`) with its speeds capped on the crests and
-    dips of the heights `z_m` at the track's vertices (the line's point i is the offset of
-    vertex i)."""
-    v, time_s = cap_profile(plan.points, plan.v_mps, z_m, at_grip(vehicle, plan.grip),
-                            track.mu_scale)
-    return dataclasses.replace(plan, v_mps=v, estimate_s=time_s, capped=True)
+def road_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray,
+              profile: str = "caps", cap_mps: np.ndarray | None = None) -> Plan:
+    """`plan`'s line (on `track` for `vehicle`) with the speed profile over the heights `z_m`
+    at the track's vertices (the line's point i is the offset of vertex i): the road's
+    vertical curvature in the grip and, for the profile "caps", the crests' and dips' caps
+    (`elevation.road_profile`); `cap_mps` caps the speeds further."""
+    v, time_s = road_profile(plan.points, z_m, at_grip(vehicle, plan.grip), track.mu_scale,
+                             profile == "caps", cap_mps=cap_mps)
+    return dataclasses.replace(plan, v_mps=v, estimate_s=time_s, profile=profile,
+                               cap_mps=cap_mps)
 
 
 def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndarray:
@@ -230,7 +258,7 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
         return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m, plan.wings_deg,
-                               plan.capped)
+                               plan.profile)
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
         plans = []  # planned first, then raced
@@ -238,10 +266,15 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
             for margin in margins_m:
                 flat = plan_line(track, vehicle, grip, margin, wings_deg=wings_deg)
                 plans.append(flat)
-                if z_m is not None:  # and capped on crests and dips, where that bites
-                    capped = cap_plan(flat, track, vehicle, z_m)
-                    if capped.estimate_s > flat.estimate_s * (1.0 + 1e-6):
-                        plans.append(capped)
+                if z_m is None:
+                    continue
+                # over the road's heights, and capped on crests and dips, where each tells
+                road = road_plan(flat, track, vehicle, z_m, "road")
+                capped = road_plan(flat, track, vehicle, z_m, "caps")
+                if abs(road.estimate_s - flat.estimate_s) > 1e-6 * flat.estimate_s:
+                    plans.append(road)
+                if capped.estimate_s > road.estimate_s * (1.0 + 1e-6):
+                    plans.append(capped)
         jobs = [(plan, springs) for plan in plans for springs in setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
             out = list(pool.map(trial, jobs))
@@ -272,52 +305,68 @@ def chosen_springs(tests: list[Test], result: RaceResult) -> float:
 
 
 def trouble_spots(result: RaceResult, track: Track, edge_m: float = EDGE_SPARE_M,
-                  lateral_m: float = LATERAL_LIMIT_M) -> np.ndarray:
-    """The track stations where the car came within `edge_m` of an edge or more than
-    `lateral_m` off its line (the first such sample of each episode), from the telemetry."""
+                  lateral_m: float = LATERAL_LIMIT_M
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From the telemetry, the track stations where the car came within `edge_m` of an edge,
+    more than `lateral_m` off its line or was knocked away from it (the first such sample of
+    each episode); and those where it was knocked on its line (within KNOCK_LATERAL_M, inside
+    the edges: the road's doing, a dip, a bump or a landing), with its speed there (m/s)."""
+    none = np.zeros(0, dtype=int)
     tele = result.telemetry
     if tele is None:
-        return np.zeros(0, dtype=int)
-    hit = np.concatenate([[False], np.diff(tele["damage"]) > 0])  # a knock, a hard landing
-    bad = (tele["edge_m"] < edge_m) | (np.abs(tele["lateral_error_m"]) > lateral_m) | hit
-    bad &= tele["t_s"] > 3.0  # not the grid and the first metres from it
-    starts = np.flatnonzero(bad & ~np.concatenate([[False], bad[:-1]]))
-    if len(starts) == 0:
-        return np.zeros(0, dtype=int)
+        return none, none, np.zeros(0)
     from scipy.spatial import cKDTree
 
-    xy = np.column_stack([tele["x_m"][starts], tele["y_m"][starts]])
-    return np.unique(cKDTree(track.xy).query(xy)[1])
+    late = tele["t_s"] > 3.0  # not the grid and the first metres from it
+    hit = np.concatenate([[False], np.diff(tele["damage"]) > 0]) & late
+    on_line = (np.abs(tele["lateral_error_m"]) < KNOCK_LATERAL_M) & (tele["edge_m"] > 0.0)
+    knocks = np.flatnonzero(hit & on_line)
+    bad = (tele["edge_m"] < edge_m) | (np.abs(tele["lateral_error_m"]) > lateral_m) | hit
+    bad &= late & ~(hit & on_line)
+    starts = np.flatnonzero(bad & ~np.concatenate([[False], bad[:-1]]))
+    tree = cKDTree(track.xy)
+
+    def stations(k: np.ndarray) -> np.ndarray:
+        if len(k) == 0:
+            return none
+        return tree.query(np.column_stack([tele["x_m"][k], tele["y_m"][k]]))[1]
+
+    return np.unique(stations(starts)), stations(knocks), tele["v_mps"][knocks]
 
 
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
                laps: int = 3, rounds: int = LEARN_ROUNDS, springs: float = SPRING_FACTOR,
                margin_m: float = MARGIN_M, z_m: np.ndarray | None = None,
-               wings_deg: tuple[float, float] | None = None, callback=None
-               ) -> tuple[Plan, RaceResult, list[Test]]:
-    """A grip map learnt by test laps from the global `grip`: where the car came near an edge,
-    off its line or was knocked, the grip is lowered by LEARN_STEP over the LEARN_BEFORE_M
-    before the spot (the braking and turn-in that led there) to LEARN_AFTER_M after it; a run
-    with no such spot raises the global grip by LEARN_RAISE; each round plans the line again.
-    The fastest clean run wins."""
+               wings_deg: tuple[float, float] | None = None, profile: str = "caps",
+               callback=None) -> tuple[Plan, RaceResult, list[Test]]:
+    """A grip map and speed caps learnt by test laps from the global `grip` (`trouble_spots`):
+    where the car came near an edge or off its line, the grip is lowered by LEARN_STEP over
+    the LEARN_BEFORE_M before the spot (the braking and turn-in that led there) to
+    LEARN_AFTER_M after it; where it was knocked on its line, the speed is capped to
+    KNOCK_STEP of the knock's over KNOCK_AROUND_M either side (a lower grip would not slow
+    it on a straight); a run with no such spot raises the global grip by LEARN_RAISE; each
+    round plans the line again. The fastest clean run wins."""
     local = np.ones(track.n)
+    cap = np.full(track.n, np.inf)
     s = track.s_m
     length = track.length_m
     tests: list[Test] = []
     best: tuple[Plan, RaceResult] | None = None
     for _ in range(rounds):
         plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
-                         wings_deg=wings_deg)
+                         wings_deg=wings_deg, profile=profile,
+                         cap_mps=cap if np.isfinite(cap).any() else None)
         res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
         ok, why = judge(res, laps)
-        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f})", springs,
-                          margin_m, wings_deg, plan.capped))
+        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f}, "
+                          f"{np.isfinite(cap).sum()} capped)", springs, margin_m, wings_deg,
+                          plan.profile))
         if callback is not None:
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
             best = (plan, res)
-        spots = trouble_spots(res, track)
-        if len(spots) == 0:  # clean with room: ask for more everywhere
+        spots, knocks, v_knock = trouble_spots(res, track)
+        if len(spots) == 0 and len(knocks) == 0:  # clean with room: ask for more everywhere
             grip *= LEARN_RAISE
             continue
         window = np.zeros(track.n, dtype=bool)
@@ -325,9 +374,40 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
             ahead = (s - s[k]) % length
             window |= (ahead <= LEARN_AFTER_M) | (ahead >= length - LEARN_BEFORE_M)
         local[window] *= LEARN_STEP
+        for k, v in zip(knocks, v_knock, strict=True):
+            ahead = (s - s[k]) % length
+            near = (ahead <= KNOCK_AROUND_M) | (ahead >= length - KNOCK_AROUND_M)
+            cap[near] = np.minimum(cap[near], KNOCK_STEP * v)
     if best is None:
         return plan, res, tests
     return best[0], best[1], tests
+
+
+def identify(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
+             z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None
+             ) -> tuple[Vehicle, Identified | None]:
+    """`vehicle` with the power and drag identified (`car.identify_power_drag`) from the
+    full-throttle telemetry of a test race on its line at IDENTIFY_GRIP, the road's slope
+    from the heights `z_m` at the track's vertices taken out; as given (and None) where too
+    few samples qualify or the power is not within IDENTIFY_RANGE of the car's. TORCS's car
+    accelerates less than its peak power says (it shifts through the revs): car1-ow1 with
+    its own wings identifies at 530-536 kW on forza and e-track-4 against the derived 623."""
+    plan = plan_line(track, vehicle, IDENTIFY_GRIP, wings_deg=wings_deg)
+    res = drive_plan(torcs, name, vehicle.name, plan, laps)
+    tele = res.telemetry
+    if tele is None:
+        return vehicle, None
+    slope = None
+    if z_m is not None:
+        from scipy.spatial import cKDTree
+
+        at = cKDTree(track.xy).query(np.column_stack([tele["x_m"], tele["y_m"]]))[1]
+        slope = road_slope(track.s_m, z_m, track.length_m)[at]
+    ident = identify_power_drag(tele, vehicle, slope=slope)
+    if ident is None or not IDENTIFY_RANGE[0] <= ident.power_kw / vehicle.power_kw \
+            <= IDENTIFY_RANGE[1]:
+        return vehicle, None  # too few samples, or a fit too far from the car to trust
+    return ident.vehicle(vehicle), ident
 
 
 def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
@@ -348,7 +428,7 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
         est = lap_time(line, v, mu_scale=track.mu_scale)
         if z_m is None:
             return est.time_s
-        return cap_profile(line, est.v_mps[:len(line)], z_m, v, track.mu_scale)[1]
+        return road_profile(line, z_m, v, track.mu_scale)[1]
 
     own = estimate(None)
     grid = []
@@ -369,35 +449,43 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
 
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
-         heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = None,
-         callback=None) -> RaceTable:
+         heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = "best",
+         power: str = "identify", callback=None) -> RaceTable:
     """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`;
     `heights` (m, at `track`'s vertices: `tracks.track_heights`): the calibration also
-    tries the plan capped on crests and in dips (with a given `grip`, it is capped);
+    tries the plans over the road's heights, without and with the caps on crests and in
+    dips (PROFILES; with a given `grip`, it is "caps");
     `wings`: the setup's wing angles (front, rear; deg), "best" for `choose_wings`'s, None
-    for the car's (`vehicle` is then the car's point mass as given)."""
+    for the car's (`vehicle` is then the car's point mass as given); `power`: "identify"
+    plans with the power and drag `identify` finds (when calibrating), "derived" with
+    `vehicle`'s."""
+    if power not in ("identify", "derived"):
+        raise InputError(f"power: '{power}' is neither 'identify' nor 'derived'")
     resampled = track.resample(SPACING_M)
     z_m = None if heights is None else resample_heights(track, heights, resampled)
     track = resampled
     wings_deg = choose_wings(torcs, track, vehicle.name, z_m=z_m) if wings == "best" else wings
     if wings_deg is not None:
         vehicle = torcs_car(torcs.datadir, vehicle.name, wings_deg).vehicle
+    ident = None
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = {r: pool.submit(run_race, torcs, name, r, vehicle.name, laps) for r in vs}
+        if grip is None and power == "identify":
+            vehicle, ident = identify(torcs, name, track, vehicle, laps, z_m, wings_deg)
         if grip is None:
             plan, own, tests = calibrate(torcs, name, track, vehicle, laps, z_m=z_m,
                                          wings_deg=wings_deg, callback=callback)
             # learn grip maps from above the best clean global grip: two chains side by side
             springs, margin = chosen_springs(tests, own), plan.margin_m
             clean = [t.grip for t in tests if t.clean and t.springs == springs
-                     and t.margin_m == margin and t.capped == plan.capped]
+                     and t.margin_m == margin and t.profile == plan.profile]
             top = max(clean) if clean else plan.grip
-            z_learn = z_m if plan.capped else None
             with ThreadPoolExecutor(max_workers=2) as learners:
                 chains = list(learners.map(
                     lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
-                                         springs=springs, margin_m=margin, z_m=z_learn,
-                                         wings_deg=wings_deg, callback=callback),
+                                         springs=springs, margin_m=margin, z_m=z_m,
+                                         wings_deg=wings_deg, profile=plan.profile,
+                                         callback=callback),
                     LEARN_ABOVE))
             for plan2, own2, tests2 in chains:
                 tests += tests2
@@ -410,8 +498,8 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
             plan = plan_line(track, vehicle, grip, z_m=z_m, wings_deg=wings_deg)
             own = drive_plan(torcs, name, vehicle.name, plan, laps)
             ok, why = judge(own, laps)
-            tests = [Test(grip, own, ok, why, wings_deg=wings_deg)]
+            tests = [Test(grip, own, ok, why, wings_deg=wings_deg, profile=plan.profile)]
         robots = {r: f.result() for r, f in futures.items()}
     return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests,
                      chosen_springs(tests, own) if grip is None else springs, plan.margin_m,
-                     wings_deg, plan.capped)
+                     wings_deg, plan.profile, ident)
