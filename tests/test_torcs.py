@@ -230,7 +230,8 @@ def test_a_real_race_against_a_robot(torcs, capsys):
 
 def test_car_calibration_by_test_laps(torcs, tmp_path):
     """`torcs car --calibrate`: the grip factor of the fastest clean test of the scan (and
-    its setup) lands in the vehicle file: mu and downforce scaled by it together."""
+    its setup) lands in the vehicle file, mu and downforce scaled by it together, and so do
+    the power and drag identified from its laps."""
     from racingline.torcs.car import torcs_car
     from racingline.torcs.race import GRIP_SCAN
     from racingline.vehicle import Vehicle
@@ -248,7 +249,14 @@ def test_car_calibration_by_test_laps(torcs, tmp_path):
     assert got.mu == pytest.approx(base.mu * grip, rel=2e-3)
     assert got.downforce_coefficient == pytest.approx(base.downforce_coefficient * grip,
                                                       rel=2e-3)
-    assert got.power_kw == pytest.approx(base.power_kw)
+    # power and drag identified from those laps' full-throttle samples, or kept where too few
+    m = re.search(r"identified from \d+ full-throttle samples.*?P ([\d.]+) kW", text)
+    if m:
+        assert got.power_kw == pytest.approx(float(m.group(1)), abs=0.06)
+        assert 0.5 * base.power_kw <= got.power_kw <= 1.2 * base.power_kw
+        assert got.drag_coefficient != base.drag_coefficient
+    else:
+        assert got.power_kw == pytest.approx(base.power_kw)
 
 
 def test_races_are_deterministic(torcs):

@@ -576,19 +576,34 @@ def _torcs(args: argparse.Namespace) -> None:
                          f"downforce), the fastest of a scan whose 3 test laps stayed clean "
                          f"(best lap {res.best_lap_s} s, springs x"
                          f"{chosen_springs(tests, res):g}; {len(tests)} tests)")
-            from .torcs.car import identify_power_drag
+            import numpy as np
+            from scipy.spatial import cKDTree
 
-            ident = identify_power_drag(res.telemetry, car.vehicle) if res.telemetry else None
-            if ident is None:
+            from .torcs.car import identify_power_drag
+            from .torcs.elevation import road_slope
+            from .torcs.race import IDENTIFY_RANGE
+            from .torcs.tracks import track_heights
+
+            ident, tele = None, res.telemetry
+            if tele is not None:  # the road's slopes taken out of the fit
+                raw = export_track(torcs, args.calibrate)
+                grade = road_slope(raw.s_m, track_heights(torcs, args.calibrate),
+                                   raw.length_m)
+                at = cKDTree(raw.xy).query(np.column_stack([tele["x_m"], tele["y_m"]]))[1]
+                ident = identify_power_drag(tele, car.vehicle, slope=grade[at])
+            share = None if ident is None else ident.power_kw / vehicle.power_kw
+            if share is None or not IDENTIFY_RANGE[0] <= share <= IDENTIFY_RANGE[1]:
                 notes.append("power and drag: too few full-throttle samples on that track to "
-                             "identify them; the derived figures stay")
+                             "identify them (or a fit too far from the car's); the derived "
+                             "figures stay")
             else:
                 k0 = RHO_AIR * vehicle.frontal_area_m2 * vehicle.drag_coefficient / 2.0
-                notes.append(f"identified from {ident.samples} full-throttle samples (m a = "
-                             f"P/v - k v^2): P {ident.power_kw:.1f} kW (derived "
-                             f"{vehicle.power_kw:.1f}), k {ident.drag_n_per_v2:.3f} N/(m/s)^2 "
-                             f"(derived {k0:.3f}), rms {ident.rms_mps2:.2f} m/s^2; the derived "
-                             "figures stay (slopes bias a fit on short straights)")
+                notes.append(f"power_kw, drag_coefficient identified from {ident.samples} "
+                             f"full-throttle samples of those laps (m (a + g dz/ds) = P/v - "
+                             f"k v^2, the road's slope taken out): P {ident.power_kw:.1f} kW "
+                             f"(derived {vehicle.power_kw:.1f}), k {ident.drag_n_per_v2:.3f} "
+                             f"N/(m/s)^2 (derived {k0:.3f}), rms {ident.rms_mps2:.2f} m/s^2")
+                vehicle = ident.vehicle(vehicle)
         out = Path(args.out) if args.out else Path(f"{args.car}.toml")
         if not out.parent.exists():
             raise InputError(f"{out.parent}: no such folder")

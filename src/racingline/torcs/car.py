@@ -305,8 +305,12 @@ def identify_power_drag(tele: dict[str, np.ndarray], vehicle: Vehicle,
     """Fit m a_x = P / v - k v^2 on the samples at full throttle, no brake, little cornering,
     in one gear over three samples (no shift), at least `min_gear` and `min_speed_mps` (above
     where the wheels spin); with the road's `slope` (dz/ds) at each sample, its share of
-    gravity is taken out first (m (a_x + g dz/ds)), so that hills do not bias the fit. None
-    when fewer than 30 samples qualify or the fit is not physical (P or k not positive)."""
+    gravity is taken out first (m (a_x + g dz/ds)), so that hills do not bias the fit. On
+    short straights P and k trade against each other (car1-trb1's k fits at 0.40-0.59 over
+    five tracks against its derived 0.674), but the pair fits the accelerations at the speeds
+    driven, which is what a plan needs: fitting P alone with the derived k planned car1-ow1
+    0.2-2 s slower on e-track-3, e-track-4 and forza. None when fewer than 30 samples qualify
+    or the fit is not physical (P or k not positive)."""
     g = tele["gear"]
     same = np.concatenate([[False], g[1:] == g[:-1]]) & np.concatenate([g[1:] == g[:-1], [False]])
     sel = ((tele["throttle"] >= 0.999) & (tele["brake"] == 0) & (np.abs(tele["ay_mps2"]) < 2.0)
