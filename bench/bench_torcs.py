@@ -2,6 +2,7 @@
 
     python bench/bench_torcs.py [--tracks g-track-1,forza] [--classes car1-trb1] [--laps 3]
                                 [--json PATH] [--wings-deg car|best]
+                                [--power derived|identify]
 
 For each road track shipped with TORCS (21) and each class (car1-trb1 against inferno, berniw,
 olethros and bt; car1-ow1 against inferno and olethros, the robots that drive it): racingline's
@@ -42,6 +43,9 @@ def main() -> None:
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     ap.add_argument("--wings-deg", default="best", choices=("car", "best"),
                     help="the setup's wings: `race.choose_wings`'s (default) or the car's")
+    ap.add_argument("--power", default="derived", choices=("derived", "identify"),
+                    help="the plan's power and drag: the car's XML's (default) or "
+                    "`race.identify`'s")
     args = ap.parse_args()
     out = sys.stderr if args.json == "-" else sys.stdout
     header(out)
@@ -64,7 +68,7 @@ def main() -> None:
             track = export_track(torcs, name)
             tab = race(torcs, name, track, vehicle, laps=args.laps, vs=CLASSES[car_name],
                        wings=None if args.wings_deg == "car" else "best",
-                       heights=track_heights(torcs, name))
+                       heights=track_heights(torcs, name), power=args.power)
             own = tab.racingline
             row = {"track": name, "car": car_name, "grip": tab.grip, "springs": tab.springs,
                    "profile": tab.profile,

@@ -173,9 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--wings-deg", default="best", metavar="car|best|FRONT/REAR",
                     help="the setup's wing angles: 'best' (default: the point mass's "
                     "fastest, the car's balance kept), the car's, or FRONT/REAR in degrees")
-    tr.add_argument("--power", default="identify", choices=("identify", "derived"),
-                    help="the plan's power and drag: identified from a test race's "
-                    "full-throttle telemetry (default) or derived from the car's XML")
+    tr.add_argument("--power", default="derived", choices=("derived", "identify"),
+                    help="the plan's power and drag: derived from the car's XML (default) "
+                    "or identified from a test race's full-throttle telemetry")
     tr.add_argument("--json", action="store_true", help="print the table as JSON")
     return parser
 

@@ -390,8 +390,8 @@ def identify(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int 
     full-throttle telemetry of a test race on its line at IDENTIFY_GRIP, the road's slope
     from the heights `z_m` at the track's vertices taken out; as given (and None) where too
     few samples qualify or the power is not within IDENTIFY_RANGE of the car's. TORCS's car
-    accelerates less than its peak power says (it shifts through the revs): car1-ow1 with
-    its own wings identifies at 530-536 kW on forza and e-track-4 against the derived 623."""
+    accelerates less than its peak power says (it shifts through the revs): car1-trb1 fits
+    at 300-343 kW over g-track-1, forza, e-track-4 and aalborg against the derived 372."""
     plan = plan_line(track, vehicle, IDENTIFY_GRIP, wings_deg=wings_deg)
     res = drive_plan(torcs, name, vehicle.name, plan, laps)
     tele = res.telemetry
@@ -450,15 +450,16 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
          heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = "best",
-         power: str = "identify", callback=None) -> RaceTable:
+         power: str = "derived", callback=None) -> RaceTable:
     """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`;
     `heights` (m, at `track`'s vertices: `tracks.track_heights`): the calibration also
     tries the plans over the road's heights, without and with the caps on crests and in
     dips (PROFILES; with a given `grip`, it is "caps");
     `wings`: the setup's wing angles (front, rear; deg), "best" for `choose_wings`'s, None
-    for the car's (`vehicle` is then the car's point mass as given); `power`: "identify"
-    plans with the power and drag `identify` finds (when calibrating), "derived" with
-    `vehicle`'s."""
+    for the car's (`vehicle` is then the car's point mass as given); `power`: "derived"
+    plans with `vehicle`'s power and drag, "identify" with those `identify` finds (when
+    calibrating: in a full bench at 1af8ac0 it lost e-track-4 and g-track-3 in car1-trb1,
+    won with the derived figures)."""
     if power not in ("identify", "derived"):
         raise InputError(f"power: '{power}' is neither 'identify' nor 'derived'")
     resampled = track.resample(SPACING_M)
