@@ -4,11 +4,11 @@ robot, against TORCS's own robots, each in a race of its own (nobody blocks anyb
 The line is mintime's on the exported track for the car with a margin (MARGINS_M) to spare on
 each side; the robot follows its estimate's speed profile (PROFILES: flat, or over the track's
 heights with the road's vertical curvature in the grip, with or without the caps on crests and
-in dips, `elevation`; the calibration tries each). The car's wings are
-its own unless `race(wings=...)` names
-angles or asks for `choose_wings`'s. Calibration, by test races of `laps` laps from
-a standing start, judged clean when every lap is completed with no damage and every corner of
-the car inside the edges:
+in dips, `elevation`; the calibration tries each). The car's wings are set to
+`choose_wings`'s unless `race(wings=...)` names angles or the car's own (None); its power
+and drag are the XML's (`identify` fits them to a test race). Calibration, by test races of
+`laps` laps from a standing start, judged clean when every lap is completed with no damage
+and every corner of the car inside the edges:
 
 1. a global grip factor (mu and downforce together) scanned over GRIP_SCAN (lower while no
    test is clean), each with two margins, in two car setups (SETUPS: the car's springs and
