@@ -284,7 +284,7 @@ def test_view_serves_the_report(tmp_path):
     finally:
         proc.send_signal(signal.SIGINT)
         try:
-            code = proc.wait(timeout=10)
+            code = proc.wait(timeout=60)  # a loaded machine is slow to exit
         except subprocess.TimeoutExpired:
             proc.kill()
             raise
