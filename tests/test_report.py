@@ -273,9 +273,11 @@ def _curvature(xy):
 def test_view_serves_the_report(tmp_path):
     a = tmp_path / "a"
     assert main(["optimize", "oval", "--out", str(a), "--no-progress"]) == 0
+    # started with SIGINT ignored, as a shell's background job is: Ctrl-C must still stop it
     proc = subprocess.Popen([sys.executable, "-m", "racingline.cli", "view", str(a),
                              "--no-browser"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     try:
         line = proc.stdout.readline()
         url = re.search(r"http://\S+", line).group(0)
@@ -284,7 +286,7 @@ def test_view_serves_the_report(tmp_path):
     finally:
         proc.send_signal(signal.SIGINT)
         try:
-            code = proc.wait(timeout=60)  # a loaded machine is slow to exit
+            code = proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
             raise

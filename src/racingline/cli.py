@@ -417,6 +417,7 @@ def _report(args: argparse.Namespace) -> None:
 def _view(args: argparse.Namespace) -> None:
     import functools
     import http.server
+    import signal
     import threading
     import webbrowser
 
@@ -432,6 +433,10 @@ def _view(args: argparse.Namespace) -> None:
         print(f"serving the report at {url} (Ctrl-C stops)", flush=True)
         if not args.no_browser:
             threading.Timer(0.3, webbrowser.open, args=(url,)).start()
+        # Ctrl-C (SIGINT) stops the server even where it was started with SIGINT ignored
+        # (a shell's background job inherits SIG_IGN, and Python then never raises
+        # KeyboardInterrupt)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         try:
             server.serve_forever()
         finally:
