@@ -1,18 +1,21 @@
-"""Crests: the speed cap where the track's vertical curvature would lift the car off the road.
+"""The road's heights in the speed profile: crests and dips, from TORCS's track.
 
-racingline's lap-time model is flat. On a crest of vertical curvature kappa_z (1/m, concave
-down) a car at speed v presses on the road with g - v^2 kappa_z (per unit mass): above
-v = sqrt(g / kappa_z) it takes off, and in TORCS it then lands with its suspension fully
-compressed, which simuv2 counts as damage (g-track-3's jump, ole-road-1's crests); its
-downforce holds it down a little longer. In a dip the road presses the car down by
-v^2 kappa_z and can bottom its suspension out. The plan's speed is capped on every crest and
-dip (`crest_caps`), and the braking before the cap and the acceleration after it follow the
-point mass's own limits (laptime's passes, 2.16, 2.17), so the capped profile is one the car
-can drive.
+racingline's lap-time model is flat. Over a road of vertical curvature kappa_z (1/m, negative
+on a crest) a car at speed v presses on the road with g + kappa_z v^2 per unit mass, besides
+its downforce: the load of 2.15-2.17 becomes g + (k_df + kappa_z) v^2 (`road_profile`), so a
+corner on a crest is slower and one in a dip faster, and on a straight crest the speed stays
+below take-off, v^2 < g / -(k_df + kappa_z). The heights are smoothed over GRIP_SMOOTH_M for
+this (the suspension filters shorter bumps). On top of it, the caps (`crest_caps`): on
+g-track-3's jump a car that takes off lands with its suspension fully compressed, which
+simuv2 counts as damage, and a dip's load can bottom a suspension out too, so the speed is
+capped where a crest would take most of the car's weight or a dip add too much load, from
+the heights smoothed over only SMOOTH_M (TORCS's wheels follow the road at their contact
+points, so a short sharp crest launches the car too). The braking before each limit and
+the acceleration after it follow the point mass's own (laptime's 2.16, 2.17, with the
+road's load), so the profile is one the car can drive.
 
 The heights come from TORCS's track (RtTrackHeightL on the centre line, `tracks.export_track`);
-the curvature is taken along the line's own arc length after a Gaussian smoothing over
-SMOOTH_M (TORCS's heights are piecewise per segment).
+the curvature is taken along the line's own arc length.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 from numba import njit
 from scipy.ndimage import gaussian_filter1d
 
-from ..laptime import _accel, _brake, geometry, mu_array, vehicle_args
+from ..laptime import _accel, _brake, _vlim2, geometry, mu_array, vehicle_args
 from ..vehicle import G, Vehicle
 
 CREST_SHARE = 0.8  # of g, the most of the car's weight a crest may take away
@@ -30,17 +33,24 @@ SMOOTH_M = 2.0  # m: the heights' Gaussian smoothing (standard deviation) for th
 GRIP_SMOOTH_M = 5.0  # m: and for the load the road's curvature adds (the suspension's filter)
 
 
+def _smoothed(s_m: np.ndarray, z_m: np.ndarray, length_m: float, smooth_m: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The stations and the heights smoothed over `smooth_m` around the loop, each padded by
+    the loop's neighbour at both ends (for periodic differences)."""
+    s = np.asarray(s_m, dtype=np.float64)
+    step = length_m / len(s)
+    zs = gaussian_filter1d(np.asarray(z_m, dtype=np.float64), max(smooth_m / step, 1e-9),
+                           mode="wrap")
+    sp = np.concatenate([s[-1:] - length_m, s, s[:1] + length_m])
+    return sp, np.concatenate([zs[-1:], zs, zs[:1]])
+
+
 def vertical_curvature(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
                        smooth_m: float = SMOOTH_M) -> np.ndarray:
     """The signed vertical curvature z'' / (1 + z'^2)^1.5 (1/m; negative on a crest) at each
     point of a closed loop at distances `s_m` (of `length_m` around) with heights `z_m`."""
-    s = np.asarray(s_m, dtype=np.float64)
-    z = np.asarray(z_m, dtype=np.float64)
-    step = length_m / len(s)
-    zs = gaussian_filter1d(z, max(smooth_m / step, 1e-9), mode="wrap")
+    sp, zp = _smoothed(s_m, z_m, length_m, smooth_m)
     # periodic central differences on the (nearly even) stations
-    sp = np.concatenate([s[-1:] - length_m, s, s[:1] + length_m])
-    zp = np.concatenate([zs[-1:], zs, zs[:1]])
     h0 = sp[1:-1] - sp[:-2]
     h1 = sp[2:] - sp[1:-1]
     dz = (zp[2:] - zp[:-2]) / (h0 + h1)
@@ -52,14 +62,8 @@ def road_slope(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
                smooth_m: float = GRIP_SMOOTH_M) -> np.ndarray:
     """The slope dz/ds (uphill positive) at each point of a closed loop at distances `s_m`
     (of `length_m` around) with heights `z_m`, after a Gaussian smoothing over `smooth_m`."""
-    s = np.asarray(s_m, dtype=np.float64)
-    step = length_m / len(s)
-    zs = gaussian_filter1d(np.asarray(z_m, dtype=np.float64), max(smooth_m / step, 1e-9),
-                           mode="wrap")
-    ds = np.roll(s, -1) - np.roll(s, 1)
-    ds[0] += length_m
-    ds[-1] += length_m
-    return (np.roll(zs, -1) - np.roll(zs, 1)) / ds
+    sp, zp = _smoothed(s_m, z_m, length_m, smooth_m)
+    return (zp[2:] - zp[:-2]) / (sp[2:] - sp[:-2])
 
 
 def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CREST_SHARE,
@@ -79,10 +83,15 @@ def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CRE
 
 @njit(cache=True)
 def _profile(v2, k, d, mu, kdf, kd, pm):
-    """From the caps v2 (speed^2, inf where none), backward (braking) and forward (driving)
-    passes twice around the loop, with the load per unit mass g + kdf[i] v^2 at point i, so
-    that every step stays within the point mass's limits (2.16, 2.17)."""
+    """From the caps v2 (speed^2, inf where none), each point's cornering limit (2.15) and
+    backward (braking) and forward (driving) passes twice around the loop, with the load per
+    unit mass g + kdf[i] v^2 at point i, so that every step stays within the point mass's
+    limits (2.16, 2.17)."""
     n = v2.shape[0]
+    for i in range(n):
+        lim = _vlim2(k[i], mu[i], kdf[i])
+        if lim < v2[i]:
+            v2[i] = lim
     for _ in range(2):
         for m in range(n - 1, -1, -1):
             j = m + 1 if m + 1 < n else 0
@@ -118,9 +127,7 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
     kdf, kd, pm = vehicle_args(vehicle)
     mu = mu_array(vehicle, n, mu_scale)
     load = kdf + vertical_curvature(s, z_m, length, GRIP_SMOOTH_M)
-    den = np.abs(k) - mu * load
-    with np.errstate(divide="ignore"):  # no corner and no crest: no limit (inf)
-        v2 = np.where(den > 1e-12, mu * G / np.maximum(den, 1e-12), np.inf)
+    v2 = np.full(n, np.inf)
     if caps:
         v2 = np.minimum(v2, crest_caps(vertical_curvature(s, z_m, length), kdf, share,
                                        dip_share) ** 2)
