@@ -581,23 +581,13 @@ def _torcs(args: argparse.Namespace) -> None:
                          f"downforce), the fastest of a scan whose 3 test laps stayed clean "
                          f"(best lap {res.best_lap_s} s, springs x"
                          f"{chosen_springs(tests, res):g}; {len(tests)} tests)")
-            import numpy as np
-            from scipy.spatial import cKDTree
-
-            from .torcs.car import identify_power_drag
-            from .torcs.elevation import road_slope
-            from .torcs.race import IDENTIFY_RANGE
+            from .torcs.race import fit_power_drag
             from .torcs.tracks import track_heights
 
-            ident, tele = None, res.telemetry
-            if tele is not None:  # the road's slopes taken out of the fit
-                raw = export_track(torcs, args.calibrate)
-                grade = road_slope(raw.s_m, track_heights(torcs, args.calibrate),
-                                   raw.length_m)
-                at = cKDTree(raw.xy).query(np.column_stack([tele["x_m"], tele["y_m"]]))[1]
-                ident = identify_power_drag(tele, car.vehicle, slope=grade[at])
-            share = None if ident is None else ident.power_kw / vehicle.power_kw
-            if share is None or not IDENTIFY_RANGE[0] <= share <= IDENTIFY_RANGE[1]:
+            # the road's slopes taken out of the fit
+            ident = fit_power_drag(res, export_track(torcs, args.calibrate), car.vehicle,
+                                   track_heights(torcs, args.calibrate))
+            if ident is None:
                 notes.append("power and drag: too few full-throttle samples on that track to "
                              "identify them (or a fit too far from the car's); the derived "
                              "figures stay")

@@ -85,9 +85,6 @@ class Plan:
     profile: str = "flat"  # of PROFILES
     cap_mps: np.ndarray | None = None  # the learnt speed caps at the track's vertices
 
-    @property
-    def capped(self) -> bool:
-        return self.profile == "caps"
 
 
 @dataclass(frozen=True)
@@ -245,12 +242,11 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
               wings_deg: tuple[float, float] | None = None, callback=None
               ) -> tuple[Plan, RaceResult, list[Test]]:
     """The grip factor, line margin, car setup (spring factor, `car.race_setup`) and speed
-    caps whose line laps fastest and clean, of `grips` x `margins_m` x `setups` x (with the
-    track's heights `z_m`) the plan without and with the crests' and dips' caps where they
-    change it (and below the lowest grip, by GRIP_LOWER, while none is clean, four times at
-    most); every test is a race of `laps` laps from a standing start, two side by side.
-    `chosen_springs(tests, result)` tells the setup of the returned result, the plan
-    whether it was capped."""
+    profile whose line laps fastest and clean, of `grips` x `margins_m` x `setups` x (with
+    the track's heights `z_m`) the PROFILES where each changes the plan (and below the lowest
+    grip, by GRIP_LOWER, while none is clean, four times at most); every test is a race of
+    `laps` laps from a standing start, two side by side. `chosen_springs(tests, result)`
+    tells the setup of the returned result, the plan its profile."""
     tests: list[Test] = []
 
     def trial(job: tuple[Plan, float]) -> tuple[Plan, RaceResult, Test]:
@@ -394,9 +390,18 @@ def identify(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int 
     at 300-343 kW over g-track-1, forza, e-track-4 and aalborg against the derived 372."""
     plan = plan_line(track, vehicle, IDENTIFY_GRIP, wings_deg=wings_deg)
     res = drive_plan(torcs, name, vehicle.name, plan, laps)
-    tele = res.telemetry
+    ident = fit_power_drag(res, track, vehicle, z_m)
+    return (vehicle, None) if ident is None else (ident.vehicle(vehicle), ident)
+
+
+def fit_power_drag(result: RaceResult, track: Track, vehicle: Vehicle,
+                   z_m: np.ndarray | None = None) -> Identified | None:
+    """`car.identify_power_drag` on a race's telemetry, with the road's slope at each sample
+    from the heights `z_m` at `track`'s vertices; None where too few samples qualify or the
+    power is not within IDENTIFY_RANGE of `vehicle`'s (a fit too far from the car to trust)."""
+    tele = result.telemetry
     if tele is None:
-        return vehicle, None
+        return None
     slope = None
     if z_m is not None:
         from scipy.spatial import cKDTree
@@ -404,10 +409,10 @@ def identify(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int 
         at = cKDTree(track.xy).query(np.column_stack([tele["x_m"], tele["y_m"]]))[1]
         slope = road_slope(track.s_m, z_m, track.length_m)[at]
     ident = identify_power_drag(tele, vehicle, slope=slope)
-    if ident is None or not IDENTIFY_RANGE[0] <= ident.power_kw / vehicle.power_kw \
-            <= IDENTIFY_RANGE[1]:
-        return vehicle, None  # too few samples, or a fit too far from the car to trust
-    return ident.vehicle(vehicle), ident
+    if ident is None or not (IDENTIFY_RANGE[0] <= ident.power_kw / vehicle.power_kw
+                             <= IDENTIFY_RANGE[1]):
+        return None
+    return ident
 
 
 def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
@@ -425,9 +430,8 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
 
     def estimate(wings: tuple[float, float] | None) -> float:
         v = at_grip(torcs_car(torcs.datadir, car, wings).vehicle, grip)
-        est = lap_time(line, v, mu_scale=track.mu_scale)
         if z_m is None:
-            return est.time_s
+            return lap_time(line, v, mu_scale=track.mu_scale).time_s
         return road_profile(line, z_m, v, track.mu_scale)[1]
 
     own = estimate(None)
