@@ -11,9 +11,11 @@
  *     tyre's force between its longitudinal and side slip, so a driven wheel's longitudinal
  *     slip is kept inside the friction circle its side slip leaves (the peak of the car's
  *     own magic formula);
- *   - steering: feed-forward of the line's curvature ahead, feedback on the lateral error
- *     projected ahead along the course error (Kapania & Gerdes' lookahead scheme), saturating,
- *     and yaw-rate feedback against the path's (it catches oversteer before the error
+ *   - steering: feed-forward of the line's curvature ahead (the kinematic angle, plus the
+ *     tyres' slip angle in proportion to the lateral acceleration it takes at the car's
+ *     speed: without it a fast sweeper holds the car 1-2 m wide of its line), feedback on
+ *     the lateral error projected ahead along the course error (Kapania & Gerdes' lookahead
+ *     scheme), saturating, and yaw-rate feedback against the path's (it catches oversteer before the error
  *     grows); running wide of the line in a curve lifts the throttle;
  *   - gears: up near the rev limit, down when the lower gear is below it with a margin; the
  *     clutch slips only at the start.
@@ -94,6 +96,8 @@ double TC_FRAC = 1.0;           // traction control: the driven wheels' slip kep
 double TC_RANGE = 0.08;         // slip beyond that over which the throttle goes to nothing
 double OUT0 = 0.3;              // m: running this far wide of the line in a curve lifts,
 double OUT_RANGE = 1.5;         // fully this much further
+double K_AY = 0.0015;           // rad/(m/s^2): the lateral acceleration the line takes at the
+                                // car's speed -> steering (the tyres' slip angle, forward)
 double speed_int = 0.0;         // the speed integral's state
 
 double wrap(double a) {
@@ -267,6 +271,7 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
                 else if (k == "K_I") K_I = val; else if (k == "I_MAX") I_MAX = val;
                 else if (k == "LAP1_SCALE") LAP1_SCALE = val; else if (k == "OUT0") OUT0 = val;
                 else if (k == "OUT_RANGE") OUT_RANGE = val;
+                else if (k == "K_AY") K_AY = val;
                 else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
             }
             pos = end + 1;
@@ -395,7 +400,7 @@ void drive(int index, tCarElt *car, tSituation *s) {
     fb = std::max(-FB_CAP, std::min(FB_CAP, fb));
     // yaw-rate feedback: a car turning faster than its path (oversteer) is steered out
     double yaw_err = car->_yaw_rate - v * ks;
-    double delta = atan(wheelbase * ks) - fb - K_R * yaw_err;
+    double delta = atan(wheelbase * ks) + K_AY * v * v * ks - fb - K_R * yaw_err;
     // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
     // it lands straight
     double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
