@@ -70,6 +70,7 @@ IDENTIFY_RANGE = (0.5, 1.2)  # kept only within these shares of the derived powe
 WING_GRIP = 0.9  # the wings are chosen by the point mass at this grip factor,
 WING_SCALES = tuple(np.round(np.arange(0.4, 2.51, 0.15), 2))  # wings' downforce scaled,
 WING_GAIN = 0.003  # and kept only if they gain this share of the lap on the car's own
+WING_TEST_GRIPS = (0.88, 0.94)  # and then against the car's own in test races at these grips
 
 
 @dataclass(frozen=True)
@@ -451,6 +452,34 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float = WING_GRIP,
     return grid[k] if times[k] < own * (1.0 - WING_GAIN) else None
 
 
+def test_wings(torcs: Torcs, name: str, track: Track, car: str, wings: tuple[float, float],
+               laps: int = 3, grips: tuple[float, ...] = WING_TEST_GRIPS) -> tuple[
+                   tuple[float, float] | None, list[Test]]:
+    """`wings` (the point mass's choice, `choose_wings`) or the car's own (None): the own
+    where a test race with them, on the flat plan at `grips`, laps clean and faster than any
+    lap with `wings`, clean or not (two races side by side). The point mass sees no cornering
+    drag: on car1-ow1's e-track-4, fast sweepers at full throttle, the own wings (13/10) lap
+    1 s faster than its choice (17/13)."""
+    jobs = [(w, g) for w in (wings, None) for g in grips]
+
+    def trial(job: tuple[tuple[float, float] | None, float]) -> Test:
+        w, grip = job
+        plan = plan_line(track, torcs_car(torcs.datadir, car, w).vehicle, grip, wings_deg=w)
+        res = drive_plan(torcs, name, car, plan, laps)
+        ok, why = judge(res, laps)
+        return Test(grip, res, ok, why, SPRING_FACTOR, plan.margin_m, w, plan.profile)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        tests = list(pool.map(trial, jobs))
+    chosen = [t.result.best_lap_s for t in tests if t.wings_deg is not None
+              and t.result.best_lap_s]
+    own = [t.result.best_lap_s for t in tests if t.wings_deg is None and t.clean
+           and t.result.best_lap_s]
+    if own and min(own) < min(chosen, default=np.inf):
+        return None, tests
+    return wings, tests
+
+
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
          heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = "best",
@@ -459,17 +488,22 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
     `heights` (m, at `track`'s vertices: `tracks.track_heights`): the calibration also
     tries the plans over the road's heights, without and with the caps on crests and in
     dips (PROFILES; with a given `grip`, it is "caps");
-    `wings`: the setup's wing angles (front, rear; deg), "best" for `choose_wings`'s, None
-    for the car's (`vehicle` is then the car's point mass as given); `power`: "derived"
-    plans with `vehicle`'s power and drag, "identify" with those `identify` finds (when
-    calibrating: in a full bench at 1af8ac0 it lost e-track-4 and g-track-3 in car1-trb1,
-    won with the derived figures)."""
+    `wings`: the setup's wing angles (front, rear; deg), "best" for `choose_wings`'s (when
+    calibrating: raced against the car's own, `test_wings`), None for the car's (`vehicle`
+    is then the car's point mass as given); `power`: "derived" plans with `vehicle`'s power
+    and drag, "identify" with those `identify` finds (when calibrating: in a full bench at
+    1af8ac0 it lost e-track-4 and g-track-3 in car1-trb1, won with the derived figures)."""
     if power not in ("identify", "derived"):
         raise InputError(f"power: '{power}' is neither 'identify' nor 'derived'")
     resampled = track.resample(SPACING_M)
     z_m = None if heights is None else resample_heights(track, heights, resampled)
     track = resampled
+    wing_tests: list[Test] = []
     wings_deg = choose_wings(torcs, track, vehicle.name, z_m=z_m) if wings == "best" else wings
+    if wings == "best" and wings_deg is not None and grip is None:
+        wings_deg, wing_tests = test_wings(torcs, name, track, vehicle.name, wings_deg, laps)
+        for test in wing_tests if callback is not None else ():
+            callback(test)
     if wings_deg is not None:
         vehicle = torcs_car(torcs.datadir, vehicle.name, wings_deg).vehicle
     ident = None
@@ -498,6 +532,7 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
                 faster = (own2.best_lap_s or 1e9) < (own.best_lap_s or 1e9)
                 if clean2 and (faster or not clean1):
                     plan, own = plan2, own2
+            tests = wing_tests + tests
         else:
             springs = SPRING_FACTOR
             plan = plan_line(track, vehicle, grip, z_m=z_m, wings_deg=wings_deg)
