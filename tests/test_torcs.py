@@ -379,3 +379,71 @@ def test_trouble_spots_tell_knocks_on_the_line_from_slides():
     spots, knocks, v = trouble_spots(res, track)
     assert list(knocks) == [100] and list(v) == [41.0]
     assert list(spots) == [250, 300]
+
+
+def test_slip_feed_forward_holds_a_fast_sweeper(torcs, tmp_path):
+    """The steering's slip-angle feed-forward (K_AY): car1-ow1 in e-track-4's fast sweepers
+    (above 70 m/s and 30 m/s^2) stays nearer its line than without it, and laps faster,
+    with the same line and speeds."""
+    import numpy as np
+
+    from racingline.torcs import race as R
+    from racingline.torcs.car import race_setup, torcs_car
+    from racingline.torcs.run import run_race
+    from racingline.torcs.tracks import export_track
+
+    track = export_track(torcs, "e-track-4").resample(R.SPACING_M)
+    plan = R.plan_line(track, torcs_car(torcs.datadir, "car1-ow1").vehicle, 0.94)
+    R.write_plan(tmp_path / "line.csv", plan)
+    (tmp_path / "setup.xml").write_text(race_setup(torcs.datadir, "car1-ow1"))
+    out = {}
+    for gains in ("K_AY=0", ""):
+        res = run_race(torcs, "e-track-4", "racingline", "car1-ow1", laps=2,
+                       line_csv=tmp_path / "line.csv",
+                       env={"RACINGLINE_GAINS": gains,
+                            "RACINGLINE_SETUP": str(tmp_path / "setup.xml")})
+        tele = res.telemetry
+        fast = (tele["lap"] >= 2) & (tele["v_mps"] > 70.0) & (np.abs(tele["ay_mps2"]) > 30.0)
+        assert fast.sum() > 100
+        out[gains] = (res.lap_times_s[1],
+                      float(np.percentile(np.abs(tele["lateral_error_m"][fast]), 95)))
+    (lap0, off0), (lap, off) = out["K_AY=0"], out[""]
+    assert off < 0.8 * off0
+    assert lap < lap0 - 1.0
+
+
+def test_wings_raced_against_the_cars_own(monkeypatch):
+    """test_wings keeps the point mass's wings unless the car's own lap clean and faster
+    than any lap with them, clean or not."""
+    from racingline.torcs import race as R
+    from racingline.torcs.run import RaceResult
+
+    laps = {}  # (wings, grip) -> (best lap, damage)
+
+    class Car:
+        vehicle = None
+
+    monkeypatch.setattr(R, "torcs_car", lambda datadir, car, wings=None: Car())
+    monkeypatch.setattr(R, "plan_line", lambda track, vehicle, grip, wings_deg=None:
+                        R.Plan(grip, None, None, 60.0, wings_deg=wings_deg))
+    monkeypatch.setattr(R, "drive_plan", lambda torcs, name, car, plan, n: RaceResult(
+        "racingline", car, name, n, laps[plan.wings_deg, plan.grip][0], 180.0,
+        laps[plan.wings_deg, plan.grip][1], 80.0))
+
+    class Torcs:
+        datadir = None
+
+    w = (17.0, 13.0)
+    cases = [  # the choice's laps, the own's, which is kept
+        ({0.88: (61.0, 0), 0.94: (60.5, 0)}, {0.88: (60.0, 0), 0.94: (60.8, 0)}, None),
+        ({0.88: (61.0, 0), 0.94: (60.5, 0)}, {0.88: (60.7, 0), 0.94: (59.0, 5)}, w),
+        ({0.88: (61.0, 3), 0.94: (59.5, 3)}, {0.88: (60.0, 0), 0.94: (60.8, 0)}, w),
+        ({0.88: (61.0, 3), 0.94: (60.5, 3)}, {0.88: (60.0, 0), 0.94: (60.8, 0)}, None),
+        ({0.88: (61.0, 3), 0.94: (60.5, 3)}, {0.88: (58.0, 2), 0.94: (57.8, 1)}, w),
+    ]
+    for chosen, own, keep in cases:
+        laps.clear()
+        laps.update({(w, g): v for g, v in chosen.items()})
+        laps.update({(None, g): v for g, v in own.items()})
+        kept, tests = R.test_wings(Torcs(), "t", None, "car", w, laps=3)
+        assert kept == keep and len(tests) == 4
