@@ -60,6 +60,10 @@ LEARN_RAISE = 1.04
 LEARN_BEFORE_M = 120.0
 LEARN_AFTER_M = 30.0
 LEARN_ABOVE = (1.04, 1.12)  # two learning chains start this much above the best clean grip
+LEARN_HIGH = (0.88, 0.94)  # and, where that grip is below these, two more from them over the
+LEARN_HIGH_ROUNDS = 18  # road's heights without the global caps (the knock caps learnt
+# instead), with more rounds: a bumpy track (ole-road-1) is clean at a low global grip only,
+# where the grip map would make the car clean at a high one
 PROFILES = ("flat", "road", "caps")  # the plan's speeds: flat, over the road's heights,
 # and over them capped on crests and in dips (`elevation.road_profile`)
 KNOCK_LATERAL_M = 0.6  # a knock with the car nearer its line than this came from the road,
@@ -519,13 +523,17 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
             clean = [t.grip for t in tests if t.clean and t.springs == springs
                      and t.margin_m == margin and t.profile == plan.profile]
             top = max(clean) if clean else plan.grip
+            jobs = [(top * f, plan.profile, LEARN_ROUNDS) for f in LEARN_ABOVE]
+            if top < min(LEARN_HIGH):
+                high = "road" if z_m is not None else plan.profile
+                jobs += [(g, high, LEARN_HIGH_ROUNDS) for g in LEARN_HIGH]
             with ThreadPoolExecutor(max_workers=2) as learners:
                 chains = list(learners.map(
-                    lambda f: learn_grip(torcs, name, track, vehicle, top * f, laps,
-                                         springs=springs, margin_m=margin, z_m=z_m,
-                                         wings_deg=wings_deg, profile=plan.profile,
-                                         callback=callback),
-                    LEARN_ABOVE))
+                    lambda job: learn_grip(torcs, name, track, vehicle, job[0], laps,
+                                           rounds=job[2], springs=springs, margin_m=margin,
+                                           z_m=z_m, wings_deg=wings_deg, profile=job[1],
+                                           callback=callback),
+                    jobs))
             for plan2, own2, tests2 in chains:
                 tests += tests2
                 clean1, clean2 = judge(own, laps)[0], judge(own2, laps)[0]
