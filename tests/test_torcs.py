@@ -447,3 +447,48 @@ def test_wings_raced_against_the_cars_own(monkeypatch):
         laps.update({(None, g): v for g, v in own.items()})
         kept, tests = R.test_wings(Torcs(), "t", None, "car", w, laps=3)
         assert kept == keep and len(tests) == 4
+
+
+def test_high_learning_chains_where_the_scan_is_clean_only_low(monkeypatch):
+    """race() learns grip maps from above the best clean scan grip, and where that grip is
+    below LEARN_HIGH also from those grips, over the road's heights without the global caps
+    (ole-road-1): the fastest clean chain is the race."""
+    import numpy as np
+
+    from racingline.torcs import race as R
+    from racingline.torcs.run import RaceResult
+    from racingline.track import Track
+    from racingline.vehicle import Vehicle
+
+    a = np.linspace(0.0, 2.0 * math.pi, 200, endpoint=False)
+    track = Track("ring", np.column_stack([300.0 * np.cos(a), 300.0 * np.sin(a)]),
+                  np.full(200, 6.0), np.full(200, 6.0))
+    car = Vehicle.preset("gt")
+
+    def result(lap: float, damage: float = 0.0) -> RaceResult:
+        return RaceResult("racingline", "car", "ring", 3, lap, 3 * lap, damage, 80.0)
+
+    def run(top: float, laps_by_start: dict[float, float]):
+        chains = []
+        scan = R.Plan(top, None, None, 60.0, profile="caps")
+        res = result(62.0)
+        tests = [R.Test(top, res, True, "clean", 2.0, R.MARGIN_M, None, "caps")]
+        monkeypatch.setattr(R, "calibrate", lambda *a, **k: (scan, res, tests))
+
+        def learn(torcs, name, track, vehicle, grip, laps, rounds, profile, **k):
+            chains.append((round(grip, 3), profile, rounds))
+            own = result(laps_by_start.get(round(grip, 3), 61.5))
+            return R.Plan(grip, None, None, 60.0, profile=profile), own, []
+
+        monkeypatch.setattr(R, "learn_grip", learn)
+        table = R.race(None, "ring", track, car, vs=(), heights=np.zeros(track.n),
+                       wings=None)
+        return chains, table
+
+    chains, table = run(0.94, {})
+    assert chains == [(0.978, "caps", R.LEARN_ROUNDS), (1.053, "caps", R.LEARN_ROUNDS)]
+    assert table.racingline.best_lap_s == 61.5
+    chains, table = run(0.76, {0.88: 60.5, 0.94: 59.8})
+    assert chains[2:] == [(0.88, "road", R.LEARN_HIGH_ROUNDS),
+                          (0.94, "road", R.LEARN_HIGH_ROUNDS)]
+    assert table.racingline.best_lap_s == 59.8 and table.profile == "road"
