@@ -5,10 +5,10 @@ The line is mintime's on the exported track for the car with a margin (MARGINS_M
 each side; the robot follows its estimate's speed profile (PROFILES: flat, or over the track's
 heights with the road's vertical curvature in the grip, with or without the caps on crests and
 in dips, `elevation`; the calibration tries each). The car's wings are set to
-`choose_wings`'s unless `race(wings=...)` names angles or the car's own (None); its power
-and drag are the XML's (`identify` fits them to a test race). Calibration, by test races of
-`laps` laps from a standing start, judged clean when every lap is completed with no damage
-and every corner of the car inside the edges:
+`choose_wings`'s (raced against the car's own, `test_wings`) unless `race(wings=...)` names
+angles or the car's own (None); its power and drag are the XML's (`identify` fits them to a
+test race). Calibration, by test races of `laps` laps from a standing start, judged clean
+when every lap is completed with no damage and every corner of the car inside the edges:
 
 1. a global grip factor (mu and downforce together) scanned over GRIP_SCAN (lower while no
    test is clean), each with two margins, in two car setups (SETUPS: the car's springs and
@@ -19,7 +19,8 @@ and every corner of the car inside the edges:
 2. a grip map learnt from above the best clean factor (`learn_grip`): where a test came near an
    edge or off its line, the grip of the stretch before the spot is lowered; where it was
    knocked on its line (a dip, a bump, a landing), its speed there is capped; the line is
-   planned again; a clean round raises the global factor.
+   planned again; a clean round raises the global factor. Where the best clean factor is
+   low (a bumpy track), also from LEARN_HIGH over the road's heights.
 
 The fastest clean test is racingline's race (the races are deterministic).
 """
