@@ -15,8 +15,8 @@
  *     tyres' slip angle in proportion to the lateral acceleration it takes at the car's
  *     speed: without it a fast sweeper holds the car 1-2 m wide of its line), feedback on
  *     the lateral error projected ahead along the course error (Kapania & Gerdes' lookahead
- *     scheme), saturating, and yaw-rate feedback against the path's (it catches oversteer before the error
- *     grows); running wide of the line in a curve lifts the throttle;
+ *     scheme), saturating, and yaw-rate feedback against the path's (it catches oversteer
+ *     before the error grows); running wide of the line in a curve lifts the throttle;
  *   - gears: up near the rev limit, down when the lower gear is below it with a margin; the
  *     clutch slips only at the start.
  * RACINGLINE_LOG names a CSV the robot writes its telemetry to (every 0.1 s and at every lap);
