@@ -426,7 +426,7 @@ def test_wings_raced_against_the_cars_own(monkeypatch):
     monkeypatch.setattr(R, "torcs_car", lambda datadir, car, wings=None: Car())
     monkeypatch.setattr(R, "plan_line", lambda track, vehicle, grip, wings_deg=None:
                         R.Plan(grip, None, None, 60.0, wings_deg=wings_deg))
-    monkeypatch.setattr(R, "drive_plan", lambda torcs, name, car, plan, n: RaceResult(
+    monkeypatch.setattr(R, "drive_plan", lambda torcs, name, car, plan, n, springs: RaceResult(
         "racingline", car, name, n, laps[plan.wings_deg, plan.grip][0], 180.0,
         laps[plan.wings_deg, plan.grip][1], 80.0))
 

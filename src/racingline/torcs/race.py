@@ -92,7 +92,6 @@ class Plan:
     cap_mps: np.ndarray | None = None  # the learnt speed caps at the track's vertices
 
 
-
 @dataclass(frozen=True)
 class Test:
     grip: float
@@ -242,6 +241,15 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
                              "RACINGLINE_SETUP": str(setup)})
 
 
+def run_test(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
+              springs: float = SPRING_FACTOR, note: str = "") -> Test:
+    """A test race of `plan` (`drive_plan`), judged (`judge`; `note` added to why)."""
+    res = drive_plan(torcs, name, car, plan, laps, springs)
+    ok, why = judge(res, laps)
+    return Test(plan.grip, res, ok, why + note, springs, plan.margin_m, plan.wings_deg,
+                plan.profile)
+
+
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
               grips: tuple[float, ...] = GRIP_SCAN, setups: tuple[float, ...] = SETUPS,
               margins_m: tuple[float, ...] = MARGINS_M, z_m: np.ndarray | None = None,
@@ -257,10 +265,8 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
 
     def trial(job: tuple[Plan, float]) -> tuple[Plan, RaceResult, Test]:
         plan, springs = job
-        res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
-        ok, why = judge(res, laps)
-        return plan, res, Test(plan.grip, res, ok, why, springs, plan.margin_m, plan.wings_deg,
-                               plan.profile)
+        test = run_test(torcs, name, vehicle.name, plan, laps, springs)
+        return plan, test.result, test
 
     def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
         plans = []  # planned first, then raced
@@ -358,11 +364,10 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
                          wings_deg=wings_deg, profile=profile,
                          cap_mps=cap if np.isfinite(cap).any() else None)
-        res = drive_plan(torcs, name, vehicle.name, plan, laps, springs)
-        ok, why = judge(res, laps)
-        tests.append(Test(grip, res, ok, why + f" (grip map, min {local.min():.2f}, "
-                          f"{np.isfinite(cap).sum()} capped)", springs, margin_m, wings_deg,
-                          plan.profile))
+        test = run_test(torcs, name, vehicle.name, plan, laps, springs,
+                         f" (grip map, min {local.min():.2f}, {np.isfinite(cap).sum()} capped)")
+        res, ok = test.result, test.clean
+        tests.append(test)
         if callback is not None:
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
@@ -470,9 +475,7 @@ def test_wings(torcs: Torcs, name: str, track: Track, car: str, wings: tuple[flo
     def trial(job: tuple[tuple[float, float] | None, float]) -> Test:
         w, grip = job
         plan = plan_line(track, torcs_car(torcs.datadir, car, w).vehicle, grip, wings_deg=w)
-        res = drive_plan(torcs, name, car, plan, laps)
-        ok, why = judge(res, laps)
-        return Test(grip, res, ok, why, SPRING_FACTOR, plan.margin_m, w, plan.profile)
+        return run_test(torcs, name, car, plan, laps)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         tests = list(pool.map(trial, jobs))
@@ -507,8 +510,9 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
     wings_deg = choose_wings(torcs, track, vehicle.name, z_m=z_m) if wings == "best" else wings
     if wings == "best" and wings_deg is not None and grip is None:
         wings_deg, wing_tests = test_wings(torcs, name, track, vehicle.name, wings_deg, laps)
-        for test in wing_tests if callback is not None else ():
-            callback(test)
+        if callback is not None:
+            for test in wing_tests:
+                callback(test)
     if wings_deg is not None:
         vehicle = torcs_car(torcs.datadir, vehicle.name, wings_deg).vehicle
     ident = None
