@@ -139,6 +139,11 @@ class Track:
         lo, hi = self.bounds(car_width_m)
         return np.clip(np.zeros(self.n), lo, hi)
 
+    def with_mu_scale(self, mu_scale: np.ndarray | None) -> Track:
+        """The same track with another grip multiplier at each vertex (None: 1 everywhere)."""
+        return Track(self.name, self.xy, self.width_right_m, self.width_left_m, mu_scale,
+                     self.closed, self.source, self.source_lines)
+
     def take(self, index: np.ndarray) -> Track:
         """The track through a subset of its vertices (the resolution scheme's simplification)."""
         idx = np.asarray(index)

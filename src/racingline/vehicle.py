@@ -14,12 +14,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .dynamics import PRESET_NAMES, dynamics_for, dynamics_from_dict
 from .errors import InputError
 
 G = 9.80665  # m/s^2
 RHO = 1.2041  # kg/m^3, air at 20 degC, sea level
 
-PRESETS = ("formula", "gt", "road")
+PRESETS = PRESET_NAMES
 
 _FIELDS = {
     "name": str,
@@ -47,7 +48,7 @@ class Vehicle:
     frontal_area_m2: float
     drag_coefficient: float
     downforce_coefficient: float
-    #: the simulator's data (racingline.sim.params.Dynamics) from the TOML's optional
+    #: the simulator's data (racingline.dynamics.Dynamics) from the TOML's optional
     #: [dynamics] table; None: the preset's by name. Not part of equality: the optimizer's
     #: figures are the point mass's above.
     dynamics: Any = field(default=None, compare=False)
@@ -84,6 +85,21 @@ class Vehicle:
         return Vehicle(**{**{k: getattr(self, k) for k in _FIELDS},
                           "dynamics": self.dynamics, **changes})
 
+    def widened(self, margin_m: float) -> Vehicle:
+        """The car 2 margin_m wider: a line optimized for it keeps `margin_m` to spare on each
+        side of this car."""
+        if not (math.isfinite(margin_m) and margin_m >= 0.0):
+            raise InputError(f"margin must be a finite number >= 0 m, got {margin_m}")
+        return self.replace(width_m=self.width_m + 2.0 * margin_m)
+
+    def at_grip(self, factor: float) -> Vehicle:
+        """The car with its grip scaled by `factor`: mu and the downforce (2.13 scales as
+        mu (g + k_df v^2), so both make the grip; a calibration's grip factor scales both)."""
+        if not (math.isfinite(factor) and factor > 0.0):
+            raise InputError(f"grip factor must be a positive finite number, got {factor}")
+        return self.replace(mu=self.mu * factor,
+                            downforce_coefficient=self.downforce_coefficient * factor)
+
     @classmethod
     def from_dict(cls, data: dict, source: str = "vehicle") -> Vehicle:
         """Build from a mapping with exactly the TOML keys (and an optional [dynamics] table,
@@ -112,8 +128,6 @@ class Vehicle:
         _check(values, source)
         dynamics = None
         if table is not None:
-            from .sim.params import dynamics_for, dynamics_from_dict
-
             base = dynamics_for(cls(**values))
             dynamics = dynamics_from_dict(table, source, base)
         return cls(**values, dynamics=dynamics)

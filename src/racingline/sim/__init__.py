@@ -3,7 +3,7 @@
 environment (`env`)."""
 
 from .drive import COLUMNS, LINE_MARGIN_M, DriveResult, drive, line_margin_m, margin_line
-from .params import Dynamics, dynamics_for
+from ..dynamics import Dynamics, dynamics_for
 
 __all__ = ["COLUMNS", "LINE_MARGIN_M", "DriveResult", "Dynamics", "drive", "dynamics_for",
            "line_margin_m", "margin_line"]

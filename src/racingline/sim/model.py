@@ -43,7 +43,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..vehicle import RHO, G
-from .params import DRIVES, dynamics_for
+from ..dynamics import DRIVES, dynamics_for
 
 # car parameter vector
 M, IZ, LF, LR, H, MU, KDRAG, KDF, AEROF, TB, TC, TE, SMAX, SRATE, DRIVE, CVT, FINAL, RW, \

@@ -49,8 +49,10 @@ import tomllib
 from dataclasses import dataclass, fields, replace
 from importlib import resources
 
-from ..errors import InputError
+from .errors import InputError
 
+#: the built-in cars, each with its [dynamics] table in racingline/cars/
+PRESET_NAMES = ("formula", "gt", "road")
 DRIVES = ("rear", "front", "all")
 TRANSMISSIONS = ("automatic", "cvt")
 
@@ -189,12 +191,10 @@ def preset_dynamics(name: str) -> Dynamics:
 
 def dynamics_for(vehicle) -> Dynamics:
     """The car's own table, else its preset's (by name), else gt's scaled to its mass."""
-    from ..vehicle import PRESETS
-
     own = getattr(vehicle, "dynamics", None)
     if own is not None:
         return own
-    if vehicle.name in PRESETS:
+    if vehicle.name in PRESET_NAMES:
         return preset_dynamics(vehicle.name)
     base = preset_dynamics("gt")
     scale = vehicle.mass_kg / 1300.0
