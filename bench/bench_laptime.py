@@ -26,6 +26,7 @@ import sys
 import time
 from types import ModuleType
 
+import numba
 import numpy as np
 from _common import (
     CAR_DIR,
@@ -45,10 +46,14 @@ from _common import (
 )
 
 import racingline
-from racingline.laptime import MODES, lap_time_kernel, vehicle_args
+from racingline.kernels import lap_time_kernel
+from racingline.laptime import MODES, vehicle_args
 
 TARGET_TRACK = "Spa"
 TARGET_US = 60.0
+API_TARGET_US = 45.0  # the public call on Spa, and at most API_TARGET_RATIO of the kernel
+API_TARGET_RATIO = 1.30
+BATCH = 32  # lines in the batch table
 FLYING = MODES.index("flying")
 
 
@@ -84,6 +89,27 @@ def kernel_case(name: str, car_name: str, rounds: int, round_s: float) -> dict:
             "kernel_best_us": k_best * 1e6, "kernel_calls_per_round": k_n,
             "api_us": a_med * 1e6, "api_best_us": a_best * 1e6, "api_calls_per_round": a_n,
             "api_over_kernel": a_med / k_med}
+
+
+def batch_case(car_name: str, rounds: int, round_s: float) -> dict:
+    """BATCH lines of Spa (the centre line shifted sideways) through one batch call of
+    `racingline.lap_time` against one call per line."""
+    t = track(TARGET_TRACK)
+    v = car(car_name)
+    lo, hi = t.bounds(v.width_m)
+    lines = np.stack([t.points(lo + (hi - lo) * f) for f in np.linspace(0.2, 0.8, BATCH)])
+
+    def each() -> list:
+        return [racingline.lap_time(q, v) for q in lines]
+
+    def batch() -> list:
+        return racingline.lap_time(lines, v)
+
+    same = [a.time_s for a in each()] == [b.time_s for b in batch()]
+    e_med, _, _ = time_calls(each, rounds, round_s)
+    b_med, _, _ = time_calls(batch, rounds, round_s)
+    return {"track": TARGET_TRACK, "car": car_name, "lines": BATCH, "each_ms": e_med * 1e3,
+            "batch_ms": b_med * 1e3, "speedup": e_med / b_med, "identical": same}
 
 
 def reference_case(ref: ModuleType, car_name: str, kernel_row: dict, calls: int) -> dict:
@@ -145,6 +171,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"WARNING: kernel and API lap times differ on {r['track']} / {r['car']}: "
               f"{r['lap_time_s']!r} vs {r['api_lap_time_s']!r}", file=out)
 
+    bt = Table([Col("car", width=7), Col("lines", "d"), Col("each_ms", ".2f"),
+                Col("batch_ms", ".2f"), Col("speedup", ".2f"), Col("identical", width=9)], out,
+               title=f"a batch of {BATCH} lines of {TARGET_TRACK} (k, n, 2) in one call of "
+                     f"racingline.lap_time (parallel over {numba.get_num_threads()} threads) "
+                     "against one call per line; identical: the same lap times")
+    batch_rows = []
+    for car_name in car_names:
+        r = batch_case(car_name, args.rounds, args.round_s)
+        batch_rows.append(r)
+        bt.row(car=car_name, lines=r["lines"], each_ms=r["each_ms"], batch_ms=r["batch_ms"],
+               speedup=r["speedup"], identical="yes" if r["identical"] else "NO")
+
     ref_rows = []
     if not args.no_reference:
         ref = load_reference()
@@ -175,9 +213,19 @@ def main(argv: list[str] | None = None) -> int:
               f"{worst['kernel_us']:.1f} us per evaluation (median; best round "
               f"{worst['kernel_best_us']:.1f} us; slowest car: {worst['car']}), "
               f"target <= {TARGET_US:g} us (informational)", file=out, flush=True)
+        slow = max(spa, key=lambda r: r["api_us"])
+        api_ok = all(r["api_us"] <= API_TARGET_US and r["api_over_kernel"] <= API_TARGET_RATIO
+                     for r in spa)
+        target["api_pass"] = api_ok
+        print(f"{'PASS' if api_ok else 'FAIL'}: {TARGET_TRACK} public racingline.lap_time at "
+              f"most {slow['api_us']:.1f} us ({slow['car']}), at most "
+              f"{max(r['api_over_kernel'] for r in spa):.2f} x the kernel; target <= "
+              f"{API_TARGET_US:g} us and <= {API_TARGET_RATIO:.2f} x (informational)",
+              file=out, flush=True)
     write_json(args.json, {"benchmark": "laptime", "machine": machine(),
                            "rounds": args.rounds, "round_s": args.round_s,
-                           "results": list(rows.values()), "reference": ref_rows,
+                           "results": list(rows.values()), "batch": batch_rows,
+                           "reference": ref_rows,
                            "target": target})
     return 0
 

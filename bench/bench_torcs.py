@@ -26,7 +26,8 @@ from _common import Col, Table, header, write_json
 
 from racingline.torcs.car import torcs_car
 from racingline.torcs.install import setup
-from racingline.torcs.race import judge, race
+from racingline.torcs.plan import judge
+from racingline.torcs.race import race
 from racingline.torcs.run import road_tracks
 from racingline.torcs.tracks import export_track, track_heights
 
@@ -42,10 +43,10 @@ def main() -> None:
     ap.add_argument("--laps", type=int, default=3)
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     ap.add_argument("--wings-deg", default="best", choices=("car", "best"),
-                    help="the setup's wings: `race.choose_wings`'s (default) or the car's")
+                    help="the setup's wings: `calibration.choose_wings`'s (default) or the car's")
     ap.add_argument("--power", default="derived", choices=("derived", "identify"),
                     help="the plan's power and drag: the car's XML's (default) or "
-                    "`race.identify`'s")
+                    "`calibration.identify`'s")
     args = ap.parse_args()
     out = sys.stderr if args.json == "-" else sys.stdout
     header(out)

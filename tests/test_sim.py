@@ -13,7 +13,7 @@ import pytest
 from racingline import InputError, Vehicle
 from racingline.circuits import builtin_track
 from racingline.cli import main
-from racingline.laptime import top_speed2
+from racingline.kernels import top_speed2
 from racingline.optimize import optimize
 from racingline.sim import COLUMNS, drive, dynamics_for, model
 from racingline.sim.driver import THESIS_PARAMS, line_plan, thesis_driver

@@ -2,44 +2,35 @@
 TORCS's own length, the results parsing, and real headless races.
 
 The races need TORCS (`apt-get install torcs libplib-dev`, which .ci/run does) and the robot
-headers, which `racingline torcs setup` fetches; locally the tests skip without TORCS, under CI
-they fail instead.
+headers, which `racingline torcs setup` fetches; without what a test needs, it skips with the
+reason, and under CI (CI=true) it fails instead (`torcs_helpers`).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import re
 from pathlib import Path
 
 import pytest
+import torcs_helpers
+from torcs_helpers import need_torcs, set_up_torcs
 
 from racingline.cli import main
 from racingline.errors import InputError
-from racingline.torcs.install import DATADIR, SYSTEM_LIBDIR
-
-HAVE_TORCS = (SYSTEM_LIBDIR / "torcs-bin").exists() and (DATADIR / "tracks").is_dir()
-
-
-def _need_torcs():
-    if not HAVE_TORCS:
-        if os.environ.get("CI"):
-            pytest.fail("TORCS is not installed (.ci/run installs it)")
-        pytest.skip("TORCS is not installed (apt-get install torcs libplib-dev)")
+from racingline.torcs.install import DATADIR
 
 
 @pytest.fixture(scope="module")
 def torcs():
-    _need_torcs()
-    from racingline.torcs.install import setup
-
-    return setup(progress=False)
+    """TORCS with racingline's robot built (skips, or fails under CI, where a piece is
+    missing)."""
+    return set_up_torcs()
 
 
 def test_car_figures_follow_simuv2():
-    _need_torcs()
+    need_torcs(build=False)
     from racingline.torcs.car import torcs_car
 
     car = torcs_car(DATADIR, "car1-trb1")
@@ -70,7 +61,7 @@ def test_car_grip_fit_matches_the_four_tyres():
     forces written out here from wheel.cpp for car1-ow1 (load factors 0.8 and 1.6, operating
     load 1.2 x the static load without fuel, camber), within 4 % from 15 to 75 m/s, while
     the tyres' own mu with the full downforce is 12 % off at 75 m/s."""
-    _need_torcs()
+    need_torcs(build=False)
     from racingline.torcs.car import torcs_car
 
     v = torcs_car(DATADIR, "car1-ow1").vehicle
@@ -114,7 +105,7 @@ def test_race_setup_stiffens_the_springs_within_their_range(tmp_path):
     """racingline's setup: every suspension spring twice as stiff, at most its range's
     maximum (car1-trb1's 5500 lbs/in -> its maximum 10000; car1-ow1's 2000 and 3000 -> 4000
     and 6000), written as a params file that reads back."""
-    _need_torcs()
+    need_torcs(build=False)
     from racingline.torcs import car as car_mod
 
     for name, want in (("car1-trb1", {"Front": 10000.0, "Rear": 10000.0}),
@@ -136,7 +127,8 @@ def test_wing_setup_within_range_and_in_the_point_mass(tmp_path, torcs):
     mass of that setup has more downforce and drag with more wing, and `choose_wings` keeps
     the car's front/rear balance (sin front / sin rear) within the ranges."""
     from racingline.torcs import car as car_mod
-    from racingline.torcs.race import SPACING_M, choose_wings
+    from racingline.torcs.calibration import choose_wings
+    from racingline.torcs.plan import SPACING_M
     from racingline.torcs.tracks import export_track
 
     (flo, f0, fhi), (rlo, r0, rhi) = car_mod.wing_ranges(DATADIR, "car1-ow1")
@@ -177,7 +169,7 @@ def test_export_heights_find_g_track_3s_jump(torcs):
 
     from racingline.torcs.car import torcs_car
     from racingline.torcs.elevation import vertical_curvature
-    from racingline.torcs.race import SPACING_M, plan_line, resample_heights
+    from racingline.torcs.plan import SPACING_M, plan_line, resample_heights
     from racingline.torcs.tracks import export_track, track_heights
 
     track = export_track(torcs, "g-track-3")
@@ -232,8 +224,8 @@ def test_car_calibration_by_test_laps(torcs, tmp_path):
     """`torcs car --calibrate`: the grip factor of the fastest clean test of the scan (and
     its setup) lands in the vehicle file, mu and downforce scaled by it together, and so do
     the power and drag identified from its laps."""
+    from racingline.torcs.calibration import DEFAULT_SETTINGS
     from racingline.torcs.car import torcs_car
-    from racingline.torcs.race import GRIP_SCAN
     from racingline.vehicle import Vehicle
 
     out = tmp_path / "car.toml"
@@ -243,7 +235,8 @@ def test_car_calibration_by_test_laps(torcs, tmp_path):
     m = re.search(r"calibrated on g-track-1: grip x([\d.]+) .*springs x([\d.]+)", text)
     assert m, text
     grip = float(m.group(1))
-    assert min(GRIP_SCAN) <= grip <= max(GRIP_SCAN)
+    scan = DEFAULT_SETTINGS.grip_scan
+    assert min(scan) <= grip <= max(scan)
     base = torcs_car(DATADIR, "car1-trb1").vehicle
     got = Vehicle.load(out)
     assert got.mu == pytest.approx(base.mu * grip, rel=2e-3)
@@ -288,8 +281,7 @@ def test_robot_gives_up_past_its_time_limit(torcs, tmp_path):
     assert res.telemetry["v_mps"].max() < 5.0
 
 
-def test_cli_errors(capsys, tmp_path):
-    _need_torcs()
+def test_cli_errors(torcs, capsys, tmp_path):
     code = main(["torcs", "race", "no-such-track", "--vs", ""])
     err = capsys.readouterr().err
     assert code == 2 and "unknown TORCS track" in err
@@ -359,7 +351,7 @@ def test_trouble_spots_tell_knocks_on_the_line_from_slides():
     the grip map."""
     import numpy as np
 
-    from racingline.torcs.race import trouble_spots
+    from racingline.torcs.calibration import trouble_spots
     from racingline.torcs.run import RaceResult
     from racingline.track import Track
 
@@ -387,7 +379,7 @@ def test_slip_feed_forward_holds_a_fast_sweeper(torcs, tmp_path):
     with the same line and speeds."""
     import numpy as np
 
-    from racingline.torcs import race as R
+    from racingline.torcs import plan as R
     from racingline.torcs.car import race_setup, torcs_car
     from racingline.torcs.run import run_race
     from racingline.torcs.tracks import export_track
@@ -415,7 +407,8 @@ def test_slip_feed_forward_holds_a_fast_sweeper(torcs, tmp_path):
 def test_wings_raced_against_the_cars_own(monkeypatch):
     """test_wings keeps the point mass's wings unless the car's own lap clean and faster
     than any lap with them, clean or not."""
-    from racingline.torcs import race as R
+    from racingline.torcs import calibration as C
+    from racingline.torcs import plan as P
     from racingline.torcs.run import RaceResult
 
     laps = {}  # (wings, grip) -> (best lap, damage)
@@ -423,10 +416,10 @@ def test_wings_raced_against_the_cars_own(monkeypatch):
     class Car:
         vehicle = None
 
-    monkeypatch.setattr(R, "torcs_car", lambda datadir, car, wings=None: Car())
-    monkeypatch.setattr(R, "plan_line", lambda track, vehicle, grip, wings_deg=None:
-                        R.Plan(grip, None, None, 60.0, wings_deg=wings_deg))
-    monkeypatch.setattr(R, "drive_plan", lambda torcs, name, car, plan, n, springs: RaceResult(
+    monkeypatch.setattr(C, "torcs_car", lambda datadir, car, wings=None: Car())
+    monkeypatch.setattr(C, "plan_line", lambda track, vehicle, grip, wings_deg=None:
+                        P.Plan(grip, None, None, 60.0, wings_deg=wings_deg))
+    monkeypatch.setattr(P, "drive_plan", lambda torcs, name, car, plan, n, springs: RaceResult(
         "racingline", car, name, n, laps[plan.wings_deg, plan.grip][0], 180.0,
         laps[plan.wings_deg, plan.grip][1], 80.0))
 
@@ -445,16 +438,27 @@ def test_wings_raced_against_the_cars_own(monkeypatch):
         laps.clear()
         laps.update({(w, g): v for g, v in chosen.items()})
         laps.update({(None, g): v for g, v in own.items()})
-        kept, tests = R.test_wings(Torcs(), "t", None, "car", w, laps=3)
+        kept, tests = C.test_wings(Torcs(), "t", None, "car", w, laps=3)
         assert kept == keep and len(tests) == 4
+    # the settings' test grips are the ones raced
+    laps.clear()
+    laps.update({(w, 0.8): (61.0, 0), (None, 0.8): (60.0, 0)})
+    kept, tests = C.test_wings(Torcs(), "t", None, "car", w, laps=3,
+                               settings=C.CalibrationSettings(wing_test_grips=(0.8,)))
+    assert kept is None and [t.grip for t in tests] == [0.8, 0.8]
 
 
 def test_high_learning_chains_where_the_scan_is_clean_only_low(monkeypatch):
     """race() learns grip maps from above the best clean scan grip, and where that grip is
-    below LEARN_HIGH also from those grips, over the road's heights without the global caps
-    (ole-road-1): the fastest clean chain is the race."""
+    below the settings' learn_high also from those grips, over the road's heights without the
+    global caps (ole-road-1): the fastest clean chain is the race. Other settings given to
+    race() are the ones the scan and the chains use."""
+    import dataclasses
+
     import numpy as np
 
+    from racingline.torcs import calibration as C
+    from racingline.torcs import plan as P
     from racingline.torcs import race as R
     from racingline.torcs.run import RaceResult
     from racingline.track import Track
@@ -464,31 +468,110 @@ def test_high_learning_chains_where_the_scan_is_clean_only_low(monkeypatch):
     track = Track("ring", np.column_stack([300.0 * np.cos(a), 300.0 * np.sin(a)]),
                   np.full(200, 6.0), np.full(200, 6.0))
     car = Vehicle.preset("gt")
+    default = C.DEFAULT_SETTINGS
 
     def result(lap: float, damage: float = 0.0) -> RaceResult:
         return RaceResult("racingline", "car", "ring", 3, lap, 3 * lap, damage, 80.0)
 
-    def run(top: float, laps_by_start: dict[float, float]):
-        chains = []
-        scan = R.Plan(top, None, None, 60.0, profile="caps")
+    def run(top: float, laps_by_start: dict[float, float], settings=default):
+        chains, scans = [], []
+        scan = P.Plan(top, None, None, 60.0, profile="caps")
         res = result(62.0)
-        tests = [R.Test(top, res, True, "clean", 2.0, R.MARGIN_M, None, "caps")]
-        monkeypatch.setattr(R, "calibrate", lambda *a, **k: (scan, res, tests))
+        tests = [P.Test(top, res, True, "clean", 2.0, P.MARGIN_M, None, "caps")]
+
+        def calibrate(*a, settings, **k):
+            scans.append(settings)
+            return scan, res, tests
+
+        monkeypatch.setattr(R, "calibrate", calibrate)
 
         def learn(torcs, name, track, vehicle, grip, laps, rounds, profile, **k):
             chains.append((round(grip, 3), profile, rounds))
             own = result(laps_by_start.get(round(grip, 3), 61.5))
-            return R.Plan(grip, None, None, 60.0, profile=profile), own, []
+            return P.Plan(grip, None, None, 60.0, profile=profile), own, []
 
-        monkeypatch.setattr(R, "learn_grip", learn)
+        monkeypatch.setattr(C, "learn_grip", learn)
         table = R.race(None, "ring", track, car, vs=(), heights=np.zeros(track.n),
-                       wings=None)
+                       wings=None, settings=settings)
+        assert scans == [settings]
         return chains, table
 
     chains, table = run(0.94, {})
-    assert chains == [(0.978, "caps", R.LEARN_ROUNDS), (1.053, "caps", R.LEARN_ROUNDS)]
+    assert chains == [(0.978, "caps", default.learn_rounds),
+                      (1.053, "caps", default.learn_rounds)]
     assert table.racingline.best_lap_s == 61.5
     chains, table = run(0.76, {0.88: 60.5, 0.94: 59.8})
-    assert chains[2:] == [(0.88, "road", R.LEARN_HIGH_ROUNDS),
-                          (0.94, "road", R.LEARN_HIGH_ROUNDS)]
+    assert chains[2:] == [(0.88, "road", default.learn_high_rounds),
+                          (0.94, "road", default.learn_high_rounds)]
     assert table.racingline.best_lap_s == 59.8 and table.profile == "road"
+    mine = dataclasses.replace(default, learn_above=(1.1,), learn_high=(0.8,),
+                               learn_rounds=3, learn_high_rounds=5)
+    chains, table = run(0.76, {0.8: 59.0}, mine)
+    assert chains == [(0.836, "caps", 3), (0.8, "road", 5)]
+    assert table.racingline.best_lap_s == 59.0
+
+
+def test_a_missing_build_dependency_skips_outside_ci_and_fails_under_it(monkeypatch,
+                                                                        tmp_path):
+    """The TORCS tests' rule (`torcs_helpers`): with TORCS but without plib's headers (or make,
+    or the downloaded robot headers), a test that races skips with the reason outside CI and
+    fails under CI=true, before the robot's build is tried; one that only reads TORCS's data
+    goes on. The machine's own installation does not matter: every path is made here."""
+    from racingline.torcs import install
+
+    libdir, datadir, cache = tmp_path / "lib", tmp_path / "data", tmp_path / "cache"
+    (datadir / "tracks").mkdir(parents=True)
+    libdir.mkdir()
+    (libdir / "torcs-bin").touch()
+    plib = tmp_path / "plib" / "sg.h"
+    plib.parent.mkdir()
+    plib.touch()
+    (cache / "torcs" / "include").mkdir(parents=True)
+    (cache / "torcs" / "include" / ".complete").touch()
+    monkeypatch.setattr(install, "SYSTEM_LIBDIR", libdir)
+    monkeypatch.setattr(install, "DATADIR", datadir)
+    monkeypatch.setattr(install, "PLIB_HEADER", plib)
+    monkeypatch.setenv("RACINGLINE_CACHE", str(cache))
+    monkeypatch.setattr(install.shutil, "which", lambda name: f"/usr/bin/{name}")
+    monkeypatch.setattr(install, "setup", lambda progress=True: pytest.fail("built"))
+
+    def outcome(build: bool = True) -> str:
+        try:
+            torcs_helpers.need_torcs(build)
+        except pytest.skip.Exception as err:
+            return f"skip: {err}"
+        except pytest.fail.Exception as err:
+            return f"fail: {err}"
+        return "go on"
+
+    for ci in (None, "false", "true"):
+        if ci is None:
+            monkeypatch.delenv("CI", raising=False)
+        else:
+            monkeypatch.setenv("CI", ci)
+        assert outcome() == "go on"
+    plib.unlink()  # TORCS without plib's headers
+    monkeypatch.delenv("CI", raising=False)
+    assert outcome().startswith("skip: plib's headers are missing") and str(plib) in outcome()
+    assert outcome(build=False) == "go on"
+    with pytest.raises(pytest.skip.Exception, match="plib's headers are missing"):
+        set_up_torcs()  # the fixture skips before it builds
+    monkeypatch.setenv("CI", "false")
+    assert outcome().startswith("skip: plib's headers are missing")
+    monkeypatch.setenv("CI", "true")
+    assert outcome().startswith("fail: plib's headers are missing")
+    with pytest.raises(pytest.fail.Exception, match="plib's headers are missing"):
+        set_up_torcs()
+    plib.touch()
+    monkeypatch.delenv("CI")
+    monkeypatch.setattr(install.shutil, "which",
+                        lambda name: None if name == "make" else f"/usr/bin/{name}")
+    assert outcome().startswith("skip: make and a C++ compiler are needed")
+    monkeypatch.setattr(install.shutil, "which", lambda name: f"/usr/bin/{name}")
+    (cache / "torcs" / "include" / ".complete").unlink()
+    assert outcome().startswith("skip: TORCS's robot headers are not in")
+    assert "racingline torcs setup" in outcome()
+    (libdir / "torcs-bin").unlink()
+    assert outcome(build=False).startswith("skip: TORCS is not installed")
+    monkeypatch.setenv("CI", "true")
+    assert outcome(build=False).startswith("fail: TORCS is not installed")

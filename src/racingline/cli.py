@@ -26,7 +26,6 @@ from .optimize import METHODS, optimize
 from .optimize.curvature import QPSolveError
 from .track import write_track
 from .vehicle import PRESETS, resolve_vehicle
-from .vehicle import RHO as RHO_AIR
 
 
 class _Parser(argparse.ArgumentParser):
@@ -566,50 +565,14 @@ def _torcs(args: argparse.Namespace) -> None:
     from .torcs.car import torcs_car
 
     if cmd == "car":
-        car = torcs_car(torcs.datadir, args.car)
-        vehicle = car.vehicle
-        notes = list(car.notes)
-        if args.calibrate:
-            from .torcs.race import SPACING_M, calibrate, chosen_springs
-            from .torcs.tracks import export_track
+        from .torcs.calibration import calibrate_car
+        from .torcs.car import vehicle_file
 
-            track = export_track(torcs, args.calibrate).resample(SPACING_M)
-            plan, res, tests = calibrate(torcs, args.calibrate, track, vehicle)
-            vehicle = vehicle.replace(mu=vehicle.mu * plan.grip, downforce_coefficient=vehicle
-                                      .downforce_coefficient * plan.grip)
-            notes.append(f"calibrated on {args.calibrate}: grip x{plan.grip:.3f} (mu and "
-                         f"downforce), the fastest of a scan whose 3 test laps stayed clean "
-                         f"(best lap {res.best_lap_s} s, springs x"
-                         f"{chosen_springs(tests, res):g}; {len(tests)} tests)")
-            from .torcs.race import fit_power_drag
-            from .torcs.tracks import track_heights
-
-            # the road's slopes taken out of the fit
-            ident = fit_power_drag(res, export_track(torcs, args.calibrate), car.vehicle,
-                                   track_heights(torcs, args.calibrate))
-            if ident is None:
-                notes.append("power and drag: too few full-throttle samples on that track to "
-                             "identify them (or a fit too far from the car's); the derived "
-                             "figures stay")
-            else:
-                k0 = RHO_AIR * vehicle.frontal_area_m2 * vehicle.drag_coefficient / 2.0
-                notes.append(f"power_kw, drag_coefficient identified from {ident.samples} "
-                             f"full-throttle samples of those laps (m (a + g dz/ds) = P/v - "
-                             f"k v^2, the road's slope taken out): P {ident.power_kw:.1f} kW "
-                             f"(derived {vehicle.power_kw:.1f}), k {ident.drag_n_per_v2:.3f} "
-                             f"N/(m/s)^2 (derived {k0:.3f}), rms {ident.rms_mps2:.2f} m/s^2")
-                vehicle = ident.vehicle(vehicle)
         out = Path(args.out) if args.out else Path(f"{args.car}.toml")
         if not out.parent.exists():
             raise InputError(f"{out.parent}: no such folder")
-        lines = [f"# from TORCS car {args.car} (racingline torcs car)"]
-        lines += [f"# {n}" for n in notes]
-        for key, value in vehicle.to_dict().items():
-            if key == "dynamics":
-                continue
-            lines.append(f'{key} = "{value}"' if isinstance(value, str) else
-                         f"{key} = {value!r}")
-        out.write_text("\n".join(lines) + "\n")
+        vehicle, notes = calibrate_car(torcs, args.car, args.calibrate or None)
+        out.write_text(vehicle_file(args.car, vehicle, notes))
         print("\n".join(notes) + f"\n-> {out}")
         return
     from .torcs.race import race

@@ -9,7 +9,8 @@ import numpy as np
 from numba import njit
 
 from .errors import InputError
-from .laptime import _MODE_ID, as_points, geometry, mu_array, segment_times, speed_profile
+from .kernels import flat_load, geometry, segment_times, speed_profile
+from .laptime import MODE_ID, as_points, mu_array
 from .vehicle import Vehicle
 
 OBJECTIVES = ("time", "length", "curvature", "angles")
@@ -54,7 +55,8 @@ def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, v2, vli
     """The objective of a line whose curvature k and segments d are already filled."""
     n = p.shape[0]
     if obj == TIME:
-        end2 = speed_profile(k, d, mu, kdf, kd, pm, mode, v2, vlim2, t)
+        g_n, k_n, cap2 = flat_load(n, kdf)
+        end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t)
         return segment_times(v2, d, mode, end2, t)
     total = 0.0
     if obj == LENGTH:
@@ -97,9 +99,9 @@ def objective(points: np.ndarray, vehicle: Vehicle, name: str = "time", *,
               mode: str = "flying", mu_scale: np.ndarray | None = None) -> float:
     """The value of objective `name` for the line through `points` (s, m, 1/m^2 or rad^2)."""
     obj = objective_id(name)
-    if mode not in _MODE_ID:
+    if mode not in MODE_ID:
         raise InputError(f"unknown lap mode '{mode}'")
     p = as_points(points, closed=mode != "open")
     mu = mu_array(vehicle, len(p), mu_scale)
     return float(objective_kernel(p, obj, mu, vehicle.k_downforce, vehicle.k_drag,
-                                  vehicle.power_per_mass, _MODE_ID[mode]))
+                                  vehicle.power_per_mass, MODE_ID[mode]))

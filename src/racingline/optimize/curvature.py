@@ -74,7 +74,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import InputError
-from ..laptime import geometry
+from ..kernels import geometry
 
 #: OSQP settings used for every solve (see the module docstring)
 OSQP_SETTINGS: dict[str, Any] = {

@@ -38,7 +38,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..laptime import G, geometry, top_speed2
+from ..kernels import geometry, top_speed2
+from ..vehicle import G
 
 
 @njit(cache=True, inline="always")

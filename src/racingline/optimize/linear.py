@@ -25,9 +25,10 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
-from ..laptime import (
-    _vlim2,
+from ..kernels import (
     backward_step,
+    corner_limit2,
+    flat_load,
     forward_step,
     geometry,
     kappa,
@@ -37,6 +38,7 @@ from ..laptime import (
     top_speed2,
 )
 from ..objectives import TIME, local_term, objective_from_geometry
+from ..vehicle import G
 
 #: a trial must improve the objective by more than this fraction to count as a move, so that
 #: rounding noise can never make the search cycle
@@ -128,7 +130,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
     a change runs all the way round the loop (the caller then recomputes everything)."""
     n = k.shape[0]
     prev = h - 1 if h > 0 else n - 1
-    cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], kdf, kd, pm, vtop2)
+    cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], G, kdf, kd, pm, vtop2)
     fw[0] = cur
     flen = -1
     for s in range(1, n):
@@ -136,7 +138,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
         if q >= n:
             q -= n
         pq = q - 1 if q > 0 else n - 1
-        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], kdf, kd, pm, vtop2)
+        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], G, kdf, kd, pm, vtop2)
         if s >= 3 and cur == f[q]:
             flen = s
             break
@@ -147,7 +149,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
     if e >= n:
         e -= n
     nx = e + 1 if e + 1 < n else 0
-    cur = backward_step(v[nx], fw[flen - 1], k[nx], mu[nx], d[e], kdf, kd)
+    cur = backward_step(v[nx], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd)
     vw[0] = cur
     vlen = -1
     for u in range(1, n):
@@ -156,7 +158,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
             q += n
         nq = q + 1 if q + 1 < n else 0
         cap = fw[flen - 1 - u] if u < flen else f[q]
-        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], kdf, kd)
+        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd)
         if u >= flen and cur == v[q]:
             vlen = u
             break
@@ -209,7 +211,7 @@ def _refresh_vlim(i, k, mu, kdf, vlim2):
     n = k.shape[0]
     for q in (i - 1, i, i + 1):
         qq = q % n
-        vlim2[qq] = _vlim2(k[qq], mu[qq], kdf)
+        vlim2[qq] = corner_limit2(k[qq], mu[qq], G, kdf)
 
 
 @njit(cache=True, inline="always")
@@ -233,6 +235,7 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
     v2s = np.empty(n)
     fs = np.empty(n)
     ts = np.empty(n)
+    gn, kn, cap2 = flat_load(n, kdf)
     moves = trials = fulls = 0
     for i in range(n):
         h = i - 1 if i > 0 else n - 1
@@ -249,7 +252,7 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
                                         fw, vw, tw)
             if flen < 0:
                 fulls += 1
-                speed_profile(k, d, mu, kdf, kd, pm, 0, v2s, fs, ts)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts)
                 val = segment_times(v2s, d, 0, 0.0, ts)
             else:
                 val = total + delta
@@ -263,7 +266,7 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
             delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
                                         fw, vw, tw)
             if flen < 0:
-                speed_profile(k, d, mu, kdf, kd, pm, 0, v, vlim2, f)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f)
                 total = segment_times(v, d, 0, 0.0, tseg)
             else:
                 _commit(h, flen, vlen, f, v, tseg, fw, vw, tw)
@@ -279,15 +282,15 @@ def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg):
     n = k.shape[0]
     vtop2 = top_speed2(kd, pm)
     for i in range(n):
-        vlim2[i] = _vlim2(k[i], mu[i], kdf)
+        vlim2[i] = corner_limit2(k[i], mu[i], G, kdf)
     f[0] = 0.0
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
-        f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], kdf, kd, pm, vtop2)
+        f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], G, kdf, kd, pm, vtop2)
     v[m] = f[m]
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
-        v[q] = backward_step(v[q + 1], f[q], k[j], mu[j], d[q], kdf, kd)
+        v[q] = backward_step(v[q + 1], f[q], k[j], mu[j], d[q], G, kdf, kd)
     total = 0.0
     for q in range(m):
         tseg[q] = 2.0 * d[q] / (np.sqrt(v[q]) + np.sqrt(v[q + 1]))
@@ -300,13 +303,13 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw,
     """_window for a lap from rest (positions 0..m, no wrap-around); needs 1 <= h and
     h + 2 <= m - 1 so that no changed vertex is position 0 or m. Returns (delta, flen, vlen)."""
     n = k.shape[0]
-    cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], kdf, kd, pm, vtop2)
+    cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], G, kdf, kd, pm, vtop2)
     fw[0] = cur
     flen = m - h + 1  # unless it merges, the change runs to the end
     for s in range(1, m - h + 1):
         q = h + s
         pq = q - 1
-        cur = forward_step(cur, vlim2[q if q < n else 0], k[pq], mu[pq], d[pq], kdf, kd, pm,
+        cur = forward_step(cur, vlim2[q if q < n else 0], k[pq], mu[pq], d[pq], G, kdf, kd, pm,
                            vtop2)
         if s >= 3 and cur == f[q]:
             flen = s
@@ -317,14 +320,14 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw,
         cur = fw[flen - 1]
     else:
         nx = e + 1 if e + 1 < n else 0
-        cur = backward_step(v[e + 1], fw[flen - 1], k[nx], mu[nx], d[e], kdf, kd)
+        cur = backward_step(v[e + 1], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd)
     vw[0] = cur
     vlen = e + 1  # down to position 0 unless it merges
     for u in range(1, e + 1):
         q = e - u
         nq = q + 1 if q + 1 < n else 0
         cap = fw[flen - 1 - u] if u < flen else f[q]
-        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], kdf, kd)
+        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd)
         if u >= flen and cur == v[q]:
             vlen = u
             break
@@ -465,6 +468,7 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         obj, closed, mu, kdf, kd, pm, mode = prob.kernel_args
         n = prob.n
         k, d, v2, vlim2, t, f = (np.empty(n) for _ in range(6))
+        gn, kn, cap2 = flat_load(n, kdf)
         windowed = incremental and obj == TIME
         if windowed and mode != 0:  # positions 0..m of a lap from rest
             m = n if mode == 1 else n - 1
@@ -477,7 +481,7 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
                 if windowed and mode == 0:  # the incremental state, exact each sweep
-                    speed_profile(k, d, mu, kdf, kd, pm, 0, v2, vlim2, f)
+                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f)
                     value = segment_times(v2, d, 0, 0.0, t)
                     before = value
                     value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..laptime import _MODE_ID, MODES, mu_array
+from ..kernels import KernelArgs
+from ..laptime import MODE_ID, MODES, mu_array
 from ..objectives import objective_id, objective_kernel
 from ..track import Track
 from ..vehicle import Vehicle
@@ -55,13 +56,14 @@ class LineProblem:
         return self._cache["b"]
 
     @property
-    def kernel_args(self) -> tuple:
-        """(obj, closed, mu, kdf, kd, pm, mode) as the numba kernels take them."""
+    def kernel_args(self) -> KernelArgs:
+        """The numba kernels' arguments for this problem, by name."""
         if "k" not in self._cache:
             v = self.vehicle
-            self._cache["k"] = (objective_id(self.objective), self.track.closed,
-                                mu_array(v, self.n, self.track.mu_scale), v.k_downforce,
-                                v.k_drag, v.power_per_mass, _MODE_ID[self.mode])
+            self._cache["k"] = KernelArgs(objective_id(self.objective), self.track.closed,
+                                          mu_array(v, self.n, self.track.mu_scale),
+                                          v.k_downforce, v.k_drag, v.power_per_mass,
+                                          MODE_ID[self.mode])
         return self._cache["k"]
 
     def clip(self, offsets: np.ndarray) -> np.ndarray:
@@ -73,9 +75,9 @@ class LineProblem:
 
     def evaluate(self, offsets: np.ndarray) -> float:
         """The objective of the line with these offsets."""
-        obj, _closed, mu, kdf, kd, pm, mode = self.kernel_args
-        return float(objective_kernel(np.ascontiguousarray(self.points(offsets)), obj, mu, kdf,
-                                      kd, pm, mode))
+        a = self.kernel_args
+        return float(objective_kernel(np.ascontiguousarray(self.points(offsets)), a.obj, a.mu,
+                                      a.kdf, a.kd, a.pm, a.mode))
 
     def coarsen(self) -> tuple[LineProblem, np.ndarray]:
         """The problem on every other vertex (the resolution scheme, 5.10) and their indices."""

@@ -211,9 +211,7 @@ def margin_line(track: Track, vehicle: Vehicle, margin_m: float = LINE_MARGIN_M)
     optimized for a car 2 margin_m wider), the line drive() follows when given none."""
     from ..optimize import optimize
 
-    if not (margin_m >= 0.0 and math.isfinite(margin_m)):
-        raise InputError(f"margin must be a finite number >= 0 m, got {margin_m}")
-    return optimize(track, vehicle.replace(width_m=vehicle.width_m + 2.0 * margin_m)).points
+    return optimize(track, vehicle.widened(margin_m)).points
 
 
 def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, laps: int = 3,

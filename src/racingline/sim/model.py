@@ -41,9 +41,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ..dynamics import DRIVES, dynamics_for
 from ..errors import InputError
 from ..vehicle import RHO, G
-from ..dynamics import DRIVES, dynamics_for
 
 # car parameter vector
 M, IZ, LF, LR, H, MU, KDRAG, KDF, AEROF, TB, TC, TE, SMAX, SRATE, DRIVE, CVT, FINAL, RW, \

@@ -245,6 +245,19 @@ def torcs_car(datadir: Path, name: str, wings_deg: tuple[float, float] | None = 
     return TorcsCar(name, vehicle, tuple(notes), ratios, xf - xr)
 
 
+def vehicle_file(name: str, vehicle: Vehicle, notes: list[str] | tuple[str, ...]) -> str:
+    """The vehicle file (TOML) of `racingline torcs car` for TORCS car `name`: the notes on
+    where its figures come from as comments, then the vehicle's keys (no [dynamics] table:
+    `Vehicle.from_dict`'s default)."""
+    lines = [f"# from TORCS car {name} (racingline torcs car)"]
+    lines += [f"# {n}" for n in notes]
+    for key, value in vehicle.to_dict().items():
+        if key == "dynamics":
+            continue
+        lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {value!r}")
+    return "\n".join(lines) + "\n"
+
+
 SPRING_FACTOR = 2.0  # racingline's setup: the suspension springs this much stiffer
 
 

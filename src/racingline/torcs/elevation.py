@@ -10,9 +10,9 @@ g-track-3's jump a car that takes off lands with its suspension fully compressed
 simuv2 counts as damage, and a dip's load can bottom a suspension out too, so the speed is
 capped where a crest would take most of the car's weight or a dip add too much load, from
 the heights smoothed over only SMOOTH_M (TORCS's wheels follow the road at their contact
-points, so a short sharp crest launches the car too). The braking before each limit and
-the acceleration after it follow the point mass's own (laptime's 2.16, 2.17, with the
-road's load), so the profile is one the car can drive.
+points, so a short sharp crest launches the car too). The profile is the lap-time kernels'
+own flying lap (`racingline.kernels.speed_profile`, 2.15-2.17) with the road's load per unit
+mass and the caps as each vertex's speed cap: one discretisation with `laptime`.
 
 The heights come from TORCS's track (RtTrackHeightL on the centre line, `tracks.export_track`);
 the curvature is taken along the line's own arc length.
@@ -21,10 +21,10 @@ the curvature is taken along the line's own arc length.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.ndimage import gaussian_filter1d
 
-from ..laptime import _accel, _brake, _vlim2, geometry, mu_array, vehicle_args
+from ..kernels import geometry, segment_times, speed_profile
+from ..laptime import MODE_ID, mu_array, vehicle_args
 from ..vehicle import G, Vehicle
 
 CREST_SHARE = 0.8  # of g, the most of the car's weight a crest may take away
@@ -81,31 +81,6 @@ def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CRE
         return np.minimum(np.sqrt(share * G / lift), np.sqrt(dip_share * G / dip))
 
 
-@njit(cache=True)
-def _profile(v2, k, d, mu, kdf, kd, pm):
-    """From the caps v2 (speed^2, inf where none), each point's cornering limit (2.15) and
-    backward (braking) and forward (driving) passes twice around the loop, with the load per
-    unit mass g + kdf[i] v^2 at point i, so that every step stays within the point mass's
-    limits (2.16, 2.17)."""
-    n = v2.shape[0]
-    for i in range(n):
-        lim = _vlim2(k[i], mu[i], kdf[i])
-        if lim < v2[i]:
-            v2[i] = lim
-    for _ in range(2):
-        for m in range(n - 1, -1, -1):
-            j = m + 1 if m + 1 < n else 0
-            prv = v2[j] + 2.0 * d[m] * _brake(v2[j], abs(k[j]), mu[j], kdf[j], kd)
-            if prv < v2[m]:
-                v2[m] = prv
-    for _ in range(2):
-        for m in range(n):
-            j = m + 1 if m + 1 < n else 0
-            nxt = v2[m] + 2.0 * d[m] * _accel(v2[m], abs(k[m]), mu[m], kdf[m], kd, pm)
-            if nxt < v2[j]:
-                v2[j] = nxt
-
-
 def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
                  mu_scale: np.ndarray | None = None, caps: bool = True,
                  share: float = CREST_SHARE, dip_share: float = DIP_SHARE,
@@ -127,14 +102,13 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
     kdf, kd, pm = vehicle_args(vehicle)
     mu = mu_array(vehicle, n, mu_scale)
     load = kdf + vertical_curvature(s, z_m, length, GRIP_SMOOTH_M)
-    v2 = np.full(n, np.inf)
+    cap2 = np.full(n, np.inf)
     if caps:
-        v2 = np.minimum(v2, crest_caps(vertical_curvature(s, z_m, length), kdf, share,
-                                       dip_share) ** 2)
+        cap2 = np.minimum(cap2, crest_caps(vertical_curvature(s, z_m, length), kdf, share,
+                                           dip_share) ** 2)
     if cap_mps is not None:
-        v2 = np.minimum(v2, np.asarray(cap_mps, dtype=np.float64) ** 2)
-    if kd > 0.0:  # no faster than the drag-limited top speed (as laptime's profile)
-        v2 = np.minimum(v2, (pm / kd) ** (2.0 / 3.0))
-    _profile(v2, k, d, mu, load, kd, pm)
-    v = np.sqrt(v2)
-    return v, float(np.sum(2.0 * d / (v + np.roll(v, -1))))
+        cap2 = np.minimum(cap2, np.asarray(cap_mps, dtype=np.float64) ** 2)
+    v2, vlim2, t = np.empty(n), np.empty(n), np.empty(n)
+    mode = MODE_ID["flying"]
+    end2 = speed_profile(k, d, mu, np.full(n, G), load, cap2, kd, pm, mode, v2, vlim2, t)
+    return np.sqrt(v2), float(segment_times(v2, d, mode, end2, t))

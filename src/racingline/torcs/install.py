@@ -25,6 +25,7 @@ from ..errors import InputError
 
 SYSTEM_LIBDIR = Path("/usr/lib/x86_64-linux-gnu/torcs")
 DATADIR = Path("/usr/share/games/torcs")
+PLIB_HEADER = Path("/usr/include/plib/sg.h")  # TORCS's car.h includes plib's sg.h
 #: Debian bookworm's torcs source: its upstream tarball and that file's SHA-256 from the .dsc
 SOURCE_VERSION = "1.3.7+dfsg-5"
 TARBALL = "torcs_1.3.7+dfsg.orig.tar.xz"
@@ -59,19 +60,37 @@ def cache_dir() -> Path:
     return root / "torcs"
 
 
-def check_installed() -> None:
-    """A one-line error naming what is missing, with how to install it."""
+def missing_dependency(build: bool = True) -> str | None:
+    """What is missing to race in TORCS, as one line naming it and how to install it, or None:
+    the game and its data and, with `build`, what the robot's build needs besides the
+    downloaded headers (`fetch_headers`): plib's headers, make and a C++ compiler."""
     if not (SYSTEM_LIBDIR / "torcs-bin").exists():
-        raise InputError(f"TORCS is not installed ({SYSTEM_LIBDIR / 'torcs-bin'} is missing); "
-                         + HOW_TO_INSTALL)
+        return (f"TORCS is not installed ({SYSTEM_LIBDIR / 'torcs-bin'} is missing); "
+                + HOW_TO_INSTALL)
     if not (DATADIR / "tracks").is_dir():
-        raise InputError(f"TORCS's data is missing ({DATADIR / 'tracks'}); " + HOW_TO_INSTALL)
-    if not Path("/usr/include/plib/sg.h").exists():
-        raise InputError("plib's headers are missing (/usr/include/plib/sg.h; TORCS's car.h "
-                         "needs them); " + HOW_TO_INSTALL)
+        return f"TORCS's data is missing ({DATADIR / 'tracks'}); " + HOW_TO_INSTALL
+    if not build:
+        return None
+    if not PLIB_HEADER.exists():
+        return (f"plib's headers are missing ({PLIB_HEADER}; TORCS's car.h needs them); "
+                + HOW_TO_INSTALL)
     if shutil.which("make") is None or shutil.which(os.environ.get("CXX", "g++")) is None:
-        raise InputError("make and a C++ compiler are needed to build the robot; install them "
-                         "with: sudo apt-get install build-essential")
+        return ("make and a C++ compiler are needed to build the robot; install them with: "
+                "sudo apt-get install build-essential")
+    return None
+
+
+def check_installed() -> None:
+    """A one-line error naming what is missing (`missing_dependency`), with how to install
+    it."""
+    problem = missing_dependency()
+    if problem is not None:
+        raise InputError(problem)
+
+
+def headers_ready(cache: Path) -> bool:
+    """Whether the robot headers are in `cache/include` (`fetch_headers` has run)."""
+    return (cache / "include" / ".complete").exists()
 
 
 def _download(url: str, dest: Path, progress: bool) -> None:
@@ -101,8 +120,7 @@ def _download(url: str, dest: Path, progress: bool) -> None:
 def fetch_headers(cache: Path, progress: bool = True) -> Path:
     """The robot headers of TORCS 1.3.7 in `cache/include` (downloaded once)."""
     include = cache / "include"
-    marker = include / ".complete"
-    if marker.exists():
+    if headers_ready(cache):
         return include
     cache.mkdir(parents=True, exist_ok=True)
     tarball = cache / TARBALL

@@ -1,0 +1,27 @@
+"""The lap-time estimate's numba kernels (thesis 2.13-2.17, 3.2, 5.5-5.7): one discretisation
+for the whole project. `geometry` gives a line's curvature and segments; `speed_profile` its
+speeds under a load per unit mass g_n + k_n v^2 at each vertex (the flat point mass: g_n = g,
+k_n = k_df) and a speed cap (none: inf); `segment_times` its time. `laptime.lap_time` is the
+public API on top; the optimizers call the kernels directly, with their arguments in
+`KernelArgs`.
+"""
+
+from .args import KernelArgs
+from .geometry import geometry, kappa, segment
+from .passes import (
+    accel,
+    backward_step,
+    brake,
+    corner_limit2,
+    flat_load,
+    forward_step,
+    grip_t,
+    lap_time_kernel,
+    segment_times,
+    speed_profile,
+    top_speed2,
+)
+
+__all__ = ["KernelArgs", "accel", "backward_step", "brake", "corner_limit2", "flat_load",
+           "forward_step", "geometry", "grip_t", "kappa", "lap_time_kernel", "segment",
+           "segment_times", "speed_profile", "top_speed2"]

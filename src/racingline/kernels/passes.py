@@ -1,0 +1,196 @@
+"""The speed profile's passes (thesis 2.13-2.17, 3.2, 3.3, 5.5, 5.6) and a line's time.
+
+The load per unit mass at vertex i is g_n[i] + k_n[i] v^2: on a flat road g_n = g and k_n =
+k_df (the thesis's downforce, 2.12); a road's vertical curvature kappa_z adds to k_n (a crest
+unloads the car, a dip loads it). At speed^2 v2 and curvature |kappa|:
+
+- a_grip = mu (g_n + k_n v2) (2.13); v_lim^2 = mu g_n / (|kappa| - mu k_n) in closed form from
+  v2 |kappa| = a_grip (3.2), no limit where the load grows faster than the curvature needs, and
+  never above the vertex's speed cap;
+- forward: v_{i+1}^2 = min(v_lim,i+1^2, v_i^2 + 2 d_i a_a), a_a = min(P/(m v_i) - k_d v_i^2,
+  a_grip,t(v_i, kappa_i)) (2.16), a_grip,t = sqrt(a_grip^2 - (v^2 kappa)^2) (2.15);
+- backward: v_i^2 = min(v_i^2, v_{i+1}^2 + 2 d_i (a_grip,t(v_{i+1}, kappa_{i+1}) + k_d v_{i+1}^2))
+  (2.17, 3.3);
+- t = sum 2 d_i / (v_i + v_{i+1}) (5.5, 5.6).
+
+Modes (ids of `laptime.MODES`): 0 flying (the periodic profile of a lap driven after itself:
+both passes run two laps from the slowest point, starting at its limit or at the drag-limited
+top speed if that is lower, and keep the second, stopping early once it repeats the first),
+1 standing (at rest at point 0; the clock stops back at point 0), 2 open (from rest, no
+wrap-around).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..vehicle import G
+from .geometry import geometry
+
+
+@njit(cache=True, inline="always")
+def grip_t(v2, k, mu, g, kl):
+    """Tangential grip left at speed^2 v2 and curvature |k| (2.15) under the load g + kl v2."""
+    ag = mu * (g + kl * v2)
+    an = v2 * k
+    x = ag * ag - an * an
+    return math.sqrt(x) if x > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def accel(v2, k, mu, g, kl, kd, pm):
+    """Largest forward acceleration a_a (2.16) with constant-power drive (5.4)."""
+    at = grip_t(v2, k, mu, g, kl)
+    if v2 > 0.0:
+        drive = pm / math.sqrt(v2) - kd * v2
+        return drive if drive < at else at
+    return at
+
+
+@njit(cache=True, inline="always")
+def brake(v2, k, mu, g, kl, kd):
+    """Largest braking deceleration |a_b| (2.17): grip plus drag."""
+    return grip_t(v2, k, mu, g, kl) + kd * v2
+
+
+@njit(cache=True, inline="always")
+def corner_limit2(k, mu, g, kl):
+    """The cornering limit's speed^2 (3.2): v2 |k| = mu (g + kl v2); inf where none."""
+    den = abs(k) - mu * kl
+    return mu * g / den if den > 1e-12 else np.inf
+
+
+@njit(cache=True, inline="always")
+def top_speed2(kd, pm):
+    """Drag-limited top speed^2, (P / (m k_d))^(2/3); inf without drag."""
+    return (pm / kd) ** (2.0 / 3.0) if kd > 0.0 else np.inf
+
+
+@njit(cache=True, inline="always")
+def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2):
+    """v_{i+1}^2 from v_i^2 = cur: min(v_lim,i+1^2, cur + 2 d_i a_a) (k, mu, load at point i).
+    Below the drag-limited top speed a_a >= 0, so cur >= lim is clipped without computing a_a."""
+    if cur >= lim and cur <= vtop2:
+        return lim
+    nxt = cur + 2.0 * di * accel(cur, abs(k), mu, g, kl, kd, pm)
+    return lim if lim < nxt else nxt
+
+
+@njit(cache=True, inline="always")
+def backward_step(cur, cap, k, mu, di, g, kl, kd):
+    """v_i^2 from v_{i+1}^2 = cur: min(cap, cur + 2 d_i |a_b|) (k, mu, load at point i+1);
+    braking only adds speed going backwards, so cur >= cap is clipped without computing |a_b|."""
+    if cur >= cap:
+        return cap
+    prv = cur + 2.0 * di * brake(cur, abs(k), mu, g, kl, kd)
+    return cap if cap < prv else prv
+
+
+@njit(cache=True)
+def flat_load(n, kdf):
+    """The flat road's load terms and no speed cap: g_n = g, k_n = k_df, cap2 = inf."""
+    return np.full(n, G), np.full(n, kdf), np.full(n, np.inf)
+
+
+@njit(cache=True)
+def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd):
+    """Fill v2 (speed^2 at each point) for curvature k, segments d, grip mu, the load
+    g_n + k_n v^2 per unit mass and the speed^2 cap cap2 at each point (arrays).
+
+    mode 0 flying, 1 standing, 2 open; vlim2 and fwd are scratch. Returns the end speed^2
+    (the point after the last segment: point 0 again for standing, unused otherwise)."""
+    n = k.shape[0]
+    start = 0
+    for i in range(n):
+        lim = corner_limit2(k[i], mu[i], g_n[i], k_n[i])
+        vlim2[i] = lim if lim < cap2[i] else cap2[i]
+        if vlim2[i] < vlim2[start]:
+            start = i
+    vtop2 = top_speed2(kd, pm)
+    if mode == 0:
+        # the periodic profile is at most the slowest limit and the drag-limited top speed
+        cur = vlim2[start] if vlim2[start] < vtop2 else vtop2
+        # forward, lap 1 then lap 2 until it repeats lap 1
+        for lap in range(2):
+            for s in range(n):
+                i = start + s
+                if i >= n:
+                    i -= n
+                j = i + 1 if i + 1 < n else 0
+                nxt = forward_step(cur, vlim2[j], k[i], mu[i], d[i], g_n[i], k_n[i], kd, pm,
+                                   vtop2)
+                if lap == 1 and nxt == v2[j]:
+                    break
+                v2[j] = nxt
+                cur = nxt
+        # backward, the same way, capped by the forward profile (kept in fwd)
+        for i in range(n):
+            fwd[i] = v2[i]
+        cur = fwd[start]
+        for lap in range(2):
+            for s in range(n):
+                j = start - s
+                if j < 0:
+                    j += n
+                i = j - 1 if j > 0 else n - 1
+                prv = backward_step(cur, fwd[i], k[j], mu[j], d[i], g_n[j], k_n[j], kd)
+                if lap == 1 and prv == v2[i]:
+                    break
+                v2[i] = prv
+                cur = prv
+        return v2[start]
+    # standing start on a closed line (end = point 0 again) or an open stage from rest
+    closed = mode == 1
+    m = n if closed else n - 1  # number of segments driven
+    v2[0] = 0.0
+    cur = 0.0
+    for q in range(m):
+        j = q + 1 if q + 1 < n else 0
+        cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2)
+        if q + 1 < n:
+            v2[q + 1] = cur
+    end = cur
+    cur = end
+    for q in range(m - 1, -1, -1):
+        j = q + 1 if q + 1 < n else 0
+        cur = backward_step(cur, v2[q], k[j], mu[j], d[q], g_n[j], k_n[j], kd)
+        v2[q] = cur
+    return end
+
+
+@njit(cache=True)
+def segment_times(v2, d, mode, end2, t):
+    """Fill t with the time of each segment (5.6); return their sum (5.5)."""
+    n = v2.shape[0]
+    m = n - 1 if mode == 2 else n
+    total = 0.0
+    vi = math.sqrt(v2[0])
+    for i in range(m):
+        if i + 1 < n:
+            vj = math.sqrt(v2[i + 1])
+        else:
+            vj = math.sqrt(end2) if mode == 1 else math.sqrt(v2[0])
+        ti = 2.0 * d[i] / (vi + vj)
+        t[i] = ti
+        total += ti
+        vi = vj
+    return total
+
+
+@njit(cache=True)
+def lap_time_kernel(p, mu, kdf, kd, pm, mode):
+    """The flat point mass's lap time only (the optimizers' fitness): one call, no Python
+    overhead."""
+    n = p.shape[0]
+    k = np.empty(n)
+    d = np.empty(n)
+    v2 = np.empty(n)
+    vlim2 = np.empty(n)
+    t = np.empty(n)
+    geometry(p, mode != 2, k, d)
+    g_n, k_n, cap2 = flat_load(n, kdf)
+    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t)
+    return segment_times(v2, d, mode, end2, t)

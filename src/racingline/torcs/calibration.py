@@ -1,0 +1,410 @@
+"""The calibration of racingline's plan for a TORCS car by test races (`plan`): of `laps` laps
+from a standing start each, judged clean when every lap is completed with no damage and every
+corner of the car inside the edges. Its figures are one `CalibrationSettings`
+(DEFAULT_SETTINGS unless given).
+
+1. a global grip factor (mu and downforce together) scanned over `grip_scan` (lower while no
+   test is clean), each with two margins, in two car setups (`setups`: the car's springs and
+   stiffer ones, which keep a suspension from bottoming out at speed or on a bump, for some
+   ground effect) and with each of the PROFILES (`calibrate`): the car's clean and unclean
+   grips interleave near its limit (a crash is chaotic), so a bisection would stop at the
+   first unclean one;
+2. a grip map learnt from above the best clean factor (`learn_grip`, `learn_chains`): where a
+   test came near an edge or off its line, the grip of the stretch before the spot is lowered;
+   where it was knocked on its line (a dip, a bump, a landing), its speed there is capped; the
+   line is planned again; a clean round raises the global factor. Where the best clean factor
+   is low (a bumpy track), also from `learn_high` over the road's heights.
+
+The car's wings are chosen by the point mass (`choose_wings`) and raced against the car's own
+(`test_wings`); its power and drag can be fitted to a test race (`identify`). The fastest clean
+test is racingline's race (the races are deterministic). `calibrate_car` makes the vehicle file
+of `racingline torcs car --calibrate`.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..laptime import lap_time
+from ..track import Track
+from ..vehicle import RHO, Vehicle
+from .car import SPRING_FACTOR, Identified, identify_power_drag, torcs_car, wing_ranges
+from .elevation import road_profile, road_slope
+from .install import Torcs
+from .plan import MARGIN_M, SPACING_M, Plan, Test, drive_plan, judge, plan_line, road_plan, run_test
+from .run import RaceResult
+from .tracks import export_track, track_heights
+
+
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """The calibration's figures (the defaults are the benchmark's, bench/bench_torcs.py):
+    change one with `dataclasses.replace(DEFAULT_SETTINGS, grip_scan=(...))`."""
+
+    # the scan (`calibrate`)
+    grip_scan: tuple[float, ...] = (0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
+    grip_lower: float = 0.9  # while no test of the scan is clean: the next grip below
+    setups: tuple[float, ...] = (1.0, SPRING_FACTOR)  # the car's springs, and stiffer
+    margins_m: tuple[float, ...] = (1.0, MARGIN_M)  # the line's margins on each side
+    # trouble in a test lap (`trouble_spots`)
+    edge_spare_m: float = 0.3  # a corner of the car nearer an edge than this
+    lateral_limit_m: float = 1.2  # the car further than this from its line
+    knock_lateral_m: float = 0.6  # a knock with the car nearer its line came from the road
+    # the grip map (`learn_grip`)
+    learn_rounds: int = 12
+    learn_step: float = 0.93  # the grip before a trouble spot is scaled by this
+    learn_raise: float = 1.04  # and the global grip by this after a round without trouble
+    learn_before_m: float = 120.0  # the stretch before a spot whose grip is lowered
+    learn_after_m: float = 30.0  # and after it
+    knock_step: float = 0.93  # the speed at a knock on the line is capped to this share
+    knock_around_m: float = 9.0  # over this much before and after the spot
+    # the learning chains (`learn_chains`)
+    learn_above: tuple[float, ...] = (1.04, 1.12)  # two chains start this much above the
+    # best clean grip of the scan
+    learn_high: tuple[float, ...] = (0.88, 0.94)  # and, where that grip is below these, two
+    learn_high_rounds: int = 18  # more from them over the road's heights without the global
+    # caps (the knock caps learnt instead), with more rounds: a bumpy track (ole-road-1) is
+    # clean at a low global grip only, where the grip map would make the car clean at a high one
+    # the power and drag (`identify`, `fit_power_drag`)
+    identify_grip: float = 0.85  # the grip factor of the test race they are identified from
+    identify_range: tuple[float, float] = (0.5, 1.2)  # kept only within these shares of the
+    # derived power
+    # the wings (`choose_wings`, `test_wings`)
+    wing_grip: float = 0.9  # the wings are chosen by the point mass at this grip factor,
+    wing_scales: tuple[float, ...] = tuple(np.round(np.arange(0.4, 2.51, 0.15), 2))  # of
+    # the car's wings' downforce scaled by these,
+    wing_gain: float = 0.003  # and kept only if they gain this share of the lap on the own
+    wing_test_grips: tuple[float, ...] = (0.88, 0.94)  # and then raced against the car's own
+    # at these grips
+
+
+DEFAULT_SETTINGS = CalibrationSettings()
+
+
+def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
+              z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None,
+              settings: CalibrationSettings = DEFAULT_SETTINGS, callback=None
+              ) -> tuple[Plan, RaceResult, list[Test]]:
+    """The grip factor, line margin, car setup (spring factor, `car.race_setup`) and speed
+    profile whose line laps fastest and clean, of the settings' `grip_scan` x `margins_m` x
+    `setups` x (with the track's heights `z_m`) the PROFILES where each changes the plan (and
+    below the lowest grip, by `grip_lower`, while none is clean, four times at most); every
+    test is a race of `laps` laps from a standing start, two side by side.
+    `chosen_springs(tests, result)` tells the setup of the returned result, the plan its
+    profile."""
+    tests: list[Test] = []
+
+    def trial(job: tuple[Plan, float]) -> tuple[Plan, RaceResult, Test]:
+        plan, springs = job
+        test = run_test(torcs, name, vehicle.name, plan, laps, springs)
+        return plan, test.result, test
+
+    def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
+        plans = []  # planned first, then raced
+        for grip in batch:
+            for margin in settings.margins_m:
+                flat = plan_line(track, vehicle, grip, margin, wings_deg=wings_deg)
+                plans.append(flat)
+                if z_m is None:
+                    continue
+                # over the road's heights, and capped on crests and dips, where each tells
+                road = road_plan(flat, track, vehicle, z_m, "road")
+                capped = road_plan(flat, track, vehicle, z_m, "caps")
+                if abs(road.estimate_s - flat.estimate_s) > 1e-6 * flat.estimate_s:
+                    plans.append(road)
+                if capped.estimate_s > road.estimate_s * (1.0 + 1e-6):
+                    plans.append(capped)
+        jobs = [(plan, springs) for plan in plans for springs in settings.setups]
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            out = list(pool.map(trial, jobs))
+        for _, _, test in out:
+            tests.append(test)
+            if callback is not None:
+                callback(test)
+        return out
+
+    grips = settings.grip_scan
+    done = run(list(grips))
+    low = min(grips)
+    for _ in range(4):
+        if any(t.clean for _, _, t in done):
+            break
+        low *= settings.grip_lower
+        done += run([low])
+    clean = [(p, r) for p, r, t in done if t.clean]
+    if not clean:
+        plan, res, _ = done[-1]
+        return plan, res, tests
+    plan, res = min(clean, key=lambda pr: pr[1].best_lap_s or 1e9)
+    return plan, res, tests
+
+
+def chosen_springs(tests: list[Test], result: RaceResult) -> float:
+    """The spring factor of the test that gave `result`."""
+    return next((t.springs for t in tests if t.result is result), SPRING_FACTOR)
+
+
+def trouble_spots(result: RaceResult, track: Track,
+                  settings: CalibrationSettings = DEFAULT_SETTINGS
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From the telemetry, the track stations where the car came within the settings'
+    `edge_spare_m` of an edge, more than `lateral_limit_m` off its line or was knocked away
+    from it (the first such sample of each episode); and those where it was knocked on its
+    line (within `knock_lateral_m`, inside the edges: the road's doing, a dip, a bump or a
+    landing), with its speed there (m/s)."""
+    none = np.zeros(0, dtype=int)
+    tele = result.telemetry
+    if tele is None:
+        return none, none, np.zeros(0)
+    from scipy.spatial import cKDTree
+
+    late = tele["t_s"] > 3.0  # not the grid and the first metres from it
+    hit = np.concatenate([[False], np.diff(tele["damage"]) > 0]) & late
+    on_line = (np.abs(tele["lateral_error_m"]) < settings.knock_lateral_m) & \
+        (tele["edge_m"] > 0.0)
+    knocks = np.flatnonzero(hit & on_line)
+    bad = (tele["edge_m"] < settings.edge_spare_m) | \
+        (np.abs(tele["lateral_error_m"]) > settings.lateral_limit_m) | hit
+    bad &= late & ~(hit & on_line)
+    starts = np.flatnonzero(bad & ~np.concatenate([[False], bad[:-1]]))
+    tree = cKDTree(track.xy)
+
+    def stations(k: np.ndarray) -> np.ndarray:
+        if len(k) == 0:
+            return none
+        return tree.query(np.column_stack([tele["x_m"][k], tele["y_m"][k]]))[1]
+
+    return np.unique(stations(starts)), stations(knocks), tele["v_mps"][knocks]
+
+
+def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
+               laps: int = 3, rounds: int | None = None, springs: float = SPRING_FACTOR,
+               margin_m: float = MARGIN_M, z_m: np.ndarray | None = None,
+               wings_deg: tuple[float, float] | None = None, profile: str = "caps",
+               settings: CalibrationSettings = DEFAULT_SETTINGS,
+               callback=None) -> tuple[Plan, RaceResult, list[Test]]:
+    """A grip map and speed caps learnt by test laps from the global `grip` (`trouble_spots`)
+    over `rounds` rounds (None: the settings' `learn_rounds`): where the car came near an edge
+    or off its line, the grip is lowered by `learn_step` over the `learn_before_m` before the
+    spot (the braking and turn-in that led there) to `learn_after_m` after it; where it was
+    knocked on its line, the speed is capped to `knock_step` of the knock's over
+    `knock_around_m` either side (a lower grip would not slow it on a straight); a run with no
+    such spot raises the global grip by `learn_raise`; each round plans the line again. The
+    fastest clean run wins."""
+    rounds = settings.learn_rounds if rounds is None else rounds
+    local = np.ones(track.n)
+    cap = np.full(track.n, np.inf)
+    s = track.s_m
+    length = track.length_m
+    tests: list[Test] = []
+    best: tuple[Plan, RaceResult] | None = None
+    for _ in range(rounds):
+        plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
+                         wings_deg=wings_deg, profile=profile,
+                         cap_mps=cap if np.isfinite(cap).any() else None)
+        test = run_test(torcs, name, vehicle.name, plan, laps, springs,
+                        f" (grip map, min {local.min():.2f}, {np.isfinite(cap).sum()} capped)")
+        res, ok = test.result, test.clean
+        tests.append(test)
+        if callback is not None:
+            callback(tests[-1])
+        if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
+            best = (plan, res)
+        spots, knocks, v_knock = trouble_spots(res, track, settings)
+        if len(spots) == 0 and len(knocks) == 0:  # clean with room: ask for more everywhere
+            grip *= settings.learn_raise
+            continue
+        window = np.zeros(track.n, dtype=bool)
+        for k in spots:
+            ahead = (s - s[k]) % length
+            window |= (ahead <= settings.learn_after_m) | \
+                (ahead >= length - settings.learn_before_m)
+        local[window] *= settings.learn_step
+        for k, v in zip(knocks, v_knock, strict=True):
+            ahead = (s - s[k]) % length
+            near = (ahead <= settings.knock_around_m) | \
+                (ahead >= length - settings.knock_around_m)
+            cap[near] = np.minimum(cap[near], settings.knock_step * v)
+    if best is None:
+        return plan, res, tests
+    return best[0], best[1], tests
+
+
+def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: Plan,
+                 result: RaceResult, tests: list[Test], laps: int = 3,
+                 z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None,
+                 settings: CalibrationSettings = DEFAULT_SETTINGS, callback=None
+                 ) -> tuple[Plan, RaceResult, list[Test]]:
+    """After the scan (`calibrate`: its `plan`, `result` and `tests`), grip maps learnt
+    (`learn_grip`) from the settings' `learn_above` times its best clean grip in the chosen
+    setup, margin and profile, and where that grip is below `learn_high`, also from those
+    grips over the road's heights ("road", with `z_m`) for `learn_high_rounds`: two chains side
+    by side. A clean chain replaces the scan's choice where it laps faster (or that was not
+    clean); the plan, result and all the tests, the scan's first, are returned."""
+    tests = list(tests)
+    springs, margin = chosen_springs(tests, result), plan.margin_m
+    clean = [t.grip for t in tests if t.clean and t.springs == springs
+             and t.margin_m == margin and t.profile == plan.profile]
+    top = max(clean) if clean else plan.grip
+    jobs = [(top * f, plan.profile, settings.learn_rounds) for f in settings.learn_above]
+    if top < min(settings.learn_high):
+        high = "road" if z_m is not None else plan.profile
+        jobs += [(g, high, settings.learn_high_rounds) for g in settings.learn_high]
+    with ThreadPoolExecutor(max_workers=2) as learners:
+        chains = list(learners.map(
+            lambda job: learn_grip(torcs, name, track, vehicle, job[0], laps, rounds=job[2],
+                                   springs=springs, margin_m=margin, z_m=z_m,
+                                   wings_deg=wings_deg, profile=job[1], settings=settings,
+                                   callback=callback),
+            jobs))
+    for plan2, result2, tests2 in chains:
+        tests += tests2
+        clean1, clean2 = judge(result, laps)[0], judge(result2, laps)[0]
+        faster = (result2.best_lap_s or 1e9) < (result.best_lap_s or 1e9)
+        if clean2 and (faster or not clean1):
+            plan, result = plan2, result2
+    return plan, result, tests
+
+
+def identify(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
+             z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None,
+             settings: CalibrationSettings = DEFAULT_SETTINGS
+             ) -> tuple[Vehicle, Identified | None]:
+    """`vehicle` with the power and drag identified (`car.identify_power_drag`) from the
+    full-throttle telemetry of a test race on its line at the settings' `identify_grip`, the
+    road's slope from the heights `z_m` at the track's vertices taken out; as given (and
+    None) where too few samples qualify or the power is not within `identify_range` of the
+    car's. TORCS's car accelerates less than its peak power says (it shifts through the
+    revs): car1-trb1 fits at 300-343 kW over g-track-1, forza, e-track-4 and aalborg against
+    the derived 372."""
+    plan = plan_line(track, vehicle, settings.identify_grip, wings_deg=wings_deg)
+    res = drive_plan(torcs, name, vehicle.name, plan, laps)
+    ident = fit_power_drag(res, track, vehicle, z_m, settings)
+    return (vehicle, None) if ident is None else (ident.vehicle(vehicle), ident)
+
+
+def fit_power_drag(result: RaceResult, track: Track, vehicle: Vehicle,
+                   z_m: np.ndarray | None = None,
+                   settings: CalibrationSettings = DEFAULT_SETTINGS) -> Identified | None:
+    """`car.identify_power_drag` on a race's telemetry, with the road's slope at each sample
+    from the heights `z_m` at `track`'s vertices; None where too few samples qualify or the
+    power is not within the settings' `identify_range` of `vehicle`'s (a fit too far from the
+    car to trust)."""
+    tele = result.telemetry
+    if tele is None:
+        return None
+    slope = None
+    if z_m is not None:
+        from scipy.spatial import cKDTree
+
+        at = cKDTree(track.xy).query(np.column_stack([tele["x_m"], tele["y_m"]]))[1]
+        slope = road_slope(track.s_m, z_m, track.length_m)[at]
+    ident = identify_power_drag(tele, vehicle, slope=slope)
+    lo, hi = settings.identify_range
+    if ident is None or not (lo <= ident.power_kw / vehicle.power_kw <= hi):
+        return None
+    return ident
+
+
+def choose_wings(torcs: Torcs, track: Track, car: str, grip: float | None = None,
+                 z_m: np.ndarray | None = None,
+                 settings: CalibrationSettings = DEFAULT_SETTINGS
+                 ) -> tuple[float, float] | None:
+    """The wing angles (front, rear; deg) whose point mass laps `track` fastest, of TORCS car
+    `car`'s wings with their downforce scaled together by each of the settings' `wing_scales`
+    (the car's front/rear balance kept: the point mass does not see it) and within their
+    ranges; on the line planned with the car's own wings, at `grip` (None: `wing_grip`). None
+    where the car's wings are fixed or no angle gains `wing_gain` of the lap."""
+    grip = settings.wing_grip if grip is None else grip
+    ranges = wing_ranges(torcs.datadir, car)
+    if all(lo == hi for lo, _, hi in ranges) or all(val == 0 for _, val, _ in ranges):
+        return None
+    base = torcs_car(torcs.datadir, car).vehicle
+    line = plan_line(track, base, grip).points  # the caps change speeds, not the line
+
+    def estimate(wings: tuple[float, float] | None) -> float:
+        v = torcs_car(torcs.datadir, car, wings).vehicle.at_grip(grip)
+        if z_m is None:
+            return lap_time(line, v, mu_scale=track.mu_scale).time_s
+        return road_profile(line, z_m, v, track.mu_scale)[1]
+
+    own = estimate(None)
+    grid = []
+    for f in settings.wing_scales:
+        sines = [f * np.sin(np.radians(val)) for _, val, _ in ranges]
+        if max(sines) >= 1.0:
+            continue
+        wings = tuple(round(float(np.degrees(np.arcsin(x))), 1) for x in sines)
+        if all(lo - 1e-9 <= w <= hi + 1e-9 for w, (lo, _, hi) in zip(wings, ranges,
+                                                                    strict=True)):
+            grid.append(wings)
+    if not grid:
+        return None
+    times = [estimate(w) for w in grid]
+    k = int(np.argmin(times))
+    return grid[k] if times[k] < own * (1.0 - settings.wing_gain) else None
+
+
+def test_wings(torcs: Torcs, name: str, track: Track, car: str, wings: tuple[float, float],
+               laps: int = 3, settings: CalibrationSettings = DEFAULT_SETTINGS
+               ) -> tuple[tuple[float, float] | None, list[Test]]:
+    """`wings` (the point mass's choice, `choose_wings`) or the car's own (None): the own
+    where a test race with them, on the flat plan at each of the settings'
+    `wing_test_grips`, laps clean and faster than any lap with `wings`, clean or not (two
+    races side by side). The point mass sees no cornering drag: on car1-ow1's e-track-4, fast
+    sweepers at full throttle, the own wings (13/10) lap 1 s faster than its choice (17/13)."""
+    jobs = [(w, g) for w in (wings, None) for g in settings.wing_test_grips]
+
+    def trial(job: tuple[tuple[float, float] | None, float]) -> Test:
+        w, grip = job
+        plan = plan_line(track, torcs_car(torcs.datadir, car, w).vehicle, grip, wings_deg=w)
+        return run_test(torcs, name, car, plan, laps)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        tests = list(pool.map(trial, jobs))
+    chosen = [t.result.best_lap_s for t in tests if t.wings_deg is not None
+              and t.result.best_lap_s]
+    own = [t.result.best_lap_s for t in tests if t.wings_deg is None and t.clean
+           and t.result.best_lap_s]
+    if own and min(own) < min(chosen, default=np.inf):
+        return None, tests
+    return wings, tests
+
+
+def calibrate_car(torcs: Torcs, car: str, track_name: str | None,
+                  settings: CalibrationSettings = DEFAULT_SETTINGS
+                  ) -> tuple[Vehicle, list[str]]:
+    """TORCS car `car` as racingline's vehicle, with the notes on where its figures come from
+    (`car.torcs_car`); calibrated on TORCS track `track_name` unless None: mu and downforce
+    scaled by the grip factor of the fastest clean test of the scan (`calibrate`, in the car's
+    own wings and power), then the power and drag fitted to that test's full-throttle laps,
+    the road's slopes taken out (`fit_power_drag`), where enough samples qualify."""
+    made = torcs_car(torcs.datadir, car)
+    vehicle, notes = made.vehicle, list(made.notes)
+    if track_name is None:
+        return vehicle, notes
+    track = export_track(torcs, track_name)
+    plan, res, tests = calibrate(torcs, track_name, track.resample(SPACING_M), vehicle,
+                                 settings=settings)
+    vehicle = vehicle.at_grip(plan.grip)
+    notes.append(f"calibrated on {track_name}: grip x{plan.grip:.3f} (mu and downforce), the "
+                 f"fastest of a scan whose 3 test laps stayed clean (best lap "
+                 f"{res.best_lap_s} s, springs x{chosen_springs(tests, res):g}; "
+                 f"{len(tests)} tests)")
+    ident = fit_power_drag(res, track, made.vehicle, track_heights(torcs, track_name),
+                           settings)
+    if ident is None:
+        notes.append("power and drag: too few full-throttle samples on that track to "
+                     "identify them (or a fit too far from the car's); the derived figures "
+                     "stay")
+        return vehicle, notes
+    k0 = RHO * vehicle.frontal_area_m2 * vehicle.drag_coefficient / 2.0
+    notes.append(f"power_kw, drag_coefficient identified from {ident.samples} full-throttle "
+                 f"samples of those laps (m (a + g dz/ds) = P/v - k v^2, the road's slope "
+                 f"taken out): P {ident.power_kw:.1f} kW (derived {vehicle.power_kw:.1f}), k "
+                 f"{ident.drag_n_per_v2:.3f} N/(m/s)^2 (derived {k0:.3f}), rms "
+                 f"{ident.rms_mps2:.2f} m/s^2")
+    return ident.vehicle(vehicle), notes

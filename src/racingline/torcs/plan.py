@@ -1,0 +1,153 @@
+"""racingline's plan for a TORCS car and a test race of it, shared by the calibration
+(`calibration`) and the race (`race`).
+
+A plan is mintime's line on the exported track (resampled every SPACING_M) for the car at a
+grip factor (mu and downforce scaled together), with a margin to spare on each side (MARGIN_M
+unless given), and the estimate's speeds: flat, or over the track's heights with the road's
+vertical curvature in the grip, with or without the caps on crests and in dips (PROFILES,
+`elevation.road_profile`). racingline's robot drives it (`drive_plan`); a test race is judged
+clean (`judge`) when every lap is completed with no damage and every corner of the car inside
+the edges.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..csvfile import write_table
+from ..laptime import lap_time
+from ..optimize import optimize
+from ..track import Track
+from ..vehicle import Vehicle
+from .car import SPRING_FACTOR, race_setup
+from .elevation import road_profile
+from .install import Torcs
+from .run import RaceResult, run_race
+
+SPACING_M = 3.0  # the exported track is resampled this finely for the plans
+MARGIN_M = 1.5  # a plan's margin on each side of the car, unless given
+PROFILES = ("flat", "road", "caps")  # the plan's speeds: flat, over the road's heights,
+# and over them capped on crests and in dips (`elevation.road_profile`)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A line for the car at a grip factor: points, the estimate's speeds and lap time."""
+
+    grip: float
+    points: np.ndarray
+    v_mps: np.ndarray
+    estimate_s: float
+    margin_m: float = MARGIN_M
+    wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
+    profile: str = "flat"  # of PROFILES
+    cap_mps: np.ndarray | None = None  # the learnt speed caps at the track's vertices
+
+
+@dataclass(frozen=True)
+class Test:
+    """A test race of a plan: its result, whether it was clean and why not, and the plan's
+    and setup's choices it tested."""
+
+    grip: float
+    result: RaceResult
+    clean: bool
+    why: str
+    springs: float = SPRING_FACTOR  # the car setup's spring factor (`car.race_setup`)
+    margin_m: float = MARGIN_M  # the line's margin on each side of the car
+    wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
+    profile: str = "flat"  # the plan's speed profile, of PROFILES
+
+
+def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
+              local: np.ndarray | None = None, z_m: np.ndarray | None = None,
+              wings_deg: tuple[float, float] | None = None, profile: str = "caps",
+              cap_mps: np.ndarray | None = None) -> Plan:
+    """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
+    `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere); with the
+    track's heights `z_m` at its vertices, the speeds follow `profile` (of PROFILES,
+    `road_plan`); `cap_mps` caps them further at the track's vertices (learnt).
+    `wings_deg` names the setup's wings `vehicle` was made with (`car.torcs_car`)."""
+    car = vehicle.at_grip(grip)
+    margin_m = MARGIN_M if margin_m is None else margin_m
+    if local is not None:
+        base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
+        track = track.with_mu_scale(base * local)
+    res = optimize(track, car.widened(margin_m))
+    est = lap_time(res.points, car, mu_scale=track.mu_scale)
+    plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
+                margin_m, wings_deg)
+    if z_m is None or profile == "flat":
+        if cap_mps is None:
+            return plan
+        z_m, profile = np.zeros(track.n), "flat"  # the flat profile, capped
+    return road_plan(plan, track, vehicle, z_m, profile, cap_mps)
+
+
+def road_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray,
+              profile: str = "caps", cap_mps: np.ndarray | None = None) -> Plan:
+    """`plan`'s line (on `track` for `vehicle`) with the speed profile over the heights `z_m`
+    at the track's vertices (the line's point i is the offset of vertex i): the road's
+    vertical curvature in the grip and, for the profile "caps", the crests' and dips' caps
+    (`elevation.road_profile`); `cap_mps` caps the speeds further."""
+    v, time_s = road_profile(plan.points, z_m, vehicle.at_grip(plan.grip), track.mu_scale,
+                             profile == "caps", cap_mps=cap_mps)
+    return dataclasses.replace(plan, v_mps=v, estimate_s=time_s, profile=profile,
+                               cap_mps=cap_mps)
+
+
+def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndarray:
+    """The heights `z_m` at `track`'s vertices carried to `resampled`'s (`Track.resample`
+    keeps the loop's start and spaces its vertices evenly along it)."""
+    s = resampled.s_m / resampled.length_m * track.length_m
+    return np.interp(s, track.s_m, np.asarray(z_m, dtype=np.float64), period=track.length_m)
+
+
+def write_plan(path: Path, plan: Plan) -> None:
+    """The plan as the robot reads it: x_m, y_m, v_mps per point."""
+    write_table(path, {"x_m": plan.points[:, 0], "y_m": plan.points[:, 1],
+                       "v_mps": plan.v_mps}, fmt="%.4f")
+
+
+def judge(result: RaceResult, laps: int) -> tuple[bool, str]:
+    """Clean: every lap completed, no damage, every corner of the car inside the edges."""
+    if result.laps < laps:
+        return False, f"{result.laps} of {laps} laps"
+    if result.damage > 0:
+        return False, f"damage {result.damage:.0f}"
+    tele = result.telemetry
+    if tele is not None and "edge_min_m" in tele:
+        worst = float(np.min(tele["edge_min_m"]))
+        if worst < 0.0:
+            return False, f"{-worst:.2f} m beyond an edge"
+    return True, "clean"
+
+
+def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
+               springs: float = SPRING_FACTOR) -> RaceResult:
+    """racingline's robot on `plan` in racingline's car setup (`car.race_setup`: the springs
+    `springs` times the car's)."""
+    with tempfile.TemporaryDirectory(prefix="racingline-line-") as tmp:
+        path = Path(tmp) / "line.csv"
+        write_plan(path, plan)
+        setup = Path(tmp) / "setup.xml"
+        setup.write_text(race_setup(torcs.datadir, car, springs, plan.wings_deg))
+        # a car stuck off the track gives up after three times the plan's laps and a minute
+        limit = 3.0 * laps * plan.estimate_s + 60.0
+        return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path,
+                        env={"RACINGLINE_MAX_TIME_S": f"{limit:.0f}",
+                             "RACINGLINE_SETUP": str(setup)})
+
+
+def run_test(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
+             springs: float = SPRING_FACTOR, note: str = "") -> Test:
+    """A test race of `plan` (`drive_plan`), judged (`judge`; `note` added to why)."""
+    res = drive_plan(torcs, name, car, plan, laps, springs)
+    ok, why = judge(res, laps)
+    return Test(plan.grip, res, ok, why + note, springs, plan.margin_m, plan.wings_deg,
+                plan.profile)
