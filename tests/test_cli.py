@@ -174,7 +174,9 @@ def test_narrow_track_error_names_file_and_line(tmp_path, capsys):
     (["optimize", "oval", "--method", "spring", "--levels", "2"], ["--levels", "mintime"]),
     (["optimize", "oval", "--method", "ga", "--population", "0"], ["--population", "positive"]),
     (["optimize", "oval", "--seed", "x"], ["--seed"]),
-    (["optimize", "oval", "--spacing-m", "0"], ["spacing_m", "positive"]),
+    (["optimize", "oval", "--spacing-m", "0"], ["--spacing-m", "positive"]),
+    (["laptime", "oval", "--spacing-m", "nan"], ["--spacing-m", "positive"]),
+    (["optimize", "oval", "--method", "ga", "--population", "1"], ["--population", "2"]),
     (["optimize", "oval", "--init", "nowhere.csv"], ["nowhere.csv", "no such line file"]),
     (["laptime", "oval", "--frobnicate"], ["--frobnicate"]),
     (["fly", "oval"], ["'fly'"]),
@@ -377,3 +379,145 @@ def test_pins_from_the_command_line(tmp_path, capsys):
                              "--no-progress")
         assert code == 2 and fragment in err and err.count("\n") == 1
         assert not (tmp_path / "x").exists()
+
+
+# ---------------------------------------------------------------- a line of another track
+
+
+def _write_xy(path, xy):
+    path.write_text("x_m,y_m\n" + "".join(f"{x!r},{y!r}\n" for x, y in xy.tolist()))
+    return path
+
+
+def test_a_line_of_another_track_is_an_error(oval_run, tmp_path, capsys):
+    """The oval's line on club (or anywhere off club): one line naming the file, for laptime,
+    drive and optimize --init; nothing written."""
+    line = oval_run / "line.csv"
+    for argv in (["laptime", "club", "--line", line],
+                 ["drive", "club", "--line", line, "--laps", "1", "--out", tmp_path / "d",
+                  "--no-progress"],
+                 ["optimize", "club", "--init", line, "--out", tmp_path / "o",
+                  "--no-progress"]):
+        code, out, err = run(capsys, *argv)
+        assert_one_line_error(code, out, err, str(line), "past the edge of track club",
+                              "not a line of this track")
+    assert not (tmp_path / "d").exists() and not (tmp_path / "o").exists()
+
+
+def test_a_line_on_part_of_the_track_is_an_error(tmp_path, capsys):
+    """A line on the track that runs only a fifth of it (out and back on the same road)."""
+    track = builtin_track("club")
+    k = track.n // 5
+    there = track.points(np.full(track.n, 2.0))[:k]
+    back = track.points(np.full(track.n, -2.0))[:k][::-1]
+    line = _write_xy(tmp_path / "part.csv", np.vstack([there, back]))
+    code, out, err = run(capsys, "laptime", "club", "--line", line)
+    assert_one_line_error(code, out, err, "part.csv", "does not run the whole of track club")
+
+
+def test_a_line_far_past_the_edge_names_its_line(tmp_path, capsys):
+    track = builtin_track("club")
+    off = np.zeros(track.n)
+    off[100] = track.width_left_m[100] + 10.0  # 10 m past the left edge at one point
+    line = _write_xy(tmp_path / "wide.csv", track.points(off))
+    code, out, err = run(capsys, "laptime", "club", "--line", line)
+    # the header is line 1, point 100 (from 0) is line 102
+    assert_one_line_error(code, out, err, "wide.csv:102:", "10.0 m past the edge")
+
+
+@pytest.mark.parametrize("past_m", [0.0, 1.0, 3.0])
+def test_a_real_lap_a_little_wide_still_works(tmp_path, capsys, past_m):
+    """Lines on the edge, or a few metres past it (kerbs, a car's centre past the edge) keep
+    working: up to 1 m plus a quarter of the width (4 m on club)."""
+    track = builtin_track("club")
+    off = np.where(np.arange(track.n) % 50 < 25, track.width_left_m + past_m,
+                   -track.width_right_m - past_m)
+    line = _write_xy(tmp_path / "wide.csv", track.points(off))
+    code, out, err = run(capsys, "laptime", "club", "--line", line, "--json")
+    assert code == 0, err
+    assert json.loads(out)["lap_time_s"] == lap_time(track.points(off),
+                                                     Vehicle.preset("gt")).time_s
+
+
+# ---------------------------------------------------------------- output folders
+
+
+def test_each_command_has_its_own_default_folder(tmp_path, capsys, monkeypatch):
+    """optimize writes ./out/optimize, drive ./out/drive: the drive no longer replaces the
+    optimized line.csv (whose summary.json then no longer matched it)."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, "optimize", "oval", "--car", "road", "--no-progress")
+    assert code == 0, err
+    assert "-> out/optimize/" in out
+    line = (tmp_path / "out" / "optimize" / "line.csv").read_text()
+    code, out, err = run(capsys, "drive", "oval", "--car", "road", "--laps", "1",
+                         "--line", tmp_path / "out" / "optimize" / "line.csv", "--no-progress")
+    assert code == 0, err
+    assert (tmp_path / "out" / "drive" / "telemetry.csv").exists()
+    assert (tmp_path / "out" / "optimize" / "line.csv").read_text() == line
+    assert not (tmp_path / "out" / "line.csv").exists()
+    # `report out` takes the run folders in it
+    code, out, err = run(capsys, "report", tmp_path / "out", "-o", tmp_path / "r.html")
+    assert code == 0, err
+    assert "4 laps" in out  # the drive, its planned line, the optimized line, the centre line
+
+
+def test_another_commands_folder_needs_force(oval_run, tmp_path, capsys):
+    folder = tmp_path / "run"
+    assert run(capsys, "optimize", "oval", "--car", "road", "--out", folder,
+               "--no-progress")[0] == 0
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    code, out, err = run(capsys, "drive", "oval", "--car", "road", "--laps", "1", "--line",
+                         folder / "line.csv", "--out", folder, "--no-progress")
+    assert_one_line_error(code, out, err, str(folder), "`racingline optimize`", "--force")
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+    code, out, err = run(capsys, "drive", "oval", "--car", "road", "--laps", "1", "--line",
+                         oval_run / "line.csv", "--out", folder, "--force", "--no-progress")
+    assert code == 0, err
+    # the optimize run's files are gone: the folder is the drive's alone
+    assert sorted(p.name for p in folder.iterdir()) == ["drive.png", "laps.json", "line.csv",
+                                                        "telemetry.csv", "track.csv"]
+    # the same command replaces its own run without --force
+    code, out, err = run(capsys, "drive", "oval", "--car", "road", "--laps", "1", "--line",
+                         oval_run / "line.csv", "--out", folder, "--no-progress")
+    assert code == 0, err
+    assert not list(tmp_path.rglob(".racingline-*"))
+
+
+def test_min_step_help_tells_the_code_default(capsys):
+    import inspect
+
+    from racingline.optimize import linear
+
+    with pytest.raises(SystemExit):
+        main(["optimize", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    default = inspect.signature(linear.run).parameters["min_step_m"].default
+    assert f"last step (linear, {default:g})" in text
+
+
+# ---------------------------------------------------------------- Ctrl-C
+
+
+@pytest.mark.parametrize("delay_s", [0.3, 1.0, 2.5])
+def test_ctrl_c_at_any_moment(tmp_path, delay_s):
+    """SIGINT during the imports, numba's compilation or the run: the message, exit 130, no
+    traceback, nothing written (started as the console script starts it)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out_dir = tmp_path / "o"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from racingline.cli import main; sys.exit(main())",
+         "optimize", "club", "--method", "ga", "--generations", "100000", "--out",
+         str(out_dir), "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert err.strip() == "racingline: interrupted; nothing written"
+    assert not out_dir.exists() and not list(tmp_path.glob(".racingline-*"))

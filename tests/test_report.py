@@ -305,3 +305,121 @@ def test_report_data_names_duplicates(club_opt, tmp_path):
     assert [lap["name"] for lap in data["laps"]] == ["mintime [x]", "mintime [y]"]
     write_report(tmp_path / "r.html", track, [a, b])
     assert not (tmp_path / ".r.html.tmp").exists()
+
+
+def test_a_pinned_and_a_free_line_compare(tmp_path, capsys):
+    """Pins move vertices (the pinned run's track differs): the report times both lines on the
+    track's own stations, whichever comes first, and also reads a pinned run folder whose
+    track.csv holds the moved vertices (as older versions wrote it)."""
+    free, pinned = tmp_path / "free", tmp_path / "pinned"
+    assert _run(["optimize", "club", "--out", str(free), "--no-progress"], capsys)[0] == 0
+    assert _run(["optimize", "club", "--pin", "500:2", "--pin", "1500:-3", "--out",
+                 str(pinned), "--no-progress"], capsys)[0] == 0
+    times = {f: json.loads((f / "summary.json").read_text())["lap_time_s"]
+             for f in (free, pinned)}
+    assert times[pinned] > times[free]  # the pins cost time: two different lines
+    track = builtin_track("club")
+    moved = optimize(track, GT, method="mincurv", pins=[(500.0, 2.0), (1500.0, -3.0)]).track
+    assert not np.allclose(moved.xy, track.xy)
+    old = tmp_path / "old"  # the pinned run with its moved vertices in track.csv
+    old.mkdir()
+    for name in ("line.csv", "summary.json"):
+        (old / name).write_bytes((pinned / name).read_bytes())
+    from racingline.track import write_track
+
+    write_track(old / "track.csv", moved)
+    for order in ([free, pinned], [pinned, free], [old, free], [free, old]):
+        out = tmp_path / "r.html"
+        code, text, err = _run(["report", *map(str, order), "-o", str(out), "--no-centre-line"],
+                               capsys)
+        assert code == 0, err
+        html = out.read_text()
+        data = json.loads(re.search(r"const REPORT = (.*?);</script>", html, re.S).group(1))
+        got = [lap["lap_time_s"] for lap in data["laps"]]
+        want = [times[pinned if f in (pinned, old) else free] for f in order]
+        assert got == pytest.approx(want, rel=5e-4)
+
+
+def test_report_of_a_folder_of_runs_and_of_a_compare(tmp_path, capsys):
+    from racingline.report.runs import run_folders
+
+    for name in ("b", "a"):
+        (tmp_path / "out" / name).mkdir(parents=True)
+        (tmp_path / "out" / name / "track.csv").write_text("")
+    (tmp_path / "out" / "notes").mkdir()
+    assert run_folders([tmp_path / "out"]) == [tmp_path / "out" / "a", tmp_path / "out" / "b"]
+    assert run_folders([tmp_path / "out" / "a"]) == [tmp_path / "out" / "a"]
+    assert run_folders([tmp_path / "none"]) == [tmp_path / "none"]
+
+
+def test_compare_in_three_lines_of_python(tmp_path):
+    """The analysis of `racingline compare` as a function: its result is what the command
+    writes, and the optimum is timed in memory exactly as its folder gives it back."""
+    from racingline.report.compare import compare
+    from racingline.report.runs import load_runs
+
+    write_demo_recording(tmp_path, "club", "gt", ("T2", "T5"))
+    track, origin = track_from_gps(tmp_path / "centre.gpx", width_m=12.0)
+    from racingline.gps import write_geo
+    from racingline.track import write_track
+
+    write_track(tmp_path / "club_gps.csv", track)
+    write_geo(tmp_path / "club_gps.csv", origin)
+    for reference in ("estimate", "drive"):
+        result = compare(tmp_path / "club_gps.csv", tmp_path / "recorded.gpx", "gt",
+                         reference=reference)
+        result.write(tmp_path / reference)
+        written = json.loads((tmp_path / reference / "compare.json").read_text())
+        assert written == json.loads(json.dumps(result.summary()))
+        assert result.worst == written["worst"]
+        _, laps = load_runs([tmp_path / reference / "optimum"])
+        assert laps[0].lap_time_s == result.optimum.lap_time_s  # to the last bit
+        assert (tmp_path / reference / "report.html").exists()
+    # a compare folder is not another command's: written again without --force
+    result.write(tmp_path / "drive")
+
+
+def test_run_folder_writes_all_or_nothing(tmp_path):
+    """An interrupted command (here a KeyboardInterrupt after two files) leaves the folder as
+    it was: no half-written file, no temporary file, no new folder; a finished one replaces
+    the earlier run's files, stale ones included."""
+    from racingline.runfolder import RunFolder, atomic_path, write_json
+
+    with pytest.raises(KeyboardInterrupt), RunFolder(tmp_path / "new" / "run", "optimize") as run:
+        write_json(run / "summary.json", {"a": 1})
+        (run / "line.csv").write_text("x_m,y_m\n")
+        raise KeyboardInterrupt
+    assert not (tmp_path / "new").exists()
+    folder = tmp_path / "run"
+    with RunFolder(folder, "drive") as run:
+        for name in ("laps.json", "telemetry.csv", "drive.gif"):
+            (run / name).write_text("first")
+    with pytest.raises(KeyboardInterrupt), RunFolder(folder, "drive") as run:
+        (run / "laps.json").write_text("second")
+        raise KeyboardInterrupt
+    assert {p.name: p.read_text() for p in folder.iterdir()} == {
+        "laps.json": "first", "telemetry.csv": "first", "drive.gif": "first"}
+    with RunFolder(folder, "drive") as run:  # a drive without --video: the old gif goes
+        for name in ("laps.json", "telemetry.csv"):
+            (run / name).write_text("second")
+    assert {p.name: p.read_text() for p in folder.iterdir()} == {
+        "laps.json": "second", "telemetry.csv": "second"}
+    with pytest.raises(OSError), atomic_path(folder / "laps.json") as tmp:
+        tmp.write_text("half")
+        raise OSError("disk full")
+    assert (folder / "laps.json").read_text() == "second"
+    assert sorted(p.name for p in folder.iterdir()) == ["laps.json", "telemetry.csv"]
+
+
+def test_video_reports_its_frames(tmp_path):
+    from racingline.report.drive import write_video
+
+    track = builtin_track("oval")
+    result = drive(track, GT, laps=1)
+    calls = []
+    write_video(tmp_path / "d.gif", track, result, speedup=40.0,
+                progress=lambda k, total: calls.append((k, total)))
+    total = calls[0][1]
+    assert total > 5 and calls == [(k, total) for k in range(total)]
+    assert (tmp_path / "d.gif").read_bytes()[:6] == b"GIF89a"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.gif"]

@@ -1,7 +1,10 @@
-"""The `racingline` command: a thin layer over the Python API.
+"""The `racingline` command: a thin layer over the Python API (parse, call, print).
 
 Every user mistake ends as one line on stderr and exit code 2, with nothing written; an
-interrupt (Ctrl-C) ends with exit code 130, also with nothing written.
+interrupt (Ctrl-C) at any moment, the first seconds of imports and numba's compilation
+included, ends with exit code 130, also with nothing written. So this module imports only the
+standard library at its top: each command imports the API it calls inside `main`, where the
+interrupt is caught. A run's files are staged and moved into place together (runfolder).
 """
 
 from __future__ import annotations
@@ -9,23 +12,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
-from scipy.spatial import cKDTree
-
-from .circuits import BUILTIN, DEFAULT_TRACK, resolve_track
-from .csvfile import read_table, write_table
 from .errors import InputError
-from .laptime import lap_time
-from .linefile import load_line, write_line, write_planned
-from .objectives import OBJECTIVES
-from .optimize import METHODS, optimize
-from .optimize.curvature import QPSolveError
-from .track import write_track
-from .vehicle import PRESETS, resolve_vehicle
 
 
 class _Parser(argparse.ArgumentParser):
@@ -34,6 +24,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _track_and_car(p: argparse.ArgumentParser) -> None:
+    from .circuits import BUILTIN, DEFAULT_TRACK
+    from .vehicle import PRESETS
+
     p.add_argument("track", nargs="?", default=DEFAULT_TRACK,
                    help=f"track CSV or built-in ({', '.join(BUILTIN)}; default {DEFAULT_TRACK})")
     p.add_argument("--car", default="gt",
@@ -51,7 +44,19 @@ def _common(p: argparse.ArgumentParser) -> None:
                    "closed; start at rest at the first point, stop the clock at the last")
 
 
+def _out(p: argparse.ArgumentParser, command: str) -> None:
+    p.add_argument("--out", default=f"out/{command}", help=f"output folder (default "
+                   f"./out/{command}); its earlier run is replaced, one of another command "
+                   "only with --force")
+    p.add_argument("--force", action="store_true", help="write into a folder that holds "
+                   "another command's run (its files are removed)")
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from .objectives import OBJECTIVES
+    from .optimize import METHODS
+    from .vehicle import PRESETS
+
     parser = _Parser(prog="racingline", description="The fastest line around a track for a "
                      "given vehicle.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -71,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--generations", type=int, default=None, help="generations (ga, 100)")
     op.add_argument("--population", type=int, default=None, help="population size (ga, 50)")
     op.add_argument("--step-m", type=float, default=None, help="first step (linear, 1.0)")
-    op.add_argument("--min-step-m", type=float, default=None, help="last step (linear, 0.02)")
+    op.add_argument("--min-step-m", type=float, default=None, help="last step (linear, 0.001)")
     op.add_argument("--levels", type=int, default=None,
                     help="simplifications of the resolution scheme (linear, mintime; default "
                     "auto)")
@@ -81,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the line must pass at OFFSET_M (m, left positive) from the centre line "
                     "at distance S_M along it (repeatable)")
     op.add_argument("--pins", metavar="FILE.csv", help="pins from a CSV with columns s_m,offset_m")
-    op.add_argument("--out", default="out", help="output folder (default ./out)")
+    _out(op, "optimize")
     op.add_argument("--no-progress", action="store_true", help="no progress bar")
     dr = sub.add_parser("drive", help="drive a simulated car along a line and write "
                         "telemetry.csv, laps.json, drive.png (and drive.gif)")
@@ -97,13 +102,14 @@ def build_parser() -> argparse.ArgumentParser:
     dr.add_argument("--no-aids", action="store_true", help="switch the car's ABS and traction "
                     "control off")
     dr.add_argument("--video", action="store_true", help="also write drive.gif, an animation")
-    dr.add_argument("--out", default="out", help="output folder (default ./out)")
+    _out(dr, "drive")
     dr.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     rp = sub.add_parser("report", help="one self-contained HTML report of run folders (of "
                         "optimize, drive, compare): map, traces, lap and corner times, replay")
     rp.add_argument("runs", nargs="+", metavar="RUN_DIR", help="output folders of optimize, "
-                    "drive or compare, all on the same track")
+                    "drive or compare, all on the same track (a folder of them, as ./out, "
+                    "stands for those in it)")
     rp.add_argument("-o", "--output", default="report.html", help="the HTML file to write "
                     "(default ./report.html)")
     rp.add_argument("--no-centre-line", action="store_true", help="leave out the centre line "
@@ -131,8 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "or as the simulator's drive of it (like for like with a simulated lap)")
     cp.add_argument("--smooth", type=int, default=9, metavar="SAMPLES",
                     help="samples to smooth the recorded positions over (default 9; 1: none)")
-    cp.add_argument("--out", default="out-compare", help="output folder (default "
-                    "./out-compare): report.html, compare.json and the runs")
+    _out(cp, "compare")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     tk = sub.add_parser("track", help="make a track file")
@@ -208,10 +213,24 @@ def _pins(args: argparse.Namespace) -> list[tuple[float, float]]:
             raise InputError(f"--pin {text}: not finite")
         pins.append((st, off))
     if args.pins:
+        from .csvfile import read_table
+
         cols = read_table(args.pins, required=("s_m", "offset_m"),
                           headerless={2: ("s_m", "offset_m")}, what="pins file")
         pins += list(zip(cols["s_m"].tolist(), cols["offset_m"].tolist(), strict=True))
     return pins
+
+
+def _positive(value: float | None, option: str) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} must be a positive number, got {value:g}")
+
+
+def _resolve_track(args: argparse.Namespace, closed: bool = True):
+    from .circuits import resolve_track
+
+    _positive(args.spacing_m, "--spacing-m")
+    return resolve_track(args.track, spacing_m=args.spacing_m, closed=closed)
 
 
 def _mode(args: argparse.Namespace) -> str:
@@ -221,13 +240,19 @@ def _mode(args: argparse.Namespace) -> str:
 
 
 def _laptime(args: argparse.Namespace) -> None:
+    from .laptime import lap_time
+    from .linefile import load_line
+    from .vehicle import resolve_vehicle
+
     vehicle = resolve_vehicle(args.car)
-    track = resolve_track(args.track, spacing_m=args.spacing_m, closed=not args.open)
+    track = _resolve_track(args, closed=not args.open)
     mode = _mode(args)
     if args.line:
-        points = load_line(args.line, closed=not args.open)
+        points = load_line(args.line, closed=not args.open, track=track)
         mu_scale = None
         if track.mu_scale is not None:  # each point takes the grip of its nearest vertex
+            from scipy.spatial import cKDTree
+
             mu_scale = track.mu_scale[cKDTree(track.xy).query(points)[1]]
         what = Path(args.line).name
     else:
@@ -248,15 +273,20 @@ def _laptime(args: argparse.Namespace) -> None:
 
 
 def _optimize(args: argparse.Namespace) -> None:
+    from .laptime import lap_time
+    from .linefile import load_line
+    from .optimize import optimize
     from .report.plot import plot_line
+    from .runfolder import RunFolder, check_folder, write_line_run
+    from .vehicle import resolve_vehicle
 
     vehicle = resolve_vehicle(args.car)
-    track = resolve_track(args.track, spacing_m=args.spacing_m, closed=not args.open)
+    track = _resolve_track(args, closed=not args.open)
     if args.method is None:
         args.method = "mintime" if args.objective == "time" else "linear"
     init = args.init
     if init is not None and init not in ("centerline", "centreline"):
-        init = load_line(init, closed=not args.open)
+        init = load_line(init, closed=not args.open, track=track)
     options = {}
     if args.iterations is not None:
         if args.method not in ("mincurv", "shortest", "spring"):
@@ -287,65 +317,55 @@ def _optimize(args: argparse.Namespace) -> None:
     for key, value in options.items():
         if value <= 0 and not (key == "levels" and value == 0):
             raise InputError(f"--{key.replace('_', '-')} must be positive, got {value}")
+    if options.get("population", 2) < 2:
+        raise InputError(f"--population must be at least 2, got {options['population']}")
     pins = _pins(args)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: exists and is not a folder")
+    check_folder(args.out, "optimize", force=args.force)
     mode = _mode(args)
     result = optimize(track, vehicle, method=args.method, objective=args.objective, init=init,
-                      mode=mode, seed=args.seed, progress=not args.no_progress, pins=pins,
-                      **options)
-    track = result.track  # with the pinned vertices in place
-    # write everything into a temporary folder first: no half-written output
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:
-        tmpdir = Path(tmp)
-        write_line(tmpdir / "line.csv", result.points, result.offsets, result.lap)
-        summary = result.summary()
-        centre = lap_time(track.points(track.centerline_offsets(vehicle.width_m)), vehicle,
-                          mode=mode, mu_scale=track.mu_scale)
-        summary["centerline_lap_time_s"] = centre.time_s
-        summary["init"] = args.init or "default"
-        summary["seed"] = args.seed
-        (tmpdir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        plot_line(tmpdir / "plot.png", track, result.points, result.lap,
+                      mode=mode, seed=args.seed, progress=not args.no_progress,
+                      pins=pins, **options)
+    lined = result.track  # with the pinned vertices in place; track.csv is the track as given
+    centre = lap_time(lined.points(lined.centerline_offsets(vehicle.width_m)), vehicle,
+                      mode=mode, mu_scale=lined.mu_scale)
+    summary = {**result.summary(), "centerline_lap_time_s": centre.time_s,
+               "init": args.init or "default", "seed": args.seed}
+    with RunFolder(args.out, "optimize", force=args.force) as run:
+        write_line_run(run, track, result.points, result.offsets, result.lap, summary)
+        plot_line(run / "plot.png", lined, result.points, result.lap,
                   f"{track.name} / {vehicle.name}: {args.method}, {args.objective}")
-        if track.closed:
-            write_track(tmpdir / "track.csv", track)
-        out.mkdir(exist_ok=True)
-        for name in ("line.csv", "summary.json", "plot.png") + (("track.csv",)
-                                                               if track.closed else ()):
-            shutil.move(tmpdir / name, out / name)
     what = f"{args.method} ({args.objective})" if args.method in ("linear", "ga") else args.method
     print(f"{track.name} / {vehicle.name}: {what} lap "
           f"{result.time_s:.3f} s (centre line {centre.time_s:.3f} s), "
-          f"{result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s -> {out}/")
+          f"{result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s -> {args.out}/")
 
 
 def _drive(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    from .report.drive import plot_drive, write_laps, write_telemetry, write_video
+    from .linefile import load_line
+    from .optimize import optimize
+    from .report.drive import plot_drive, write_video
+    from .runfolder import RunFolder, check_folder, write_drive_run
     from .sim import drive, line_margin_m
+    from .vehicle import resolve_vehicle
 
     vehicle = resolve_vehicle(args.car)
-    track = resolve_track(args.track, spacing_m=args.spacing_m, closed=True)
+    track = _resolve_track(args)
     if args.laps < 1:
         raise InputError(f"--laps must be at least 1, got {args.laps}")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: exists and is not a folder")
+    check_folder(args.out, "drive", force=args.force)
     if args.line is not None:
         if args.margin_m is not None:
             raise InputError("--margin-m applies to the line drive optimizes, not to --line")
-        points = load_line(args.line, closed=True)
+        points = load_line(args.line, closed=True, track=track)
         source = args.line
     else:
         margin = line_margin_m(args.driver, vehicle.name) if args.margin_m is None \
             else args.margin_m
         if not (math.isfinite(margin) and margin >= 0.0):
             raise InputError(f"--margin-m must be a number >= 0, got {margin}")
-        points = optimize(track, vehicle.replace(width_m=vehicle.width_m + 2.0 * margin),
+        points = optimize(track, vehicle.widened(margin),
                           progress=not args.no_progress).points
         source = f"mintime, {margin:g} m margin"
     bar = None if args.no_progress else tqdm(total=args.laps, unit="lap", leave=False,
@@ -363,43 +383,30 @@ def _drive(args: argparse.Namespace) -> None:
     finally:
         if bar is not None:
             bar.close()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    names = ["telemetry.csv", "laps.json", "drive.png", "track.csv", "line.csv"] + (
-        ["drive.gif"] if args.video else [])
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:
-        tmpdir = Path(tmp)
-        write_telemetry(tmpdir / "telemetry.csv", result)
-        write_laps(tmpdir / "laps.json", result, {"track": track.name, "car": vehicle.name,
-                                                  "line": source, "aids": not args.no_aids})
-        title = f"{track.name} / {vehicle.name}"
-        plot_drive(tmpdir / "drive.png", track, result, title)
-        write_track(tmpdir / "track.csv", track)
-        write_planned(tmpdir / "line.csv", result.line_xy, result.line_v_mps)
+    with RunFolder(args.out, "drive", force=args.force) as run:
+        write_drive_run(run, track, result.telemetry,
+                        {**result.laps_json(), "track": track.name, "car": vehicle.name,
+                         "line": source, "aids": not args.no_aids},
+                        result.line_xy, result.line_v_mps)
+        plot_drive(run / "drive.png", track, result, f"{track.name} / {vehicle.name}")
         if args.video:
-            write_video(tmpdir / "drive.gif", track, result)
-        out.mkdir(exist_ok=True)
-        for name in names:
-            shutil.move(tmpdir / name, out / name)
+            frames = tqdm(unit="frame", leave=False, desc="video", disable=args.no_progress)
+
+            def frame(done: int, total: int) -> None:
+                frames.total = total
+                frames.n = done + 1
+                frames.refresh()
+
+            try:
+                write_video(run / "drive.gif", track, result, progress=frame)
+            finally:
+                frames.close()
     laps = ", ".join(f"{t:.3f}" for t in result.lap_times_s) or "none"
     state = "completed" if result.completed else f"NOT completed ({result.status})"
     print(f"{track.name} / {vehicle.name}: {args.driver} driver, laps {laps} s (predicted "
           f"{result.predicted_lap_s:.3f} s), {state}, max off track "
-          f"{result.max_off_track_m:.2f} m, {result.real_time_factor:.0f}x real time -> {out}/")
-
-
-def _build_report(runs: list[str], output: Path, centre: bool, title: str) -> tuple:
-    from .report.html import centre_lap, write_report
-    from .report.runs import load_runs
-    from .vehicle import Vehicle
-
-    track, laps = load_runs(runs)
-    if centre:
-        props = next((lap.info.get("vehicle_properties") for lap in laps
-                      if isinstance(lap.info.get("vehicle_properties"), dict)), None)
-        if props is not None:
-            laps.append(centre_lap(track, Vehicle.from_dict(props, "summary.json")))
-    write_report(output, track, laps, title)
-    return track, laps
+          f"{result.max_off_track_m:.2f} m, {result.real_time_factor:.0f}x real time "
+          f"-> {args.out}/")
 
 
 def _report(args: argparse.Namespace) -> None:
@@ -408,7 +415,10 @@ def _report(args: argparse.Namespace) -> None:
         raise InputError(f"{out}: is a folder; -o takes the HTML file to write")
     if not out.parent.exists():
         raise InputError(f"{out.parent}: no such folder")
-    track, laps = _build_report(args.runs, out, not args.no_centre_line, args.title)
+    from .report.html import write_run_report
+
+    track, laps = write_run_report(args.runs, out, centre_line=not args.no_centre_line,
+                                   title=args.title)
     best = min(laps, key=lambda lap: lap.lap_time_s)
     print(f"{track.name}: {len(laps)} laps (best {best.name} {best.lap_time_s:.3f} s) -> {out}")
 
@@ -416,13 +426,18 @@ def _report(args: argparse.Namespace) -> None:
 def _view(args: argparse.Namespace) -> None:
     import functools
     import http.server
+    import shutil
     import signal
+    import tempfile
     import threading
     import webbrowser
 
+    from .report.html import write_run_report
+
     tmp = Path(tempfile.mkdtemp(prefix="racingline-view-"))
     try:
-        _build_report(args.runs, tmp / "index.html", not args.no_centre_line, args.title)
+        write_run_report(args.runs, tmp / "index.html", centre_line=not args.no_centre_line,
+                         title=args.title)
         handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp))
         try:
             server = http.server.ThreadingHTTPServer(("127.0.0.1", args.port), handler)
@@ -445,99 +460,34 @@ def _view(args: argparse.Namespace) -> None:
 
 
 def _compare(args: argparse.Namespace) -> None:
-    from .gps import read_geo, read_recording
-    from .report.html import write_report
-    from .report.runs import load_runs, path_lap
-    from .report.timing import corners, sector_times
-    from .sim import drive, line_margin_m, margin_line
+    from .report.compare import compare
+    from .runfolder import check_folder
 
-    vehicle = resolve_vehicle(args.car)
-    track = resolve_track(args.track, closed=True)
-    origin = read_geo(track.source) if track.source else None
-    rec, _ = read_recording(args.recorded, origin)
-    if rec.latlon is not None and origin is None:
-        raise InputError(f"{args.recorded}: latitude/longitude needs a track with a geo origin "
-                         "(make it with `racingline track from-gps`, or record x_m,y_m,t_s)")
     if args.smooth < 1:
         raise InputError(f"--smooth must be at least 1, got {args.smooth}")
-    recorded = path_lap(track, "recorded", "recorded", str(args.recorded), rec.xy, rec.t_s,
-                        smooth=args.smooth)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: exists and is not a folder")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".racingline-") as tmp:
-        tmpdir = Path(tmp)
-        opt_dir, rec_dir = tmpdir / "optimum", tmpdir / "recorded"
-        opt_dir.mkdir()
-        rec_dir.mkdir()
-        write_track(opt_dir / "track.csv", track)
-        write_track(rec_dir / "track.csv", track)
-        if args.reference == "drive":
-            from .report.drive import write_laps, write_telemetry
-
-            line = margin_line(track, vehicle, line_margin_m("tracking", vehicle.name))
-            result = drive(track, vehicle, line, laps=2)
-            if not result.completed:
-                raise InputError(f"the simulated drive of the optimal line did not complete "
-                                 f"({result.status})")
-            write_telemetry(opt_dir / "telemetry.csv", result)
-            write_laps(opt_dir / "laps.json", result, {"driver": "tracking",
-                                                        "track": track.name})
-            write_planned(opt_dir / "line.csv", result.line_xy, result.line_v_mps)
-        else:
-            result = optimize(track, vehicle, progress=not args.no_progress)
-            write_line(opt_dir / "line.csv", result.points, result.offsets, result.lap)
-            (opt_dir / "summary.json").write_text(json.dumps(result.summary(), indent=2) + "\n")
-        write_table(rec_dir / "recorded.csv", {"t_s": rec.t_s, "x_m": rec.xy[:, 0],
-                                               "y_m": rec.xy[:, 1]}, fmt="%.6f")
-        (rec_dir / "recorded.json").write_text(json.dumps(
-            {"name": "recorded", "track": track.name, "source": str(args.recorded),
-             "smooth_samples": args.smooth},
-            indent=2) + "\n")
-        # the optimum as its folder gives it back (its drive, or its line); the recorded lap
-        # was timed above, before any optimizing
-        reference = load_runs([opt_dir])[1][0]
-        cs = corners(track, reference.st["v_mps"])
-        ref_s = sector_times(reference.timing, track, cs)
-        rec_s = sector_times(recorded.timing, track, cs)
-        rows = [{"corner": c.name, "direction": c.direction,
-                 "sector_start_m": round(c.sector_start_m, 1),
-                 "sector_end_m": round(c.sector_end_m, 1), "optimum_s": round(float(a), 4),
-                 "recorded_s": round(float(b), 4), "lost_s": round(float(b - a), 4)}
-                for c, a, b in zip(cs, ref_s, rec_s, strict=True)]
-        summary = {"track": track.name, "car": vehicle.name, "reference": args.reference,
-                   "optimum_lap_s": reference.lap_time_s, "recorded_lap_s": recorded.lap_time_s,
-                   "lost_s": recorded.lap_time_s - reference.lap_time_s,
-                   "corners": rows,
-                   "worst": [r["corner"] for r in sorted(rows, key=lambda r: -r["lost_s"])]}
-        (tmpdir / "compare.json").write_text(json.dumps(summary, indent=2) + "\n")
-        write_report(tmpdir / "report.html", track, [reference, recorded],
-                     f"{track.name} / {vehicle.name}: recorded lap against the optimum",
-                     pair=(0, 1))
-        out.mkdir(exist_ok=True)
-        for name in ("optimum", "recorded"):
-            if (out / name).exists():
-                shutil.rmtree(out / name)
-        for name in ("optimum", "recorded", "compare.json", "report.html"):
-            shutil.move(tmpdir / name, out / name)
-    worst = sorted(rows, key=lambda r: -r["lost_s"])[:3]
-    print(f"{track.name} / {vehicle.name}: recorded {recorded.lap_time_s:.3f} s, optimum "
-          f"{reference.lap_time_s:.3f} s ({args.reference}), "
-          f"{recorded.lap_time_s - reference.lap_time_s:+.3f} s; most lost in "
-          + ", ".join(f"{r['corner']} {r['lost_s']:+.3f} s" for r in worst) + f" -> {out}/")
+    check_folder(args.out, "compare", force=args.force)
+    res = compare(args.track, args.recorded, args.car, reference=args.reference,
+                  smooth=args.smooth, progress=not args.no_progress)
+    res.write(args.out, force=args.force)
+    lost = {r["corner"]: r["lost_s"] for r in res.rows}
+    print(f"{res.track.name} / {res.vehicle.name}: recorded {res.recorded.lap_time_s:.3f} s, "
+          f"optimum {res.optimum.lap_time_s:.3f} s ({args.reference}), {res.lost_s:+.3f} s; "
+          "most lost in " + ", ".join(f"{c} {lost[c]:+.3f} s" for c in res.worst[:3])
+          + f" -> {args.out}/")
 
 
 def _track(args: argparse.Namespace) -> None:
     from .gps import track_from_gps, write_geo
+    from .runfolder import write_track_file
 
+    _positive(args.spacing_m, "--spacing-m")
     track, origin = track_from_gps(args.file, args.width_m, spacing_m=args.spacing_m)
     out = Path(args.out) if args.out else Path(args.file).with_suffix(".csv")
     if out.resolve() == Path(args.file).resolve():
         raise InputError(f"{out}: would overwrite the input; give --out")
     if not out.parent.exists():
         raise InputError(f"{out.parent}: no such folder")
-    write_track(out, track)
+    write_track_file(out, track)
     write_geo(out, origin)
     print(f"{track.name}: {track.length_m:.0f} m, {track.n} points, width {args.width_m:g} m "
           f"-> {out} (geo origin in {out.stem}.geo.json)")
@@ -552,13 +502,14 @@ def _torcs(args: argparse.Namespace) -> None:
         print(f"TORCS ready: robot {torcs.robot}, libdir {torcs.libdir}")
         return
     if cmd == "export":
+        from .runfolder import write_track_file
         from .torcs.tracks import export_track
 
         track = export_track(torcs, args.track)
         out = Path(args.out) if args.out else Path(f"{args.track}.csv")
         if not out.parent.exists():
             raise InputError(f"{out.parent}: no such folder")
-        write_track(out, track)
+        write_track_file(out, track)
         print(f"{args.track}: {track.length_m:.1f} m, {track.n} points, width "
               f"{track.width_m.min():.1f}-{track.width_m.max():.1f} m -> {out}")
         return
@@ -632,12 +583,15 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"racingline: error: {err}", file=sys.stderr)
         return 2
-    except QPSolveError as err:
-        print(f"racingline: error: the QP solver failed: {err}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("racingline: interrupted; nothing written", file=sys.stderr)
         return 130
+    except Exception as err:  # a QP solver's failure (only where the solver was imported)
+        qp = sys.modules.get("racingline.optimize.curvature")
+        if qp is None or not isinstance(err, qp.QPSolveError):
+            raise
+        print(f"racingline: error: the QP solver failed: {err}", file=sys.stderr)
+        return 1
     return 0
 
 

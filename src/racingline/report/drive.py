@@ -1,8 +1,8 @@
-"""Outputs of a drive: telemetry.csv, laps.json, drive.png and an animation (GIF)."""
+"""Figures of a drive: drive.png and an animation (drive.gif); its files are runfolder's."""
 
 from __future__ import annotations
 
-import json
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -11,23 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..sim.drive import COLUMNS, DriveResult  # noqa: E402
+from ..runfolder import atomic_path  # noqa: E402
+from ..sim.drive import DriveResult  # noqa: E402
 from ..track import Track  # noqa: E402
-
-_FORMATS = {"lap": "%d", "gear": "%d"}
-
-
-def write_telemetry(path: str | Path, result: DriveResult) -> None:
-    """telemetry.csv: one row per logged step, the columns of sim.drive.COLUMNS."""
-    tele = result.telemetry
-    data = np.column_stack([tele[c] for c in COLUMNS])
-    fmt = [_FORMATS.get(c, "%.6g") for c in COLUMNS]
-    np.savetxt(path, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt=fmt)
-
-
-def write_laps(path: str | Path, result: DriveResult, extra: dict | None = None) -> None:
-    """laps.json: lap times, best lap, the prediction, completion and off-track figures."""
-    Path(path).write_text(json.dumps({**result.laps_json(), **(extra or {})}, indent=2) + "\n")
 
 
 def _edges(track: Track) -> tuple[np.ndarray, np.ndarray]:
@@ -75,14 +61,17 @@ def plot_drive(path: str | Path, track: Track, result: DriveResult, title: str =
     fig.suptitle(f"{title}  ({result.driver} driver, {status}, max off track "
                  f"{result.max_off_track_m:.2f} m)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
 
 def write_video(path: str | Path, track: Track, result: DriveResult, fps: int = 20,
-                speedup: float = 4.0, width_px: int = 640) -> None:
+                speedup: float = 4.0, width_px: int = 640,
+                progress: Callable[[int, int], None] | None = None) -> None:
     """An animated GIF of the car (a rectangle of its width) on the track, `speedup` times
-    real time, drawn with matplotlib's Pillow writer."""
+    real time, drawn with matplotlib's Pillow writer; `progress(frame, frames)` is called as
+    each frame is drawn (it takes about as long as the drive: a bar for the CLI)."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     tele = result.telemetry
@@ -116,5 +105,8 @@ def write_video(path: str | Path, track: Track, result: DriveResult, fps: int = 
         return car, trail, label
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            anim.save(str(tmp), writer=PillowWriter(fps=fps), progress_callback=progress)
+    finally:
+        plt.close(fig)

@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from ..laptime import lap_time
+from ..runfolder import atomic_path
 from ..track import Track
 from ..vehicle import Vehicle
-from .runs import Lap
+from .runs import Lap, load_runs
 from .timing import Corner, corners, sector_times
 
 
@@ -107,12 +108,26 @@ def write_report(path: str | Path, track: Track, laps: list[Lap], title: str = "
             .replace("/*{{DATA}}*/", f"const REPORT = {blob};")
             .replace("/*{{SCRIPT}}*/", script))
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(html, encoding="utf-8")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(html, encoding="utf-8")
     return path
 
 
 def _escape(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
+
+
+def write_run_report(folders: list[str | Path], path: str | Path, *, centre_line: bool = True,
+                     title: str = "") -> tuple[Track, list[Lap]]:
+    """The report of run folders (see runs.load_runs) written to `path`; with `centre_line`,
+    the centre line timed for the first optimized line's car is added. Returns the track and
+    the laps shown."""
+    track, laps = load_runs(folders)
+    if centre_line:
+        props = next((lap.info.get("vehicle_properties") for lap in laps
+                      if isinstance(lap.info.get("vehicle_properties"), dict)), None)
+        if props is not None:
+            laps.append(centre_lap(track, Vehicle.from_dict(props, "summary.json")))
+    write_report(path, track, laps, title)
+    return track, laps

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from ..laptime import LapResult  # noqa: E402
+from ..runfolder import atomic_path  # noqa: E402
 from ..track import Track  # noqa: E402
 
 
@@ -49,5 +50,6 @@ def plot_line(path: str | Path, track: Track, points: np.ndarray, lap: LapResult
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)

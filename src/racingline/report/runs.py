@@ -1,26 +1,29 @@
-"""The runs a report shows: the output folders of `racingline optimize`, `drive` and `compare`,
-read back into laps on the track's stations (timing.py).
+"""The runs a report shows: the output folders of `racingline optimize`, `drive` and `compare`
+(read by racingline.runfolder) as laps on the first run's track's stations (timing.py).
 
-A folder holds `track.csv` (the track as it was used) and one or more of:
+A folder holds `track.csv` and one or more of:
 
 - `line.csv` + `summary.json`: an optimized line (`optimize`), timed by its own estimate;
 - `telemetry.csv` + `laps.json`: a simulated drive (`drive`); its best completed lap is shown
   and replayed; the line it followed (`line.csv`) is shown too;
 - `recorded.csv` + `recorded.json`: a recorded lap (`compare`).
+
+Runs of one track with other vertices (a pinned line's, a resampled track's) are projected
+onto the first run's centre line, so that they compare.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ..csvfile import read_table
 from ..errors import InputError
-from ..track import Track, load_track
+from ..linefile import check_on_track
+from ..runfolder import Run, is_run, read_run
+from ..track import Track
 from .timing import LapTiming, lap_timing, project_path
 
 G = 9.80665
@@ -100,22 +103,9 @@ def path_lap(track: Track, name: str, kind: str, source: str, xy: np.ndarray, t:
     return Lap(name, kind, source, timing, st, info=info or {})
 
 
-def _read_json(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"{path}: cannot read ({err})") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"{path}:{err.lineno}: not valid JSON ({err.msg})") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{path}: expected a JSON object")
-    return data
-
-
-def _line_lap(track: Track, folder: Path, name: str | None = None) -> Lap:
-    cols = read_table(folder / "line.csv", required=("x_m", "y_m", "v_mps", "t_s"),
-                      optional=("s_m", "offset_m", "curvature_1pm"), what="line file")
-    summary = _read_json(folder / "summary.json") if (folder / "summary.json").exists() else {}
+def _line_lap(track: Track, run: Run, name: str | None = None) -> Lap:
+    cols, summary = run.line, run.summary
+    assert cols is not None
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
     t = cols["t_s"]
     lap_s = summary.get("lap_time_s")
@@ -124,16 +114,13 @@ def _line_lap(track: Track, folder: Path, name: str | None = None) -> Lap:
         gap = float(np.hypot(*(xy[0] - xy[-1])))
         lap_s = t[-1] + 2.0 * gap / (cols["v_mps"][-1] + cols["v_mps"][0])
     label = name or str(summary.get("method", "line"))
-    return path_lap(track, label, "line", str(folder), xy, np.append(t, lap_s),
+    return path_lap(track, label, "line", str(run.folder), xy, np.append(t, lap_s),
                     v=cols["v_mps"], closed=True, info=summary)
 
 
-def _drive_lap(track: Track, folder: Path) -> Lap:
-    laps = _read_json(folder / "laps.json")
-    cols = read_table(folder / "telemetry.csv",
-                      required=("t_s", "lap", "x_m", "y_m", "yaw_rad", "v_mps"),
-                      optional=("s_m", "throttle", "brake", "steer", "gear", "lateral_error_m",
-                                "off_track_m", "rpm"), what="telemetry file")
+def _drive_lap(track: Track, run: Run) -> Lap:
+    cols, laps, folder = run.telemetry, run.laps, run.folder
+    assert cols is not None
     times = laps.get("lap_times_s") or []
     if not times:
         raise InputError(f"{folder / 'laps.json'}: the drive completed no lap to show")
@@ -160,55 +147,68 @@ def _drive_lap(track: Track, folder: Path) -> Lap:
     return Lap(lap.name, lap.kind, lap.source, lap.timing, lap.st, replay, laps)
 
 
-def _recorded_lap(track: Track, folder: Path) -> Lap:
-    cols = read_table(folder / "recorded.csv", required=("t_s", "x_m", "y_m"),
-                      optional=("v_mps",), what="recorded lap")
-    info = _read_json(folder / "recorded.json") if (folder / "recorded.json").exists() else {}
-    return path_lap(track, str(info.get("name", "recorded")), "recorded", str(folder),
+def _recorded_lap(track: Track, run: Run) -> Lap:
+    cols, info = run.recorded, run.recorded_info
+    assert cols is not None
+    return path_lap(track, str(info.get("name", "recorded")), "recorded", str(run.folder),
                     np.column_stack([cols["x_m"], cols["y_m"]]), cols["t_s"],
                     v=cols.get("v_mps"), smooth=int(info.get("smooth_samples", 1)), info=info)
 
 
-def _track_name(folder: Path) -> str | None:
-    """The track's name as the run recorded it (summary.json, laps.json or recorded.json)."""
-    for name in ("summary.json", "laps.json", "recorded.json"):
-        if (folder / name).exists():
-            value = _read_json(folder / name).get("track")
-            if isinstance(value, str) and value:
-                return value
-    return None
+def laps_of(track: Track, run: Run) -> list[Lap]:
+    """A run's laps on `track`'s stations: a drive's best lap (then the line it followed, as
+    "planned line"), an optimized line, a recorded lap."""
+    laps = []
+    if run.telemetry is not None:
+        laps.append(_drive_lap(track, run))
+    if run.line is not None:
+        laps.append(_line_lap(track, run, "planned line" if run.telemetry is not None
+                              else None))
+    if run.recorded is not None:
+        laps.append(_recorded_lap(track, run))
+    return laps
+
+
+def run_folders(folders: list[str | Path]) -> list[Path]:
+    """The run folders given, a folder that is no run but holds runs (./out of optimize and
+    drive, a compare's folder) standing for those, in name order."""
+    out = []
+    for f in folders:
+        folder = Path(f)
+        subs = sorted(p for p in folder.iterdir() if p.is_dir() and is_run(p)) \
+            if folder.is_dir() and not is_run(folder) else []
+        out += subs or [folder]
+    return out
+
+
+def _same_track(base: Track, track: Track) -> bool:
+    """Whether `track` is `base` up to its vertices: the same points, or a resampling of it or
+    the track with pinned vertices moved along it (each one's centre line on the other)."""
+    if track.n == base.n and np.allclose(track.xy, base.xy, atol=1e-6):
+        return True
+    try:
+        check_on_track(base, track.xy, "track", closed=base.closed)
+        check_on_track(track, base.xy, "track", closed=track.closed)
+    except InputError:
+        return False
+    return True
 
 
 def load_runs(folders: list[str | Path]) -> tuple[Track, list[Lap]]:
-    """The track and every lap of the given run folders (all on the same track)."""
+    """The track (the first run's) and every lap of the given run folders (see run_folders),
+    all on that track: each lap is timed at its stations, so runs on the same track with other
+    vertices (pins, --spacing-m) compare."""
     if not folders:
         raise InputError("report: give at least one run folder")
+    paths = run_folders(folders)
     track: Track | None = None
     laps: list[Lap] = []
-    for f in folders:
-        folder = Path(f)
-        if not folder.is_dir():
-            raise InputError(f"{folder}: no such run folder")
-        if not (folder / "track.csv").exists():
-            raise InputError(f"{folder}: no track.csv (not the output of racingline optimize, "
-                             "drive or compare, or written by an older version: run it again)")
-        tr = load_track(folder / "track.csv", name=_track_name(folder))
+    for folder in paths:
+        run = read_run(folder)
         if track is None:
-            track = tr
-        elif tr.n != track.n or not np.allclose(tr.xy, track.xy, atol=1e-6):
-            raise InputError(f"{folder}: a run on another track than {folders[0]}'s")
-        found = False
-        if (folder / "telemetry.csv").exists():
-            laps.append(_drive_lap(track, folder))
-            found = True
-        if (folder / "line.csv").exists():
-            name = "planned line" if found else None
-            laps.append(_line_lap(track, folder, name))
-            found = True
-        if (folder / "recorded.csv").exists():
-            laps.append(_recorded_lap(track, folder))
-            found = True
-        if not found:
-            raise InputError(f"{folder}: holds no line.csv, telemetry.csv or recorded.csv")
+            track = run.track
+        elif not _same_track(track, run.track):
+            raise InputError(f"{folder}: a run on another track than {paths[0]}'s")
+        laps += laps_of(track, run)
     assert track is not None
     return track, laps
