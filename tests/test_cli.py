@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -298,21 +299,31 @@ def test_laptime_reads_a_tum_track_file(tmp_path, capsys):
 
 
 def test_optimize_ga_seeded_is_reproducible(tmp_path, capsys):
+    # from a zigzag (which the GA improves; the centre line it rarely does) a seed fixes the line
+    oval, gt = builtin_track("oval"), Vehicle.preset("gt")
+    lo, hi = oval.bounds(gt.width_m)
+    zigzag = oval.points(np.where(np.arange(oval.n) % 2 == 0, lo, hi) * 0.5)
+    start = tmp_path / "zigzag.csv"
+    start.write_text("x_m,y_m\n" + "".join(f"{x!r},{y!r}\n" for x, y in zigzag.tolist()))
     runs = {}
-    for name, seed, init in (("a", 4, []), ("b", 4, []), ("c", 5, []),
-                             ("d", 4, ["--init", "centerline"])):
+    for name, seed, init in (("a", 4, [start]), ("b", 4, [start]), ("c", 5, [start]),
+                             ("d", 4, ["centerline"]), ("e", 4, [])):
         code, out, err = run(capsys, "optimize", "oval", "--car", "gt", "--method", "ga",
-                             "--generations", 4, "--population", 8, "--seed", seed, *init,
+                             "--generations", 4, "--population", 8, "--seed", seed,
+                             *(["--init", *init] if init else []),
                              "--out", tmp_path / name, "--no-progress")
         assert code == 0, err
         runs[name] = (tmp_path / name / "line.csv").read_text()
         summary = json.loads((tmp_path / name / "summary.json").read_text())
         assert summary["method"] == "ga" and summary["seed"] == seed
-        assert summary["init"] == ("centerline" if init else "default")
+        assert summary["init"] == (str(init[0]) if init else "default")
+        assert summary["status"] == 0 and summary["message"]
     assert runs["a"] == runs["b"]
     assert runs["a"] != runs["c"]
-    centre = lap_time(builtin_track("oval").xy, Vehicle.preset("gt")).time_s
-    assert json.loads((tmp_path / "d" / "summary.json").read_text())["lap_time_s"] <= centre
+    # never slower than the centre line, with --init centerline or with no --init at all
+    centre = lap_time(oval.xy, gt).time_s
+    for name in ("d", "e"):
+        assert json.loads((tmp_path / name / "summary.json").read_text())["lap_time_s"] <= centre
 
 
 def test_optimize_init_from_a_line_file(oval_run, tmp_path, capsys):
@@ -521,3 +532,19 @@ def test_ctrl_c_at_any_moment(tmp_path, delay_s):
     assert "Traceback" not in err
     assert err.strip() == "racingline: interrupted; nothing written"
     assert not out_dir.exists() and not list(tmp_path.glob(".racingline-*"))
+
+
+def test_drive_video_shows_its_progress(tmp_path, capsys, monkeypatch):
+    """--video draws for about as long as the drive took: a bar counts its frames."""
+    import functools
+
+    from racingline.report import drive as report_drive
+
+    monkeypatch.setattr(report_drive, "write_video",
+                        functools.partial(report_drive.write_video, speedup=40.0))
+    code, out, err = run(capsys, "drive", "oval", "--car", "formula", "--laps", "1", "--video",
+                         "--out", tmp_path / "d")
+    assert code == 0, err
+    frames = re.findall(r"video:.*?(\d+)/(\d+) \[", err)
+    assert frames and frames[-1][0] == frames[-1][1] and int(frames[-1][1]) > 5
+    assert (tmp_path / "d" / "drive.gif").exists()
