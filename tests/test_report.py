@@ -423,3 +423,14 @@ def test_video_reports_its_frames(tmp_path):
     assert total > 5 and calls == [(k, total) for k in range(total)]
     assert (tmp_path / "d.gif").read_bytes()[:6] == b"GIF89a"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.gif"]
+
+
+def test_report_refuses_a_line_that_is_not_its_tracks(tmp_path, capsys):
+    """A run folder whose line.csv is not a line of its track.csv (copied from elsewhere)."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert _run(["optimize", "oval", "--out", str(a), "--no-progress"], capsys)[0] == 0
+    assert _run(["optimize", "club", "--out", str(b), "--no-progress"], capsys)[0] == 0
+    (a / "line.csv").write_bytes((b / "line.csv").read_bytes())
+    code, _, err = _run(["report", str(a), "-o", str(tmp_path / "r.html")], capsys)
+    assert code == 2 and f"{a / 'line.csv'}:" in err and "not a line of this track" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "r.html").exists()

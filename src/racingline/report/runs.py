@@ -209,6 +209,9 @@ def load_runs(folders: list[str | Path]) -> tuple[Track, list[Lap]]:
             track = run.track
         elif not _same_track(track, run.track):
             raise InputError(f"{folder}: a run on another track than {paths[0]}'s")
+        if run.line is not None:  # a line that is not the track's: an error, not a lap
+            check_on_track(track, np.column_stack([run.line["x_m"], run.line["y_m"]]),
+                           str(folder / "line.csv"))
         laps += laps_of(track, run)
     assert track is not None
     return track, laps
