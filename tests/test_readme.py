@@ -164,6 +164,27 @@ def test_docs_command_parses(page, argv):
         parse(argv)
 
 
+def parser_options(parser=None) -> set[str]:
+    """Every option string of the `racingline` parser and its subcommands."""
+    parser = parser or build_parser()
+    found = set()
+    for action in parser._actions:  # argparse keeps no public list of them
+        found.update(s for s in action.option_strings if s.startswith("--"))
+        if isinstance(action.choices, dict):  # the subcommands' parsers
+            for sub in action.choices.values():
+                found |= parser_options(sub)
+    return found
+
+
+@pytest.mark.parametrize("page", [README, *DOCS], ids=lambda p: p.name)
+def test_options_named_in_the_text_exist(page):
+    """An option the prose names (`--name` in backticks) is one of the command's (a renamed
+    option fails here as in the examples)."""
+    named = set(re.findall(r"`(--[a-z][a-z-]*)", page.read_text(encoding="utf-8")))
+    unknown = named - parser_options()
+    assert not unknown, f"{page.name} names options no command has: {sorted(unknown)}"
+
+
 # ------------------------------------------------------------------------ running them
 
 
