@@ -368,21 +368,14 @@ def _drive(args: argparse.Namespace) -> None:
         points = optimize(track, vehicle.widened(margin),
                           progress=not args.no_progress).points
         source = f"mintime, {margin:g} m margin"
-    bar = None if args.no_progress else tqdm(total=args.laps, unit="lap", leave=False,
-                                             desc="drive")
-
-    def progress(info: dict) -> None:
-        if bar is not None:
+    with tqdm(total=args.laps, unit="lap", leave=False, desc="drive",
+              disable=args.no_progress) as bar:
+        def progress(info: dict) -> None:
             bar.n = min(info["lap"], args.laps)
             bar.set_postfix_str(f"t {info['t_s']:.0f} s")
-            bar.refresh()
 
-    try:
         result = drive(track, vehicle, points, laps=args.laps, driver=args.driver,
                        aids=not args.no_aids, callback=progress)
-    finally:
-        if bar is not None:
-            bar.close()
     with RunFolder(args.out, "drive", force=args.force) as run:
         write_drive_run(run, track, result.telemetry,
                         {**result.laps_json(), "track": track.name, "car": vehicle.name,
@@ -390,17 +383,12 @@ def _drive(args: argparse.Namespace) -> None:
                         result.line_xy, result.line_v_mps)
         plot_drive(run / "drive.png", track, result, f"{track.name} / {vehicle.name}")
         if args.video:
-            frames = tqdm(unit="frame", leave=False, desc="video", disable=args.no_progress)
+            with tqdm(unit="frame", leave=False, desc="video", disable=args.no_progress) as bar:
+                def frame(done: int, total: int) -> None:  # a frame takes ~50 ms: show each
+                    bar.total, bar.n = total, done + 1
+                    bar.refresh()
 
-            def frame(done: int, total: int) -> None:
-                frames.total = total
-                frames.n = done + 1
-                frames.refresh()
-
-            try:
                 write_video(run / "drive.gif", track, result, progress=frame)
-            finally:
-                frames.close()
     laps = ", ".join(f"{t:.3f}" for t in result.lap_times_s) or "none"
     state = "completed" if result.completed else f"NOT completed ({result.status})"
     print(f"{track.name} / {vehicle.name}: {args.driver} driver, laps {laps} s (predicted "
