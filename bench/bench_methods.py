@@ -89,9 +89,9 @@ def main() -> None:
                 t0 = time.perf_counter()
                 ref = nlp.run_isolated(LineProblem(tr, vehicle),
                                        results["mintime"].offsets)
-                status = ref["status"]
+                status = ref.message  # IPOPT's return status
                 # value: the estimate (the passes) of the NLP's line, not IPOPT's objective
-                results["nlp"] = NlpRun(ref["value"], time.perf_counter() - t0)
+                results["nlp"] = NlpRun(ref.value, time.perf_counter() - t0)
             for label, res in results.items():
                 row[f"{label}_s"] = res.time_s
                 row[f"{label}_rt"] = res.runtime_s

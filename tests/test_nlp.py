@@ -13,7 +13,14 @@ from racingline.vehicle import G
 
 pytest.importorskip("casadi")
 
-from racingline.optimize import nlp, optimize  # noqa: E402
+from racingline.optimize import (  # noqa: E402
+    FAILED,
+    LIMIT,
+    SUCCESS,
+    MethodResult,
+    nlp,
+    optimize,
+)
 
 
 def _car(name: str = "road") -> Vehicle:
@@ -21,29 +28,29 @@ def _car(name: str = "road") -> Vehicle:
 
 
 @pytest.fixture(scope="module")
-def oval() -> tuple[LineProblem, dict]:
+def oval() -> tuple[LineProblem, MethodResult]:
     problem = LineProblem(builtin_track("oval"), _car())
     return problem, nlp.run(problem)
 
 
-def test_converges_within_bounds(oval: tuple[LineProblem, dict]) -> None:
+def test_converges_within_bounds(oval: tuple[LineProblem, MethodResult]) -> None:
     problem, res = oval
-    assert res["status"] == "Solve_Succeeded"
+    assert res.status == SUCCESS and res.message == "Solve_Succeeded"
     lo, hi = problem.bounds
-    assert (res["offsets"] >= lo).all() and (res["offsets"] <= hi).all()
-    assert res["evaluations"] == res["iterations"] > 0
-    assert res["value"] == pytest.approx(problem.evaluate(res["offsets"]), rel=1e-12)
+    assert (res.offsets >= lo).all() and (res.offsets <= hi).all()
+    assert res.evaluations == res.iterations > 0
+    assert res.value == pytest.approx(problem.evaluate(res.offsets), rel=1e-12)
     # the speeds are free in the NLP: its objective is at most slightly optimistic
-    assert res["nlp_time_s"] <= res["value"] * (1 + 1e-6)
-    assert res["nlp_time_s"] > 0.97 * res["value"]
+    assert res.info["nlp_time_s"] <= res.value * (1 + 1e-6)
+    assert res.info["nlp_time_s"] > 0.97 * res.value
 
 
-def test_beats_centre_line_and_linear(oval: tuple[LineProblem, dict]) -> None:
+def test_beats_centre_line_and_linear(oval: tuple[LineProblem, MethodResult]) -> None:
     problem, res = oval
     centre = problem.track.centerline_offsets(problem.vehicle.width_m)
-    assert res["value"] < problem.evaluate(centre)
+    assert res.value < problem.evaluate(centre)
     lin = optimize(problem.track, problem.vehicle, method="linear")
-    assert res["value"] <= lin.time_s * 1.005
+    assert res.value <= lin.time_s * 1.005
 
 
 def test_pins_hold() -> None:
@@ -52,9 +59,9 @@ def test_pins_hold() -> None:
     pins = [(0, 0.0), (70, float(lo[70])), (130, float(0.5 * hi[130]))]
     object.__setattr__(problem, "pins", pins)
     res = nlp.run(problem)
-    assert res["status"] == "Solve_Succeeded"
+    assert res.status == SUCCESS and res.message == "Solve_Succeeded"
     for i, off in pins:
-        assert abs(res["offsets"][i] - off) <= 1e-6
+        assert abs(res.offsets[i] - off) <= 1e-6
 
 
 def test_open_stage() -> None:
@@ -64,10 +71,10 @@ def test_open_stage() -> None:
                   None, False)
     problem = LineProblem(track, _car(), mode="open")
     res = nlp.run(problem)
-    assert res["status"] == "Solve_Succeeded"
-    assert res["v_mps"][0] == 0.0
+    assert res.status == SUCCESS and res.message == "Solve_Succeeded"
+    assert res.info["v_mps"][0] == 0.0
     centre = track.centerline_offsets(problem.vehicle.width_m)
-    assert res["value"] < problem.evaluate(centre)
+    assert res.value < problem.evaluate(centre)
 
 
 def test_circle_speed_is_grip_limit() -> None:
@@ -79,24 +86,24 @@ def test_circle_speed_is_grip_limit() -> None:
                   frontal_area_m2=2.0, drag_coefficient=0.0, downforce_coefficient=0.0)
     problem = LineProblem(ring, car)
     res = nlp.run(problem)
-    assert res["status"] == "Solve_Succeeded"
-    p = problem.points(res["offsets"])
+    assert res.status == SUCCESS and res.message == "Solve_Succeeded"
+    p = problem.points(res.offsets)
     r_line = np.hypot(p[:, 0], p[:, 1])
     # the lap takes 2 pi sqrt(R / (mu g)): the inner edge all round is the fastest line
     assert r_line == pytest.approx(radius - 4.0, abs=1e-5)
-    assert res["v_mps"] == pytest.approx(np.sqrt(car.mu * G * r_line), rel=1e-6)
-    assert res["value"] == pytest.approx(res["nlp_time_s"], rel=1e-6)
+    assert res.info["v_mps"] == pytest.approx(np.sqrt(car.mu * G * r_line), rel=1e-6)
+    assert res.value == pytest.approx(res.info["nlp_time_s"], rel=1e-6)
 
 
 def test_standing_start() -> None:
     problem = LineProblem(builtin_track("oval"), _car(), mode="standing")
     res = nlp.run(problem)
-    assert res["status"] == "Solve_Succeeded"
-    assert res["v_mps"][0] == 0.0
+    assert res.status == SUCCESS and res.message == "Solve_Succeeded"
+    assert res.info["v_mps"][0] == 0.0
     centre = problem.track.centerline_offsets(problem.vehicle.width_m)
-    assert res["value"] < problem.evaluate(centre)
+    assert res.value < problem.evaluate(centre)
     flying = LineProblem(builtin_track("oval"), _car())
-    assert res["value"] > flying.evaluate(res["offsets"])  # a start from rest costs time
+    assert res.value > flying.evaluate(res.offsets)  # a start from rest costs time
 
 
 def test_nlp_through_optimize_is_honest():
@@ -122,7 +129,57 @@ def test_downforce_car_converges_on_a_real_track() -> None:
     problem = LineProblem(tum_track("Norisring"), _car("formula"))
     start = optimize(problem.track, problem.vehicle)
     res = nlp.run(problem, start.offsets)
-    assert res["status"] == "Solve_Succeeded"
-    assert abs(res["value"] / start.time_s - 1.0) < 5e-3
+    assert res.status == SUCCESS and res.message == "Solve_Succeeded"
+    assert abs(res.value / start.time_s - 1.0) < 5e-3
     lo, hi = problem.bounds
-    assert (res["offsets"] >= lo).all() and (res["offsets"] <= hi).all()
+    assert (res.offsets >= lo).all() and (res.offsets <= hi).all()
+
+
+def test_nlp_progress_follows_ipopt_iterations() -> None:
+    """nlp's progress bar sat at "0 step" for the whole run: now mintime's stages (its start
+    line) and then each IPOPT iteration, passed back from the child process, are events; the
+    line is the one the run without a callback gives (the hook only reads the iterate)."""
+    track, car = builtin_track("oval"), _car()
+    events = []
+    res = optimize(track, car, method="nlp", callback=events.append)
+    assert events[0].stage == "start" and events[-1].done
+    assert all(e.method == "nlp" for e in events)
+    assert [e.step for e in events[1:-1]] == list(range(1, len(events) - 1))
+    start = [e for e in events if e.stage.startswith("start line: ")]
+    ipopt = [e for e in events if e.stage.startswith("IPOPT iteration ")]
+    assert start and events.index(start[-1]) < events.index(ipopt[0])
+    stages = [e.stage for e in events]  # the seconds before IPOPT's first iteration, too
+    setup = [stages.index(k) for k in ("starting IPOPT's process", "building the NLP",
+                                       "IPOPT starts")]
+    assert events.index(start[-1]) < setup[0] < setup[1] < setup[2] < events.index(ipopt[0])
+    assert [int(e.stage.split()[-1]) for e in ipopt] == list(range(len(ipopt)))
+    assert len(ipopt) == res.iterations + 1  # IPOPT's iteration 0 is the start
+    assert all(e.value > 0 for e in ipopt)
+    plain = optimize(track, car, method="nlp")
+    np.testing.assert_array_equal(res.offsets, plain.offsets)
+    assert res.time_s == plain.time_s
+
+
+def test_nlp_status_and_message_reach_the_result() -> None:
+    """IPOPT's return status was lost on the way out of optimize, and so was the fallback to
+    the start line: they are the result's status and message (and summary.json's)."""
+    track, car = builtin_track("oval"), _car()
+    ok = optimize(track, car, method="nlp")
+    assert ok.status == SUCCESS and ok.success and ok.message == "Solve_Succeeded"
+    assert ok.summary()["status"] == SUCCESS and ok.summary()["message"] == "Solve_Succeeded"
+    # two IPOPT iterations: stopped at its limit, and never slower than the start line
+    short = optimize(track, car, method="nlp", init="centerline", max_iter=2)
+    assert short.status == LIMIT and not short.success
+    assert short.message.startswith("Maximum_Iterations_Exceeded")
+    assert short.iterations == 2
+    centre = track.centerline_offsets(car.width_m)
+    assert short.time_s <= LineProblem(track, car).evaluate(centre)
+
+
+def test_ipopt_status_codes() -> None:
+    assert nlp.ipopt_status("Solve_Succeeded") == SUCCESS
+    assert nlp.ipopt_status("Solved_To_Acceptable_Level") == SUCCESS
+    assert nlp.ipopt_status("Maximum_Iterations_Exceeded") == LIMIT
+    assert nlp.ipopt_status("Maximum_CpuTime_Exceeded") == LIMIT
+    assert nlp.ipopt_status("Restoration_Failed") == FAILED
+    assert nlp.ipopt_status("Infeasible_Problem_Detected") == FAILED

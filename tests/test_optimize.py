@@ -10,7 +10,18 @@ from helpers import tum_track
 from racingline import InputError, Vehicle, lap_time
 from racingline.circuits import builtin_track
 from racingline.objectives import OBJECTIVES, objective
-from racingline.optimize import LineProblem, genetic, linear, optimize
+from racingline.optimize import (
+    LIMIT,
+    METHODS,
+    SUCCESS,
+    LineProblem,
+    MethodResult,
+    Progress,
+    genetic,
+    linear,
+    optimize,
+    registry,
+)
 from racingline.track import Track
 
 GA = {"population": 20, "generations": 15}
@@ -163,12 +174,37 @@ def test_linear_standing_start(club, gt):
 # ---------------------------------------------------------------- the genetic algorithm
 
 
+def random_line(track, car, seed=2):
+    lo, hi = track.bounds(car.width_m)
+    return np.random.default_rng(seed).uniform(lo, hi)
+
+
 @pytest.mark.parametrize("name", ["time", "curvature"])
 def test_ga_best_never_worsens_and_improves_random_start(club, gt, name):
-    res = optimize(club, gt, method="ga", objective=name, seed=5, **GA)
+    res = optimize(club, gt, method="ga", objective=name, init=random_line(club, gt), seed=5,
+                   **GA)
     h = np.array(res.history)
     assert np.all(np.diff(h) <= 0)  # elitism
     assert h[-1] < h[0]  # from random lines it does learn something in 15 generations
+
+
+@pytest.mark.parametrize("name", ["time", "curvature"])
+@pytest.mark.parametrize("seed", [0, 5])
+def test_ga_without_init_is_never_slower_than_the_centre_line(club, gt, name, seed):
+    """`--method ga` without `--init` returned a 765.7 s lap on Spa (centre line 158.0 s): its
+    first generation was random lines alone. The centre line is one of them now, and elitism
+    keeps the best, so the GA never ends worse than the centre line."""
+    res = optimize(club, gt, method="ga", objective=name, seed=seed, **GA)
+    centre = centre_value(club, gt, name)
+    assert res.history[0] <= centre * (1 + 1e-12)
+    assert res.objective_value <= centre * (1 + 1e-12)
+    if name == "time":
+        assert res.time_s <= lap_time(club.points(club.centerline_offsets(gt.width_m)),
+                                      gt).time_s
+    # with a start line the first generation is exactly what it was (the same draws)
+    given = optimize(club, gt, method="ga", objective=name, seed=seed,
+                     init=club.centerline_offsets(gt.width_m), **GA)
+    np.testing.assert_array_equal(given.offsets, res.offsets)
 
 
 @pytest.mark.parametrize("name", ["time", "length", "angles"])
@@ -184,9 +220,10 @@ def test_ga_never_ends_worse_than_its_seeded_line(club, gt, name):
 
 
 def test_ga_same_seed_same_result_other_seed_other_result(club, gt):
-    a = optimize(club, gt, method="ga", seed=11, **GA)
-    b = optimize(club, gt, method="ga", seed=11, **GA)
-    c = optimize(club, gt, method="ga", seed=12, **GA)
+    start = random_line(club, gt)
+    a = optimize(club, gt, method="ga", init=start, seed=11, **GA)
+    b = optimize(club, gt, method="ga", init=start, seed=11, **GA)
+    c = optimize(club, gt, method="ga", init=start, seed=12, **GA)
     np.testing.assert_array_equal(a.offsets, b.offsets)
     assert a.history == b.history and a.time_s == b.time_s
     assert not np.array_equal(a.offsets, c.offsets)
@@ -330,3 +367,149 @@ def test_optimizers_honour_the_grip_map(club, gt, method):
     assert wet.time_s == lap_time(wet.points, gt, mu_scale=scale).time_s
     assert wet.time_s < lap_time(dry.points, gt, mu_scale=scale).time_s
     assert not np.array_equal(wet.offsets, dry.offsets)
+
+
+# ---------------------------------------------------------------- registry, results, progress
+
+
+def test_each_method_is_registered_once_with_the_options_of_its_signature():
+    """The options are read from the run functions' signatures, not a hand-kept table: each
+    is a keyword of the run (or of what it hands its keywords to), and each such keyword is an
+    option (less callback and seed, which optimize passes itself)."""
+    import inspect
+
+    assert METHODS == ("linear", "ga", "mintime", "mincurv", "shortest", "spring", "nlp")
+    expect = {
+        "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
+                   "max_sweeps", "sweep_tol", "incremental"},
+        "ga": {"population", "generations"},
+        "mintime": {"levels", "min_points", "memory", "precondition", "schedule",
+                    "coarse_schedule"},
+        "mincurv": {"iterations", "relinearise", "tol_m"},
+        "shortest": {"iterations", "tol_m"},
+        "spring": {"iterations", "stiffness", "damping"},
+    }
+    for name, options in expect.items():
+        assert set(registry.get(name).options) == options, name
+    nlp_run = inspect.signature(registry.nlp.run).parameters
+    assert set(registry.get("nlp").options) == {
+        k for k, v in nlp_run.items() if v.kind is v.KEYWORD_ONLY and k != "callback"}
+    assert registry.get("ga").seeded and not registry.get("linear").seeded
+
+    def run(problem, init=None, *, alpha=1.0, callback=None, seed=0, **rest):
+        raise AssertionError("not called")
+
+    assert registry.keyword_options(run) == ("alpha",)
+    with pytest.raises(ValueError, match="registered already"):
+        registry.register("ga", run, "step")
+
+
+def test_unknown_options_name_the_method_and_its_options(club, gt):
+    with pytest.raises(InputError, match=r"method 'spring' has no option 'population' "
+                                         r"\(options: damping, iterations, stiffness\)"):
+        optimize(club, gt, method="spring", population=3)
+    # progress bars are the caller's business now: no progress= in optimize
+    with pytest.raises(InputError, match="no option 'progress'"):
+        optimize(club, gt, method="mincurv", progress=True)
+    with pytest.raises(InputError, match="unknown method 'annealing' \\(methods: linear, ga,"):
+        optimize(club, gt, method="annealing")
+
+
+CHEAP = [("linear", {"objective": "curvature"}), ("ga", GA), ("mintime", {}), ("mincurv", {}),
+         ("shortest", {}), ("spring", {})]
+
+
+@pytest.mark.parametrize(("method", "kw"), CHEAP)
+def test_every_method_returns_one_result_type_and_says_how_it_ended(club, gt, method, kw):
+    res = optimize(club, gt, method=method, **kw)
+    assert res.status == SUCCESS and res.success and res.message
+    summary = res.summary()
+    assert summary["status"] == SUCCESS and summary["message"] == res.message
+    problem = LineProblem(club, gt, kw.get("objective", "time"))
+    start = None if method != "linear" else club.centerline_offsets(gt.width_m)
+    kwargs = {k: v for k, v in kw.items() if k != "objective"}
+    out = registry.get(method).run(problem, start, **kwargs)
+    assert isinstance(out, MethodResult)
+    np.testing.assert_array_equal(out.offsets, res.offsets)
+    assert (out.evaluations, out.iterations) == (res.evaluations, res.iterations)
+
+
+def test_linear_says_why_it_stopped(club, gt):
+    full = optimize(club, gt, method="linear", objective="curvature")
+    assert full.status == SUCCESS and "down to a step of 0.00195 m" in full.message
+    capped = optimize(club, gt, method="linear", objective="curvature", max_sweeps=3)
+    assert capped.status == LIMIT and "max_sweeps=3" in capped.message
+    assert capped.iterations == 3
+    warm = optimize(builtin_track("oval"), gt, method="linear")  # time: the warm starts
+    assert warm.message.startswith("from the ") and "warm starts: curvature, angles" in warm.message
+
+
+@pytest.mark.parametrize(("method", "kw"), CHEAP)
+def test_progress_events_move_and_leave_the_line_as_it_is(club, gt, method, kw):
+    """Every method reports through optimize's callback: a start, its own steps (numbered, in
+    the registry's unit, fractions that never go back), a last event; with or without a
+    callback the line is bit for bit the same."""
+    events: list[Progress] = []
+    res = optimize(club, gt, method=method, callback=events.append, **kw)
+    assert events[0].stage == "start" and events[0].step == 0 and events[0].fraction == 0.0
+    last = events[-1]
+    assert last.done and last.fraction == 1.0 and last.stage == res.message
+    inner = events[1:-1]
+    assert len(inner) >= 2 and not any(e.done for e in inner)
+    assert [e.step for e in inner] == list(range(1, len(inner) + 1))
+    assert {e.method for e in events} == {method}
+    assert {e.unit for e in events} == {registry.get(method).unit}
+    fractions = [e.fraction for e in events if e.fraction is not None]
+    assert fractions == sorted(fractions) and all(0.0 <= f <= 1.0 for f in fractions)
+    if method == "ga":
+        assert len(inner) == GA["generations"] and inner[-1].fraction == 1.0
+        assert [e.value for e in inner] == list(res.history[1:])
+    if method == "mintime":
+        assert inner[-1].fraction == 1.0  # its last stage is the last of its schedule
+    plain = optimize(club, gt, method=method, **kw)
+    np.testing.assert_array_equal(res.offsets, plain.offsets)
+    assert res.time_s == plain.time_s and res.iterations == plain.iterations
+
+
+def test_a_failed_run_still_ends_its_progress(club, gt):
+    events: list[Progress] = []
+    with pytest.raises(InputError, match="minimises lap time"):
+        optimize(club, gt, method="mintime", objective="length", callback=events.append)
+    assert events[-1].done and events[-1].stage == "stopped"
+
+
+def test_console_bar_shows_the_events_and_closes_itself():
+    import io
+
+    from racingline.console import OptimizeBar, optimize_progress
+
+    assert optimize_progress(False) is None
+    out = io.StringIO()
+    bar = OptimizeBar(file=out)
+    bar(Progress("mincurv", "start", None, 0.0, 0, "step"))
+    bar(Progress("mincurv", "QP 1/2: OSQP at eps 0.0001", None, 0.0, 1, "step"))
+    assert bar.bar is not None and bar.bar.n == 1
+    bar(Progress("mincurv", "QP 1/2: sum kappa^2 0.02", 0.02, 0.5, 2, "step"))
+    assert bar.bar.n == 2
+    bar.bar.refresh()
+    assert "QP 1/2: sum kappa^2 0.02" in out.getvalue() and "50 % done" in out.getvalue()
+    bar(Progress("mincurv", "1 QP", 57.6, 1.0, 2, "step", done=True))
+    assert bar.bar is None  # closed at the run's last event
+
+
+def test_nlp_falls_back_to_its_start_line_and_says_so(club, gt, monkeypatch):
+    """When IPOPT's line is slower under the passes than its start, nlp returns the start
+    line; that used to be silent."""
+    lo, hi = club.bounds(gt.width_m)
+    worse = MethodResult(np.where(np.arange(club.n) % 2 == 0, lo, hi), 0.0, 7, 7, LIMIT,
+                         "Maximum_Iterations_Exceeded")
+
+    def fake(problem, init, *, callback=None, **options):
+        return worse.replace(value=problem.evaluate(worse.offsets))
+
+    monkeypatch.setattr(registry.nlp, "run_isolated", fake)
+    res = optimize(club, gt, method="nlp", init="centerline")
+    np.testing.assert_array_equal(res.offsets, club.centerline_offsets(gt.width_m))
+    assert res.status == LIMIT
+    assert res.message.startswith("Maximum_Iterations_Exceeded; fell back to the start line")
+    assert res.summary()["message"] == res.message

@@ -12,39 +12,32 @@ it returns, so its `time_s` is the time of that line.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from ..errors import InputError
 from ..laptime import LapResult, lap_time
 from ..track import Track, offsets_from_line, place_stations
 from ..vehicle import Vehicle
-from . import curvature, genetic, linear, mintime, spring
+from . import curvature, genetic, linear, mintime, nlp, registry, spring
 from .problem import LineProblem
+from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCallback
 
-METHODS = ("linear", "ga", "mintime", "mincurv", "shortest", "spring", "nlp")
-_OPTIONS = {
-    "linear": {"step_m", "min_step_m", "fine_step_m", "levels", "min_points", "warm_start",
-               "max_sweeps", "sweep_tol", "incremental"},
-    "ga": {"population", "generations"},
-    "mintime": {"levels", "min_points", "memory", "precondition", "schedule", "coarse_schedule"},
-    "mincurv": {"iterations", "relinearise", "tol_m"},
-    "shortest": {"iterations", "tol_m"},
-    "spring": {"iterations", "stiffness", "damping"},
-    "nlp": {"max_iter", "tol", "print_level"},
-}
-_CURVATURE_FAMILY = {"mincurv": curvature.run_mincurv, "shortest": curvature.run_shortest,
-                     "spring": spring.run}
+#: the methods' names, in the registry's order
+METHODS = registry.names()
 
 
 @dataclass(frozen=True, eq=False)
 class OptimizeResult:
-    """An optimized line and its figures."""
+    """An optimized line and its figures; `status` (0: success, as scipy.optimize's) and
+    `message` say how the method ended (IPOPT's return status, a fallback to the start line,
+    why a search stopped); `history` is the method's figure per iteration (the GA's best
+    objective per generation, mincurv's sum kappa^2 per QP), empty where it has none."""
 
     track: Track
     vehicle: Vehicle
@@ -58,10 +51,16 @@ class OptimizeResult:
     evaluations: int
     iterations: int
     history: tuple[float, ...] = field(default=())
+    status: int = SUCCESS
+    message: str = ""
 
     @property
     def time_s(self) -> float:
         return self.lap.time_s
+
+    @property
+    def success(self) -> bool:
+        return self.status == SUCCESS
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -78,6 +77,8 @@ class OptimizeResult:
             "runtime_s": self.runtime_s,
             "evaluations": self.evaluations,
             "iterations": self.iterations,
+            "status": self.status,
+            "message": self.message,
             "points": int(self.track.n),
             "vehicle_properties": self.vehicle.to_dict(),
         }
@@ -101,10 +102,39 @@ def initial_offsets(track: Track, vehicle: Vehicle,
     return offsets_from_line(track, arr, "init line")
 
 
+class _Relay:
+    """Hands a method's Progress events on to the caller's callback, numbered (`step`), with
+    the method's name and unit; a first event before the run and a last one (`done`) after it,
+    however it ends."""
+
+    def __init__(self, method: registry.Method, callback: ProgressCallback) -> None:
+        self.method = method
+        self.callback = callback
+        self.step = 0
+
+    def _send(self, event: Progress) -> None:
+        self.callback(dataclasses.replace(event, method=self.method.name, step=self.step,
+                                          unit=self.method.unit))
+
+    def __call__(self, event: Progress) -> None:
+        self.step += 1
+        self._send(event)
+
+    def start(self) -> None:
+        self._send(Progress(self.method.name, "start", None, 0.0))
+
+    def finish(self, res: MethodResult | None) -> None:
+        if res is None:
+            self._send(Progress(self.method.name, "stopped", None, None, done=True))
+        else:
+            self._send(Progress(self.method.name, res.message or "done", res.value, 1.0,
+                                done=True))
+
+
 def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
              objective: str = "time", init: str | np.ndarray | None = None,
-             mode: str = "flying", seed: int = 0, progress: bool = False,
-             pins: Sequence[tuple[float, float]] = (), **options: Any) -> OptimizeResult:
+             mode: str = "flying", seed: int = 0, pins: Sequence[tuple[float, float]] = (),
+             callback: ProgressCallback | None = None, **options: Any) -> OptimizeResult:
     """Find the line that minimises `objective` for `vehicle` on `track`.
 
     method: 'mintime' (the default; options levels, min_points, memory, precondition, schedule,
@@ -112,22 +142,15 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     min_points, warm_start, max_sweeps, sweep_tol, incremental), 'ga' (population,
     generations; seed), 'mincurv' (iterations, relinearise, tol_m),
     'shortest' (iterations, tol_m), 'spring' (iterations, stiffness, damping) or 'nlp'
-    (max_iter, tol, print_level). init: None or
+    (max_iter, tol, print_level and IPOPT's other settings of nlp.run); each method's options
+    are its run's keywords (`registry.get(method).options`). init: None or
     'centerline' (the centre line), offsets, or line points. mode: 'flying', 'standing' or
     'open'. pins: (s_m, offset_m) pairs the line must pass through (the patent's feature):
-    the nearest vertex is moved to each station, and the result's track is that track."""
-    if method not in METHODS:
-        raise InputError(f"unknown method '{method}' (methods: {', '.join(METHODS)})")
-    unknown = sorted(set(options) - _OPTIONS[method])
-    if unknown:
-        raise InputError(f"method '{method}' has no option '{unknown[0]}' (options: "
-                         f"{', '.join(sorted(_OPTIONS[method]))})")
-    if method == "ga":
-        pop, gens = options.get("population", 50), options.get("generations", 100)
-        ints = (int, np.integer)
-        if not (isinstance(pop, ints) and pop >= 2 and isinstance(gens, ints) and gens >= 0):
-            raise InputError(f"ga: population must be an integer >= 2 and generations >= 0, "
-                             f"got {pop} and {gens}")
+    the nearest vertex is moved to each station, and the result's track is that track.
+    callback: gets a `Progress` event before the run, at each of the method's steps, and a
+    last one with done=True (racingline.console shows them as a progress bar)."""
+    spec = registry.get(method)
+    spec.check(options)
     pin_list = tuple(pins)
     if pin_list:
         stations = np.array([float(st) for st, _ in pin_list])
@@ -136,108 +159,27 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
                                                                       strict=True))
     problem = LineProblem(track, vehicle, objective, mode, pin_list)
     start = initial_offsets(track, vehicle, init)
+    relay = None if callback is None else _Relay(spec, callback)
+    seeded = {"seed": seed} if spec.seeded else {}
     t0 = time.perf_counter()
-    unit = {"linear": " sweep", "ga": " gen", "mintime": " stage"}.get(method, " step")
-    bar = tqdm(disable=not progress, leave=False, unit=unit, dynamic_ncols=True)
+    res = None
+    if relay is not None:
+        relay.start()
     try:
-        if method == "linear":
-            res = _linear(problem, start, bar, **options)
-            history = ()
-        elif method == "mintime":
-            def stage(info: dict) -> None:
-                bar.update(1)
-                bar.set_postfix_str(f"level {info['levels'] - info['level']}/{info['levels']} "
-                                    f"eps {info['eps']:g} time {info['value']:.6g}",
-                                    refresh=False)
-
-            res = mintime.run(problem, start, callback=stage, **options)
-            history = ()
-        elif method == "nlp":
-            res = _nlp(problem, start, **options)
-            history = ()
-        elif method in _CURVATURE_FAMILY:
-            res = _CURVATURE_FAMILY[method](problem, start, **options)
-            history = ()
-        else:
-            bar.total = options.get("generations", 100)
-
-            def cb(info: dict) -> None:
-                bar.update(1)
-                bar.set_postfix_str(f"best {info['value']:.6g}", refresh=False)
-
-            res = genetic.run(problem, start, seed=seed, callback=cb, **options)
-            history = tuple(res["history"])
+        res = spec.run(problem, start, callback=relay, **seeded, **options)
     finally:
-        bar.close()
+        if relay is not None:
+            relay.finish(res)
     runtime = time.perf_counter() - t0
-    offsets = res["offsets"]
+    offsets = res.offsets
     points = track.points(offsets)
     lap = lap_time(points, vehicle, mode=mode, mu_scale=track.mu_scale)
     return OptimizeResult(track, vehicle, method, objective, offsets, points, lap,
-                          problem.evaluate(offsets), runtime, int(res["evaluations"]),
-                          int(res.get("sweeps", res.get("generations", res.get("iterations", 0)))),
-                          history)
+                          problem.evaluate(offsets), runtime, int(res.evaluations),
+                          int(res.iterations), tuple(res.history), int(res.status),
+                          res.message)
 
 
-def _nlp(problem: LineProblem, start: np.ndarray | None, **options: Any) -> dict:
-    """The NLP reference (optional extra racingline[nlp]), by default started from mintime's
-    line (IPOPT converges far more often from there than from the centre line); an IPOPT run
-    that does not end better than its start line (say, at its iteration limit) returns the
-    start line."""
-    from . import nlp
-
-    init = start if start is not None else mintime.run(problem)["offsets"]
-    res = nlp.run_isolated(problem, init, **options)
-    start_value = problem.evaluate(problem.clip(init))
-    if start_value < res["value"]:
-        res = {**res, "offsets": problem.clip(init), "value": start_value}
-    return res
-
-
-def _linear(problem: LineProblem, start: np.ndarray | None, bar: tqdm, *,
-            warm_start: str | tuple[str, ...] | None = ("curvature", "angles"),
-            levels: int | None = None, **options: Any) -> dict:
-    """The linear algorithm. For the time objective without a start line, by default: the
-    curvature and the angle objectives first (with the resolution scheme), then time at full
-    resolution from each of their lines, keeping the faster; per-vertex moves on time alone
-    stall near the centre line (the thesis's 5.4.1 remark), while these lines are close to
-    fast ones. The result is never slower than the centre line."""
-
-    def cb(info: dict) -> None:
-        bar.update(1)
-        bar.set_postfix_str(f"{info['objective']}, level {info['levels'] - info['level']}/"
-                            f"{info['levels']} "
-                            f"step {info['step_m']:.3g} m value {info['value']:.6g}",
-                            refresh=False)
-
-    if problem.objective != "time" or start is not None or not warm_start:
-        init = start if start is not None else problem.track.centerline_offsets(
-            problem.vehicle.width_m)
-        return linear.run(problem, init, levels=levels, callback=cb, **options)
-    names = (warm_start,) if isinstance(warm_start, str) else tuple(warm_start)
-    for name in names:
-        if name not in ("curvature", "length", "angles"):
-            raise InputError(f"unknown warm_start '{name}' (curvature, length, angles)")
-    centre = problem.track.centerline_offsets(problem.vehicle.width_m)
-    best: dict | None = None
-    evals = sweeps = 0
-    for name in names:
-        pre = LineProblem(problem.track, problem.vehicle, name, problem.mode, problem.pins)
-        first = linear.run(pre, centre, levels=levels, callback=cb, **options)
-        res = linear.run(problem, first["offsets"], levels=0 if levels is None else levels,
-                         callback=cb, **options)
-        evals += first["evaluations"] + res["evaluations"]
-        sweeps += first["sweeps"] + res["sweeps"]
-        if best is None or res["value"] < best["value"]:
-            best = res
-    assert best is not None
-    if problem.evaluate(centre) < best["value"]:
-        res = linear.run(problem, centre, levels=levels, callback=cb, **options)
-        evals += res["evaluations"]
-        sweeps += res["sweeps"]
-        if res["value"] < best["value"]:
-            best = res
-    return {**best, "evaluations": evals, "sweeps": sweeps}
-
-
-__all__ = ["METHODS", "LineProblem", "OptimizeResult", "optimize"]
+__all__ = ["FAILED", "LIMIT", "METHODS", "SUCCESS", "LineProblem", "MethodResult",
+           "OptimizeResult", "Progress", "ProgressCallback", "curvature", "genetic", "linear",
+           "mintime", "nlp", "optimize", "registry", "spring"]

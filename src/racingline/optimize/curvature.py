@@ -75,6 +75,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError
 from ..kernels import geometry
+from .result import LIMIT, SUCCESS, MethodResult, Progress, ProgressCallback
 
 #: OSQP settings used for every solve (see the module docstring)
 OSQP_SETTINGS: dict[str, Any] = {
@@ -149,18 +150,19 @@ def _kkt_ok(hess: sp.csr_matrix, grad: np.ndarray, lo: np.ndarray, hi: np.ndarra
 
 
 def refine_active_set(hess: sp.csr_matrix, grad: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                      x: np.ndarray, y: np.ndarray, max_iter: int = 50) -> np.ndarray | None:
+                      x: np.ndarray, y: np.ndarray, max_iter: int = 50,
+                      callback: Callable[[str], Any] | None = None) -> np.ndarray | None:
     """Primal-dual active-set iterations (Hintermueller, Ito & Kunisch 2002) on the box QP,
     started from OSQP's primal x and dual y: fix the bound-active offsets, solve the
     remaining ones exactly from the sparse KKT system, update the sets from the signs of the
     multipliers and the bound violations, until the sets repeat. Returns the exact minimiser
-    (KKT checked) or None if it does not settle."""
+    (KKT checked) or None if it does not settle. `callback(stage)` after each step."""
     fixed = lo == hi
     c = 1.0
     a_lo = (y + c * (x - lo) < 0) & ~fixed
     a_hi = (y + c * (x - hi) > 0) & ~fixed & ~a_lo
     reg = 1e-12 * float(hess.diagonal().max())
-    for _ in range(max_iter):
+    for step in range(1, max_iter + 1):
         xn = x.copy()
         xn[a_lo] = lo[a_lo]
         xn[a_hi] = hi[a_hi]
@@ -176,6 +178,8 @@ def refine_active_set(hess: sp.csr_matrix, grad: np.ndarray, lo: np.ndarray, hi:
         new_lo = (yn + c * (xn - lo) < 0) & ~fixed
         new_hi = (yn + c * (xn - hi) > 0) & ~fixed & ~new_lo
         x, y = xn, yn
+        if callback is not None:
+            callback(f"active-set step {step}, {int(free.sum())} free offsets")
         if (new_lo == a_lo).all() and (new_hi == a_hi).all():
             return x if _kkt_ok(hess, grad, lo, hi, x) else None
         a_lo, a_hi = new_lo, new_hi
@@ -183,10 +187,13 @@ def refine_active_set(hess: sp.csr_matrix, grad: np.ndarray, lo: np.ndarray, hi:
 
 
 def solve_qp(hess: sp.spmatrix, grad: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-             x0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+             x0: np.ndarray | None = None,
+             callback: Callable[[str], Any] | None = None) -> tuple[np.ndarray, int]:
     """argmin 1/2 x'Hx + g'x subject to lo <= x <= hi: OSQP, then (unless OSQP's own polish
     already gives a KKT point) the exact active-set refinement from OSQP's answer; returns
-    (x, OSQP's ADMM iterations). Raises QPSolveError unless OSQP's status is "solved"."""
+    (x, OSQP's ADMM iterations). Raises QPSolveError unless OSQP's status is "solved".
+    `callback(stage)` after each OSQP solve and each refinement step (OSQP itself reports
+    nothing until it ends)."""
     n = len(grad)
     grad = np.asarray(grad, dtype=np.float64)
     hess = sp.csr_matrix(hess)
@@ -204,9 +211,12 @@ def solve_qp(hess: sp.spmatrix, grad: np.ndarray, lo: np.ndarray, hi: np.ndarray
             raise QPSolveError(f"OSQP did not solve the line's QP: status '{res.info.status}' "
                                f"after {res.info.iter} iterations (eps {eps:g})")
         x = np.clip(np.asarray(res.x, dtype=np.float64), lo, hi)
+        if callback is not None:
+            callback(f"OSQP at eps {eps:g}, {admm} ADMM iterations")
         if _kkt_ok(hess, grad, lo, hi, x):
             break
-        exact = refine_active_set(hess, grad, lo, hi, x, np.asarray(res.y, dtype=np.float64))
+        exact = refine_active_set(hess, grad, lo, hi, x, np.asarray(res.y, dtype=np.float64),
+                                  callback=callback)
         if exact is not None:
             x = exact
             break
@@ -327,7 +337,7 @@ def _qp_terms(a: sp.csr_matrix, b: np.ndarray, scale: float) -> tuple[sp.csc_mat
 
 def run_mincurv(problem, init: np.ndarray | None = None, *, iterations: int = 1,
                 relinearise: str = "exact", tol_m: float = 1e-6,
-                callback: Callable[[dict], None] | None = None) -> dict:
+                callback: ProgressCallback | None = None) -> MethodResult:
     """Minimum-curvature line: `iterations` QPs (see the module docstring). The first
     linearises the second-difference curvature model around `init` (default the centre line);
     later ones re-linearise around the previous line: `relinearise="exact"` (default)
@@ -335,9 +345,12 @@ def run_mincurv(problem, init: np.ndarray | None = None, *, iterations: int = 1,
     sum kappa^2 decreases), "model" the same second-difference model as the first (TUM's
     iterative form). Stops early once no offset moves by more than `tol_m`.
 
-    Returns offsets, value (problem.evaluate), evaluations (QPs solved), iterations,
-    qp_iterations (OSQP's ADMM total), history (exact sum kappa^2 of each iterate) and
-    best_iteration (1-based: the iterate returned, the lowest sum kappa^2)."""
+    Returns offsets, value (problem.evaluate), evaluations (QPs solved), iterations, history
+    (exact sum kappa^2 of each iterate), info qp_iterations (OSQP's ADMM total) and
+    best_iteration (1-based: the iterate returned, the lowest sum kappa^2), and a message on
+    how the iterations ended and whether each QP was made exact. Status LIMIT: more than one
+    iteration asked for and the last still moved the line by more than `tol_m`. `callback`
+    gets a Progress after each OSQP solve, refinement step and QP."""
     if not (isinstance(iterations, (int, np.integer)) and iterations >= 1):
         raise InputError(f"mincurv: iterations must be an integer >= 1, got {iterations}")
     if relinearise not in ("exact", "model"):
@@ -351,14 +364,16 @@ def run_mincurv(problem, init: np.ndarray | None = None, *, iterations: int = 1,
     admm = 0
     done = 0
     cur = np.inf
+    unrefined = SOLVE_STATS["unrefined"]
     for it in range(1, iterations + 1):
+        report = _qp_reporter(callback, "mincurv", it, iterations)
         if it == 1 or relinearise == "model":
             a, b, _ = curvature_model(track, ref)
         else:
             k0, a, _ = kappa_jacobian(track, ref)
             b = k0 - a @ ref
         hess, grad = _qp_terms(a, b, scale)
-        x, k = solve_qp(hess, grad, lo, hi, x0=ref)
+        x, k = solve_qp(hess, grad, lo, hi, x0=ref, callback=report)
         admm += k
         done = it
         o = finish_offsets(x, lo, hi, pin_idx, pin_val)
@@ -375,15 +390,52 @@ def run_mincurv(problem, init: np.ndarray | None = None, *, iterations: int = 1,
         if s2 < best_v:
             best_o, best_v, best_it = o, s2, it
         if callback is not None:
-            callback({"method": "mincurv", "iteration": it, "iterations": iterations,
-                      "sum_kappa2": s2})
+            callback(Progress("mincurv", f"QP {it}/{iterations} done, sum kappa^2 (1/m^2)", s2,
+                              it / iterations))
         moved = float(np.max(np.abs(o - ref)))
         ref, cur = o, s2
         if moved <= tol_m:
             break
-    return {"offsets": best_o, "value": problem.evaluate(best_o), "evaluations": done,
-            "iterations": done, "qp_iterations": admm, "history": history,
-            "best_iteration": best_it}
+    status, message = _qp_ending(done, iterations, moved, tol_m,
+                                 SOLVE_STATS["unrefined"] - unrefined)
+    if iterations > 1:
+        message += f"; the lowest sum kappa^2 at iterate {best_it}"
+    return MethodResult(best_o, problem.evaluate(best_o), done, done, status, message,
+                        tuple(history), {"qp_iterations": admm, "best_iteration": best_it})
+
+
+def _qp_reporter(callback: ProgressCallback | None, method: str, it: int,
+                 iterations: int) -> Callable[[str], None] | None:
+    """solve_qp's callback for QP `it` of `iterations`: a Progress per OSQP solve and
+    refinement step, at the fraction done before this QP."""
+    if callback is None:
+        return None
+
+    def report(stage: str) -> None:
+        callback(Progress(method, f"QP {it}/{iterations}: {stage}", None,
+                          (it - 1) / iterations))
+
+    return report
+
+
+def _qp_ending(done: int, iterations: int, moved: float, tol_m: float,
+               unrefined: int) -> tuple[int, str]:
+    """(status, message) of a run of `done` QPs: how the iterations ended and whether each
+    QP's answer was made exact."""
+    message = f"{done} QP{'s' if done > 1 else ''}"
+    status = SUCCESS
+    if iterations > 1:
+        if moved <= tol_m:
+            message += f", converged (no offset moved more than {tol_m:g} m)"
+        else:
+            status = LIMIT
+            message += f", stopped at iterations={iterations} (last move {moved:.3g} m)"
+    if unrefined:
+        message += (f"; {unrefined} kept OSQP's answer at eps {EPS_FLOOR:g} (the active-set "
+                    f"refinement did not settle)")
+    else:
+        message += "; each exact (KKT conditions checked)"
+    return status, message
 
 
 def _segment_system(track) -> tuple[sp.csr_matrix, np.ndarray]:
@@ -406,12 +458,12 @@ def _segment_system(track) -> tuple[sp.csr_matrix, np.ndarray]:
 
 def run_shortest(problem, init: np.ndarray | None = None, *, iterations: int = 1,
                  tol_m: float = 1e-6,
-                 callback: Callable[[dict], None] | None = None) -> dict:
+                 callback: ProgressCallback | None = None) -> MethodResult:
     """Shortest line: minimise the sum of squared segment lengths subject to the bounds (and
     pins); `iterations > 1` re-weights each segment by 1 / its previous length (majorise-
     minimise towards the true length, never longer from one iteration to the next). Returns
-    offsets, value, evaluations (QPs solved), iterations, qp_iterations, history (true
-    length of each iterate)."""
+    offsets, value, evaluations (QPs solved), iterations, history (true length of each
+    iterate), info qp_iterations, status and message as run_mincurv's."""
     if not (isinstance(iterations, (int, np.integer)) and iterations >= 1):
         raise InputError(f"shortest: iterations must be an integer >= 1, got {iterations}")
     track = problem.track
@@ -423,6 +475,7 @@ def run_shortest(problem, init: np.ndarray | None = None, *, iterations: int = 1
     history: list[float] = []
     admm = 0
     done = 0
+    unrefined = SOLVE_STATS["unrefined"]
     for it in range(1, iterations + 1):
         if it == 1:
             w = np.full(m, 1.0 / float(np.median(seg0)))  # plain squares (scaled to metres)
@@ -432,7 +485,8 @@ def run_shortest(problem, init: np.ndarray | None = None, *, iterations: int = 1
         ww = sp.diags(np.concatenate([w, w]))
         hess = (2.0 * (msys.T @ ww @ msys)).tocsc()
         grad = 2.0 * (msys.T @ (ww @ dvec))
-        x, k = solve_qp(hess, grad, lo, hi, x0=o)
+        x, k = solve_qp(hess, grad, lo, hi, x0=o,
+                        callback=_qp_reporter(callback, "shortest", it, iterations))
         admm += k
         done = it
         new = finish_offsets(x, lo, hi, pin_idx, pin_val)
@@ -440,11 +494,13 @@ def run_shortest(problem, init: np.ndarray | None = None, *, iterations: int = 1
         length = float(np.hypot(e[:m], e[m:]).sum())
         history.append(length)
         if callback is not None:
-            callback({"method": "shortest", "iteration": it, "iterations": iterations,
-                      "length_m": length})
+            callback(Progress("shortest", f"QP {it}/{iterations} done, length (m)", length,
+                              it / iterations))
         moved = float(np.max(np.abs(new - o)))
         o = new
         if moved <= tol_m:
             break
-    return {"offsets": o, "value": problem.evaluate(o), "evaluations": done,
-            "iterations": done, "qp_iterations": admm, "history": history}
+    status, message = _qp_ending(done, iterations, moved, tol_m,
+                                 SOLVE_STATS["unrefined"] - unrefined)
+    return MethodResult(o, problem.evaluate(o), done, done, status, message, tuple(history),
+                        {"qp_iterations": admm})

@@ -27,6 +27,7 @@ from numba import njit, prange
 
 from ..errors import InputError
 from ..objectives import objective_kernel
+from .result import MethodResult, Progress, ProgressCallback
 
 MUTATION_RATE = 1.0 / 12.0
 CROSSOVER_RATE = 0.35
@@ -80,20 +81,27 @@ def select(pool: np.ndarray, fitness: np.ndarray, size: int) -> tuple[np.ndarray
     return pool[idx].copy(), fitness[idx].copy()
 
 
-def run(problem, init: np.ndarray | None, *, population: int = 50, generations: int = 100,
-        seed: int = 0, callback=None) -> dict:
-    """Evolve `population` lines for `generations`; `init` (offsets) joins the first generation
-    as one member, the others are random within the bounds. `callback(info)` after each
-    generation gets a dict (generation, generations, value)."""
-    if population < 2 or generations < 0:
-        raise InputError(f"population must be >= 2 and generations >= 0, got {population} "
-                         f"and {generations}")
+def run(problem, init: np.ndarray | None = None, *, population: int = 50,
+        generations: int = 100, seed: int = 0,
+        callback: ProgressCallback | None = None) -> MethodResult:
+    """Evolve `population` lines for `generations`; the first generation is `init` (offsets;
+    None: the centre line) and random lines within the bounds, so that elitism keeps the
+    result never worse than that line (a first generation of random lines alone ended 5x
+    slower than the centre line on Spa). `callback` gets a Progress after each generation.
+    Returns the best line, its value, history (the best value of each generation, the first
+    included), evaluations and iterations (= generations)."""
+    ints = (int, np.integer)
+    if not (isinstance(population, ints) and population >= 2 and isinstance(generations, ints)
+            and generations >= 0):
+        raise InputError(f"ga: population must be an integer >= 2 and generations >= 0, "
+                         f"got {population} and {generations}")
     rng = np.random.default_rng(seed)
     lo, hi = problem.bounds
     n = problem.n
     pop = lo + rng.random((population, n)) * (hi - lo)
-    if init is not None:
-        pop[0] = problem.clip(init)
+    if init is None:
+        init = problem.track.centerline_offsets(problem.vehicle.width_m)
+    pop[0] = problem.clip(init)
     r = problem.track.xy
     nrm = np.ascontiguousarray(problem.track.normals)
     obj, _closed, mu, kdf, kd, pm, mode = problem.kernel_args
@@ -113,7 +121,9 @@ def run(problem, init: np.ndarray | None, *, population: int = 50, generations: 
                           population)
         history.append(float(fit[0]))
         if callback is not None:
-            callback({"generation": gen + 1, "generations": generations, "value": history[-1]})
+            callback(Progress("ga", f"generation {gen + 1}/{generations}", history[-1],
+                              (gen + 1) / generations))
     best = int(np.argmin(fit))
-    return {"offsets": pop[best].copy(), "value": float(fit[best]), "history": history,
-            "evaluations": evaluations, "generations": generations}
+    return MethodResult(pop[best].copy(), float(fit[best]), evaluations, int(generations),
+                        message=f"{generations} generations of {population}",
+                        history=tuple(history))

@@ -39,6 +39,7 @@ from ..kernels import (
 )
 from ..objectives import TIME, local_term, objective_from_geometry
 from ..vehicle import G
+from .result import LIMIT, MethodResult, Progress, ProgressCallback
 
 #: a trial must improve the objective by more than this fraction to count as a move, so that
 #: rounding noise can never make the search cycle
@@ -432,15 +433,15 @@ def step_schedule(first: float, last: float) -> list[float]:
 def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0.001,
         fine_step_m: float | None = None, min_points: int = 30, levels: int | None = None,
         max_sweeps: int = 100_000, sweep_tol: float = 1e-7, incremental: bool = True,
-        callback=None) -> dict:
-    """Linear algorithm from offsets `init`; returns offsets, objective value and counters.
+        callback: ProgressCallback | None = None) -> MethodResult:
+    """Linear algorithm from offsets `init`; returns offsets, objective value, evaluations
+    (trials), iterations (sweeps), info levels, and status LIMIT where `max_sweeps` stopped it.
 
     The coarsest level starts at `step_m`; finer levels (starting from the interpolated coarse
     line) at `fine_step_m` (default step_m / 4). Should the levels end worse than `init`, the
     search is run again from `init` at full resolution, so the result is never worse. `levels`
     caps the number of simplifications (default: halve while at least `min_points` vertices
-    remain; 0: full resolution only). `callback(info)` is called after each sweep with a dict
-    (level, levels, step_m, value, moves, n).
+    remain; 0: full resolution only). `callback` gets a Progress after each sweep.
     A step ends when a sweep moves no vertex (the thesis's rule) or improves the objective by
     less than `sweep_tol` times its value.
     `incremental=False` evaluates every flying-lap trial with both full passes (for checks)."""
@@ -502,18 +503,26 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
                 sweeps += 1
                 trials += tr
                 if callback is not None:
-                    callback({"objective": problem.objective, "level": level,
-                              "levels": len(chain), "step_m": step, "value": value,
-                              "moves": moves, "n": n})
+                    callback(Progress("linear", f"{problem.objective}, level "
+                                      f"{len(chain) - level}/{len(chain)}, step {step:.3g} m, "
+                                      f"{moves} moves", value))
     value = problem.evaluate(o)
     if len(chain) > 1 and problem.evaluate(starts[0]) < value:
         # the coarse levels led somewhere worse than the start: search from the start instead
         alt = run(problem, starts[0], step_m=step_m, min_step_m=min_step_m, levels=0,
                   max_sweeps=max(0, max_sweeps - sweeps), sweep_tol=sweep_tol,
                   incremental=incremental, callback=callback)
-        alt["sweeps"] += sweeps
-        alt["evaluations"] += trials
-        alt["levels"] = len(chain)
-        return alt
-    return {"offsets": o, "value": value, "sweeps": sweeps, "evaluations": trials,
-            "levels": len(chain)}
+        ended = (f"stopped at max_sweeps={max_sweeps}" if alt.status == LIMIT
+                 else f"{alt.iterations + sweeps} sweeps")
+        return alt.replace(evaluations=alt.evaluations + trials,
+                           iterations=alt.iterations + sweeps,
+                           message=f"{ended}; the {len(chain)} levels ended worse than the "
+                           f"start: searched again from it at full resolution",
+                           info={"levels": len(chain)})
+    if sweeps >= max_sweeps:
+        return MethodResult(o, value, trials, sweeps, LIMIT,
+                            f"stopped at max_sweeps={max_sweeps}", info={"levels": len(chain)})
+    return MethodResult(o, value, trials, sweeps,
+                        message=f"{sweeps} sweeps on {len(chain)} level"
+                        f"{'s' if len(chain) > 1 else ''}, down to a step of {step:.3g} m",
+                        info={"levels": len(chain)})

@@ -49,6 +49,7 @@ from ..errors import InputError
 from .gradient import TimeMinimizer
 from .linear import expand
 from .problem import LineProblem
+from .result import MethodResult
 
 #: (eps, iterations) per stage on the coarse levels and on the full-resolution level
 COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.3, 400), (0.1, 400))
@@ -74,7 +75,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
         min_points: int = 50, memory: int = 40, precondition: float = PRECONDITION,
         schedule: Sequence[tuple[float, int]] = FINE_SCHEDULE,
         coarse_schedule: Sequence[tuple[float, int]] = COARSE_SCHEDULE,
-        callback: Callable[[dict], Any] | None = None) -> dict:
+        callback: Callable[[dict], Any] | None = None) -> MethodResult:
     """Minimise the lap time of `problem` (objective 'time', any mode).
 
     Without `init`: from the centre line on the coarsest level (halving while more than
@@ -123,5 +124,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     start_value = problem.evaluate(start)
     if start_value < value:
         o, value = start, start_value
-    return {"offsets": o, "value": value, "iterations": iterations,
-            "evaluations": evaluations, "levels": len(chain)}
+    return MethodResult(o, value, evaluations, iterations,
+                        message=f"{len(chain)} level{'s' if len(chain) > 1 else ''}"
+                        + ("; no stage beat the start line: returned it" if o is start else ""),
+                        info={"levels": len(chain)})

@@ -52,7 +52,6 @@ lap time of the NLP's line (`problem.evaluate`), the figure to compare with othe
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +61,7 @@ from ..errors import InputError
 from ..laptime import lap_time
 from ..vehicle import G
 from .problem import LineProblem
+from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCallback
 
 #: the lowest speed a moving node may take, m/s (keeps 1 / (v_i + v_{i+1}) finite)
 V_MIN = 0.5
@@ -94,14 +94,16 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
         tol: float = 1e-8, print_level: int = 0, speed_scale: float = 1.0,
         mu_init: float = MU_INIT, mu_strategy: str = "monotone", hessian: str = "exact",
         spral_order: str = "metis", spral_scaling: str = "none", bound_push: float = BOUND_PUSH,
-        callback: Callable[[dict], Any] | None = None) -> dict:
+        callback: ProgressCallback | None = None) -> MethodResult:
     """Solve the minimum-time line as one NLP from offsets `init` (None: the centre line).
 
     Returns offsets (within the bounds), value (the passes' lap time of that line,
-    problem.evaluate), nlp_time_s (IPOPT's objective, slightly optimistic), status (IPOPT's
-    return status, "Solve_Succeeded" when it converged), iterations, evaluations (=
-    iterations), solve_s and v_mps (the NLP's own speed at each vertex). `callback(info)` is
-    called once at the end with that dict. The other keywords are IPOPT's settings as measured
+    problem.evaluate), iterations, evaluations (= iterations), status (0 when IPOPT converged,
+    `ipopt_status`), message (IPOPT's return status, "Solve_Succeeded" when it converged) and
+    info nlp_time_s (IPOPT's objective, slightly optimistic), solve_s and v_mps (the NLP's own
+    speed at each vertex). `callback` gets a Progress at each IPOPT iteration (through
+    CasADi's iteration callback, which only reads the iterate). The other keywords are
+    IPOPT's settings as measured
     here (mu_init, mu_strategy, bound_push, hessian "exact" or "limited-memory", SPRAL's
     spral_order and spral_scaling) and speed_scale, a factor on the start's speeds (below 1
     starts inside the speed constraints)."""
@@ -112,6 +114,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     if problem.objective != "time":
         raise InputError(f"method 'nlp' minimises lap time only, not '{problem.objective}'")
     t0 = time.perf_counter()
+    if callback is not None:
+        callback(Progress("nlp", "building the NLP"))
     track, car = problem.track, problem.vehicle
     n = problem.n
     mode = problem.mode
@@ -212,7 +216,10 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
 
     x = ca.vertcat(o, xv, xa, xb)
     time_of = ca.Function("time_of", [x], [f_time])
+    hook = {} if callback is None else {
+        "iteration_callback": _iteration_hook(ca, int(x.shape[0]), int(g.shape[0]), callback)}
     solver = ca.nlpsol("racingline_nlp", "ipopt", {"x": x, "f": f, "g": g}, {
+        **hook,
         "ipopt.linear_solver": "spral",
         "ipopt.spral_order": str(spral_order),
         "ipopt.spral_scaling": str(spral_scaling),
@@ -244,6 +251,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     lbx = np.concatenate([lo, np.full(nv, (V_MIN / v_ref)**2), np.zeros(2 * m)])
     ubx = np.concatenate([hi, np.full(nv, inf), np.full(2 * m, inf)])
     ng = int(g.shape[0])
+    if callback is not None:
+        callback(Progress("nlp", "IPOPT starts"))
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.full(ng, -inf), ubg=np.zeros(ng))
     stats = solver.stats()
     xs = np.asarray(sol["x"]).ravel()
@@ -253,75 +262,147 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
         w_sol = np.concatenate([[0.0], w_sol])
     v_sol = np.sqrt(np.maximum(w_sol[:n], 0.0))
     iters = int(stats.get("iter_count", 0))
-    res = {
-        "offsets": offsets,
-        "value": problem.evaluate(offsets),
-        "nlp_time_s": float(time_of(sol["x"])),
-        "status": str(stats.get("return_status", "unknown")),
-        "iterations": iters,
-        "evaluations": iters,
-        "solve_s": time.perf_counter() - t0,
-        "v_mps": v_sol,
-    }
-    if callback is not None:
-        callback(dict(res))
-    return res
+    status = str(stats.get("return_status", "unknown"))
+    return MethodResult(offsets, problem.evaluate(offsets), iters, iters, ipopt_status(status),
+                        status, info={"nlp_time_s": float(time_of(sol["x"])),
+                                      "solve_s": time.perf_counter() - t0, "v_mps": v_sol})
 
 
-def _serve(path: str) -> None:
+def ipopt_status(return_status: str) -> int:
+    """The scipy-style status of IPOPT's return status: SUCCESS when it converged (to its
+    tolerance or its acceptable one), LIMIT at an iteration or time limit, else FAILED."""
+    if return_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        return SUCCESS
+    if return_status.startswith("Maximum_"):
+        return LIMIT
+    return FAILED
+
+
+def _iteration_hook(ca: Any, nx: int, ng: int, callback: ProgressCallback) -> Any:
+    """A CasADi iteration callback that gives `callback` a Progress (IPOPT's iteration and
+    objective) at each IPOPT iteration; it only reads the iterate, so the solve is the same."""
+
+    class Hook(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.iteration = 0
+            self.construct("racingline_nlp_progress", {})
+
+        def get_n_in(self) -> int:
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_name_in(self, i: int) -> str:
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i: int) -> str:
+            return "ret"
+
+        def get_sparsity_in(self, i: int) -> Any:
+            name = ca.nlpsol_out(i)
+            if name == "f":
+                return ca.Sparsity.scalar()
+            if name in ("x", "lam_x"):
+                return ca.Sparsity.dense(nx)
+            if name in ("g", "lam_g"):
+                return ca.Sparsity.dense(ng)
+            return ca.Sparsity(0, 0)
+
+        def eval(self, arg: list) -> list:
+            value = float(arg[ca.nlpsol_out().index("f")])
+            callback(Progress("nlp", f"IPOPT iteration {self.iteration}", value))
+            self.iteration += 1
+            return [0]
+
+    return Hook()
+
+
+def _serve(path: str, fd: int = -1) -> None:
     """The child's side of `run_isolated`: (problem, init, options) from the pickle at path,
-    the result (or the exception) written back to path + '.out'."""
+    the result (or the exception) written back to path + '.out'; with fd >= 0, each IPOPT
+    iteration's progress goes to that pipe as one line (objective, then the stage)."""
+    import os
     import pickle
 
     with open(path, "rb") as fh:
         problem, init, options = pickle.load(fh)
+    pipe = os.fdopen(fd, "w", buffering=1) if fd >= 0 else None
+
+    def relay(event: Progress) -> None:
+        try:
+            pipe.write(f"{event.value!r} {event.stage}\n")
+        except (OSError, ValueError):  # the parent stopped listening: the solve goes on
+            pass
+
     try:
-        out = ("ok", run(problem, init, **options))
+        out = ("ok", run(problem, init, callback=None if pipe is None else relay, **options))
     except BaseException as err:  # noqa: BLE001 - everything goes back to the parent
         out = ("error", err)
+    finally:
+        if pipe is not None:
+            try:
+                pipe.close()
+            except OSError:
+                pass
     with open(path + ".out", "wb") as fh:
         pickle.dump(out, fh)
 
 
-def run_isolated(problem: LineProblem, init: np.ndarray | None = None, **options: Any) -> dict:
+def run_isolated(problem: LineProblem, init: np.ndarray | None = None, *,
+                 callback: ProgressCallback | None = None, **options: Any) -> MethodResult:
     """`run` in a child process, so that a crash inside IPOPT cannot take the caller down.
 
     IPOPT 3.14.19 (as bundled with CasADi 3.8) was seen to die of a segmentation fault deep in
     a long restoration phase (BrandsHatch, formula car, after 2181 iterations). Then this
-    returns the start line with status "Crashed (exit status N)" instead of killing the
-    program.
+    returns the start line with status FAILED and the message "Crashed (exit status N)"
+    instead of killing the program.
     The child is a fresh interpreter (`python -c`, the job and its answer pickled through a
-    temporary folder), which costs a second or two."""
+    temporary folder), which costs a second or two. With a `callback`, the child sends each
+    IPOPT iteration's progress back through a pipe, and `callback` gets it here as it comes."""
+    import os
     import pickle
     import subprocess
     import sys
     import tempfile
 
     t0 = time.perf_counter()
-    callback = options.pop("callback", None)  # called here, in this process
     with tempfile.TemporaryDirectory(prefix="racingline-nlp-") as tmp:
         path = str(Path(tmp) / "job.pickle")
         with open(path, "wb") as fh:
             pickle.dump((problem, init, options), fh)
-        code = f"from racingline.optimize.nlp import _serve; _serve({path!r})"
-        proc = subprocess.run([sys.executable, "-c", code], check=False)
+        read_fd, write_fd = os.pipe() if callback is not None else (-1, -1)
+        if callback is not None:
+            callback(Progress("nlp", "starting IPOPT's process"))
+        code = f"from racingline.optimize.nlp import _serve; _serve({path!r}, {write_fd})"
+        proc = subprocess.Popen([sys.executable, "-c", code],
+                                pass_fds=() if write_fd < 0 else (write_fd,))
+        try:
+            if callback is not None:
+                os.close(write_fd)
+                with os.fdopen(read_fd) as pipe:
+                    for line in pipe:
+                        value, _, stage = line.rstrip("\n").partition(" ")
+                        callback(Progress("nlp", stage,
+                                          None if value == "None" else float(value)))
+            proc.wait()
+        finally:
+            if proc.poll() is None:  # the caller was interrupted: stop the solve too
+                proc.kill()
+                proc.wait()
         try:
             with open(path + ".out", "rb") as fh:
                 kind, payload = pickle.load(fh)
         except (OSError, EOFError, pickle.UnpicklingError):
             kind, payload = "crash", None
     if kind == "ok":
-        if callback is not None:
-            callback(dict(payload))
         return payload
     if kind == "error":
         raise payload
     o0 = problem.track.centerline_offsets(problem.vehicle.width_m) if init is None else init
     o0 = problem.clip(np.asarray(o0, dtype=np.float64))
-    res = {"offsets": o0, "value": problem.evaluate(o0), "nlp_time_s": float("nan"),
-           "status": f"Crashed (exit status {proc.returncode})",
-           "iterations": 0, "evaluations": 0, "solve_s": time.perf_counter() - t0,
-           "v_mps": _speed_init(problem, o0)[:problem.n]}
-    if callback is not None:
-        callback(dict(res))
-    return res
+    return MethodResult(o0, problem.evaluate(o0), 0, 0, FAILED,
+                        f"Crashed (exit status {proc.returncode})",
+                        info={"nlp_time_s": float("nan"), "solve_s": time.perf_counter() - t0,
+                              "v_mps": _speed_init(problem, o0)[:problem.n]})

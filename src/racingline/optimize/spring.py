@@ -32,20 +32,21 @@ of the hinge next to them.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from ..errors import InputError
 from .curvature import _start, finish_offsets, pinned_bounds
+from .result import MethodResult, Progress, ProgressCallback
 
 
 def run(problem, init: np.ndarray | None = None, *, iterations: int = 500,
         stiffness: float = 0.5, damping: float = 0.01,
-        callback: Callable[[dict], None] | None = None) -> dict:
+        callback: ProgressCallback | None = None) -> MethodResult:
     """Relax the chain from `init` (default the centre line) for `iterations` steps (see the
     module docstring). Returns offsets, value (problem.evaluate), evaluations (0: the method
-    needs no objective value), iterations and max_speed_m (largest |v| at the last step)."""
+    needs no objective value), iterations and info max_speed_m (largest |v| at the last step,
+    also in the message: how far from rest the chain ended). `callback` gets a Progress after
+    each step."""
     if not (isinstance(iterations, (int, np.integer)) and iterations >= 0):
         raise InputError(f"spring: iterations must be an integer >= 0, got {iterations}")
     if not stiffness > 0:
@@ -77,8 +78,11 @@ def run(problem, init: np.ndarray | None = None, *, iterations: int = 500,
         o = np.clip(new, lo, hi)
         v[stopped] = 0.0
         if callback is not None:
-            callback({"method": "spring", "iteration": it, "iterations": iterations,
-                      "max_speed_m": float(np.abs(v).max())})
+            speed = float(np.abs(v).max())
+            callback(Progress("spring", f"step {it}/{iterations}, fastest node (m a step)",
+                              speed, it / iterations))
     o = finish_offsets(o, lo, hi, pin_idx, pin_val)
-    return {"offsets": o, "value": problem.evaluate(o), "evaluations": 0,
-            "iterations": int(iterations), "max_speed_m": float(np.abs(v).max())}
+    speed = float(np.abs(v).max())
+    return MethodResult(o, problem.evaluate(o), 0, int(iterations),
+                        message=f"{iterations} steps, fastest node {speed:.3g} m a step",
+                        info={"max_speed_m": speed})

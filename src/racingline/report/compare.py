@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from ..vehicle import Vehicle, resolve_vehicle
 from .html import write_report
 from .runs import Lap, laps_of, path_lap
 from .timing import corners, sector_times
+
+if TYPE_CHECKING:
+    from ..optimize import ProgressCallback
 
 REFERENCES = ("estimate", "drive")
 
@@ -114,11 +117,12 @@ def _drive_info(result: Any, track: Track) -> dict:
 
 def compare(track: str | Path | Track, recorded: str | Path, car: str | Path | Vehicle = "gt",
             *, reference: str = "estimate", smooth: int = 9,
-            progress: bool = False) -> Comparison:
+            progress: ProgressCallback | None = None) -> Comparison:
     """Compare a recorded lap (GPX, or CSV with lat,lon,t or x_m,y_m,t_s; latitude/longitude
     needs a track with a geo origin beside it, as `racingline track from-gps` writes) with the
     optimum for `car` on the closed `track`. smooth: samples to smooth the recorded positions
-    over (1: none). progress: the optimizer's progress bar."""
+    over (1: none). progress: a callback for the optimizer's Progress events (the CLI's is
+    racingline.console.optimize_progress)."""
     if reference not in REFERENCES:
         raise InputError(f"unknown reference '{reference}' (references: "
                          f"{', '.join(REFERENCES)})")
@@ -147,7 +151,7 @@ def compare(track: str | Path | Track, recorded: str | Path, car: str | Path | V
     else:
         from ..optimize import optimize
 
-        optimized = optimize(track, vehicle, progress=progress)
+        optimized = optimize(track, vehicle, callback=progress)
         lap = optimized.lap
         run = Run(Path("optimum"), track, summary=optimized.summary(),
                   line={"x_m": optimized.points[:, 0], "y_m": optimized.points[:, 1],
