@@ -495,16 +495,37 @@ def test_another_commands_folder_needs_force(oval_run, tmp_path, capsys):
     assert not list(tmp_path.rglob(".racingline-*"))
 
 
-def test_min_step_help_tells_the_code_default(capsys):
+def _help(capsys, command):
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    return " ".join(capsys.readouterr().out.split())
+
+
+def test_help_tells_the_code_defaults(capsys):
+    """The defaults the help texts name are the code's (--min-step-m said 0.02, the code
+    0.001; --margin-m left out the formula car's thesis margin)."""
     import inspect
 
-    from racingline.optimize import linear
+    from racingline.optimize import curvature, genetic, linear, spring
+    from racingline.sim import LINE_MARGIN_M, driver
 
-    with pytest.raises(SystemExit):
-        main(["optimize", "--help"])
-    text = " ".join(capsys.readouterr().out.split())
-    default = inspect.signature(linear.run).parameters["min_step_m"].default
-    assert f"last step (linear, {default:g})" in text
+    def default(fn, name):
+        return inspect.signature(fn).parameters[name].default
+
+    text = _help(capsys, "optimize")
+    assert f"last step (linear, {default(linear.run, 'min_step_m'):g})" in text
+    assert f"first step (linear, {default(linear.run, 'step_m')})" in text
+    assert f"generations (ga, {default(genetic.run, 'generations')})" in text
+    assert f"population size (ga, {default(genetic.run, 'population')})" in text
+    assert default(curvature.run_mincurv, "iterations") == 1
+    assert default(curvature.run_shortest, "iterations") == 1
+    assert f"(default 1) or steps of spring ({default(spring.run, 'iterations')})" in text
+    text = _help(capsys, "drive")
+    assert f"default {LINE_MARGIN_M:g} m for the tracking driver" in text
+    assert f"{driver.THESIS_MARGIN_M:g} m, {driver.THESIS_MARGIN_BY_CAR['formula']:g} m " \
+        "with the formula preset" in text
+    assert set(driver.THESIS_MARGIN_BY_CAR.values()) == {driver.THESIS_MARGIN_M,
+                                                         driver.THESIS_MARGIN_BY_CAR["formula"]}
 
 
 # ---------------------------------------------------------------- Ctrl-C
