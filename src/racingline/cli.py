@@ -274,6 +274,7 @@ def _laptime(args: argparse.Namespace) -> None:
 
 
 def _optimize(args: argparse.Namespace) -> None:
+    from .console import optimize_progress
     from .laptime import lap_time
     from .linefile import load_line
     from .optimize import optimize
@@ -324,7 +325,7 @@ def _optimize(args: argparse.Namespace) -> None:
     check_folder(args.out, "optimize", force=args.force)
     mode = _mode(args)
     result = optimize(track, vehicle, method=args.method, objective=args.objective, init=init,
-                      mode=mode, seed=args.seed, progress=not args.no_progress,
+                      mode=mode, seed=args.seed, callback=optimize_progress(not args.no_progress),
                       pins=pins, **options)
     lined = result.track  # with the pinned vertices in place; track.csv is the track as given
     centre = lap_time(lined.points(lined.centerline_offsets(vehicle.width_m)), vehicle,
@@ -344,6 +345,7 @@ def _optimize(args: argparse.Namespace) -> None:
 def _drive(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
+    from .console import optimize_progress
     from .linefile import load_line
     from .optimize import optimize
     from .report.drive import plot_drive, write_video
@@ -367,7 +369,7 @@ def _drive(args: argparse.Namespace) -> None:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise InputError(f"--margin-m must be a number >= 0, got {margin}")
         points = optimize(track, vehicle.widened(margin),
-                          progress=not args.no_progress).points
+                          callback=optimize_progress(not args.no_progress)).points
         source = f"mintime, {margin:g} m margin"
     with tqdm(total=args.laps, unit="lap", leave=False, desc="drive",
               disable=args.no_progress) as bar:
@@ -449,6 +451,7 @@ def _view(args: argparse.Namespace) -> None:
 
 
 def _compare(args: argparse.Namespace) -> None:
+    from .console import optimize_progress
     from .report.compare import compare
     from .runfolder import check_folder
 
@@ -456,7 +459,7 @@ def _compare(args: argparse.Namespace) -> None:
         raise InputError(f"--smooth must be at least 1, got {args.smooth}")
     check_folder(args.out, "compare", force=args.force)
     res = compare(args.track, args.recorded, args.car, reference=args.reference,
-                  smooth=args.smooth, progress=not args.no_progress)
+                  smooth=args.smooth, progress=optimize_progress(not args.no_progress))
     res.write(args.out, force=args.force)
     lost = {r["corner"]: r["lost_s"] for r in res.rows}
     print(f"{res.track.name} / {res.vehicle.name}: recorded {res.recorded.lap_time_s:.3f} s, "
