@@ -234,6 +234,27 @@ def _resolve_track(args: argparse.Namespace, closed: bool = True):
     return resolve_track(args.track, spacing_m=args.spacing_m, closed=closed)
 
 
+#: the command line's method options (each is one method's or a few methods')
+METHOD_OPTIONS = ("iterations", "generations", "population", "step_m", "min_step_m", "levels")
+
+
+def _method_options(args: argparse.Namespace) -> dict:
+    """The method options given, checked against the method's own (the registry's)."""
+    from .optimize import registry
+
+    options = {k: getattr(args, k) for k in METHOD_OPTIONS if getattr(args, k) is not None}
+    for key, value in options.items():
+        flag = "--" + key.replace("_", "-")
+        if key not in registry.get(args.method).options:
+            hosts = [m for m in registry.names() if key in registry.get(m).options]
+            raise InputError(f"{flag} is an option of --method {', '.join(hosts)}")
+        if value <= 0 and not (key == "levels" and value == 0):
+            raise InputError(f"{flag} must be positive, got {value}")
+    if options.get("population", 2) < 2:
+        raise InputError(f"--population must be at least 2, got {options['population']}")
+    return options
+
+
 def _mode(args: argparse.Namespace) -> str:
     if args.open and args.standing_start:
         raise InputError("--open already starts at rest: drop --standing-start")
@@ -289,38 +310,7 @@ def _optimize(args: argparse.Namespace) -> None:
     init = args.init
     if init is not None and init not in ("centerline", "centreline"):
         init = load_line(init, closed=not args.open, track=track)
-    options = {}
-    if args.iterations is not None:
-        if args.method not in ("mincurv", "shortest", "spring"):
-            raise InputError("--iterations is an option of --method mincurv, shortest, spring")
-        if args.iterations <= 0:
-            raise InputError(f"--iterations must be positive, got {args.iterations}")
-        options["iterations"] = args.iterations
-    if args.method == "ga":
-        for key in ("generations", "population"):
-            if getattr(args, key) is not None:
-                options[key] = getattr(args, key)
-        if any(getattr(args, k) is not None for k in ("step_m", "min_step_m", "levels")):
-            raise InputError("--step-m, --min-step-m and --levels are options of "
-                             "--method linear")
-    elif args.method == "linear":
-        for key in ("step_m", "min_step_m", "levels"):
-            if getattr(args, key) is not None:
-                options[key] = getattr(args, key)
-    elif args.method == "mintime" and args.levels is not None:
-        options["levels"] = args.levels
-    if args.method != "ga" and (args.generations is not None or args.population is not None):
-        raise InputError("--generations and --population are options of --method ga")
-    if args.method != "linear" and any(getattr(args, k) is not None
-                                       for k in ("step_m", "min_step_m")):
-        raise InputError("--step-m and --min-step-m are options of --method linear")
-    if args.method not in ("linear", "mintime") and args.levels is not None:
-        raise InputError("--levels is an option of --method linear and mintime")
-    for key, value in options.items():
-        if value <= 0 and not (key == "levels" and value == 0):
-            raise InputError(f"--{key.replace('_', '-')} must be positive, got {value}")
-    if options.get("population", 2) < 2:
-        raise InputError(f"--population must be at least 2, got {options['population']}")
+    options = _method_options(args)
     pins = _pins(args)
     check_folder(args.out, "optimize", force=args.force)
     mode = _mode(args)
