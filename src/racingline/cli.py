@@ -62,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     lt = sub.add_parser("laptime", help="lap time of a line (default: the centre line)")
     _common(lt)
-    lt.add_argument("--line", help="line CSV (x_m,y_m columns), evaluated on exactly its points")
+    lt.add_argument("--line", help="line CSV (x_m,y_m columns) of this track, evaluated on "
+                    "exactly its points")
     lt.add_argument("--json", action="store_true", help="print a JSON object")
     op = sub.add_parser("optimize", help="optimize a line and write line.csv, summary.json, "
                         "plot.png")
@@ -91,8 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     dr = sub.add_parser("drive", help="drive a simulated car along a line and write "
                         "telemetry.csv, laps.json, drive.png (and drive.gif)")
     _track_and_car(dr)
-    dr.add_argument("--line", help="line CSV (x_m,y_m) to follow (default: optimize one with "
-                    "mintime first, with --margin-m to spare)")
+    dr.add_argument("--line", help="line CSV (x_m,y_m) of this track to follow (default: "
+                    "optimize one with mintime first, with --margin-m to spare)")
     dr.add_argument("--margin-m", type=float, default=None,
                     help="room left on each side of the line it optimizes (default 0.6 m for the "
                     "tracking driver; for the thesis's, which cuts corners, 2.5 m, 1.5 m with "
