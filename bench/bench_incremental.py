@@ -37,7 +37,8 @@ def main() -> None:
     warm = builtin_track("oval")  # compile every kernel off the clock
     for mode in ("flying", "standing"):
         for inc in (True, False):
-            optimize(warm, car("gt"), mode=mode, incremental=inc, min_step_m=0.1)
+            optimize(warm, car("gt"), method="linear", mode=mode, incremental=inc,
+                     min_step_m=0.1)
     table = Table([Col("track", width=11), Col("points", "d"), Col("car", width=7),
                    Col("mode", width=8),
                    Col("lap_time_s", ".3f", 10), Col("incremental_s", ".2f"),
@@ -49,8 +50,8 @@ def main() -> None:
         for cname in names(args.cars, ("gt",)):
             vehicle = car(cname)
             for mode in names(args.modes, ("flying", "standing")):
-                fast = optimize(tr, vehicle, mode=mode, incremental=True)
-                full = optimize(tr, vehicle, mode=mode, incremental=False)
+                fast = optimize(tr, vehicle, method="linear", mode=mode, incremental=True)
+                full = optimize(tr, vehicle, method="linear", mode=mode, incremental=False)
                 table.row(track=tname, points=tr.n, car=cname, mode=mode,
                           lap_time_s=fast.time_s, incremental_s=fast.runtime_s,
                           full_s=full.runtime_s, speedup=full.runtime_s / fast.runtime_s,
