@@ -23,6 +23,7 @@ of `racingline torcs car --calibrate`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -82,11 +83,12 @@ class CalibrationSettings:
 
 
 DEFAULT_SETTINGS = CalibrationSettings()
+Progress = Callable[[Test], None]  # told each test race as it is judged
 
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
               z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None,
-              settings: CalibrationSettings = DEFAULT_SETTINGS, callback=None
+              settings: CalibrationSettings = DEFAULT_SETTINGS, callback: Progress | None = None
               ) -> tuple[Plan, RaceResult, list[Test]]:
     """The grip factor, line margin, car setup (spring factor, `car.race_setup`) and speed
     profile whose line laps fastest and clean, of the settings' `grip_scan` x `margins_m` x
@@ -185,7 +187,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
                margin_m: float = MARGIN_M, z_m: np.ndarray | None = None,
                wings_deg: tuple[float, float] | None = None, profile: str = "caps",
                settings: CalibrationSettings = DEFAULT_SETTINGS,
-               callback=None) -> tuple[Plan, RaceResult, list[Test]]:
+               callback: Progress | None = None) -> tuple[Plan, RaceResult, list[Test]]:
     """A grip map and speed caps learnt by test laps from the global `grip` (`trouble_spots`)
     over `rounds` rounds (None: the settings' `learn_rounds`): where the car came near an edge
     or off its line, the grip is lowered by `learn_step` over the `learn_before_m` before the
@@ -236,7 +238,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
 def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: Plan,
                  result: RaceResult, tests: list[Test], laps: int = 3,
                  z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None,
-                 settings: CalibrationSettings = DEFAULT_SETTINGS, callback=None
+                 settings: CalibrationSettings = DEFAULT_SETTINGS, callback: Progress | None = None
                  ) -> tuple[Plan, RaceResult, list[Test]]:
     """After the scan (`calibrate`: its `plan`, `result` and `tests`), grip maps learnt
     (`learn_grip`) from the settings' `learn_above` times its best clean grip in the chosen

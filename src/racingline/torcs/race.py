@@ -26,6 +26,7 @@ from ..vehicle import Vehicle
 from .calibration import (
     DEFAULT_SETTINGS,
     CalibrationSettings,
+    Progress,
     calibrate,
     choose_wings,
     chosen_springs,
@@ -96,7 +97,7 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
          heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = "best",
          power: str = "derived", settings: CalibrationSettings = DEFAULT_SETTINGS,
-         callback=None) -> RaceTable:
+         callback: Progress | None = None) -> RaceTable:
     """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`;
     `heights` (m, at `track`'s vertices: `tracks.track_heights`): the calibration also
     tries the plans over the road's heights, without and with the caps on crests and in
@@ -106,7 +107,8 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
     is then the car's point mass as given); `power`: "derived" plans with `vehicle`'s power
     and drag, "identify" with those `identify` finds (when calibrating: in a full bench at
     1af8ac0 it lost e-track-4 and g-track-3 in car1-trb1, won with the derived figures);
-    `settings`: the calibration's figures (`calibration.CalibrationSettings`)."""
+    `settings`: the calibration's figures (`calibration.CalibrationSettings`); `callback`
+    is told each test race as it is judged."""
     if power not in ("identify", "derived"):
         raise InputError(f"power: '{power}' is neither 'identify' nor 'derived'")
     resampled = track.resample(SPACING_M)
