@@ -12,6 +12,7 @@ import contextlib
 import io
 import os
 import re
+import runpy
 import shlex
 import tomllib
 from dataclasses import dataclass, field
@@ -22,6 +23,8 @@ from torcs_helpers import need_torcs
 
 from racingline import demo
 from racingline.cli import build_parser, main
+from racingline.errors import InputError
+from racingline.track import load_track
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -277,6 +280,18 @@ def test_readme_python_block_runs(session, capsys):
         os.chdir(cwd)
     lines = capsys.readouterr().out.split("\n")
     assert float(lines[0].split()[0]) == float(lines[1])
+
+
+def test_the_hill_climb_is_what_its_script_writes(tmp_path):
+    """examples/hillclimb.csv comes from examples/make_hillclimb.py, as the README says, and
+    is an open stage: the finish far from the start."""
+    script = runpy.run_path(str(ROOT / "examples" / "make_hillclimb.py"))
+    with contextlib.redirect_stdout(io.StringIO()):
+        script["main"](str(tmp_path / "hillclimb.csv"))
+    shipped = ROOT / "examples" / "hillclimb.csv"
+    assert (tmp_path / "hillclimb.csv").read_text() == shipped.read_text()
+    with pytest.raises(InputError, match="not a closed loop"):
+        load_track(shipped)
 
 
 # ------------------------------------------------------------------- layout and links
