@@ -534,18 +534,22 @@ def test_help_tells_the_code_defaults(capsys):
 @pytest.mark.parametrize("delay_s", [0.3, 1.0, 2.5])
 def test_ctrl_c_at_any_moment(tmp_path, delay_s):
     """SIGINT during the imports, numba's compilation or the run: the message, exit 130, no
-    traceback, nothing written (started as the console script starts it)."""
+    traceback, nothing written (started as the console script starts it; the delay counts
+    from its `from racingline.cli import main`, so that a slow interpreter start on a busy
+    machine does not decide the test)."""
     import signal
     import subprocess
     import sys
     import time
 
     out_dir = tmp_path / "o"
+    script = ("import sys; print('start', flush=True); from racingline.cli import main; "
+              "sys.exit(main())")
     proc = subprocess.Popen(
-        [sys.executable, "-c", "import sys; from racingline.cli import main; sys.exit(main())",
-         "optimize", "club", "--method", "ga", "--generations", "100000", "--out",
-         str(out_dir), "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True)
+        [sys.executable, "-c", script, "optimize", "club", "--method", "ga", "--generations",
+         "100000", "--out", str(out_dir), "--no-progress"], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline() == "start\n"
     time.sleep(delay_s)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
