@@ -244,9 +244,9 @@ def test_genetic_operators(club, gt):
     rng = np.random.default_rng(0)
     pop = lo + rng.random((10, club.n)) * (hi - lo)
     # fitness of a population = the objective of each line
-    obj, _closed, mu, kdf, kd, pm, mode = problem.kernel_args
-    fit = genetic.evaluate_population(club.xy, np.ascontiguousarray(club.normals), pop, obj,
-                                      mu, kdf, kd, pm, mode)
+    ka = problem.kernel_args
+    fit = genetic.evaluate_population(club.xy, np.ascontiguousarray(club.normals), pop, ka.obj,
+                                      ka.mu, ka.kdf, ka.kd, ka.pm, ka.mode)
     for row, f in zip(pop, fit, strict=True):
         assert f == pytest.approx(lap_time(club.points(row), gt).time_s, rel=1e-12)
     # children: round(0.35 N) crossover pairs plus mutated copies, all inside the bounds

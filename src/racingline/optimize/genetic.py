@@ -104,7 +104,8 @@ def run(problem, init: np.ndarray | None = None, *, population: int = 50,
     pop[0] = problem.clip(init)
     r = problem.track.xy
     nrm = np.ascontiguousarray(problem.track.normals)
-    obj, _closed, mu, kdf, kd, pm, mode = problem.kernel_args
+    ka = problem.kernel_args
+    obj, mu, kdf, kd, pm, mode = ka.obj, ka.mu, ka.kdf, ka.kd, ka.pm, ka.mode
 
     def fitness_of(genes: np.ndarray) -> np.ndarray:
         return evaluate_population(r, nrm, np.ascontiguousarray(genes), obj, mu, kdf, kd, pm,

@@ -466,7 +466,9 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         lo, hi = prob.bounds
         r = prob.track.xy
         nrm = np.ascontiguousarray(prob.track.normals)
-        obj, closed, mu, kdf, kd, pm, mode = prob.kernel_args
+        ka = prob.kernel_args
+        obj, closed, mode = ka.obj, ka.closed, ka.mode
+        mu, kdf, kd, pm = ka.mu, ka.kdf, ka.kd, ka.pm
         n = prob.n
         k, d, v2, vlim2, t, f = (np.empty(n) for _ in range(6))
         gn, kn, cap2 = flat_load(n, kdf)

@@ -137,7 +137,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     o0 = np.clip(o0, lo, hi)
     v_init = _speed_init(problem, o0)
 
-    _obj, closed, mu_v, kdf, kd, pm, _mode_id = problem.kernel_args
+    ka = problem.kernel_args
+    closed, mu_v, kdf, kd, pm = ka.closed, ka.mu, ka.kdf, ka.kd, ka.pm
     mu_v = np.asarray(mu_v, dtype=np.float64)
     r = np.asarray(track.xy, dtype=np.float64)
     nrm = np.asarray(track.normals, dtype=np.float64)
