@@ -272,11 +272,7 @@ def _laptime(args: argparse.Namespace) -> None:
     mode = _mode(args)
     if args.line:
         points = load_line(args.line, closed=not args.open, track=track)
-        mu_scale = None
-        if track.mu_scale is not None:  # each point takes the grip of its nearest vertex
-            from scipy.spatial import cKDTree
-
-            mu_scale = track.mu_scale[cKDTree(track.xy).query(points)[1]]
+        mu_scale = track.mu_scale_at(points)
         what = Path(args.line).name
     else:
         track.bounds(vehicle.width_m)  # the car must fit on the track
@@ -406,39 +402,12 @@ def _report(args: argparse.Namespace) -> None:
 
 
 def _view(args: argparse.Namespace) -> None:
-    import functools
-    import http.server
-    import shutil
-    import signal
-    import tempfile
-    import threading
-    import webbrowser
+    from .report.serve import serve_report
 
-    from .report.html import write_run_report
-
-    tmp = Path(tempfile.mkdtemp(prefix="racingline-view-"))
-    try:
-        write_run_report(args.runs, tmp / "index.html", centre_line=not args.no_centre_line,
-                         title=args.title)
-        handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp))
-        try:
-            server = http.server.ThreadingHTTPServer(("127.0.0.1", args.port), handler)
-        except OSError as err:
-            raise InputError(f"--port {args.port}: cannot listen ({err.strerror})") from None
-        url = f"http://127.0.0.1:{server.server_address[1]}/index.html"
-        print(f"serving the report at {url} (Ctrl-C stops)", flush=True)
-        if not args.no_browser:
-            threading.Timer(0.3, webbrowser.open, args=(url,)).start()
-        # Ctrl-C (SIGINT) stops the server even where it was started with SIGINT ignored
-        # (a shell's background job inherits SIG_IGN, and Python then never raises
-        # KeyboardInterrupt)
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        try:
-            server.serve_forever()
-        finally:
-            server.server_close()
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    serve_report(args.runs, port=args.port, open_browser=not args.no_browser,
+                 centre_line=not args.no_centre_line, title=args.title,
+                 ready=lambda url: print(f"serving the report at {url} (Ctrl-C stops)",
+                                         flush=True))
 
 
 def _compare(args: argparse.Namespace) -> None:

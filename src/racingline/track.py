@@ -144,6 +144,15 @@ class Track:
         return Track(self.name, self.xy, self.width_right_m, self.width_left_m, mu_scale,
                      self.closed, self.source, self.source_lines)
 
+    def mu_scale_at(self, points: np.ndarray) -> np.ndarray | None:
+        """The grip multiplier at each of a line's points: its nearest vertex's (None where the
+        track has none)."""
+        if self.mu_scale is None:
+            return None
+        from scipy.spatial import cKDTree
+
+        return self.mu_scale[cKDTree(self.xy).query(np.asarray(points, dtype=np.float64))[1]]
+
     def take(self, index: np.ndarray) -> Track:
         """The track through a subset of its vertices (the resolution scheme's simplification)."""
         idx = np.asarray(index)

@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..laptime import lap_time
@@ -244,9 +243,7 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     line = np.asarray(line, dtype=np.float64)
     if line.ndim != 2 or line.shape[1] != 2 or len(line) < 4 or not np.isfinite(line).all():
         raise InputError("line: needs an (n >= 4, 2) array of finite points")
-    mu_line = None
-    if track.mu_scale is not None:  # the plan's grip: the nearest track vertex's
-        mu_line = track.mu_scale[cKDTree(track.xy).query(line)[1]]
+    mu_line = track.mu_scale_at(line)  # the plan's grip: the nearest track vertex's
     planner = vehicle if plan_vehicle is None else plan_vehicle
     plan = lap_time(line, planner, mu_scale=mu_line)
     p, gears, rpm_t, torque_t = model.car_arrays(vehicle)
