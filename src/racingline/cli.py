@@ -330,9 +330,7 @@ def _optimize(args: argparse.Namespace) -> None:
 
 
 def _drive(args: argparse.Namespace) -> None:
-    from tqdm import tqdm
-
-    from .console import optimize_progress
+    from .console import DriveBar, FrameBar, optimize_progress
     from .linefile import load_line
     from .optimize import optimize
     from .report.drive import plot_drive, write_video
@@ -358,14 +356,9 @@ def _drive(args: argparse.Namespace) -> None:
         points = optimize(track, vehicle.widened(margin),
                           callback=optimize_progress(not args.no_progress)).points
         source = f"mintime, {margin:g} m margin"
-    with tqdm(total=args.laps, unit="lap", leave=False, desc="drive",
-              disable=args.no_progress) as bar:
-        def progress(info: dict) -> None:
-            bar.n = min(info["lap"], args.laps)
-            bar.set_postfix_str(f"t {info['t_s']:.0f} s")
-
+    with DriveBar(args.laps, disable=args.no_progress) as bar:
         result = drive(track, vehicle, points, laps=args.laps, driver=args.driver,
-                       aids=not args.no_aids, callback=progress)
+                       aids=not args.no_aids, callback=bar)
     with RunFolder(args.out, "drive", force=args.force) as run:
         write_drive_run(run, track, result.telemetry,
                         {**result.laps_json(), "track": track.name, "car": vehicle.name,
@@ -373,12 +366,8 @@ def _drive(args: argparse.Namespace) -> None:
                         result.line_xy, result.line_v_mps)
         plot_drive(run / "drive.png", track, result, f"{track.name} / {vehicle.name}")
         if args.video:
-            with tqdm(unit="frame", leave=False, desc="video", disable=args.no_progress) as bar:
-                def frame(done: int, total: int) -> None:  # a frame takes ~50 ms: show each
-                    bar.total, bar.n = total, done + 1
-                    bar.refresh()
-
-                write_video(run / "drive.gif", track, result, progress=frame)
+            with FrameBar(disable=args.no_progress) as bar:
+                write_video(run / "drive.gif", track, result, progress=bar)
     laps = ", ".join(f"{t:.3f}" for t in result.lap_times_s) or "none"
     state = "completed" if result.completed else f"NOT completed ({result.status})"
     print(f"{track.name} / {vehicle.name}: {args.driver} driver, laps {laps} s (predicted "

@@ -46,3 +46,40 @@ class OptimizeBar:
 def optimize_progress(show: bool) -> OptimizeBar | None:
     """The CLI's callback for `optimize`: a progress bar, or None when `show` is false."""
     return OptimizeBar() if show else None
+
+
+class DriveBar:
+    """A callable for `sim.drive(callback=...)`: a bar over the laps to drive, with the
+    simulated time; a context manager that closes it."""
+
+    def __init__(self, laps: int, disable: bool = False) -> None:
+        self.laps = laps
+        self.bar = tqdm(total=laps, unit="lap", leave=False, desc="drive", disable=disable)
+
+    def __call__(self, info: dict) -> None:
+        self.bar.n = min(info["lap"], self.laps)
+        self.bar.set_postfix_str(f"t {info['t_s']:.0f} s")
+
+    def __enter__(self) -> DriveBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
+
+
+class FrameBar:
+    """A callable for `report.drive.write_video(progress=...)`: a bar over the frames (each
+    takes ~50 ms, so each is shown); a context manager that closes it."""
+
+    def __init__(self, disable: bool = False) -> None:
+        self.bar = tqdm(unit="frame", leave=False, desc="video", disable=disable)
+
+    def __call__(self, done: int, total: int) -> None:
+        self.bar.total, self.bar.n = total, done + 1
+        self.bar.refresh()
+
+    def __enter__(self) -> FrameBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
