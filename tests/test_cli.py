@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -467,8 +468,11 @@ def test_each_command_has_its_own_default_folder(tmp_path, capsys, monkeypatch):
     assert (tmp_path / "out" / "drive" / "telemetry.csv").exists()
     assert (tmp_path / "out" / "optimize" / "line.csv").read_text() == line
     assert not (tmp_path / "out" / "line.csv").exists()
-    # `report out` takes the run folders in it
-    code, out, err = run(capsys, "report", tmp_path / "out", "-o", tmp_path / "r.html")
+    # `report out` takes the run folders in it; the one-lap drive's lap ends with the
+    # telemetry (its last row was repeated once, a zero time step: a NaN warning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        code, out, err = run(capsys, "report", tmp_path / "out", "-o", tmp_path / "r.html")
     assert code == 0, err
     assert "4 laps" in out  # the drive, its planned line, the optimized line, the centre line
 

@@ -128,8 +128,10 @@ def _drive_lap(track: Track, run: Run) -> Lap:
     sel = np.flatnonzero(cols["lap"] == best)
     if len(sel) < 10:
         raise InputError(f"{folder / 'telemetry.csv'}: lap {best} has too few rows")
-    # one row past the lap's end closes it
-    sel = np.append(sel, min(sel[-1] + 1, len(cols["t_s"]) - 1))
+    # one row past the lap's end closes it, where the telemetry goes on (a last lap has none;
+    # repeating its last row would give a zero time step)
+    if sel[-1] + 1 < len(cols["t_s"]):
+        sel = np.append(sel, sel[-1] + 1)
     pick = {k: v[sel] for k, v in cols.items()}
     channels = {c: pick[c] for c in CHANNELS if c in pick}
     name = f"drive ({laps.get('driver', 'driver')})"
