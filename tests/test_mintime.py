@@ -1,6 +1,7 @@
 """mintime: the exact gradient of the estimate and of its smoothed form (against finite
 differences), for every lap mode, and the optimizer's guarantees (bounds, honesty, never worse
-than its start, every mode, faster than the linear algorithm and the curvature family)."""
+than its start, every mode, faster than the linear algorithm and the curvature family, no
+worse on a finer resampling: the coarse-to-fine step keeps the coarse line's shape)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from racingline import InputError, Vehicle, lap_time
 from racingline.circuits import builtin_track
 from racingline.optimize import LineProblem, optimize
 from racingline.optimize.gradient import TimeGradient, _band_solve, preconditioner
-from racingline.track import Track
+from racingline.optimize.mintime import DENT_CURVATURE, prolong
+from racingline.track import Track, offsets_from_line
 
 
 def stage(club: Track) -> Track:
@@ -159,3 +161,64 @@ def test_curvature_preconditioner_finds_a_faster_line():
     assert res.time_s < plain.time_s - 0.01
     with pytest.raises(InputError, match="precondition"):
         optimize(track, car, precondition=-1.0)
+
+
+def arc_stage(n: int = 141) -> Track:
+    """An open half-turn: a centre line on a circle of radius 20 m from 20 to 160 degrees,
+    15 m of road each side (the inner edge 5 m from where the normals meet)."""
+    theta = np.radians(np.linspace(20.0, 160.0, n))
+    xy = 20.0 * np.column_stack([np.cos(theta), np.sin(theta)])
+    return Track("arc", xy, np.full(n, 15.0), np.full(n, 15.0), closed=False)
+
+
+def test_prolong_keeps_the_coarse_line_straight_where_the_normals_converge():
+    """A straight chord across the turn (12 m inside the centre line at the apex) stays
+    straight on the finer level: its points stay on the chord. Giving removed vertices their
+    neighbours' mean offset, as before, puts them 1.3 mm off it at the apex, where its points
+    are 0.14 m apart: a zigzag of curvature 0.125 1/m (an 8 m radius) on a straight line."""
+    fine = LineProblem(arc_stage(), Vehicle.preset("gt"), mode="open")
+    coarse, index = fine.coarsen()
+    chord = np.array([[-30.0, 8.0], [0.0, 8.0], [30.0, 8.0]])
+    o = prolong(coarse, offsets_from_line(coarse.track, chord), fine, index)
+    np.testing.assert_allclose(fine.points(o)[:, 1], 8.0, atol=1e-6)
+    curv = lap_time(fine.points(o), fine.vehicle, mode="open").curvature_1pm
+    assert np.abs(curv).max() < 1e-6
+
+
+def test_prolong_dents_the_line_inside_a_narrowing_instead_of_clipping_a_kink():
+    """A line along the left edge of a straight, 2 m spacing, where the road narrows by 5 cm
+    at one vertex that the coarse level did not have: the finer line moves inside the bound
+    with a smooth dent (curvature at most about DENT_CURVATURE); a clip there would leave a
+    kink of 0.025 1/m (the curvature of a 40 m radius) on the straight."""
+    n = 201
+    left = np.full(n, 5.0)
+    left[101] -= 0.05
+    xy = np.column_stack([2.0 * np.arange(n), np.zeros(n)])
+    fine = LineProblem(Track("straight", xy, np.full(n, 5.0), left, closed=False),
+                       Vehicle.preset("gt"), mode="open")
+    coarse, index = fine.coarsen()
+    assert 101 not in index
+    lo, hi = fine.bounds
+    o = prolong(coarse, coarse.bounds[1], fine, index)
+    assert np.all(o <= hi) and np.all(o >= lo)
+    assert o[101] == pytest.approx(hi[101])
+    curv = lap_time(fine.points(o), fine.vehicle, mode="open").curvature_1pm
+    assert np.abs(curv).max() < 1.3 * DENT_CURVATURE
+    clipped = np.minimum(np.full(n, hi[0]), hi)
+    kink = lap_time(fine.points(clipped), fine.vehicle, mode="open").curvature_1pm
+    assert np.abs(kink).max() > 0.02
+
+
+def test_mintime_on_a_finer_resampling_is_no_slower_than_at_native_spacing():
+    """Issue 16: Spa resampled at 2 m with the formula car gave 103.895 s against 101.606 s at
+    the native 5 m, with a zigzag at La Source (curvature +0.60 then -0.65 1/m on adjacent
+    points). A finer resampling may differ by the spacing effect only (about 0.1 %); the line
+    through La Source stays smooth (|curvature| below 0.1 1/m, a 10 m radius)."""
+    track = tum_track("Spa")
+    car = Vehicle.preset("formula")
+    native = optimize(track, car)
+    fine_track = track.resample(2.0)
+    fine = optimize(fine_track, car)
+    assert fine.time_s <= 1.001 * native.time_s, (fine.time_s, native.time_s)
+    la_source = (fine_track.s_m > 370.0) & (fine_track.s_m < 440.0)
+    assert np.abs(fine.lap.curvature_1pm[la_source]).max() < 0.1

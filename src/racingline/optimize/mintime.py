@@ -15,10 +15,21 @@ offsets, for any lap mode (flying, standing, open). What it does and why:
   speed^2 a segment can gain at full grip), and eps is lowered stage by stage to 0, the
   estimate itself; each stage starts from the last one's line.
 - **Coarse to fine.** Curvature is a second difference of the offsets, so the problem is badly
-  conditioned at 5 m spacing: most iterations go into moving long stretches of line together.
-  As in the thesis's resolution scheme (5.10), the line is first optimized on every 2^L-th
-  vertex (down to about 50-100 vertices), then each finer level starts from the coarser line
-  (removed vertices take their neighbours' mean offset).
+  conditioned at 5 m spacing: most iterations go into moving long stretches of line together. As
+  in the thesis's resolution scheme (5.10), the line is first optimized on every 2^L-th vertex
+  (down to about 50-100 vertices), then each finer level starts from the coarser line
+  (`prolong`): a cubic spline through the coarse line's points, cut by each fine vertex's
+  normal, moved inside the fine bounds by smooth dents. Giving a removed vertex its neighbours'
+  mean offset, as the thesis does, doubles the curvature of the offsets at the kept vertices and
+  zeroes it between them, and a clip at the finer bounds leaves kinks (Austin's turn 1 at 2 m:
+  the prolonged line 0.43 m over them): on Spa resampled at 2 m with the formula car the full
+  level started 37 s slower than its coarse line (139.3 s against 101.6 s) and kept a zigzag at
+  La Source (curvature +0.60 then -0.65 1/m where the inside line passes 1 m from where the
+  normals meet, 0.4-0.6 m between points): 103.895 s against 101.606 s at the native 5 m. Every
+  level at most FINE_SPACING_M apart (the shared tracks' full level only) runs the full stages,
+  so a finer resampling first converges at about the native spacing; with both, 2 m and 3 m
+  resamplings of the 13 x 3 shared cases are within +0.05 % of their native lap times or faster
+  (bench/bench_spacing.py; Spa / formula 101.443 s at 2 m).
 - **A compiled quasi-Newton solver.** Each stage is a projected L-BFGS (`gradient.
   minimize_time`, numba): scipy's L-BFGS-B spends about as long per iteration in its Python
   wrapper as the gradient itself takes (0.4 ms against 0.3 ms on Spa), and the 1 s target
@@ -44,10 +55,10 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from ..errors import InputError
 from .gradient import TimeMinimizer
-from .linear import expand
 from .problem import LineProblem
 from .result import MethodResult
 
@@ -59,6 +70,11 @@ FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 
 BUDGET_VERTICES = 1400
 #: c of the preconditioner M = I + c D2^T D2 (D2: second differences of the offsets)
 PRECONDITION = 10.0
+#: levels whose vertices are at most this far apart (m, on average) run the full-level stages;
+#: the shared tracks' 5 m full level is the only one, a 2 m resampling's 2 m and 4 m levels both
+FINE_SPACING_M = 7.0
+#: the most curvature (1/m) a dent of `prolong` adds to the line where it leaves the bounds
+DENT_CURVATURE = 1e-3
 
 
 def _schedule(value: Sequence, what: str) -> tuple[tuple[float, int], ...]:
@@ -71,6 +87,90 @@ def _schedule(value: Sequence, what: str) -> tuple[tuple[float, int], ...]:
     return out
 
 
+def prolong(coarse: LineProblem, offsets: np.ndarray, fine: LineProblem,
+            index: np.ndarray) -> np.ndarray:
+    """The line with `offsets` on `coarse` (fine's vertices `index`) as offsets on `fine`:
+    where each fine vertex's normal crosses a cubic spline through the coarse line's points
+    (by chord length, periodic on a loop), then inside fine's bounds (`_dent_inside`). A
+    vertex whose normal the spline does not cross nearby takes the offset interpolated
+    between its coarse neighbours'."""
+    q = coarse.points(offsets)
+    track = fine.track
+    closed = track.closed
+    n = fine.n
+    pts = np.vstack([q, q[:1]]) if closed else q
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    seg = np.maximum(seg, 1e-9 * max(float(seg.sum()), 1.0))  # coincident points: a tiny step
+    u = np.concatenate([[0.0], np.cumsum(seg)])
+    spline = CubicSpline(u, pts, bc_type="periodic" if closed else "not-a-knot")
+    # first guess: each vertex's share of its coarse interval, by vertex count
+    vertex = np.arange(n)
+    j = np.searchsorted(index, vertex, side="right") - 1
+    nxt = np.append(index[1:], n if closed else index[-1])
+    span = np.maximum(nxt[j] - index[j], 1)
+    x = u[j] + seg[np.minimum(j, len(seg) - 1)] * (vertex - index[j]) / span
+    r, nrm, tng = track.xy, track.normals, track.tangents
+    limit = np.max(seg)
+    for _ in range(8):  # Newton on (S(x) - R_i) . t_i = 0: the crossing of the normal
+        gap = np.einsum("ij,ij->i", spline(x) - r, tng)
+        slope = np.einsum("ij,ij->i", spline(x, 1), tng)
+        step = np.where(slope > 1e-6, gap / np.where(slope > 1e-6, slope, 1.0), 0.0)
+        x = x - np.clip(step, -limit, limit)
+        if not closed:  # an end vertex's normal may cross the end piece's continuation
+            x = np.clip(x, -limit, u[-1] + limit)
+    p = spline(x)
+    out = np.einsum("ij,ij->i", p - r, nrm)
+    off = ~(np.abs(np.einsum("ij,ij->i", p - r, tng)) < 1e-6) | ~np.isfinite(out)
+    if off.any():
+        near = np.interp(vertex, index, offsets, period=n if closed else None)
+        out[off] = near[off]
+    return _dent_inside(fine, out)
+
+
+def _dent_inside(problem: LineProblem, o: np.ndarray) -> np.ndarray:
+    """Offsets o moved inside the bounds by smooth dents instead of a clip: where o is over a
+    bound by a, the line moves in by a over +-2 vertices, then by a cos^2 shoulder of half
+    width W = pi sqrt(a / (2 DENT_CURVATURE)) (at least 3 vertices), which adds at most
+    DENT_CURVATURE to its curvature; the largest dent wins, a moving mean over 5 vertices
+    smooths the joins, and what is still over a bound (a narrow track) is clipped. A clipped
+    vertex would leave a kink, which at 2 m spacing costs a hairpin several m/s and the
+    optimizer a thousand iterations to undo."""
+    lo, hi = problem.bounds
+    track = problem.track
+    n = problem.n
+    length = track.length_m
+    h = length / n
+    s = track.s_m
+    if track.closed:  # three laps of stations, so that a dent's window may wrap
+        s3 = np.concatenate([s - length, s, s + length])
+        i3 = np.tile(np.arange(n), 3)
+    else:
+        s3, i3 = s, np.arange(n)
+    out = np.asarray(o, dtype=np.float64).copy()
+    for sign, excess in ((1.0, out - hi), (-1.0, lo - out)):
+        over = np.flatnonzero(excess > 0.0)
+        if not len(over):
+            continue
+        dent = np.zeros(n)
+        flat = 2.0 * h
+        for v in over:
+            a = excess[v]
+            shoulder = max(3.0 * h, np.pi * np.sqrt(a / (2.0 * DENT_CURVATURE)))
+            reach = min(flat + shoulder, 0.5 * length) if track.closed else flat + shoulder
+            a0 = np.searchsorted(s3, s[v] - reach, side="left")
+            a1 = np.searchsorted(s3, s[v] + reach, side="right")
+            win = i3[a0:a1]
+            dist = np.abs(s3[a0:a1] - s[v])
+            t = np.clip((dist - flat) / shoulder, 0.0, 1.0)
+            dent[win] = np.maximum(dent[win], a * np.cos(0.5 * np.pi * t) ** 2)
+        k = 2
+        padded = (np.concatenate([dent[-k:], dent, dent[:k]]) if track.closed
+                  else np.pad(dent, k, mode="edge"))
+        smooth = np.convolve(padded, np.full(2 * k + 1, 1.0 / (2 * k + 1)), "valid")
+        out -= sign * np.maximum(smooth, np.maximum(excess, 0.0))
+    return problem.clip(out)
+
+
 def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | None = None,
         min_points: int = 50, memory: int = 40, precondition: float = PRECONDITION,
         schedule: Sequence[tuple[float, int]] = FINE_SCHEDULE,
@@ -80,11 +180,12 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
 
     Without `init`: from the centre line on the coarsest level (halving while more than
     2 * min_points vertices remain, at most `levels` times), each level's stages
-    (`coarse_schedule`, then `schedule` on the full level, its iterations scaled by
-    BUDGET_VERTICES / n between 1 and 2), preconditioned with c = `precondition` (0: none). With
-    `init` (offsets): the
-    full-level stages from it. Returns offsets, value (the estimate of that line), iterations,
-    evaluations and levels; never worse than the start. `callback(info)` after each stage."""
+    (`coarse_schedule`, then `schedule` on the full level and on every level at most
+    FINE_SPACING_M apart, its iterations scaled by BUDGET_VERTICES / n between 1 and 2), each
+    finer level from the coarser line by `prolong`, preconditioned with c = `precondition`
+    (0: none). With `init` (offsets): the full-level stages from it. Returns offsets, value
+    (the estimate of that line), iterations, evaluations and levels; never worse than the
+    start. `callback(info)` after each stage."""
     if problem.objective != "time":
         raise InputError(f"method 'mintime' minimises lap time, not '{problem.objective}'")
     if min_points < 3 or memory < 1 or not precondition >= 0.0:
@@ -109,10 +210,11 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     for level in range(len(chain) - 1, -1, -1):
         prob = chain[level]
         if level < len(chain) - 1:
-            o = prob.clip(expand(o, idxs[level], prob.n, prob.track.closed))
+            o = prolong(chain[level + 1], o, prob, idxs[level])
         solver = TimeMinimizer(prob, memory, precondition)
-        scale = min(2.0, max(1.0, BUDGET_VERTICES / prob.n)) if level == 0 else 1.0
-        for eps, iters in (fine if level == 0 else coarse_stages):
+        full = level == 0 or prob.track.length_m / prob.n <= FINE_SPACING_M
+        scale = min(2.0, max(1.0, BUDGET_VERTICES / prob.n)) if full else 1.0
+        for eps, iters in (fine if full else coarse_stages):
             o, value = solver(o, eps, round(iters * scale))
             if callback is not None:
                 callback({"level": level, "levels": len(chain), "eps": eps, "value": value,
