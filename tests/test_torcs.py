@@ -575,3 +575,29 @@ def test_a_missing_build_dependency_skips_outside_ci_and_fails_under_it(monkeypa
     assert outcome(build=False).startswith("skip: TORCS is not installed")
     monkeypatch.setenv("CI", "true")
     assert outcome(build=False).startswith("fail: TORCS is not installed")
+
+
+def test_race_table_text_and_wings_parsing():
+    """The race command's table (RaceTable.text): the gap to the best robot, '-' for a driver
+    without a lap; --wings-deg's forms, and its one-line error."""
+    from racingline.torcs.race import RaceTable, parse_wings
+    from racingline.torcs.run import RaceResult
+
+    def result(module, best, damage=0.0):
+        return RaceResult(module, "car1-trb1", "g-track-1", 3, best, None, damage, None)
+
+    table = RaceTable("g-track-1", "car1-trb1", 3, 0.94, result("racingline", 38.5),
+                      {"inferno": result("inferno", 39.25), "bt": result("bt", None, 12.0)},
+                      estimate_s=36.2, wings_deg=(12.0, 8.5), profile="road")
+    lines = table.text().splitlines()
+    assert "grip x0.940 (estimate 36.200 s)" in lines[0] and "wings 12/8.5 deg" in lines[0]
+    assert "speed profile road" in lines[0]
+    rows = {line.split()[0]: line.split()[1:] for line in lines[2:]}
+    assert rows["racingline"][:2] == ["38.500", "-0.750"]
+    assert rows["inferno"][:2] == ["39.250", "+0.000"]
+    assert rows["bt"][:2] == ["-", "-"] and rows["bt"][-1] == "12"
+    assert parse_wings("car") is None and parse_wings("best") == "best"
+    assert parse_wings("14/9.5") == (14.0, 9.5)
+    for bad in ("14", "14/x", "95/3", "nan/2", "1/2/3"):
+        with pytest.raises(InputError, match="--wings-deg: expected car, best or FRONT/REAR"):
+            parse_wings(bad)

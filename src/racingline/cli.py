@@ -186,21 +186,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _wings(text: str) -> str | tuple[float, float] | None:
-    """--wings-deg: 'car' (None), 'best', or FRONT/REAR degrees."""
-    if text in ("car", "best"):
-        return None if text == "car" else "best"
-    parts = text.split("/")
-    try:
-        wings = tuple(float(p) for p in parts)
-    except ValueError:
-        wings = ()
-    if len(wings) != 2 or not all(math.isfinite(w) and 0.0 <= w < 90.0 for w in wings):
-        raise InputError(f"--wings-deg: expected car, best or FRONT/REAR in degrees "
-                         f"(0 to 90), got '{text}'")
-    return wings
-
-
 def _pins(args: argparse.Namespace) -> list[tuple[float, float]]:
     pins = []
     for text in args.pin:
@@ -457,6 +442,7 @@ def _torcs(args: argparse.Namespace) -> None:
     from .torcs.car import torcs_car
 
     if cmd == "car":
+        from .runfolder import atomic_path
         from .torcs.calibration import calibrate_car
         from .torcs.car import vehicle_file
 
@@ -464,55 +450,25 @@ def _torcs(args: argparse.Namespace) -> None:
         if not out.parent.exists():
             raise InputError(f"{out.parent}: no such folder")
         vehicle, notes = calibrate_car(torcs, args.car, args.calibrate or None)
-        out.write_text(vehicle_file(args.car, vehicle, notes))
+        with atomic_path(out) as tmp:
+            tmp.write_text(vehicle_file(args.car, vehicle, notes))
         print("\n".join(notes) + f"\n-> {out}")
         return
-    from .torcs.race import race
+    from .console import TestRaceBar
+    from .torcs.race import parse_wings, race
     from .torcs.tracks import export_track, track_heights
 
     if args.laps < 1:
         raise InputError(f"--laps must be at least 1, got {args.laps}")
-    robots = tuple(r for r in args.vs.split(",") if r)
-    from .torcs.run import robot_index
-
-    for r in robots:
-        robot_index(torcs.datadir, r, args.car)  # unknown robot or car: an error now
+    wings = parse_wings(args.wings_deg)
     car = torcs_car(torcs.datadir, args.car).vehicle
     track = export_track(torcs, args.track)
-    wings = _wings(args.wings_deg)
-    from tqdm import tqdm
-
-    bar = tqdm(desc="test laps", unit="race", leave=False, disable=args.json or None)
-
-    def progress(test) -> None:
-        best = "-" if test.result.best_lap_s is None else f"{test.result.best_lap_s:.3f} s"
-        bar.set_postfix_str(f"grip x{test.grip:.3f}, springs x{test.springs:g}: {best}, "
-                            f"{test.why.split(' (')[0]}")
-        bar.update(1)
-
-    try:
-        table = race(torcs, args.track, track, car, laps=args.laps, vs=robots, grip=args.grip,
+    with TestRaceBar(disable=args.json) as bar:
+        table = race(torcs, args.track, track, car, laps=args.laps,
+                     vs=tuple(r for r in args.vs.split(",") if r), grip=args.grip,
                      heights=track_heights(torcs, args.track), wings=wings,
-                     power=args.power, callback=progress)
-    finally:
-        bar.close()
-    if args.json:
-        print(json.dumps(table.to_json(), indent=2))
-        return
-    print(f"{args.track} / {args.car}, {args.laps} laps from a standing start; racingline's "
-          f"line at grip x{table.grip:.3f} (estimate {table.estimate_s:.3f} s), springs "
-          f"x{table.springs:g}, wings "
-          + ("the car's" if table.wings_deg is None else
-             "{:g}/{:g} deg".format(*table.wings_deg))
-          + f", speed profile {table.profile}"
-          + ("" if table.identified is None else
-             f", power {table.identified.power_kw:.0f} kW identified"))
-    print(f"{'driver':12s} {'best_lap_s':>10s} {'gap_s':>8s} {'laps':>4s} {'damage':>6s}")
-    for row in table.rows():
-        best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"
-        gap = "-" if row["gap_to_best_robot_s"] is None else f"{row['gap_to_best_robot_s']:+.3f}"
-        print(f"{row['driver']:12s} {best:>10s} {gap:>8s} {row['laps']:4d} "
-              f"{row['damage']:6.0f}")
+                     power=args.power, callback=bar)
+    print(json.dumps(table.to_json(), indent=2) if args.json else table.text())
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -83,3 +83,23 @@ class FrameBar:
 
     def __exit__(self, *exc: object) -> None:
         self.bar.close()
+
+
+class TestRaceBar:
+    """A callable for `torcs.race.race(callback=...)`: a bar over the calibration's test races,
+    with each one's grip, springs, best lap and verdict; a context manager that closes it."""
+
+    def __init__(self, disable: bool = False) -> None:
+        self.bar = tqdm(desc="test laps", unit="race", leave=False, disable=disable or None)
+
+    def __call__(self, test) -> None:  # a torcs.plan.Test
+        best = "-" if test.result.best_lap_s is None else f"{test.result.best_lap_s:.3f} s"
+        self.bar.set_postfix_str(f"grip x{test.grip:.3f}, springs x{test.springs:g}: {best}, "
+                                 f"{test.why.split(' (')[0]}")
+        self.bar.update(1)
+
+    def __enter__(self) -> TestRaceBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()

@@ -15,6 +15,7 @@ racingline's race (the races are deterministic).
 
 from __future__ import annotations
 
+import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -37,7 +38,7 @@ from .calibration import (
 from .car import SPRING_FACTOR, Identified, torcs_car
 from .install import Torcs
 from .plan import MARGIN_M, SPACING_M, Test, drive_plan, judge, plan_line, resample_heights
-from .run import RaceResult, run_race
+from .run import RaceResult, robot_index, run_race
 
 ROBOTS = ("inferno", "berniw", "olethros", "bt")
 
@@ -73,6 +74,25 @@ class RaceTable:
                         else r.top_speed_mps * 3.6})
         return out
 
+    def text(self) -> str:
+        """The table as the command prints it: how racingline's line was made, then one row
+        per driver."""
+        wings = "the car's" if self.wings_deg is None else "{:g}/{:g} deg".format(*self.wings_deg)
+        head = (f"{self.track} / {self.car}, {self.laps} laps from a standing start; "
+                f"racingline's line at grip x{self.grip:.3f} (estimate {self.estimate_s:.3f} s),"
+                f" springs x{self.springs:g}, wings {wings}, speed profile {self.profile}"
+                + ("" if self.identified is None else
+                   f", power {self.identified.power_kw:.0f} kW identified"))
+        lines = [head, f"{'driver':12s} {'best_lap_s':>10s} {'gap_s':>8s} {'laps':>4s} "
+                       f"{'damage':>6s}"]
+        for row in self.rows():
+            best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"
+            gap = "-" if row["gap_to_best_robot_s"] is None else \
+                f"{row['gap_to_best_robot_s']:+.3f}"
+            lines.append(f"{row['driver']:12s} {best:>10s} {gap:>8s} {row['laps']:4d} "
+                         f"{row['damage']:6.0f}")
+        return "\n".join(lines)
+
     def to_json(self) -> dict:
         return {"track": self.track, "car": self.car, "laps": self.laps, "grip": self.grip,
                 "spring_factor": self.springs, "estimate_s": self.estimate_s,
@@ -93,6 +113,20 @@ class RaceTable:
                                  "why": t.why} for t in self.tests]}
 
 
+def parse_wings(text: str) -> str | tuple[float, float] | None:
+    """`race`'s `wings` from text: 'car' (None), 'best', or FRONT/REAR in degrees."""
+    if text in ("car", "best"):
+        return None if text == "car" else "best"
+    try:
+        wings = tuple(float(p) for p in text.split("/"))
+    except ValueError:
+        wings = ()
+    if len(wings) != 2 or not all(math.isfinite(w) and 0.0 <= w < 90.0 for w in wings):
+        raise InputError(f"--wings-deg: expected car, best or FRONT/REAR in degrees "
+                         f"(0 to 90), got '{text}'")
+    return wings
+
+
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
          heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = "best",
@@ -111,6 +145,8 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
     is told each test race as it is judged."""
     if power not in ("identify", "derived"):
         raise InputError(f"power: '{power}' is neither 'identify' nor 'derived'")
+    for robot in vs:
+        robot_index(torcs.datadir, robot, vehicle.name)  # an unknown robot or car: now
     resampled = track.resample(SPACING_M)
     z_m = None if heights is None else resample_heights(track, heights, resampled)
     track = resampled
