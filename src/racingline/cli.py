@@ -187,25 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _pins(args: argparse.Namespace) -> list[tuple[float, float]]:
-    pins = []
-    for text in args.pin:
-        parts = text.split(":")
-        try:
-            if len(parts) != 2:
-                raise ValueError
-            st, off = float(parts[0]), float(parts[1])
-        except ValueError:
-            raise InputError(f"--pin {text}: expected S_M:OFFSET_M, e.g. 350:-2.5") from None
-        if not (math.isfinite(st) and math.isfinite(off)):
-            raise InputError(f"--pin {text}: not finite")
-        pins.append((st, off))
-    if args.pins:
-        from .csvfile import read_table
+    from .pins import parse_pin, read_pins
 
-        cols = read_table(args.pins, required=("s_m", "offset_m"),
-                          headerless={2: ("s_m", "offset_m")}, what="pins file")
-        pins += list(zip(cols["s_m"].tolist(), cols["offset_m"].tolist(), strict=True))
-    return pins
+    return [parse_pin(text) for text in args.pin] + (read_pins(args.pins) if args.pins else [])
 
 
 def _positive(value: float | None, option: str) -> None:
@@ -232,8 +216,8 @@ def _method_options(args: argparse.Namespace) -> dict:
     for key, value in options.items():
         flag = "--" + key.replace("_", "-")
         if key not in registry.get(args.method).options:
-            hosts = [m for m in registry.names() if key in registry.get(m).options]
-            raise InputError(f"{flag} is an option of --method {', '.join(hosts)}")
+            raise InputError(f"{flag} is an option of --method "
+                             f"{', '.join(registry.methods_with(key))}")
         if value <= 0 and not (key == "levels" and value == 0):
             raise InputError(f"{flag} must be positive, got {value}")
     if options.get("population", 2) < 2:

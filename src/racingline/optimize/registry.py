@@ -77,6 +77,11 @@ def get(name: str) -> Method:
     return _METHODS[name]
 
 
+def methods_with(option: str) -> tuple[str, ...]:
+    """The methods that take `option`."""
+    return tuple(m for m in names() if option in get(m).options)
+
+
 def names() -> tuple[str, ...]:
     """The registered methods' names, in the order they were registered."""
     return tuple(_METHODS)
