@@ -65,12 +65,24 @@ def test_timing_does_not_depend_on_where_the_path_starts(club_opt):
         return lap_timing(track, project_path(track, pts)[0], t, v, periodic=periodic)
 
     ref = timed(0, True)
-    for k in (37, 300, 544):
+    for k in (37, 300, 350, 544):
         other = timed(k, True)
         assert other.lap_time_s == pytest.approx(ref.lap_time_s, abs=1e-9)
         assert np.allclose(other.t_s, ref.t_s, atol=1e-9)
-        # as an open recording of one lap: a few metres extrapolated at one end
-        assert timed(k, False).lap_time_s == pytest.approx(ref.lap_time_s, abs=2e-3)
+        # as an open recording of one lap, the lap from the first station past its start is
+        # completed over the few metres `ext` beyond its end at the rate its station grew
+        # over its last step; the lap truly goes on as it began, at its first step's rate, so
+        # the error is at most ext times the difference of their inverses (at club's exit at
+        # vertex 300 the car's speed, the old extension, erred by 4.7 ms: the line runs off
+        # the centre line there, so its station grows faster than the car moves)
+        pts, t, _ = _rotated(res, k)
+        s = project_path(track, pts)[0]
+        s0 = s[0] % track.length_m
+        ext = (track.s_m[np.searchsorted(track.s_m, s0) % track.n] - s0) % track.length_m
+        slow_first = (t[1] - t[0]) / (s[1] - s[0])
+        slow_last = (t[-1] - t[-2]) / (s[-1] - s[-2])
+        bound = 1.05 * ext * abs(slow_last - slow_first) + 1e-6  # 5 %: the rate varies
+        assert abs(timed(k, False).lap_time_s - ref.lap_time_s) <= bound
 
 
 def test_short_or_backward_paths_are_errors(club_opt):

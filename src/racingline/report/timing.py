@@ -125,12 +125,15 @@ def lap_timing(track: Track, s_m: np.ndarray, t_s: np.ndarray, v_mps: np.ndarray
     begin = start + (-start) % n  # start at the start/finish line if a lap from it fits
     if stations[begin + n] > s_hi + 1e-9:
         begin = start
-    # a path a little short of a lap is extended at its end speeds (a few metres at most)
+    # a path a little short of a lap is extended (a few metres at most) at the rate its
+    # station grows over its last step (a recording's positions come smoothed): not at the
+    # car's speed, which is faster or slower than the station's wherever the path runs off
+    # the centre line (4 ms on a 5 m extension of club's line at an exit)
     pad = max(0.0, stations[begin + n] - s_hi) + spacing
-    v1 = max(float(np.mean(v[-5:])), 0.5)
+    rate = (s_hi - s[-2]) / (t[-1] - t[-2]) if t[-1] > t[-2] else 0.0
     s = np.concatenate([s, [s_hi + pad]])
-    t = np.concatenate([t, [t[-1] + pad / v1]])
-    v = np.concatenate([v, [v1]])
+    t = np.concatenate([t, [t[-1] + pad / max(rate, 0.5)]])
+    v = np.concatenate([v, [max(float(np.mean(v[-5:])), 0.5)]])
     sel = stations[begin:begin + n + 1]
     ts = np.interp(sel, s, t)
     vs = np.interp(sel[:-1], s, v)
