@@ -248,8 +248,23 @@ def session(tmp_path_factory) -> Session:
     return Session(repo)
 
 
-@pytest.mark.parametrize("i", range(len(README_COMMANDS)),
-                         ids=[label(a) for a in README_COMMANDS])
+def not_run(argv: list[str]) -> str | None:
+    """Why an example is only parsed, not run here (None: it runs): the set-up commands,
+    a server, minutes of TORCS test races (each is run by its own test)."""
+    if is_setup(argv):
+        return "a set-up command"
+    if argv[0] != "racingline":
+        return None
+    args = parse(argv)
+    return NOT_RUN.get(subcommand(args)) or ("--calibrate races test laps for minutes"
+                                            if getattr(args, "calibrate", None) else None)
+
+
+#: the examples run as written (every one is parsed by test_readme_command_is_valid)
+RUN = [i for i, argv in enumerate(README_COMMANDS) if not_run(argv) is None]
+
+
+@pytest.mark.parametrize("i", RUN, ids=[label(README_COMMANDS[i]) for i in RUN])
 def test_readme_command_runs(session, i):
     status, detail = session.outcome(i)
     if status == "skip":
