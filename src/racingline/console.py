@@ -6,7 +6,7 @@ whoever calls them (this CLI, a notebook, a test) chooses how to show it.
 
 from __future__ import annotations
 
-from typing import IO
+from typing import IO, Any, Self
 
 from tqdm import tqdm
 
@@ -48,58 +48,53 @@ def optimize_progress(show: bool) -> OptimizeBar | None:
     return OptimizeBar() if show else None
 
 
-class DriveBar:
+class _Bar:
+    """A tqdm bar that a `with` block closes (the bars below are callbacks of one run)."""
+
+    def __init__(self, **kw: Any) -> None:
+        self.bar = tqdm(leave=False, **kw)
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
+
+
+class DriveBar(_Bar):
     """A callable for `sim.drive(callback=...)`: a bar over the laps to drive, with the
-    simulated time; a context manager that closes it."""
+    simulated time."""
 
     def __init__(self, laps: int, disable: bool = False) -> None:
+        super().__init__(total=laps, unit="lap", desc="drive", disable=disable)
         self.laps = laps
-        self.bar = tqdm(total=laps, unit="lap", leave=False, desc="drive", disable=disable)
 
     def __call__(self, info: dict) -> None:
         self.bar.n = min(info["lap"], self.laps)
         self.bar.set_postfix_str(f"t {info['t_s']:.0f} s")
 
-    def __enter__(self) -> DriveBar:
-        return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.bar.close()
-
-
-class FrameBar:
+class FrameBar(_Bar):
     """A callable for `report.drive.write_video(progress=...)`: a bar over the frames (each
-    takes ~50 ms, so each is shown); a context manager that closes it."""
+    takes ~50 ms, so each is shown)."""
 
     def __init__(self, disable: bool = False) -> None:
-        self.bar = tqdm(unit="frame", leave=False, desc="video", disable=disable)
+        super().__init__(unit="frame", desc="video", disable=disable)
 
     def __call__(self, done: int, total: int) -> None:
         self.bar.total, self.bar.n = total, done + 1
         self.bar.refresh()
 
-    def __enter__(self) -> FrameBar:
-        return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.bar.close()
-
-
-class TestRaceBar:
+class TestRaceBar(_Bar):
     """A callable for `torcs.race.race(callback=...)`: a bar over the calibration's test races,
-    with each one's grip, springs, best lap and verdict; a context manager that closes it."""
+    with each one's grip, springs, best lap and verdict."""
 
     def __init__(self, disable: bool = False) -> None:
-        self.bar = tqdm(desc="test laps", unit="race", leave=False, disable=disable or None)
+        super().__init__(desc="test laps", unit="race", disable=disable or None)
 
     def __call__(self, test) -> None:  # a torcs.plan.Test
         best = "-" if test.result.best_lap_s is None else f"{test.result.best_lap_s:.3f} s"
         self.bar.set_postfix_str(f"grip x{test.grip:.3f}, springs x{test.springs:g}: {best}, "
                                  f"{test.why.split(' (')[0]}")
         self.bar.update(1)
-
-    def __enter__(self) -> TestRaceBar:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.bar.close()

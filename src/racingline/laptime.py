@@ -174,7 +174,7 @@ def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
     if n < 3:
         raise InputError(f"line: needs at least 3 points, got {n}")
     mu = mu_array(vehicle, n, mu_scale)
-    kdf, kd, pm = vehicle.k_downforce, vehicle.k_drag, vehicle.power_per_mass
+    kdf, kd, pm = vehicle_args(vehicle)
     m = n - 1 if mid == 2 else n  # segments driven
     if not batch:
         out = np.empty((5, n))
@@ -186,7 +186,9 @@ def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
     out = np.empty((b, 5, n))
     status, where, total = np.empty(b, np.int64), np.empty(b, np.int64), np.empty(b)
     _batch(p, mu, kdf, kd, pm, mid, out, status, where, total)
-    for i in np.flatnonzero(status)[:1]:
+    bad = np.flatnonzero(status)
+    if len(bad):  # the first bad line
+        i = int(bad[0])
         _raise_status(int(status[i]), int(where[i]), n, f"line {i} of the batch", vehicle)
     return [LapResult(float(total[i]), out[i, 0], out[i, 1], out[i, 3], out[i, 4],
                       float(out[i, 2, :m].sum()), mode)

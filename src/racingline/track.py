@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.spatial import cKDTree
 
 from .csvfile import read_table, write_table
 from .errors import InputError
@@ -149,8 +150,6 @@ class Track:
         track has none)."""
         if self.mu_scale is None:
             return None
-        from scipy.spatial import cKDTree
-
         return self.mu_scale[cKDTree(self.xy).query(np.asarray(points, dtype=np.float64))[1]]
 
     def take(self, index: np.ndarray) -> Track:
