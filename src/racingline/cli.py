@@ -434,9 +434,14 @@ def _torcs(args: argparse.Namespace) -> None:
         if not out.parent.exists():
             raise InputError(f"{out.parent}: no such folder")
         vehicle, notes = calibrate_car(torcs, args.car, args.calibrate or None)
+        said = torcs_car(torcs.datadir, args.car).dynamics_notes  # its [dynamics], explained
+        text = vehicle_file(args.car, vehicle, notes, said)
         with atomic_path(out) as tmp:
-            tmp.write_text(vehicle_file(args.car, vehicle, notes))
-        print("\n".join(notes) + f"\n-> {out}")
+            tmp.write_text(text)
+        table = [line for line in text.split("[dynamics]\n", 1)[1].splitlines()
+                 if not line.startswith("#")]
+        print("\n".join(notes) + f"\n[dynamics] (each figure explained in {out}):\n"
+              + "\n".join(table) + f"\n-> {out}")
         return
     from .console import TestRaceBar
     from .torcs.race import parse_wings, race

@@ -18,6 +18,16 @@ From TORCS 1.3.7's simuv2 (aero.cpp, car.cpp, engine.cpp):
 - drag: simuv2's body drag 0.645 Cx A v^2 plus each wing's 1.23 A_w sin(angle) v^2, written as
   rho S c_d / 2 with S the front area.
 
+The vehicle's `[dynamics]` (the simulator's and the car model's data, `racingline.dynamics`)
+comes from the same XML with simuv2's formulas (car.cpp, axle.cpp, susp.cpp, wheel.cpp,
+brake.cpp, engine.cpp, transmission.cpp, steer.cpp), each key with its note
+(`TorcsCar.dynamics_notes`, the comments of `vehicle_file`). These read the numbers as TORCS
+does: in SI by tgf's units, the car's XML merged over its category's (the car's value within
+the narrower range). What a single-track car with one figure per key cannot hold is said in
+the notes: simuv2's lateral load transfer at the roll centres' height, per-wheel tyres with
+combined slip and camber, the semi-pro robot's slip bonus, one operating load for both axles,
+gear-dependent down-shifts.
+
 `race_setup` is racingline's car setup for a race: the suspension springs stiffer.
 
 The model is a point mass; TORCS's car has load transfer, tyre slip and a driver that needs a
@@ -29,14 +39,17 @@ this driver.
 
 from __future__ import annotations
 
+import json
 import math
 import re
+import textwrap
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
+from ..dynamics import Dynamics
 from ..errors import InputError
 from ..vehicle import RHO, G, Vehicle
 
@@ -71,6 +84,87 @@ def _read_params(path: Path) -> dict[str, dict[str, str]]:
     return out
 
 
+# tgf's units (params.cpp, evalUnit): each name's factor to SI; a name not listed is 1 (N, l)
+_UNIT_SI = {
+    "feet": 0.304801, "ft": 0.304801, "deg": math.pi / 180.0, "h": 3600.0, "hour": 3600.0,
+    "hours": 3600.0, "day": 86400.0, "days": 86400.0, "km": 1000.0, "mm": 0.001, "cm": 0.01,
+    "in": 0.0254, "inch": 0.0254, "inches": 0.0254, "lbs": 0.45359237, "lb": 0.45359237,
+    "lbf": 0.45359237 * G, "slug": 14.59484546, "slugs": 14.59484546, "kPa": 1000.0,
+    "MPa": 1e6, "PSI": 6894.76, "psi": 6894.76, "rpm": math.pi / 30.0, "RPM": math.pi / 30.0,
+    "percent": 0.01, "%": 0.01, "mph": 0.44704, "MPH": 0.44704,
+}
+RPM = math.pi / 30.0  # rad/s per rpm
+
+
+def _unit_factor(unit: str | None) -> float:
+    """The factor GfParmUnit2SI turns a value in `unit` into SI with: names joined by '.'
+    multiply, all after a '/' divide, a '2' squares the name before it. As in TORCS, 'lbs'
+    is a mass: a spring in lbs/in comes out in kg/m, read as N/m (1/9.81 of lbf/in)."""
+    factor, name, divide = 1.0, "", False
+    for ch in (unit or "") + ".":
+        if ch in "./2":
+            for _ in range(2 if ch == "2" else 1):
+                f = _UNIT_SI.get(name, 1.0)
+                factor = factor / f if divide else factor * f
+            name = ""
+            divide = divide or ch == "/"
+        else:
+            name += ch
+    return factor
+
+
+_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+def _leading_number(text: str | None) -> float | None:
+    """The number `text` starts with, as tgf's sscanf("%g") reads it ("350.0.0" is 350), or
+    None."""
+    m = _NUMBER.match(text or "")
+    return float(m.group(0)) if m else None
+
+
+def _read_numbers(path: Path) -> dict[str, dict[str, tuple[float, float, float]]]:
+    """A TORCS params XML's numbers as {section path: {name: (value, min, max)}} in SI, as
+    tgf reads them: a missing min or max is the value, a range is widened to the value."""
+    root = _xml_root(path)
+    out: dict[str, dict[str, tuple[float, float, float]]] = {}
+
+    def walk(node: ET.Element, prefix: str) -> None:
+        for sec in node.findall("section"):
+            name = f"{prefix}/{sec.get('name')}" if prefix else sec.get("name", "")
+            table = out.setdefault(name, {})
+            for att in sec.findall("attnum"):
+                val = _leading_number(att.get("val"))
+                if val is None:
+                    raise InputError(f"{path}: '{name}/{att.get('name')}' is not a number "
+                                     f"(val={att.get('val')!r})")
+                lo = _leading_number(att.get("min"))
+                hi = _leading_number(att.get("max"))
+                lo, hi = (val if lo is None else lo), (val if hi is None else hi)
+                f = _unit_factor(att.get("unit"))
+                table[att.get("name")] = (val * f, min(lo, val) * f, max(hi, val) * f)
+            walk(sec, name)
+
+    walk(root, "")
+    return out
+
+
+def _merge_numbers(car: dict, cat: dict) -> dict[str, dict[str, tuple[float, float, float]]]:
+    """The car's numbers merged over its category's as TORCS's GfParmMergeHandles does
+    (raceinit.cpp): the car's value within the narrower of the two ranges (clamped to the
+    larger minimum, then to the smaller maximum), a number either file lacks from the other."""
+    out = {sec: dict(vals) for sec, vals in cat.items()}
+    for sec, vals in car.items():
+        table = out.setdefault(sec, {})
+        for key, (val, lo, hi) in vals.items():
+            if key in table:
+                _, clo, chi = table[key]
+                lo, hi = max(lo, clo), min(hi, chi)
+                val = min(max(val, lo), hi)
+            table[key] = (val, lo, hi)
+    return out
+
+
 @dataclass(frozen=True)
 class TorcsCar:
     """A TORCS car's figures (SI) and the racingline vehicle made of them."""
@@ -80,6 +174,9 @@ class TorcsCar:
     notes: tuple[str, ...]
     gear_ratios: tuple[float, ...]
     wheelbase_m: float
+    #: the simulator's and the car model's data (vehicle.dynamics), and the note on each key
+    dynamics: Dynamics
+    dynamics_notes: tuple[tuple[str, str], ...]
 
 
 def _grip_fit(num, wheels: tuple[str, ...], mass_kg: float, weight0_n: float,
@@ -142,6 +239,331 @@ def _car_path(datadir: Path, name: str) -> Path:
     return path
 
 
+class _Figures:
+    """A TORCS car's figures as simuv2 reads them: its numbers in SI, the car's XML merged
+    over its category's (`_merge_numbers`), its strings the car's else the category's. A
+    number neither file has is a one-line error naming the car's XML and the section/key,
+    unless a default (simuv2's own) is given."""
+
+    def __init__(self, path: Path, numbers: dict, car: dict, cat: dict) -> None:
+        self.path = path
+        self._numbers = numbers
+        self._strings = (car, cat)
+
+    def num(self, section: str, key: str, default: float | None = None) -> float:
+        got = self._numbers.get(section, {}).get(key)
+        if got is not None:
+            return got[0]
+        if default is None:
+            raise InputError(f"{self.path}: no '{section}/{key}'")
+        return default
+
+    def top(self, section: str, key: str) -> float:
+        """The largest value the merged range allows (a setup's limit)."""
+        got = self._numbers.get(section, {}).get(key)
+        if got is None:
+            raise InputError(f"{self.path}: no '{section}/{key}'")
+        return got[2]
+
+    def text(self, section: str, key: str, default: str) -> str:
+        for src in self._strings:
+            val = src.get(section, {}).get(key)
+            if val not in (None, ""):
+                return val.strip()
+        return default
+
+    def sections(self, prefix: str) -> list[str]:
+        """The sections just below `prefix` (e.g. the torque curve's points)."""
+        return [s for s in self._numbers if s.startswith(prefix) and "/" not in
+                s[len(prefix):]]
+
+
+WHEELS = ("Front Right Wheel", "Front Left Wheel", "Rear Right Wheel", "Rear Left Wheel")
+_DRIVES = {"RWD": ("rear", "Rear Differential", (2, 3)),
+           "FWD": ("front", "Front Differential", (0, 1)),
+           "4WD": ("all", "Central Differential", (0, 1, 2, 3))}
+#: racingline's robot (robot/racingline.cpp, shift()): up at this share of the rev limiter,
+#: down when the lower gear would be below it with this margin (m/s)
+ROBOT_SHIFT, ROBOT_SHIFT_MARGIN_MPS = 0.95, 4.0
+
+
+def _mean(xs) -> float:
+    xs = list(xs)
+    return sum(xs) / len(xs)
+
+
+def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
+                    ) -> tuple[Dynamics, tuple[tuple[str, str], ...]]:
+    """The `[dynamics]` table of a TORCS car from its `figures` with simuv2 1.3.7's formulas,
+    with `down` (N per v^2 on the front and rear axle), and the note on each key: where it
+    comes from in the XML and in simuv2."""
+    path, si, text = figures.path, figures.num, figures.text
+    notes: dict[str, str] = {}
+    susp = tuple(w.replace("Wheel", "Suspension") for w in WHEELS)
+    brakes = tuple(w.replace("Wheel", "Brake") for w in WHEELS)
+    # -- chassis (car.cpp SimCarConfig, axle.cpp)
+    xf, xr = si("Front Axle", "xpos"), si("Rear Axle", "xpos")
+    if xf <= xr:
+        raise InputError(f"{path}: 'Front Axle/xpos' ({xf:g} m) must be ahead of "
+                         f"'Rear Axle/xpos' ({xr:g} m)")
+    wheelbase = xf - xr
+    notes["wheelbase_m"] = (f"Front Axle/xpos {xf:g} - Rear Axle/xpos {xr:g} m (simuv2 puts "
+                            "each wheel at its axle's xpos)")
+    front = si("Car", "front-rear weight repartition", 0.5)
+    notes["front_weight_fraction"] = (
+        f"Car/front-rear weight repartition {front:g}: simuv2 puts the centre of gravity at "
+        f"that share of the wheelbase from the rear axle (statGC.x = {front:g} x_front + "
+        f"{1 - front:g} x_rear) and the fuel at it, so the static split is the repartition")
+    gc = si("Car", "GC height")
+    ride = [si(w, "ride height") for w in WHEELS]
+    ride_f, ride_r = _mean(ride[:2]), _mean(ride[2:])
+    ride_cg = ride_r + (ride_f - ride_r) * front
+    rc_f = si("Front Axle", "roll center height", 0.15)
+    rc_r = si("Rear Axle", "roll center height", 0.15)
+    notes["cg_height_m"] = (
+        f"Car/GC height {gc:g} m + the static ride height under the centre of gravity "
+        f"{ride_cg * 1000:.1f} mm (front {ride_f * 1000:g}, rear {ride_r * 1000:g} mm, weighted "
+        "by the repartition): simuv2's GC height is above the body's floor, which sits at "
+        "the ride height over the road (wheel pos.z = GC z - GC height), and its pitch moment "
+        "takes each tyre's F_x at GC height + ride height (car.cpp). Its roll moment takes a "
+        "tyre's F_y at its axle's roll center height instead (F_y x rollCenter: front "
+        f"{rc_f:g}, rear {rc_r:g} m), so its lateral load transfer is that of a centre of "
+        f"gravity {rc_f * front + rc_r * (1 - front):.4f} m high (the axles' cornering shares "
+        "weighted), which this one figure for both cannot hold")
+    m_dry = si("Car", "mass")
+    length, width = si("Car", "body length"), si("Car", "body width")
+    k = si("Car", "mass repartition coefficient")
+    izz = m_dry * (width ** 2 + (k * length) ** 2) / 12.0
+    notes["yaw_inertia_kgm2"] = (
+        f"simuv2's I_z = m (w^2 + (k l)^2) / 12 (car.cpp) with Car/mass {m_dry:g} kg (without "
+        f"the fuel: simuv2 adds it to the mass, not to the inertia), body width w {width:g} m, "
+        f"body length l {length:g} m and the mass repartition coefficient k {k:g}")
+    y = [si(w, "ypos") for w in WHEELS]
+    track_f, track_r = y[1] - y[0], y[3] - y[2]
+    if track_f <= 0 or track_r <= 0:
+        raise InputError(f"{path}: the left wheels' 'ypos' must be above the right wheels' "
+                         f"(front {y[1]:g} / {y[0]:g}, rear {y[3]:g} / {y[2]:g} m)")
+    track = (track_f + track_r) / 2.0
+    notes["track_width_m"] = (f"the mean of the front track {track_f:g} m and the rear "
+                              f"{track_r:g} m (left minus right wheel's ypos)")
+
+    def roll_stiffness(factor: float) -> tuple[float, float]:
+        """Each axle's roll stiffness (N m/rad) with the springs `factor` times stiffer
+        (within their range)."""
+        out = []
+        for axle, t in ((0, track_f), (1, track_r)):
+            ks = [min(si(susp[i], "spring") * factor, figures.top(susp[i], "spring"))
+                  for i in (2 * axle, 2 * axle + 1)]
+            bc = [si(susp[i], "bellcrank", 1.0) for i in (2 * axle, 2 * axle + 1)]
+            bar = si(("Front Anti-Roll Bar", "Rear Anti-Roll Bar")[axle], "spring", 0.0)
+            out.append(t * t / 4.0 * (ks[0] * bc[0] ** 2 + ks[1] * bc[1] ** 2)
+                       + bar * t * t * (bc[0] + bc[1]) / 2.0)
+        if out[0] + out[1] <= 0.0:
+            raise InputError(f"{path}: no roll stiffness (the suspensions' and anti-roll "
+                             "bars' 'spring' are all 0)")
+        return out[0], out[1]
+
+    kf, kr = roll_stiffness(1.0)
+    roll_front = kf / (kf + kr)
+    kf2, kr2 = roll_stiffness(SPRING_FACTOR)
+    setup = ("the same" if abs(kf2 / (kf2 + kr2) - roll_front) < 5e-4
+             else f"{kf2 / (kf2 + kr2):.3f}")
+    notes["roll_stiffness_front_fraction"] = (
+        f"the front axle's share of the roll stiffness, {kf:.0f} of {kf + kr:.0f} N m/rad: per "
+        "axle t^2 / 4 (k_R b_R^2 + k_L b_L^2) + k_bar t^2 (b_R + b_L) / 2 with the "
+        "suspensions' spring k (simuv2 scales the wheel's travel and the spring's force by the "
+        "bellcrank b, susp.cpp) and the anti-roll bar's k_bar on the bellcrank-scaled travel "
+        "(axle.cpp); TORCS reads lbs/in as kg/m (tgf), which the share does not see; the "
+        "axle's third spring acts in heave only; in racingline's race setup (springs x"
+        f"{SPRING_FACTOR:g} within their range) {setup}")
+    total_down = down[0] + down[1]
+    aero_front = down[0] / total_down if total_down > 0 else front
+    notes["aero_front_fraction"] = (
+        f"the front axle's share of the downforce at the static ride heights, {down[0]:.4f} "
+        f"of {total_down:.4f} v^2 N (the front ground effect and each wing's share by the "
+        "lever rule between the axles, as for downforce_coefficient, of which this is the "
+        "physical figure before the fit's trade with mu); the ground effect grows "
+        "as the ride height falls under load, which a fixed share does not follow"
+        if total_down > 0 else "no downforce: the weight's share (it multiplies nothing)")
+    # -- tyres (wheel.cpp SimWheelConfig, SimWheelUpdateForce)
+    weight0 = [m_dry * G * (front if i < 2 else 1 - front) / 2.0 for i in range(4)]
+    ca = [si(w, "stiffness", 30.0) for w in WHEELS]
+    cs = [2.0 - math.asin(min(1.0, max(0.1, si(w, "dynamic friction", 0.8)))) * 2.0 / math.pi
+          for w in WHEELS]
+    es = [min(1.0, si(w, "elasticity factor", 0.7)) for w in WHEELS]
+    c = _mean(cs)
+    b_f, b_r = _mean(ca[:2]) / c, _mean(ca[2:]) / c
+    rf = [si(w, "dynamic friction", 0.8) for w in WHEELS]
+    notes["tyre_c"] = (
+        f"simuv2's C = 2 - asin(R) 2 / pi (wheel.cpp) with R = the wheels' dynamic friction "
+        f"({', '.join(f'{r:g}' for r in rf)}; the force after the peak), mean of the four "
+        f"({', '.join(f'{x:.4f}' for x in cs)})")
+    notes["tyre_b"] = (
+        f"simuv2's B = Ca / C with Ca = the front wheels' stiffness ({ca[0]:g}, {ca[1]:g}) "
+        f"and C = tyre_c. simuv2's magic formula F = D sin(C atan(B s (1 - E) + E atan(B "
+        "s))) is this one; its slip s is the wheel's combined slip, sqrt(s_x^2 + sin^2 a), "
+        "so in pure cornering s = sin a, = a (rad) within 1 % to 14 degrees: B per rad of "
+        "slip angle. For racingline's robot (no 'skill level' in its robot XML: semi-pro) "
+        "simuv2 also multiplies F by 1 + 0.3 min(s, 1.5) (simSkidFactor), which no "
+        "Magic Formula coefficient holds")
+    notes["tyre_b_rear"] = (f"B = Ca / C with the rear wheels' stiffness ({ca[2]:g}, "
+                            f"{ca[3]:g}), as tyre_b")
+    e = min(_mean(es), 0.999)
+    notes["tyre_e"] = (
+        f"the wheels' elasticity factor E ({', '.join(f'{x:g}' for x in es)}; simuv2's "
+        "default 0.7, at most 1), mean of the four: simuv2's Bx (1 - E) + E atan(Bx) is "
+        "Pacejka's Bx - E (Bx - atan(Bx))" + ("; 0.999 for 1 (racingline's needs E < 1)"
+                                              if e != _mean(es) else ""))
+    notes["tyre_load_sensitivity"] = (
+        "0: simuv2's B and C do not change with the load; its tyres lose grip with load "
+        "through the friction instead (tyre_load_factor_*)")
+    lf_min = [min(0.8, si(w, "load factor min", 0.8)) for w in WHEELS]
+    lf_max = [max(1.6, si(w, "load factor max", 1.6)) for w in WHEELS]
+    grip = [si(w, "mu", 1.0) * (1.0 + 0.05 * math.sin(-si(w, "camber", 0.0) * 18.0))
+            for w in WHEELS]
+    notes["tyre_load_factor_min"] = (
+        "simuv2's lfMin, min(0.8, the wheels' 'load factor min') (wheel.cpp: the XML can only "
+        f"lower it; {', '.join(f'{x:g}' for x in lf_min)}), mean of the four: mu (lfMin + "
+        "(lfMax - lfMin) exp(lfK F_z / opLoad)), lfK = ln((1 - lfMin) / (lfMax - lfMin)); "
+        "its mu is the wheel's own times its camber's 1 + 0.05 sin(-18 camber): front "
+        f"{grip[0]:.4f}, rear {grip[2]:.4f}, where the point mass's mu is a fit over speed "
+        "that already holds this load sensitivity")
+    notes["tyre_load_factor_max"] = (
+        f"simuv2's lfMax, max(1.6, the wheels' 'load factor max') "
+        f"({', '.join(f'{x:g}' for x in lf_max)}), mean of the four")
+    ops = [si(w, "operating load", 1.2 * w0) for w, w0 in zip(WHEELS, weight0, strict=True)]
+    notes["tyre_operating_load_n"] = (
+        "simuv2's opLoad per wheel, the wheels' 'operating load' or 1.2 x the wheel's static "
+        f"load without the fuel (weight0, car.cpp): front {ops[0]:.1f}, rear {ops[2]:.1f} N, "
+        "mean of the four (one figure for both axles)")
+    # -- engine (engine.cpp)
+    # rpm as in the XML (tgf's rad/s back to rpm, rounded off the float's last digits)
+    pts = sorted((round(si(s, "rpm") / RPM, 6), si(s, "Tq"))
+                 for s in figures.sections("Engine/data points/"))
+    if len(pts) < 2:
+        raise InputError(f"{path}: no engine torque curve (Engine/data points)")
+    limiter = round(si("Engine", "revs limiter", pts[-1][0] * RPM) / RPM, 6)
+    tickover = round(si("Engine", "tickover", 150.0) / RPM, 6)
+    lo, hi = max(tickover, pts[0][0]), min(limiter, pts[-1][0])
+    if lo >= hi:
+        raise InputError(f"{path}: 'Engine/tickover' ({tickover:.0f} rpm) must be below "
+                         f"'Engine/revs limiter' ({limiter:.0f} rpm) and the torque curve's "
+                         "last point")
+    rpm = [lo] + [r for r, _ in pts if lo < r < hi] + [hi]
+    torque = np.interp(rpm, [r for r, _ in pts], [t for _, t in pts])
+    if not (torque > 0).all():
+        raise InputError(f"{path}: the torque curve (Engine/data points) must be positive "
+                         f"from the tickover ({lo:.0f} rpm) to the rev limiter ({hi:.0f} rpm)")
+    shape = tuple(float(t) for t in torque / torque.max())
+    notes["engine_rpm"] = (
+        f"Engine/data points from the tickover {tickover:.0f} rpm to the rev limiter "
+        f"{limiter:.0f} rpm (simuv2 interpolates the points linearly, runs no lower than the "
+        "tickover and cuts the torque above the limiter; the turbo keys are not read)")
+    notes["torque_shape"] = (
+        f"the curve's torque at engine_rpm over its peak {torque.max():.1f} N m; racingline "
+        "scales it to power_kw's peak power (the gears' and differential's efficiencies)")
+    # -- drivetrain (transmission.cpp, differential.cpp)
+    kind = text("Drivetrain", "type", "RWD")
+    if kind not in _DRIVES:
+        raise InputError(f"{path}: 'Drivetrain/type' must be RWD, FWD or 4WD, got {kind!r}")
+    drive, diff, driven = _DRIVES[kind]
+    notes["drive"] = f"Drivetrain/type {kind}"
+    notes["transmission"] = (
+        "automatic: simuv2's gearbox is manual (the robot asks for a gear), racingline's robot "
+        "shifts by rpm (shift_up_rpm, shift_down_rpm)")
+    gears = []
+    while si(f"Gearbox/gears/{len(gears) + 1}", "ratio", 0.0) > 0.0:
+        gears.append(si(f"Gearbox/gears/{len(gears) + 1}", "ratio"))
+    if not gears:
+        raise InputError(f"{path}: no 'Gearbox/gears/1/ratio'")
+    notes["gear_ratios"] = ("Gearbox/gears/1.../ratio, the gearbox alone (simuv2's overall "
+                            "ratio is each times the differential's, final_drive)")
+    final = si(diff, "ratio")
+    notes["final_drive"] = f"{diff}/ratio (the driven differential of {kind})"
+    radius = [si(w, "rim diameter") / 2.0 + si(w, "tire width") * si(w, "tire height-width "
+                                                                          "ratio")
+              for w in WHEELS]
+    wheel_r = _mean(radius[i] for i in driven)
+    notes["wheel_radius_m"] = (
+        "the driven wheels' radius, rim diameter / 2 + tire width x tire height-width ratio "
+        f"(wheel.cpp): front {radius[0]:.4f}, rear {radius[2]:.4f} m")
+    notes["shift_time_s"] = ("Gearbox/shift time: simuv2's clutch takes that long to engage "
+                             "again after a shift")
+    # shift points: racingline's robot's (TORCS leaves them to the robot)
+    up = ROBOT_SHIFT * hi
+    to_rpm = final / wheel_r / RPM  # engine rpm per m/s per unit of gear ratio
+    downs = [up * gears[i] / gears[i - 1] - ROBOT_SHIFT_MARGIN_MPS * gears[i] * to_rpm
+             for i in range(1, len(gears))]
+    step_min = min((b / a for a, b in zip(gears, gears[1:], strict=False)), default=1.0)
+    if downs:
+        step = int(np.argmin(downs))
+        down = downs[step]
+        why = (f"the lower gear's rpm at 4 m/s more under shift_up_rpm: {down:.0f} rpm from "
+               f"gear {step + 2} to {step + 1} (the largest step); the higher gears come "
+               f"down earlier (up to {max(downs):.0f} rpm), which one figure cannot hold")
+    else:
+        down = (lo + up) / 2.0
+        why = "one gear: half-way between the tickover and shift_up_rpm"
+    if not lo < down:
+        down = (lo + up * step_min) / 2.0
+        why += (f"; that is below the tickover, so {down:.0f} rpm, half-way from it to "
+                "where the largest step lands")
+    gain = []  # where the next gear pulls harder than this one below shift_up_rpm
+    for a, b in zip(gears, gears[1:], strict=False):
+        r = np.linspace(lo, up, 400)
+        here = np.interp(r, rpm, torque) * a
+        nxt = np.where(r * b / a >= lo, np.interp(r * b / a, rpm, torque), 0.0) * b
+        gain.append(float(r[np.argmax(nxt > here)]) if (nxt > here).any() else None)
+    where = ("the next gear pulls harder than this one nowhere below it" if all(
+        g is None for g in gain) else "the next gear pulls harder from " + ", ".join(
+        f"{g:.0f} rpm in gear {i + 1}" for i, g in enumerate(gain) if g is not None))
+    notes["shift_up_rpm"] = (
+        f"racingline's robot's up-shift (TORCS leaves the shifts to the robot): "
+        f"{ROBOT_SHIFT:g} x the rev limiter {hi:.0f} rpm; {where}")
+    notes["shift_down_rpm"] = f"racingline's robot's down-shift, {why}"
+    # -- brakes (brake.cpp)
+    rep = si("Brake System", "front-rear brake repartition")
+    pressure = si("Brake System", "max pressure")
+    forces = []
+    for i, b in enumerate(brakes):
+        p = pressure * (rep if i < 2 else 1.0 - rep)
+        tq = si(b, "disk diameter") / 2.0 * si(b, "piston area") * si(b, "mu") * p
+        forces.append(tq / radius[i])
+    brake_n = sum(forces)
+    notes["brake_force_n"] = (
+        "the four wheels' brake torque at full pedal over their radius: simuv2's torque is "
+        "disk diameter / 2 x piston area x mu x the wheel's pressure, max pressure "
+        f"{pressure / 1000:g} kPa x the repartition {rep:g} on the front wheels and 1 - it on "
+        f"the rear: front {forces[0]:.0f}, rear {forces[2]:.0f} N a wheel")
+    notes["brake_front_fraction"] = (
+        f"the front wheels' share of that force, {forces[0] + forces[1]:.0f} of {brake_n:.0f} "
+        f"N: Brake System/front-rear brake repartition {rep:g} splits the pressure, and the "
+        "front and rear disks, pistons and wheels differ")
+    # -- steering (steer.cpp)
+    lock = si("Steer", "steer lock")
+    notes["steer_max_rad"] = (f"Steer/steer lock {math.degrees(lock):g} deg (simuv2 steers "
+                              "the inner wheel by it, the outer by Ackermann's angle)")
+    rate = si("Steer", "max steer speed", 1.0)
+    notes["steer_rate_radps"] = f"Steer/max steer speed {math.degrees(rate):g} deg/s"
+    notes["steer_speed_kmh"] = ("simuv2 steers by the full lock at every speed: one key, "
+                                "factor 1 (no speed curve)")
+    notes["steer_speed_factor"] = "1 at every speed (see steer_speed_kmh)"
+    dynamics = Dynamics(
+        wheelbase_m=wheelbase, cg_height_m=gc + ride_cg, front_weight_fraction=front,
+        aero_front_fraction=aero_front, yaw_inertia_kgm2=izz, tyre_b=b_f, tyre_b_rear=b_r,
+        tyre_load_sensitivity=0.0, tyre_c=c, tyre_e=e, steer_max_rad=lock,
+        steer_rate_radps=rate, steer_speed_kmh=(0.0,), steer_speed_factor=(1.0,),
+        drive=drive, transmission="automatic", gear_ratios=tuple(gears), final_drive=final,
+        wheel_radius_m=wheel_r, engine_rpm=tuple(float(r) for r in rpm), torque_shape=shape,
+        shift_up_rpm=up, shift_down_rpm=down, shift_time_s=si("Gearbox", "shift time", 0.2),
+        brake_force_n=brake_n, brake_front_fraction=(forces[0] + forces[1]) / brake_n,
+        track_width_m=track, roll_stiffness_front_fraction=roll_front,
+        tyre_load_factor_min=_mean(lf_min), tyre_load_factor_max=_mean(lf_max),
+        tyre_operating_load_n=_mean(ops))
+    order = [f.name for f in fields(Dynamics)]
+    return dynamics, tuple((key, notes[key]) for key in order if key in notes)
+
+
 def torcs_car(datadir: Path, name: str, wings_deg: tuple[float, float] | None = None
               ) -> TorcsCar:
     """The racingline vehicle of TORCS car `name` (e.g. 'car1-trb1'), with how each figure
@@ -156,8 +578,9 @@ def torcs_car(datadir: Path, name: str, wings_deg: tuple[float, float] | None = 
                 car[wing]["angle"] = repr(min(hi, max(lo, float(angle))))
     cat_name = car.get("Car", {}).get("category")
     cat = {}
-    if cat_name and (datadir / "categories" / f"{cat_name}.xml").exists():
-        cat = _read_params(datadir / "categories" / f"{cat_name}.xml")
+    cat_path = datadir / "categories" / f"{cat_name}.xml" if cat_name else None
+    if cat_path is not None and cat_path.exists():
+        cat = _read_params(cat_path)
 
     def num(section: str, key: str, default: float | None = None) -> float:
         for src in (car, cat):
@@ -241,21 +664,43 @@ def torcs_car(datadir: Path, name: str, wings_deg: tuple[float, float] | None = 
                  f"({front_share:g} front); the tyres' own mu ({', '.join(f'{m:g}' for m in mus)}"
                  ") falls with load, so the fit trades mu for downforce; the track's surface "
                  "friction multiplies it (mu_scale)")
-    vehicle = Vehicle(name, width, mass, mu_eq, power / 1000.0, area, c_d, c_df)
-    return TorcsCar(name, vehicle, tuple(notes), ratios, xf - xr)
+    numbers = _merge_numbers(_read_numbers(path), _read_numbers(cat_path) if cat else {})
+    dynamics, dynamics_notes = _torcs_dynamics(_Figures(path, numbers, car, cat), down)
+    vehicle = Vehicle(name, width, mass, mu_eq, power / 1000.0, area, c_d, c_df,
+                      dynamics=dynamics)
+    return TorcsCar(name, vehicle, tuple(notes), ratios, xf - xr, dynamics, dynamics_notes)
 
 
-def vehicle_file(name: str, vehicle: Vehicle, notes: list[str] | tuple[str, ...]) -> str:
+def vehicle_file(name: str, vehicle: Vehicle, notes: list[str] | tuple[str, ...],
+                 dynamics_notes: tuple[tuple[str, str], ...] = ()) -> str:
     """The vehicle file (TOML) of `racingline torcs car` for TORCS car `name`: the notes on
-    where its figures come from as comments, then the vehicle's keys (no [dynamics] table:
-    `Vehicle.from_dict`'s default)."""
+    where its figures come from as comments, the vehicle's keys, then its `[dynamics]` table
+    (where it has one) with each key's note from `dynamics_notes` (key, note) above it."""
     lines = [f"# from TORCS car {name} (racingline torcs car)"]
     lines += [f"# {n}" for n in notes]
     for key, value in vehicle.to_dict().items():
         if key == "dynamics":
             continue
         lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {value!r}")
+    if vehicle.dynamics is not None:
+        said = dict(dynamics_notes)
+        lines += ["", "# the simulator's and the car model's data, from the car's XML with "
+                  "simuv2 1.3.7's formulas", "[dynamics]"]
+        for key, value in vehicle.dynamics.to_dict().items():
+            if key in said:
+                lines += [f"# {line}" for line in textwrap.wrap(f"{key}: {said[key]}", 93)]
+            lines.append(f"{key} = {_toml_value(value)}")
     return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: str | float | tuple[float, ...]) -> str:
+    """A [dynamics] value as TOML: a string quoted, a number as Python writes it (which reads
+    back to the same float), a tuple as an array."""
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, tuple):
+        return "[" + ", ".join(repr(float(x)) for x in value) + "]"
+    return repr(float(value))
 
 
 SPRING_FACTOR = 2.0  # racingline's setup: the suspension springs this much stiffer
