@@ -90,6 +90,17 @@ class Dynamics:
     shift_time_s: float = 0.05  # no drive while a gear changes
     brake_force_n: float = 30000.0  # all four brakes at full pedal
     brake_front_fraction: float = 0.6
+    #: lateral load transfer (the car model's envelope): the distance between the left and
+    #: right wheels, and the front axle's share of the roll stiffness (of the transfer)
+    track_width_m: float = 1.6
+    roll_stiffness_front_fraction: float = 0.5
+    #: the tyres' friction against their load (TORCS's simuv2 law, wheel.cpp): a wheel's peak
+    #: friction is mu (f_min + (f_max - f_min) exp(K F_z / F_op)), K = ln((1 - f_min) /
+    #: (f_max - f_min)), so 1 at the operating load F_op; f_min = f_max = 1 (the default) is
+    #: no load sensitivity (D = mu F_z, as the point mass); F_op = 0: 1.2 x the static load
+    tyre_load_factor_min: float = 1.0
+    tyre_load_factor_max: float = 1.0
+    tyre_operating_load_n: float = 0.0
 
     def __post_init__(self) -> None:
         _validate(self, "dynamics")
@@ -105,7 +116,8 @@ class Dynamics:
 _KEYS = {f.name: f for f in fields(Dynamics)}
 _TUPLES = ("gear_ratios", "engine_rpm", "torque_shape", "steer_speed_kmh", "steer_speed_factor")
 _STRINGS = {"drive": DRIVES, "transmission": TRANSMISSIONS}
-_FRACTIONS = ("front_weight_fraction", "aero_front_fraction", "brake_front_fraction")
+_FRACTIONS = ("front_weight_fraction", "aero_front_fraction", "brake_front_fraction",
+              "roll_stiffness_front_fraction")
 
 
 def _validate(d: Dynamics, source: str) -> None:
@@ -131,9 +143,9 @@ def _validate(d: Dynamics, source: str) -> None:
         elif f.name in _FRACTIONS:
             if not (0.0 <= v <= 1.0):
                 raise InputError(f"{source}: field '{f.name}' must be in [0, 1], got {v}")
-        elif f.name == "shift_time_s":
+        elif f.name in ("shift_time_s", "tyre_operating_load_n"):
             if not (math.isfinite(v) and v >= 0.0):
-                raise InputError(f"{source}: field 'shift_time_s' must be >= 0, got {v}")
+                raise InputError(f"{source}: field '{f.name}' must be >= 0, got {v}")
         elif not (math.isfinite(v) and v > 0.0):
             raise InputError(f"{source}: field '{f.name}' must be a positive finite number, "
                              f"got {v}")
@@ -148,6 +160,11 @@ def _validate(d: Dynamics, source: str) -> None:
         raise InputError(f"{source}: 'engine_rpm' must increase")
     if any(b >= a for a, b in zip(d.gear_ratios, d.gear_ratios[1:], strict=False)):
         raise InputError(f"{source}: 'gear_ratios' must decrease from first gear to top")
+    lo, hi = d.tyre_load_factor_min, d.tyre_load_factor_max
+    if not (lo == hi == 1.0 or lo < 1.0 < hi):
+        raise InputError(f"{source}: 'tyre_load_factor_min' must be below 1 and "
+                         f"'tyre_load_factor_max' above it (or both 1: no load sensitivity), "
+                         f"got {lo} and {hi}")
     if not d.engine_rpm[0] < d.shift_down_rpm < d.shift_up_rpm <= d.max_rpm:
         raise InputError(f"{source}: needs engine_rpm[0] < shift_down_rpm < shift_up_rpm <= "
                          "the last engine_rpm")

@@ -7,6 +7,11 @@ project gives one figure for one line.
 Modes: "flying" (the periodic profile of a lap driven after itself), "standing" (at rest at
 point 0, the thesis's first lap; the clock stops back at point 0) and "open" (a
 point-to-point stage from rest; no wrap-around).
+
+Models: "point-mass", the thesis's (one friction circle mu (g + k_df v^2), constant power), and
+"car", the car's own (`envelope.car_envelope`: the g-g-V envelope of its `[dynamics]`, with
+load transfer, the driven axle, the brake balance and the gearbox). Both run through the same
+passes and the same time sum.
 """
 
 from __future__ import annotations
@@ -17,11 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from .envelope import car_envelope
 from .errors import InputError
 from .kernels import flat_load, geometry, speed_profile
 from .vehicle import Vehicle
 
 MODES = ("flying", "standing", "open")
+#: the lap-time models: the thesis's point mass and the car's own envelope
+MODELS = ("point-mass", "car")
+POINT_MASS = np.zeros(0)  # the kernels' envelope argument for the point mass: none
 #: the kernels' id of each mode
 MODE_ID = {m: i for i, m in enumerate(MODES)}
 
@@ -31,7 +40,7 @@ NOT_FINITE, COINCIDE, UNLIMITED = 1, 2, 3
 
 
 @njit(cache=True, nogil=True)
-def profile_kernel(p, mu, kdf, kd, pm, mode, out):
+def profile_kernel(p, mu, kdf, kd, pm, mode, env, out):
     """The whole estimate of one flat line in one compiled call: checks the points, fills the
     rows of out (5, n) with the speed, curvature, segment, distance and time at each point,
     and returns (status, the index it concerns, the lap time)."""
@@ -46,7 +55,7 @@ def profile_kernel(p, mu, kdf, kd, pm, mode, out):
     for i in range(m):
         if d[i] == 0.0:
             return COINCIDE, i, 0.0
-    if kd == 0.0 and mode == 0:
+    if kd == 0.0 and mode == 0 and env.shape[0] == 0:
         limited = False
         for i in range(n):
             if abs(k[i]) - mu[i] * kdf > 1e-12:
@@ -56,7 +65,7 @@ def profile_kernel(p, mu, kdf, kd, pm, mode, out):
             return UNLIMITED, 0, 0.0
     g_n, k_n, cap2 = flat_load(n, kdf)
     vlim2 = np.empty(n)
-    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v, vlim2, ts)
+    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v, vlim2, ts, env)
     # segment_times (5.5, 5.6) fused with the speeds' square roots and the running sums
     total = 0.0
     vi = math.sqrt(v[0])
@@ -81,9 +90,9 @@ def profile_kernel(p, mu, kdf, kd, pm, mode, out):
 
 
 @njit(cache=True, parallel=True)
-def _batch(p, mu, kdf, kd, pm, mode, out, status, where, total):
+def _batch(p, mu, kdf, kd, pm, mode, env, out, status, where, total):
     for b in prange(p.shape[0]):
-        status[b], where[b], total[b] = profile_kernel(p[b], mu, kdf, kd, pm, mode, out[b])
+        status[b], where[b], total[b] = profile_kernel(p[b], mu, kdf, kd, pm, mode, env, out[b])
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,6 +106,7 @@ class LapResult:
     t_s: np.ndarray  # time at which each point is reached
     length_m: float
     mode: str
+    model: str = "point-mass"
 
     @property
     def v_max_mps(self) -> float:
@@ -154,17 +164,27 @@ def _mode_id(mode: str, standing_start: bool) -> tuple[str, int]:
     return mode, MODE_ID[mode]
 
 
+def model_table(vehicle: Vehicle, model: str) -> np.ndarray:
+    """The kernels' envelope argument for `model`: empty for the point mass, the car's
+    tabulated envelope for "car"."""
+    if model not in MODELS:
+        raise InputError(f"unknown model '{model}' (models: {', '.join(MODELS)})")
+    return POINT_MASS if model == "point-mass" else car_envelope(vehicle).table
+
+
 def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
-             standing_start: bool = False, mu_scale: np.ndarray | None = None
-             ) -> LapResult | list[LapResult]:
+             standing_start: bool = False, mu_scale: np.ndarray | None = None,
+             model: str = "point-mass") -> LapResult | list[LapResult]:
     """Estimate the lap time of the line through `points` (n, 2) for `vehicle`.
 
     A closed line by default ("flying" lap); `standing_start=True` (or mode="standing") starts
     at rest at point 0; mode="open" drives an open stage from its first point to its last.
+    `model`: "point-mass" (the thesis's) or "car" (the car's own envelope, `MODELS`).
     A batch of lines of one length, (k, n, 2), is evaluated in parallel across the cores and
     gives a list of k results.
     """
     mode, mid = _mode_id(mode, standing_start)
+    env = model_table(vehicle, model)
     p = np.ascontiguousarray(points, dtype=np.float64)
     batch = p.ndim == 3
     if not (p.ndim in (2, 3) and p.shape[-1] == 2):
@@ -178,20 +198,21 @@ def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
     m = n - 1 if mid == 2 else n  # segments driven
     if not batch:
         out = np.empty((5, n))
-        status, where, total = profile_kernel(p, mu, kdf, kd, pm, mid, out)
+        status, where, total = profile_kernel(p, mu, kdf, kd, pm, mid, env, out)
         if status:
             _raise_status(status, where, n, "line", vehicle)
-        return LapResult(total, out[0], out[1], out[3], out[4], float(out[2, :m].sum()), mode)
+        return LapResult(total, out[0], out[1], out[3], out[4], float(out[2, :m].sum()), mode,
+                         model)
     b = p.shape[0]
     out = np.empty((b, 5, n))
     status, where, total = np.empty(b, np.int64), np.empty(b, np.int64), np.empty(b)
-    _batch(p, mu, kdf, kd, pm, mid, out, status, where, total)
+    _batch(p, mu, kdf, kd, pm, mid, env, out, status, where, total)
     bad = np.flatnonzero(status)
     if len(bad):  # the first bad line
         i = int(bad[0])
         _raise_status(int(status[i]), int(where[i]), n, f"line {i} of the batch", vehicle)
     return [LapResult(float(total[i]), out[i, 0], out[i, 1], out[i, 3], out[i, 4],
-                      float(out[i, 2, :m].sum()), mode)
+                      float(out[i, 2, :m].sum()), mode, model)
             for i in range(b)]
 
 

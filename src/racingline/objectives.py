@@ -10,7 +10,7 @@ from numba import njit
 
 from .errors import InputError
 from .kernels import flat_load, geometry, segment_times, speed_profile
-from .laptime import MODE_ID, as_points, mu_array
+from .laptime import MODE_ID, as_points, model_table, mu_array
 from .vehicle import Vehicle
 
 OBJECTIVES = ("time", "length", "curvature", "angles")
@@ -51,12 +51,13 @@ def local_term(p, k, d, i, obj, closed):
 
 
 @njit(cache=True)
-def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, v2, vlim2, t):
-    """The objective of a line whose curvature k and segments d are already filled."""
+def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, env, v2, vlim2, t):
+    """The objective of a line whose curvature k and segments d are already filled (the
+    lap time under the point mass, env empty, or the car's envelope env)."""
     n = p.shape[0]
     if obj == TIME:
         g_n, k_n, cap2 = flat_load(n, kdf)
-        end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t)
+        end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t, env)
         return segment_times(v2, d, mode, end2, t)
     total = 0.0
     if obj == LENGTH:
@@ -76,7 +77,7 @@ def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, v2, vli
 
 
 @njit(cache=True)
-def objective_kernel(p, obj, mu, kdf, kd, pm, mode):
+def objective_kernel(p, obj, mu, kdf, kd, pm, mode, env):
     """One objective value of the line through p: geometry, then objective_from_geometry."""
     n = p.shape[0]
     k = np.empty(n)
@@ -86,7 +87,8 @@ def objective_kernel(p, obj, mu, kdf, kd, pm, mode):
     t = np.empty(n)
     closed = mode != 2
     geometry(p, closed, k, d)
-    return objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, v2, vlim2, t)
+    return objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, env, v2, vlim2,
+                                   t)
 
 
 def objective_id(name: str) -> int:
@@ -96,12 +98,15 @@ def objective_id(name: str) -> int:
 
 
 def objective(points: np.ndarray, vehicle: Vehicle, name: str = "time", *,
-              mode: str = "flying", mu_scale: np.ndarray | None = None) -> float:
-    """The value of objective `name` for the line through `points` (s, m, 1/m^2 or rad^2)."""
+              mode: str = "flying", mu_scale: np.ndarray | None = None,
+              model: str = "point-mass") -> float:
+    """The value of objective `name` for the line through `points` (s, m, 1/m^2 or rad^2);
+    the lap time under `model` (`laptime.MODELS`)."""
     obj = objective_id(name)
     if mode not in MODE_ID:
         raise InputError(f"unknown lap mode '{mode}'")
     p = as_points(points, closed=mode != "open")
     mu = mu_array(vehicle, len(p), mu_scale)
     return float(objective_kernel(p, obj, mu, vehicle.k_downforce, vehicle.k_drag,
-                                  vehicle.power_per_mass, MODE_ID[mode]))
+                                  vehicle.power_per_mass, MODE_ID[mode],
+                                  model_table(vehicle, model)))

@@ -3,7 +3,8 @@ for the whole project. `geometry` gives a line's curvature and segments; `speed_
 speeds under a load per unit mass g_n + k_n v^2 at each vertex (the flat point mass: g_n = g,
 k_n = k_df) and a speed cap (none: inf); `segment_times` its time. `laptime.lap_time` is the
 public API on top; the optimizers call the kernels directly, with their arguments in
-`KernelArgs`.
+`KernelArgs`. `envelope` reads the car model's g-g-V tables (`racingline.envelope`); every
+pass takes them as its last argument, an empty array for the point mass.
 """
 
 from .args import KernelArgs
@@ -17,11 +18,14 @@ from .passes import (
     forward_step,
     grip_t,
     lap_time_kernel,
+    model_top_speed2,
     segment_times,
     speed_profile,
     top_speed2,
+    vertex_limit2,
 )
 
 __all__ = ["KernelArgs", "accel", "backward_step", "brake", "corner_limit2", "flat_load",
-           "forward_step", "geometry", "grip_t", "kappa", "lap_time_kernel", "segment",
-           "segment_times", "speed_profile", "top_speed2"]
+           "forward_step", "geometry", "grip_t", "kappa", "lap_time_kernel",
+           "model_top_speed2", "segment", "segment_times", "speed_profile", "top_speed2",
+           "vertex_limit2"]

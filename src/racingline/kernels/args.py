@@ -10,8 +10,8 @@ import numpy as np
 class KernelArgs(NamedTuple):
     """What a line's objective needs besides its points: the objective's id
     (`objectives.OBJECTIVES`), whether the line is closed, the friction coefficient at each
-    vertex, the vehicle's k_df, k_d (1/m) and P/m (W/kg), and the lap mode's id
-    (`laptime.MODES`)."""
+    vertex, the vehicle's k_df, k_d (1/m) and P/m (W/kg), the lap mode's id
+    (`laptime.MODES`) and the model's envelope (`kernels.envelope`; empty: the point mass)."""
 
     obj: int
     closed: bool
@@ -20,3 +20,4 @@ class KernelArgs(NamedTuple):
     kd: float
     pm: float
     mode: int
+    env: np.ndarray

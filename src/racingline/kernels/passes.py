@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from ..vehicle import G
+from .envelope import E_MU, E_VTOP2, car_accel, car_brake, car_corner_limit2
 from .geometry import geometry
 
 
@@ -70,9 +71,17 @@ def top_speed2(kd, pm):
 
 
 @njit(cache=True, inline="always")
-def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2):
+def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2, env):
     """v_{i+1}^2 from v_i^2 = cur: min(v_lim,i+1^2, cur + 2 d_i a_a) (k, mu, load at point i).
-    Below the drag-limited top speed a_a >= 0, so cur >= lim is clipped without computing a_a."""
+    Below the drag-limited top speed the point mass's a_a >= 0, so cur >= lim is clipped
+    without computing a_a; the car's (env not empty: `kernels.envelope`) is computed always,
+    as its a_a may be below 0 (the speed a corner's drag takes)."""
+    if env.shape[0] > 0:
+        a = car_accel(cur, abs(k), mu / env[E_MU], g, kl, kd, env)
+        nxt = cur + 2.0 * di * a
+        if nxt < 0.0:
+            nxt = 0.0
+        return lim if lim < nxt else nxt
     if cur >= lim and cur <= vtop2:
         return lim
     nxt = cur + 2.0 * di * accel(cur, abs(k), mu, g, kl, kd, pm)
@@ -80,13 +89,32 @@ def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2):
 
 
 @njit(cache=True, inline="always")
-def backward_step(cur, cap, k, mu, di, g, kl, kd):
+def backward_step(cur, cap, k, mu, di, g, kl, kd, env):
     """v_i^2 from v_{i+1}^2 = cur: min(cap, cur + 2 d_i |a_b|) (k, mu, load at point i+1);
     braking only adds speed going backwards, so cur >= cap is clipped without computing |a_b|."""
     if cur >= cap:
         return cap
-    prv = cur + 2.0 * di * brake(cur, abs(k), mu, g, kl, kd)
+    if env.shape[0] > 0:
+        prv = cur + 2.0 * di * car_brake(cur, abs(k), mu / env[E_MU], g, kl, kd, env)
+    else:
+        prv = cur + 2.0 * di * brake(cur, abs(k), mu, g, kl, kd)
     return cap if cap < prv else prv
+
+
+@njit(cache=True, inline="always")
+def vertex_limit2(k, mu, g, kl, env):
+    """The cornering limit's speed^2 of the model: the point mass's (3.2) or, env not empty,
+    the car's (|k| v^2 = ay_max of its envelope)."""
+    if env.shape[0] > 0:
+        u, _ = car_corner_limit2(k, mu / env[E_MU], g, kl, env)
+        return u
+    return corner_limit2(k, mu, g, kl)
+
+
+@njit(cache=True, inline="always")
+def model_top_speed2(kd, pm, env):
+    """The top speed^2: the point mass's drag limit or the car's (engine and gearing)."""
+    return env[E_VTOP2] if env.shape[0] > 0 else top_speed2(kd, pm)
 
 
 @njit(cache=True)
@@ -96,20 +124,21 @@ def flat_load(n, kdf):
 
 
 @njit(cache=True)
-def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd):
+def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, env):
     """Fill v2 (speed^2 at each point) for curvature k, segments d, grip mu, the load
-    g_n + k_n v^2 per unit mass and the speed^2 cap cap2 at each point (arrays).
+    g_n + k_n v^2 per unit mass and the speed^2 cap cap2 at each point (arrays), under the
+    point mass (env empty) or the car's envelope `env` (`kernels.envelope`).
 
     mode 0 flying, 1 standing, 2 open; vlim2 and fwd are scratch. Returns the end speed^2
     (the point after the last segment: point 0 again for standing, unused otherwise)."""
     n = k.shape[0]
     start = 0
     for i in range(n):
-        lim = corner_limit2(k[i], mu[i], g_n[i], k_n[i])
+        lim = vertex_limit2(k[i], mu[i], g_n[i], k_n[i], env)
         vlim2[i] = lim if lim < cap2[i] else cap2[i]
         if vlim2[i] < vlim2[start]:
             start = i
-    vtop2 = top_speed2(kd, pm)
+    vtop2 = model_top_speed2(kd, pm, env)
     if mode == 0:
         # the periodic profile is at most the slowest limit and the drag-limited top speed
         cur = vlim2[start] if vlim2[start] < vtop2 else vtop2
@@ -121,7 +150,7 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd):
                     i -= n
                 j = i + 1 if i + 1 < n else 0
                 nxt = forward_step(cur, vlim2[j], k[i], mu[i], d[i], g_n[i], k_n[i], kd, pm,
-                                   vtop2)
+                                   vtop2, env)
                 if lap == 1 and nxt == v2[j]:
                     break
                 v2[j] = nxt
@@ -136,7 +165,7 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd):
                 if j < 0:
                     j += n
                 i = j - 1 if j > 0 else n - 1
-                prv = backward_step(cur, fwd[i], k[j], mu[j], d[i], g_n[j], k_n[j], kd)
+                prv = backward_step(cur, fwd[i], k[j], mu[j], d[i], g_n[j], k_n[j], kd, env)
                 if lap == 1 and prv == v2[i]:
                     break
                 v2[i] = prv
@@ -149,14 +178,14 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd):
     cur = 0.0
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
-        cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2)
+        cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2, env)
         if q + 1 < n:
             v2[q + 1] = cur
     end = cur
     cur = end
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
-        cur = backward_step(cur, v2[q], k[j], mu[j], d[q], g_n[j], k_n[j], kd)
+        cur = backward_step(cur, v2[q], k[j], mu[j], d[q], g_n[j], k_n[j], kd, env)
         v2[q] = cur
     return end
 
@@ -181,9 +210,9 @@ def segment_times(v2, d, mode, end2, t):
 
 
 @njit(cache=True)
-def lap_time_kernel(p, mu, kdf, kd, pm, mode):
-    """The flat point mass's lap time only (the optimizers' fitness): one call, no Python
-    overhead."""
+def lap_time_kernel(p, mu, kdf, kd, pm, mode, env):
+    """The flat road's lap time only (the optimizers' fitness), point mass (env empty) or car:
+    one call, no Python overhead."""
     n = p.shape[0]
     k = np.empty(n)
     d = np.empty(n)
@@ -192,5 +221,5 @@ def lap_time_kernel(p, mu, kdf, kd, pm, mode):
     t = np.empty(n)
     geometry(p, mode != 2, k, d)
     g_n, k_n, cap2 = flat_load(n, kdf)
-    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t)
+    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t, env)
     return segment_times(v2, d, mode, end2, t)

@@ -69,6 +69,7 @@ class OptimizeResult:
             "method": self.method,
             "objective": self.objective,
             "mode": self.lap.mode,
+            "model": self.lap.model,
             "lap_time_s": self.lap.time_s,
             "length_m": self.lap.length_m,
             "v_max_mps": self.lap.v_max_mps,
@@ -134,8 +135,12 @@ class _Relay:
 def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
              objective: str = "time", init: str | np.ndarray | None = None,
              mode: str = "flying", seed: int = 0, pins: Sequence[tuple[float, float]] = (),
-             callback: ProgressCallback | None = None, **options: Any) -> OptimizeResult:
+             callback: ProgressCallback | None = None, model: str = "point-mass",
+             **options: Any) -> OptimizeResult:
     """Find the line that minimises `objective` for `vehicle` on `track`.
+
+    model: the lap-time model the line is fastest for and timed with, "point-mass" (the
+    thesis's, the default) or "car" (the car's own envelope, `racingline.envelope`).
 
     method: 'mintime' (the default; options levels, min_points, memory, precondition, schedule,
     coarse_schedule; lap time only), 'linear' (options step_m, min_step_m, fine_step_m, levels,
@@ -157,7 +162,7 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
         track, where = place_stations(track, stations)
         pin_list = tuple((int(i), float(off)) for i, (_, off) in zip(where, pin_list,
                                                                       strict=True))
-    problem = LineProblem(track, vehicle, objective, mode, pin_list)
+    problem = LineProblem(track, vehicle, objective, mode, pin_list, model)
     start = initial_offsets(track, vehicle, init)
     relay = None if callback is None else _Relay(spec, callback)
     seeded = {"seed": seed} if spec.seeded else {}
@@ -173,7 +178,7 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     runtime = time.perf_counter() - t0
     offsets = res.offsets
     points = track.points(offsets)
-    lap = lap_time(points, vehicle, mode=mode, mu_scale=track.mu_scale)
+    lap = lap_time(points, vehicle, mode=mode, mu_scale=track.mu_scale, model=model)
     return OptimizeResult(track, vehicle, method, objective, offsets, points, lap,
                           problem.evaluate(offsets), runtime, int(res.evaluations),
                           int(res.iterations), tuple(res.history), int(res.status),

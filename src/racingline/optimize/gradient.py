@@ -38,7 +38,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernels import geometry, top_speed2
+from ..kernels import geometry, model_top_speed2
+from ..kernels.envelope import E_A2, E_B2, E_MU, car_corner_limit2, car_tyre, engine
 from ..vehicle import G
 
 
@@ -71,13 +72,20 @@ def _grip_t(w, kap, mu, kdf, delta):
 
 
 @njit(cache=True)
-def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, eps, p, gp, k, d, u, vx, f, v,
-                      tape, grad):
+def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k, d, u, vx, f,
+                      v, tape, grad):
     """Lap time (mode 0 flying, 1 standing, 2 open) of the line with offsets o and its gradient
-    (written into grad); smoothed for eps > 0 (see the module), the soft minima's widths
-    scaled by the fixed segment lengths dref (the centre line's). Scratch: p, gp (n, 2); k, d,
-    u (n,: v_lim^2); vx (int, 2n + 1); f, v (2n + 1,); tape (8, 2n + 1)."""
+    (written into grad), under the point mass (env empty) or the car's envelope env (the
+    tables' interpolation differentiated as it is: piecewise linear); smoothed for eps > 0
+    (see the module), the soft minima's widths scaled by the fixed segment lengths dref (the
+    centre line's). Scratch: p, gp (n, 2); k, d, u (n,: v_lim^2); vx (int, 2n + 1); f, v
+    (2n + 1,); tape (8, 2n + 1)."""
     n = o.shape[0]
+    car = env.shape[0] > 0
+    mu_ref = env[E_MU] if car else 1.0
+    a2 = int(env[E_A2]) if car else 0
+    b2 = int(env[E_B2]) if car else 0
+    du = np.zeros(n)  # the car's d v_lim^2 / d|kappa|
     for i in range(n):
         p[i, 0] = r[i, 0] + o[i] * nrm[i, 0]
         p[i, 1] = r[i, 1] + o[i] * nrm[i, 1]
@@ -85,11 +93,14 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, eps, p, gp, k, d, 
     # u = v_lim^2 = mu g / (|kappa| - mu k_df) (3.2), inf where there is no limit
     start = 0
     for i in range(n):
-        den = abs(k[i]) - mu[i] * kdf
-        u[i] = mu[i] * G / den if den > 1e-12 else np.inf
+        if car:
+            u[i], du[i] = car_corner_limit2(k[i], mu[i] / mu_ref, G, kdf, env)
+        else:
+            den = abs(k[i]) - mu[i] * kdf
+            u[i] = mu[i] * G / den if den > 1e-12 else np.inf
         if u[i] < u[start]:
             start = i
-    vtop2 = top_speed2(kd, pm)
+    vtop2 = model_top_speed2(kd, pm, env)
     if mode == 0:
         # two laps from the slowest vertex; the second is the periodic profile, whatever the
         # start (the smoothed passes then do not depend on which vertex is the slowest)
@@ -119,13 +130,21 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, eps, p, gp, k, d, 
         h = vx[q]
         j = vx[q + 1]
         w = f[q]
-        at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
-        if w > 0.0:
-            drive = pm / math.sqrt(w) - kd * w
-            aa, sd, st = _smin(drive, at, eps * mu[h] * G)
-            daa_w = sd * (-0.5 * pm / (w * math.sqrt(w)) - kd) + st * dat_w
+        if car:  # min(engine, tyres) - drag
+            at, dat_w, dat_k = car_tyre(w, k[h], mu[h] / mu_ref, G, kdf, env, a2,
+                                        0.1 * eps * mu[h] * G)
+            fe, dfe = engine(env, w)
+            aa, sd, st = _smin(fe, at, eps * mu[h] * G)
+            aa -= kd * w
+            daa_w = sd * dfe + st * dat_w - kd
         else:
-            aa, st, daa_w = at, 1.0, dat_w
+            at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
+            if w > 0.0:
+                drive = pm / math.sqrt(w) - kd * w
+                aa, sd, st = _smin(drive, at, eps * mu[h] * G)
+                daa_w = sd * (-0.5 * pm / (w * math.sqrt(w)) - kd) + st * dat_w
+            else:
+                aa, st, daa_w = at, 1.0, dat_w
         prop = w + 2.0 * d[h] * aa
         if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
             prop, st, daa_w, aa = 1e-9, 0.0, -0.5 / d[h], 0.0
@@ -143,7 +162,11 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, eps, p, gp, k, d, 
         h = vx[q]
         j = vx[q + 1]
         w = v[q + 1]
-        at, dat_w, dat_k = _grip_t(w, k[j], mu[j], kdf, 0.1 * eps * mu[j] * G)
+        if car:  # the tyres' and brakes' force
+            at, dat_w, dat_k = car_tyre(w, k[j], mu[j] / mu_ref, G, kdf, env, b2,
+                                        0.1 * eps * mu[j] * G)
+        else:
+            at, dat_w, dat_k = _grip_t(w, k[j], mu[j], kdf, 0.1 * eps * mu[j] * G)
         prop = w + 2.0 * d[h] * (at + kd * w)
         c = q if mode != 0 else (q + off if q < n else q)
         s, sa, sb = _smin(f[c], prop, eps * 2.0 * dref[h] * mu[j] * G)
@@ -197,10 +220,11 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, eps, p, gp, k, d, 
         gd[vx[q]] += g * tape[3, q]
     if mode == 0 and gf[0] != 0.0 and dw0_a != 0.0:
         gu[start] += gf[0] * dw0_a
-    # v_lim^2 by |kappa|: -v_lim^4 / (mu g), with the sign of kappa
+    # v_lim^2 by |kappa|: -v_lim^4 / (mu g) (the car's: its own), with the sign of kappa
     for i in range(n):
         if gu[i] != 0.0 and not math.isinf(u[i]):
-            gk[i] += gu[i] * (-u[i] * u[i] / (mu[i] * G)) * (1.0 if k[i] >= 0.0 else -1.0)
+            dk = du[i] if car else -u[i] * u[i] / (mu[i] * G)
+            gk[i] += gu[i] * dk * (1.0 if k[i] >= 0.0 else -1.0)
     # geometry: kappa_i (signed) from P_h, P_i, P_j; d_i from P_i, P_j
     for i in range(n):
         gp[i, 0] = 0.0
@@ -250,13 +274,13 @@ class TimeGradient:
     arrays."""
 
     def __init__(self, problem) -> None:
-        _obj, _closed, mu, kdf, kd, pm, mode = problem.kernel_args
+        _obj, _closed, mu, kdf, kd, pm, mode, env = problem.kernel_args
         n = problem.n
         xy = np.ascontiguousarray(problem.track.xy, dtype=np.float64)
         dref = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
         self.args = (xy, np.ascontiguousarray(problem.track.normals, dtype=np.float64), dref,
                      np.ascontiguousarray(mu, dtype=np.float64), float(kdf), float(kd),
-                     float(pm), int(mode))
+                     float(pm), int(mode), np.ascontiguousarray(env, dtype=np.float64))
         m = 2 * n + 1
         self.scratch = (np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n),
                         np.empty(n), np.empty(m, dtype=np.int64), np.empty(m), np.empty(m),
@@ -350,8 +374,8 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work):
 
 
 @njit(cache=True)
-def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter, memory, ftol,
-                  pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
+def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_iter, memory,
+                  ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
 
     Variables at a bound whose gradient pushes outwards are held; the two-loop recursion gives
@@ -373,8 +397,8 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
     work = np.empty(n)
     for i in range(n):
         x[i] = min(max(x[i], lo[i]), hi[i])
-    fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, eps, scratch_p, scratch_gp, k, d,
-                           u, vx, f, v, tape, g)
+    fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
+                           scratch_gp, k, d, u, vx, f, v, tape, g)
     evals = 1
     stored = 0
     head = 0
@@ -410,7 +434,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, eps, max_iter,
                 xi = lo[i] if xi < lo[i] else (hi[i] if xi > hi[i] else xi)
                 xn[i] = xi
                 lin += g[i] * (xi - x[i])
-            fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, eps, scratch_p,
+            fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
                                    scratch_gp, k, d, u, vx, f, v, tape, gn)
             evals += 1
             if fn <= fx + 1e-4 * lin:

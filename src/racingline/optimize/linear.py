@@ -27,15 +27,15 @@ from numba import njit
 from ..errors import InputError
 from ..kernels import (
     backward_step,
-    corner_limit2,
     flat_load,
     forward_step,
     geometry,
     kappa,
+    model_top_speed2,
     segment,
     segment_times,
     speed_profile,
-    top_speed2,
+    vertex_limit2,
 )
 from ..objectives import TIME, local_term, objective_from_geometry
 from ..vehicle import G
@@ -82,7 +82,7 @@ def _update_local(p, i, k, d, closed):
 
 @njit(cache=True)
 def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, v2, vlim2, t,
-          cur):
+          cur, env):
     """One pass of the linear algorithm over all vertices; returns (objective, moves, trials).
 
     p, k, d hold the current line's points, curvature and segments and are kept up to date."""
@@ -105,7 +105,7 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
             trials += 1
             if obj == TIME:
                 val = objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode,
-                                              v2, vlim2, t)
+                                              env, v2, vlim2, t)
             else:
                 val = cur - base_local + local_term(p, k, d, i, obj, closed)
             if val < best - REL_TOL * abs(best):
@@ -121,7 +121,7 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
 
 
 @njit(cache=True)
-def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
+def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw, env):
     """Flying-lap time change after P_{h+1} moved (k, d, vlim2 already updated at h..h+2).
 
     The forward profile is recomputed from h until it meets the old one again past h+2 (from
@@ -131,7 +131,8 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
     a change runs all the way round the loop (the caller then recomputes everything)."""
     n = k.shape[0]
     prev = h - 1 if h > 0 else n - 1
-    cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], G, kdf, kd, pm, vtop2)
+    cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], G, kdf, kd, pm, vtop2,
+                       env)
     fw[0] = cur
     flen = -1
     for s in range(1, n):
@@ -139,7 +140,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
         if q >= n:
             q -= n
         pq = q - 1 if q > 0 else n - 1
-        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], G, kdf, kd, pm, vtop2)
+        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], G, kdf, kd, pm, vtop2, env)
         if s >= 3 and cur == f[q]:
             flen = s
             break
@@ -150,7 +151,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
     if e >= n:
         e -= n
     nx = e + 1 if e + 1 < n else 0
-    cur = backward_step(v[nx], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd)
+    cur = backward_step(v[nx], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd, env)
     vw[0] = cur
     vlen = -1
     for u in range(1, n):
@@ -159,7 +160,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
             q += n
         nq = q + 1 if q + 1 < n else 0
         cap = fw[flen - 1 - u] if u < flen else f[q]
-        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd)
+        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd, env)
         if u >= flen and cur == v[q]:
             vlen = u
             break
@@ -208,28 +209,28 @@ def _commit(h, flen, vlen, f, v, tseg, fw, vw, tw):
 
 
 @njit(cache=True)
-def _refresh_vlim(i, k, mu, kdf, vlim2):
+def _refresh_vlim(i, k, mu, kdf, vlim2, env):
     n = k.shape[0]
     for q in (i - 1, i, i + 1):
         qq = q % n
-        vlim2[qq] = corner_limit2(k[qq], mu[qq], G, kdf)
+        vlim2[qq] = vertex_limit2(k[qq], mu[qq], G, kdf, env)
 
 
 @njit(cache=True, inline="always")
-def _move_vertex(p, r, nrm, i, o, k, d, closed, mu, kdf, vlim2):
+def _move_vertex(p, r, nrm, i, o, k, d, closed, mu, kdf, vlim2, env):
     """Put P_i at offset o and refresh what that changes: d, kappa and v_lim around it."""
     _place(p, r, nrm, i, o)
     _update_local(p, i, k, d, closed)
-    _refresh_vlim(i, k, mu, kdf, vlim2)
+    _refresh_vlim(i, k, mu, kdf, vlim2, env)
 
 
 @njit(cache=True)
 def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, f, v, tseg,
-                      total):
+                      total, env):
     """One pass of the linear algorithm on the flying-lap time, each trial evaluated
     incrementally (see _window); returns (time, moves, trials, full_recomputes)."""
     n = o.shape[0]
-    vtop2 = top_speed2(kd, pm)
+    vtop2 = model_top_speed2(kd, pm, env)
     fw = np.empty(n)
     vw = np.empty(n)
     tw = np.empty(n + 1)
@@ -247,27 +248,27 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
             on = _trial_offset(o0, sgn, step, lo[i], hi[i])
             if on == o0:
                 continue
-            _move_vertex(p, r, nrm, i, on, k, d, True, mu, kdf, vlim2)
+            _move_vertex(p, r, nrm, i, on, k, d, True, mu, kdf, vlim2, env)
             trials += 1
             delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
-                                        fw, vw, tw)
+                                        fw, vw, tw, env)
             if flen < 0:
                 fulls += 1
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts, env)
                 val = segment_times(v2s, d, 0, 0.0, ts)
             else:
                 val = total + delta
             if val < best - REL_TOL * abs(best):
                 best = val
                 best_o = on
-        _move_vertex(p, r, nrm, i, best_o, k, d, True, mu, kdf, vlim2)
+        _move_vertex(p, r, nrm, i, best_o, k, d, True, mu, kdf, vlim2, env)
         if best_o != o0:
             o[i] = best_o
             moves += 1
             delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
-                                        fw, vw, tw)
+                                        fw, vw, tw, env)
             if flen < 0:
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f, env)
                 total = segment_times(v, d, 0, 0.0, tseg)
             else:
                 _commit(h, flen, vlen, f, v, tseg, fw, vw, tw)
@@ -276,22 +277,23 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
 
 
 @njit(cache=True)
-def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg):
+def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg, env):
     """The standing-start (m = n segments, position n is point 0 again) or open-stage
     (m = n - 1) profile on positions 0..m, as laptime.speed_profile computes it: forward f,
     final v, segment times tseg; returns the time."""
     n = k.shape[0]
-    vtop2 = top_speed2(kd, pm)
+    vtop2 = model_top_speed2(kd, pm, env)
     for i in range(n):
-        vlim2[i] = corner_limit2(k[i], mu[i], G, kdf)
+        vlim2[i] = vertex_limit2(k[i], mu[i], G, kdf, env)
     f[0] = 0.0
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
-        f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], G, kdf, kd, pm, vtop2)
+        f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], G, kdf, kd, pm, vtop2,
+                                env)
     v[m] = f[m]
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
-        v[q] = backward_step(v[q + 1], f[q], k[j], mu[j], d[q], G, kdf, kd)
+        v[q] = backward_step(v[q + 1], f[q], k[j], mu[j], d[q], G, kdf, kd, env)
     total = 0.0
     for q in range(m):
         tseg[q] = 2.0 * d[q] / (np.sqrt(v[q]) + np.sqrt(v[q + 1]))
@@ -300,18 +302,20 @@ def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg):
 
 
 @njit(cache=True)
-def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw):
+def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw,
+                      env):
     """_window for a lap from rest (positions 0..m, no wrap-around); needs 1 <= h and
     h + 2 <= m - 1 so that no changed vertex is position 0 or m. Returns (delta, flen, vlen)."""
     n = k.shape[0]
-    cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], G, kdf, kd, pm, vtop2)
+    cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], G, kdf, kd, pm,
+                       vtop2, env)
     fw[0] = cur
     flen = m - h + 1  # unless it merges, the change runs to the end
     for s in range(1, m - h + 1):
         q = h + s
         pq = q - 1
         cur = forward_step(cur, vlim2[q if q < n else 0], k[pq], mu[pq], d[pq], G, kdf, kd, pm,
-                           vtop2)
+                           vtop2, env)
         if s >= 3 and cur == f[q]:
             flen = s
             break
@@ -321,14 +325,14 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw,
         cur = fw[flen - 1]
     else:
         nx = e + 1 if e + 1 < n else 0
-        cur = backward_step(v[e + 1], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd)
+        cur = backward_step(v[e + 1], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd, env)
     vw[0] = cur
     vlen = e + 1  # down to position 0 unless it merges
     for u in range(1, e + 1):
         q = e - u
         nq = q + 1 if q + 1 < n else 0
         cap = fw[flen - 1 - u] if u < flen else f[q]
-        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd)
+        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd, env)
         if u >= flen and cur == v[q]:
             vlen = u
             break
@@ -348,12 +352,12 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw,
 
 @njit(cache=True)
 def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k, d, vlim2, f,
-                         v, tseg, total):
+                         v, tseg, total, env):
     """sweep_time_flying for a standing start (closed) or an open stage: trials near the
     ends, where a vertex is also position 0 or m, are evaluated in full."""
     n = o.shape[0]
     m = n if closed else n - 1
-    vtop2 = top_speed2(kd, pm)
+    vtop2 = model_top_speed2(kd, pm, env)
     fw = np.empty(m + 1)
     vw = np.empty(m + 1)
     tw = np.empty(m + 1)
@@ -372,25 +376,25 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
             on = _trial_offset(o0, sgn, step, lo[i], hi[i])
             if on == o0:
                 continue
-            _move_vertex(p, r, nrm, i, on, k, d, closed, mu, kdf, vlim2)
+            _move_vertex(p, r, nrm, i, on, k, d, closed, mu, kdf, vlim2, env)
             trials += 1
             if local:
                 delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
-                                                      vlim2, f, v, tseg, fw, vw, tw)
+                                                      vlim2, f, v, tseg, fw, vw, tw, env)
                 val = total + delta
             else:
                 fulls += 1
-                val = profile_from_rest(k, d, mu, kdf, kd, pm, m, vl, fs, vs, ts)
+                val = profile_from_rest(k, d, mu, kdf, kd, pm, m, vl, fs, vs, ts, env)
             if val < best - REL_TOL * abs(best):
                 best = val
                 best_o = on
-        _move_vertex(p, r, nrm, i, best_o, k, d, closed, mu, kdf, vlim2)
+        _move_vertex(p, r, nrm, i, best_o, k, d, closed, mu, kdf, vlim2, env)
         if best_o != o0:
             o[i] = best_o
             moves += 1
             if local:
                 delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
-                                                      vlim2, f, v, tseg, fw, vw, tw)
+                                                      vlim2, f, v, tseg, fw, vw, tw, env)
                 for s in range(flen):
                     f[h + s] = fw[s]
                 e = h + flen - 1
@@ -402,7 +406,7 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
                     tseg[q] = tw[q - first]
                 total += delta
             else:
-                total = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg)
+                total = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg, env)
     return total, moves, trials, fulls
 
 
@@ -468,7 +472,7 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         nrm = np.ascontiguousarray(prob.track.normals)
         ka = prob.kernel_args
         obj, closed, mode = ka.obj, ka.closed, ka.mode
-        mu, kdf, kd, pm = ka.mu, ka.kdf, ka.kd, ka.pm
+        mu, kdf, kd, pm, env = ka.mu, ka.kdf, ka.kd, ka.pm, ka.env
         n = prob.n
         k, d, v2, vlim2, t, f = (np.empty(n) for _ in range(6))
         gn, kn, cap2 = flat_load(n, kdf)
@@ -484,23 +488,23 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
                 if windowed and mode == 0:  # the incremental state, exact each sweep
-                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f)
+                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f, env)
                     value = segment_times(v2, d, 0, 0.0, t)
                     before = value
                     value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,
                                                             kd, pm, p, k, d, vlim2, f, v2, t,
-                                                            value)
+                                                            value, env)
                 elif windowed:
-                    value = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v2, t)
+                    value = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v2, t, env)
                     before = value
                     value, moves, tr, _ = sweep_time_from_rest(r, nrm, lo, hi, o, step, closed,
                                                                mu, kdf, kd, pm, p, k, d, vlim2,
-                                                               f, v2, t, value)
+                                                               f, v2, t, value, env)
                 else:
                     value = prob.evaluate(o)  # exact each sweep: the deltas never drift
                     before = value
                     value, moves, tr = sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd,
-                                             pm, mode, p, k, d, v2, vlim2, t, value)
+                                             pm, mode, p, k, d, v2, vlim2, t, value, env)
                 gain = (before - value) / abs(before) if before != 0 else 0.0
                 sweeps += 1
                 trials += tr

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..kernels import KernelArgs
-from ..laptime import MODE_ID, MODES, mu_array
+from ..laptime import MODE_ID, MODELS, MODES, model_table, mu_array
 from ..objectives import objective_id, objective_kernel
 from ..track import Track
 from ..vehicle import Vehicle
@@ -22,10 +22,13 @@ class LineProblem:
     objective: str = "time"
     mode: str = "flying"
     pins: tuple[tuple[int, float], ...] = ()  # (vertex, offset_m): the line passes there
+    model: str = "point-mass"  # the lap-time model (laptime.MODELS)
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         objective_id(self.objective)
+        if self.model not in MODELS:
+            raise InputError(f"unknown model '{self.model}' (models: {', '.join(MODELS)})")
         if self.mode not in MODES:
             raise InputError(f"unknown lap mode '{self.mode}' (modes: {', '.join(MODES)})")
         if (self.mode == "open") == self.track.closed:
@@ -63,7 +66,7 @@ class LineProblem:
             self._cache["k"] = KernelArgs(objective_id(self.objective), self.track.closed,
                                           mu_array(v, self.n, self.track.mu_scale),
                                           v.k_downforce, v.k_drag, v.power_per_mass,
-                                          MODE_ID[self.mode])
+                                          MODE_ID[self.mode], model_table(v, self.model))
         return self._cache["k"]
 
     def clip(self, offsets: np.ndarray) -> np.ndarray:
@@ -77,7 +80,7 @@ class LineProblem:
         """The objective of the line with these offsets."""
         a = self.kernel_args
         return float(objective_kernel(np.ascontiguousarray(self.points(offsets)), a.obj, a.mu,
-                                      a.kdf, a.kd, a.pm, a.mode))
+                                      a.kdf, a.kd, a.pm, a.mode, a.env))
 
     def coarsen(self) -> tuple[LineProblem, np.ndarray]:
         """The problem on every other vertex (the resolution scheme, 5.10) and their indices."""
@@ -87,4 +90,4 @@ class LineProblem:
         where = {int(v): k for k, v in enumerate(idx)}
         pins = tuple((where[i], off) for i, off in self.pins if i in where)
         return LineProblem(self.track.take(idx), self.vehicle, self.objective, self.mode,
-                           pins), idx
+                           pins, self.model), idx

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from ..kernels import geometry, segment_times, speed_profile
-from ..laptime import MODE_ID, mu_array, vehicle_args
+from ..laptime import MODE_ID, model_table, mu_array, vehicle_args
 from ..vehicle import G, Vehicle
 
 CREST_SHARE = 0.8  # of g, the most of the car's weight a crest may take away
@@ -84,14 +84,16 @@ def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CRE
 def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
                  mu_scale: np.ndarray | None = None, caps: bool = True,
                  share: float = CREST_SHARE, dip_share: float = DIP_SHARE,
-                 cap_mps: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+                 cap_mps: np.ndarray | None = None, model: str = "point-mass"
+                 ) -> tuple[np.ndarray, float]:
     """The closed line's speed profile for `vehicle` (on `mu_scale`) over the heights `z_m` at
     its points: the road's vertical curvature kappa_z (smoothed over GRIP_SMOOTH_M) adds to
     the load as the downforce does, g + (k_df + kappa_z) v^2 in the grip of 2.15-2.17 (less
     on a crest, more in a dip; on a straight crest the speed is held below take-off), and
     with `caps` the speed is also capped on crests and dips (`crest_caps`); `cap_mps` (m/s at
-    each point, inf for none) caps it further (the spots a test lap was knocked at). Returns
-    the speeds and the lap time they give (5.5)."""
+    each point, inf for none) caps it further (the spots a test lap was knocked at). `model`:
+    the lap-time model (`laptime.MODELS`; the car's envelope is read at the load the road's
+    curvature gives). Returns the speeds and the lap time they give (5.5)."""
     p = np.ascontiguousarray(points, dtype=np.float64)
     n = len(p)
     k = np.empty(n)
@@ -110,5 +112,6 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
         cap2 = np.minimum(cap2, np.asarray(cap_mps, dtype=np.float64) ** 2)
     v2, vlim2, t = np.empty(n), np.empty(n), np.empty(n)
     mode = MODE_ID["flying"]
-    end2 = speed_profile(k, d, mu, np.full(n, G), load, cap2, kd, pm, mode, v2, vlim2, t)
+    end2 = speed_profile(k, d, mu, np.full(n, G), load, cap2, kd, pm, mode, v2, vlim2, t,
+                         model_table(vehicle, model))
     return np.sqrt(v2), float(segment_times(v2, d, mode, end2, t))

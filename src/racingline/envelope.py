@@ -1,0 +1,370 @@
+"""The car's own lap-time model: its g-g-V envelope, tabulated once per vehicle from `[dynamics]`.
+
+The thesis's point mass shares one friction circle mu (g + k_df v^2) between cornering and
+accelerating and drives with constant power. A car does not: its axles carry different loads
+(the centre of gravity's position, the aero balance), accelerating moves load to the rear and
+braking to the front (m a_x h / L), cornering moves load to the outer wheels (m a_y h / t,
+split between the axles by the roll stiffness), a tyre's friction falls with its load (TORCS's
+law, `Dynamics.tyre_load_factor_*`), only the driven axle puts power down, the brakes split
+their force by the brake balance (each axle kept below its limit by the ABS), and the engine
+gives its torque curve through the gear the gearbox holds. At each vertical load per unit mass
+gn (g on a flat road), speed v and lateral acceleration a_y, the car's limits are then:
+
+- `ay_max(gn, v^2)`: the largest a_y in steady cornering: each axle's share of the cornering
+  force (front m a_y L_r / L, rear m a_y L_f / L: the yaw moment balanced) within its grip,
+  the driven axle also holding the drag;
+- `A(gn, v^2, a_y)`: the driven axle(s)' largest force (per unit mass) with the other axle
+  still holding its cornering share, under the load transfer of the acceleration it gives
+  (a fixed point, found by bisection);
+- `B(gn, v^2, a_y)`: the largest braking force, each axle at most its share of the brakes'
+  force and what its friction ellipse leaves beside its cornering force, both axles still
+  holding their cornering shares;
+- `F(v)`: the engine's drive force in the gear an automatic gearbox holds at v (the lowest
+  gear below the up-shift rpm; the clutch slips below the curve's first rpm; the rev limiter)
+  or, with `transmission = "cvt"`, P / v.
+
+The tables (`kernels.envelope` reads them) span gn from 0.25 g to 3 g (for 3-D roads; g itself
+is a node) and v^2
+up to 1.1^2 times the top speed^2, with a_y as a share f^2 = (a_y / ay_max)^2 in 17 steps.
+These are the simulator car's own force laws (`sim.model`): with the same data the simulator
+and the estimate agree, up to what a quasi-steady model leaves out (the yaw moment a change of
+curvature needs, the shifts' time without drive: `bench/bench_car_limit.py` measures both).
+The builder is a numba loop (about 70 000 bisections), written by hand because it is this
+model's own fixed point; the envelope is cached per vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numba import njit, prange
+
+from .dynamics import DRIVES, Dynamics, dynamics_for
+from .errors import InputError
+from .kernels.envelope import (
+    E_A2,
+    E_AY,
+    E_B2,
+    E_DGN,
+    E_DV2,
+    E_DVE,
+    E_FE,
+    E_GI,
+    E_GN0,
+    E_HEADER,
+    E_KDF,
+    E_MU,
+    E_NE,
+    E_NF,
+    E_NG,
+    E_NV,
+    E_VTOP2,
+    ay_max,
+    car_accel,
+    car_brake,
+)
+from .vehicle import RHO, G, Vehicle
+
+#: the load axis (multiples of g: from, step, nodes below g, nodes above), the speed^2 nodes,
+#: the lateral-share nodes, the engine table
+GN_AXIS = (0.25, 3, 8)
+NV = 161
+NF = 17
+NE = 1025
+BISECT = 48
+
+# the builder's parameter vector
+(P_M, P_LF, P_LR, P_H, P_KDF, P_AEROF, P_KD, P_TW, P_ROLLF, P_MU, P_LFMIN, P_LFMAX, P_OPF,
+ P_OPR, P_DRIVE, P_BF, P_BRAKE) = range(17)
+N_P = 17
+
+
+@dataclass(frozen=True, eq=False)
+class Envelope:
+    """A car's g-g-V envelope (see the module): the flat array the kernels read, and what it
+    was made of."""
+
+    vehicle: Vehicle
+    dynamics: Dynamics
+    table: np.ndarray  # the kernels' flat array (kernels.envelope)
+
+    @property
+    def v_top_mps(self) -> float:
+        """The top speed: where the engine's force in its gear meets the drag."""
+        return math.sqrt(self.table[E_VTOP2])
+
+    def ay_max_mps2(self, v_mps: float, gn_mps2: float = G) -> float:
+        """The largest steady lateral acceleration at speed v (and vertical load gn)."""
+        return float(_lookup_ay(self.table, gn_mps2, v_mps * v_mps))
+
+    def ax_limits_mps2(self, v_mps: float, ay_mps2: float = 0.0, gn_mps2: float = G
+                       ) -> tuple[float, float]:
+        """(largest forward acceleration, largest deceleration) at speed v while cornering at
+        ay (drag included): the passes' limits."""
+        w = v_mps * v_mps
+        k = ay_mps2 / w if w > 0 else 0.0
+        return _lookup_ax(self.table, w, k, gn_mps2, self.vehicle.k_drag)
+
+
+@njit(cache=True)
+def _lookup_ay(env, gn, w):
+    a, _ = ay_max(env, gn, w)
+    return a
+
+
+@njit(cache=True)
+def _lookup_ax(env, w, k, gn, kd):
+    return car_accel(w, k, 1.0, gn, env[E_KDF], kd, env), car_brake(w, k, 1.0, gn, env[E_KDF],
+                                                                       kd, env)
+
+
+@njit(cache=True, inline="always")
+def _factor(fz, op, lo, hi):
+    if lo == hi:
+        return 1.0
+    return lo + (hi - lo) * math.exp(math.log((1.0 - lo) / (hi - lo)) * fz / op)
+
+
+@njit(cache=True, inline="always")
+def _pair(fz, dfz, op, p):
+    """An axle's peak force (over mu): its two wheels at fz / 2 -+ dfz (the inner one lifted
+    at 0), each with its load factor."""
+    fo = 0.5 * fz + dfz
+    fi = 0.5 * fz - dfz
+    if fi < 0.0:
+        fo, fi = fz, 0.0
+    lo, hi = p[P_LFMIN], p[P_LFMAX]
+    return p[P_MU] * (fo * _factor(fo, op, lo, hi) + fi * _factor(fi, op, lo, hi))
+
+
+@njit(cache=True, inline="always")
+def _axles(gn, w, ax, ay, p):
+    """(front cap, rear cap, front lateral need, rear lateral need, front load, rear load), N,
+    at load gn, speed^2 w, accelerations ax (forward) and ay."""
+    m = p[P_M]
+    L = p[P_LF] + p[P_LR]
+    fzf = m * gn * p[P_LR] / L - m * ax * p[P_H] / L + p[P_KDF] * w * p[P_AEROF]
+    fzr = m * gn * p[P_LF] / L + m * ax * p[P_H] / L + p[P_KDF] * w * (1.0 - p[P_AEROF])
+    fzf = max(fzf, 0.0)
+    fzr = max(fzr, 0.0)
+    lat = m * abs(ay) * p[P_H] / p[P_TW]
+    capf = _pair(fzf, lat * p[P_ROLLF], p[P_OPF], p)
+    capr = _pair(fzr, lat * (1.0 - p[P_ROLLF]), p[P_OPR], p)
+    return capf, capr, m * abs(ay) * p[P_LR] / L, m * abs(ay) * p[P_LF] / L, fzf, fzr
+
+
+@njit(cache=True, inline="always")
+def _left(cap, fy):
+    """What an axle's friction ellipse leaves for a longitudinal force beside fy; -1 if fy
+    alone is beyond it."""
+    x = cap * cap - fy * fy
+    return math.sqrt(x) if x >= 0.0 else -1.0
+
+
+@njit(cache=True)
+def _drive_ok(gn, w, ay, fx, p):
+    """Can the driven axle(s) give the force fx (N) while both axles hold their cornering
+    shares, under the load transfer of the acceleration (fx - drag) / m?"""
+    m = p[P_M]
+    ax = (fx - p[P_KD] * w) / m
+    capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, ax, ay, p)
+    lf = _left(capf, fyf)
+    lr = _left(capr, fyr)
+    if lf < 0.0 or lr < 0.0:
+        return False
+    drive = int(p[P_DRIVE])
+    if drive == 0:
+        return fx <= lr
+    if drive == 1:
+        return fx <= lf
+    return fx <= lf + lr
+
+
+@njit(cache=True)
+def _brake_ok(gn, w, ay, fb, p):
+    """Can the brakes give fb (N) with each axle at most its share of the brakes' force and
+    what its ellipse leaves (the ABS), both axles holding their cornering shares?"""
+    m = p[P_M]
+    ax = -(fb + p[P_KD] * w) / m
+    capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, ax, ay, p)
+    lf = _left(capf, fyf)
+    lr = _left(capr, fyr)
+    if lf < 0.0 or lr < 0.0:
+        return False
+    bf = p[P_BF] * p[P_BRAKE]
+    br = (1.0 - p[P_BF]) * p[P_BRAKE]
+    return fb <= min(lf, bf) + min(lr, br)
+
+
+@njit(cache=True)
+def _max_true(kind, gn, w, ay, lo, hi, p):
+    """The largest x in [lo, hi] for which the predicate `kind` holds (bisection from a lo
+    where it holds); -1 if it fails at lo."""
+    if not (_drive_ok(gn, w, ay, lo, p) if kind == 0 else _brake_ok(gn, w, ay, lo, p)):
+        return -1.0
+    for _ in range(BISECT):
+        mid = 0.5 * (lo + hi)
+        ok = _drive_ok(gn, w, ay, mid, p) if kind == 0 else _brake_ok(gn, w, ay, mid, p)
+        if ok:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _ay_limit(gn, w, p):
+    """The largest steady a_y: both axles' cornering shares within their grip, the driven
+    axle also giving the drag (net a_x = 0); 0 if even straight ahead it cannot."""
+    m = p[P_M]
+    drag = p[P_KD] * w
+    top = 4.0 * p[P_MU] * (gn + p[P_KDF] * w / m) + 1.0
+    if not _drive_ok(gn, w, 0.0, drag, p):
+        return 0.0
+    lo, hi = 0.0, top
+    for _ in range(BISECT):
+        mid = 0.5 * (lo + hi)
+        if _drive_ok(gn, w, mid, drag, p):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, parallel=True)
+def _fill(p, gns, dv2, nv, nf, ay, a2, b2):
+    m = p[P_M]
+    for g in prange(gns.shape[0]):
+        gn = gns[g]
+        for j in range(nv):
+            w = j * dv2
+            am = _ay_limit(gn, w, p)
+            ay[g, j] = am
+            top = 4.0 * p[P_MU] * (m * gn + p[P_KDF] * w) + p[P_KD] * w + 1.0
+            for i in range(nf):
+                a_y = am * math.sqrt(i / (nf - 1.0))
+                drag = p[P_KD] * w
+                fx = _max_true(0, gn, w, a_y, drag, top, p)
+                if fx < 0.0:
+                    fx = _max_true(0, gn, w, a_y, 0.0, top, p)
+                fb = _max_true(1, gn, w, a_y, 0.0, top + p[P_BRAKE], p)
+                a2[g, j, i] = (max(fx, 0.0) / m) ** 2
+                b2[g, j, i] = (max(fb, 0.0) / m) ** 2
+
+
+def _engine_table(vehicle: Vehicle, d: Dynamics, w: np.ndarray) -> np.ndarray:
+    """The engine's drive force per unit mass at speeds^2 w (see the module)."""
+    v = np.sqrt(w)
+    if d.transmission == "cvt":
+        return vehicle.power_w / np.maximum(v, 1.0) / vehicle.mass_kg
+    rpm_t = np.array(d.engine_rpm)
+    shape = np.array(d.torque_shape)
+    fine = np.linspace(rpm_t[0], rpm_t[-1], 2001)
+    peak = float(np.max(np.interp(fine, rpm_t, shape) * fine * 2.0 * math.pi / 60.0))
+    torque_t = shape * vehicle.power_w / peak  # as sim.model.car_arrays scales it
+    gears = np.array(d.gear_ratios)
+    rpm = v[:, None] / d.wheel_radius_m * gears[None, :] * d.final_drive * 30.0 / math.pi
+    ok = rpm <= d.shift_up_rpm
+    ok[:, -1] = True
+    gear = np.argmax(ok, axis=1)
+    r = rpm[np.arange(len(w)), gear]
+    torque = np.interp(np.maximum(r, rpm_t[0]), rpm_t, torque_t)
+    force = torque * gears[gear] * d.final_drive / d.wheel_radius_m
+    force[r > rpm_t[-1]] = 0.0  # the rev limiter
+    return force / vehicle.mass_kg
+
+
+def _check(vehicle: Vehicle, d: Dynamics) -> None:
+    """One-line errors for a `[dynamics]` whose envelope would be empty or non-physical."""
+    src = f"vehicle '{vehicle.name}' [dynamics]"
+    L = d.wheelbase_m
+    lr = L * d.front_weight_fraction  # the centre of gravity's distance to the rear axle
+    lf = L - lr
+    mu = vehicle.mu
+    if mu * d.cg_height_m >= lf:
+        raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m tips the car over "
+                         f"its front axle under full braking (mu h = {mu * d.cg_height_m:.2f} m "
+                         f"is beyond the {lf:.2f} m from the centre of gravity to it)")
+    if d.drive == "rear" and mu * d.cg_height_m >= lr:
+        raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m lifts the front "
+                         f"wheels under full power (mu h = {mu * d.cg_height_m:.2f} m is beyond "
+                         f"the {lr:.2f} m from the centre of gravity to the rear axle)")
+    if 2.0 * mu * d.cg_height_m >= d.track_width_m:
+        raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m rolls the car over "
+                         f"before its tyres slide (2 mu h = {2 * mu * d.cg_height_m:.2f} m is "
+                         f"beyond track_width_m = {d.track_width_m:g})")
+
+
+@lru_cache(maxsize=32)
+def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
+    _check(vehicle, d)
+    m = vehicle.mass_kg
+    L = d.wheelbase_m
+    p = np.zeros(N_P)
+    p[P_M] = m
+    p[P_LF] = L * (1.0 - d.front_weight_fraction)
+    p[P_LR] = L * d.front_weight_fraction
+    p[P_H] = d.cg_height_m
+    p[P_KDF] = 0.5 * RHO * vehicle.frontal_area_m2 * vehicle.downforce_coefficient
+    p[P_KD] = 0.5 * RHO * vehicle.frontal_area_m2 * vehicle.drag_coefficient
+    p[P_AEROF] = d.aero_front_fraction
+    p[P_TW] = d.track_width_m
+    p[P_ROLLF] = d.roll_stiffness_front_fraction
+    p[P_MU] = vehicle.mu
+    p[P_LFMIN], p[P_LFMAX] = d.tyre_load_factor_min, d.tyre_load_factor_max
+    static = (m * G * d.front_weight_fraction / 2.0, m * G * (1.0 - d.front_weight_fraction) / 2.0)
+    op = d.tyre_operating_load_n
+    p[P_OPF] = op if op > 0 else 1.2 * static[0]
+    p[P_OPR] = op if op > 0 else 1.2 * static[1]
+    p[P_DRIVE] = DRIVES.index(d.drive)
+    p[P_BF] = d.brake_front_fraction
+    p[P_BRAKE] = d.brake_force_n
+    # the top speed: the engine's force meets the drag (on a fine grid up to 150 m/s)
+    wf = np.linspace(0.0, 150.0 ** 2, 20001)
+    net = _engine_table(vehicle, d, wf) - vehicle.k_drag * wf
+    below = np.flatnonzero((net < 0.0) & (wf > 1.0))
+    if len(below) == 0:
+        raise InputError(f"vehicle '{vehicle.name}': no top speed below 150 m/s (drag_coefficient "
+                         "or the gearing)")
+    if below[0] == 0 or wf[below[0]] < 4.0:
+        raise InputError(f"vehicle '{vehicle.name}' [dynamics]: the engine cannot overcome the "
+                         "drag (torque_shape, gear_ratios, final_drive)")
+    i = below[0]
+    vtop2 = wf[i - 1] + (wf[i] - wf[i - 1]) * net[i - 1] / (net[i - 1] - net[i])
+    w_max = 1.21 * vtop2
+    dv2 = w_max / (NV - 1)
+    step_g, below, above = GN_AXIS
+    gns = G + step_g * G * np.arange(-below, above + 1)
+    ng = len(gns)
+    ay = np.zeros((ng, NV))
+    a2 = np.zeros((ng, NV, NF))
+    b2 = np.zeros((ng, NV, NF))
+    _fill(p, gns, dv2, NV, NF, ay, a2, b2)
+    g_index = below
+    if not (ay[g_index, 0] > 0.0 and a2[g_index, 0, 0] > 0.0 and b2[g_index, 0, 0] > 0.0):
+        raise InputError(f"vehicle '{vehicle.name}' [dynamics]: the car's envelope is empty at "
+                         "rest (no grip to corner, drive or brake: check mu and the loads)")
+    we = np.linspace(0.0, w_max, NE)
+    fe = _engine_table(vehicle, d, we)
+    head = np.zeros(E_HEADER)
+    head[E_NV], head[E_DV2], head[E_NG] = NV, dv2, ng
+    head[E_GN0], head[E_DGN], head[E_GI], head[E_NF] = G, step_g * G, below, NF
+    head[E_MU], head[E_VTOP2], head[E_KDF] = vehicle.mu, vtop2, vehicle.k_downforce
+    head[E_NE], head[E_DVE] = NE, we[1] - we[0]
+    head[E_AY] = E_HEADER
+    head[E_A2] = E_HEADER + ay.size
+    head[E_B2] = head[E_A2] + a2.size
+    head[E_FE] = head[E_B2] + b2.size
+    table = np.concatenate([head, ay.ravel(), a2.ravel(), b2.ravel(), fe])
+    table.setflags(write=False)
+    return table
+
+
+def car_envelope(vehicle: Vehicle) -> Envelope:
+    """The g-g-V envelope of `vehicle` from its `[dynamics]` (its preset's, else gt's scaled
+    to its mass: `dynamics.dynamics_for`), built once per vehicle."""
+    d = dynamics_for(vehicle)
+    return Envelope(vehicle, d, _build(vehicle, d))

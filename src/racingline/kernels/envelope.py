@@ -1,0 +1,197 @@
+"""The car model's g-g-V envelope as the passes read it: lookups in one flat float64 array.
+
+`racingline.envelope.car_envelope` tabulates a car's limits once (docs/model.md, "The car's own
+model"); the passes here read them at each vertex instead of the point mass's friction circle:
+
+- `ay_max(gn, v^2)`: the largest steady lateral acceleration (both axles at their lateral
+  limit, the driven axle also holding the drag), bilinear in the vertical load per unit mass gn
+  and v^2;
+- `A^2(gn, v^2, f^2)` and `B^2(gn, v^2, f^2)`: the square of the tyres' largest driving and
+  braking force per unit mass (drag not included) while cornering at a_y = f ay_max, trilinear
+  in (gn, v^2, f^2): linear in f^2 is exact for a friction ellipse, so the point mass's circle
+  is reproduced exactly;
+- `F(v^2)`: the engine's drive force per unit mass in the gear an automatic gearbox holds
+  (a finer table, linear in v^2).
+
+The track's grip scale s = mu / mu_car at a vertex multiplies the tyre figures (the loads'
+transfer is taken as it is at the car's own grip). One flat array (header + tables) keeps the
+kernels' signatures to one argument; an empty array means the point mass.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# header fields of the flat array
+E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, E_A2, E_B2, \
+    E_FE, E_GI = range(16)
+E_HEADER = 16
+
+
+@njit(cache=True, inline="always")
+def _loc(x, x0, dx, n):
+    """Cell index and fraction of x on the uniform grid x0 + i dx (n nodes), clipped; the
+    third value is 0.0 where x is beyond the grid (no slope there)."""
+    t = (x - x0) / dx
+    if t <= 0.0:
+        return 0, 0.0, 0.0
+    if t >= n - 1:
+        return n - 2, 1.0, 0.0
+    j = int(t)
+    return j, t - j, 1.0
+
+
+@njit(cache=True, inline="always")
+def _loc_g(env, gn):
+    """The load's cell: the grid is g_i = E_GN0 + (i - E_GI) E_DGN, so that gn = E_GN0 (g, a
+    flat road) is a node exactly and needs no interpolation between load layers."""
+    n = int(env[E_NG])
+    t = (gn - env[E_GN0]) / env[E_DGN] + env[E_GI]
+    if t <= 0.0:
+        return 0, 0.0
+    if t >= n - 1:
+        return n - 2, 1.0
+    j = int(t)
+    return j, t - j
+
+
+@njit(cache=True, inline="always")
+def ay_max(env, gn, w):
+    """(ay_max, d ay_max / d v^2) at load gn and speed^2 w."""
+    nv = int(env[E_NV])
+    g, tg = _loc_g(env, gn)
+    j, tw, inside = _loc(w, 0.0, env[E_DV2], nv)
+    r0 = int(env[E_AY]) + g * nv + j
+    s0 = env[r0 + 1] - env[r0]
+    lo = env[r0] + tw * s0
+    if tg == 0.0:
+        return lo, inside * s0 / env[E_DV2]
+    r1 = r0 + nv
+    s1 = env[r1 + 1] - env[r1]
+    hi = env[r1] + tw * s1
+    return lo + tg * (hi - lo), inside * (s0 + tg * (s1 - s0)) / env[E_DV2]
+
+
+@njit(cache=True, inline="always")
+def tyre2(env, base, gn, w, f2):
+    """(T, dT/dv^2, dT/df^2) of the squared tyre table at `base` (A^2 or B^2), trilinear."""
+    nv = int(env[E_NV])
+    nf = int(env[E_NF])
+    g, tg = _loc_g(env, gn)
+    j, tw, inw = _loc(w, 0.0, env[E_DV2], nv)
+    i, tf, inf_ = _loc(f2, 0.0, 1.0 / (nf - 1), nf)
+    val = 0.0
+    dw = 0.0
+    df = 0.0
+    for a in range(1 if tg == 0.0 else 2):
+        ga = tg if a == 1 else 1.0 - tg
+        r = base + ((g + a) * nv + j) * nf + i
+        c00 = env[r]
+        c01 = env[r + 1]
+        c10 = env[r + nf]
+        c11 = env[r + nf + 1]
+        lo = c00 + tf * (c01 - c00)
+        hi = c10 + tf * (c11 - c10)
+        val += ga * (lo + tw * (hi - lo))
+        dw += ga * (hi - lo)
+        df += ga * ((c01 - c00) + tw * ((c11 - c10) - (c01 - c00)))
+    return val, inw * dw / env[E_DV2], inf_ * df * (nf - 1)
+
+
+@njit(cache=True, inline="always")
+def engine(env, w):
+    """(F, dF/dv^2): the engine's drive force per unit mass at speed^2 w."""
+    j, t, inside = _loc(w, 0.0, env[E_DVE], int(env[E_NE]))
+    r = int(env[E_FE]) + j
+    s = env[r + 1] - env[r]
+    return env[r] + t * s, inside * s / env[E_DVE]
+
+
+@njit(cache=True, inline="always")
+def load_at(env, gn, kn, w):
+    """The vertical load per unit mass the tables are read at: gn plus what the load term
+    k_n v^2 adds beyond the car's own downforce (a road's vertical curvature; 0 when flat)."""
+    return gn + (kn - env[E_KDF]) * w
+
+
+@njit(cache=True)
+def car_corner_limit2(k, s, gn, kn, env):
+    """(v^2, d v^2 / d|k|) at which |k| v^2 = s ay_max: the first crossing on the v^2 grid (a
+    bisection over its nodes, then the cell's linear piece); (inf, 0) where the grip outgrows
+    the curvature over the whole grid."""
+    ak = abs(k)
+    nv = int(env[E_NV])
+    dv2 = env[E_DV2]
+    wtop = (nv - 1) * dv2
+    a, _ = ay_max(env, load_at(env, gn, kn, wtop), wtop)
+    if s * a - wtop * ak >= 0.0:
+        return np.inf, 0.0
+    lo = 0
+    hi = nv - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        wm = mid * dv2
+        a, _ = ay_max(env, load_at(env, gn, kn, wm), wm)
+        if s * a - wm * ak >= 0.0:
+            lo = mid
+        else:
+            hi = mid
+    w0 = lo * dv2
+    w1 = hi * dv2
+    a0, _ = ay_max(env, load_at(env, gn, kn, w0), w0)
+    a1, _ = ay_max(env, load_at(env, gn, kn, w1), w1)
+    p0 = s * a0 - w0 * ak
+    p1 = s * a1 - w1 * ak
+    u = w0 + dv2 * p0 / (p0 - p1)
+    slope = s * (a1 - a0) / dv2
+    den = ak - slope
+    return u, (-u / den if den > 0.0 else 0.0)
+
+
+@njit(cache=True, inline="always")
+def lateral_share2(w, k, s, gn, kn, env):
+    """(f^2, df^2/dv^2, df^2/dk): the squared share of the lateral limit a cornering
+    acceleration v^2 k uses (clipped to [0, 1]), and the load the tables are read at."""
+    g = load_at(env, gn, kn, w)
+    a, da = ay_max(env, g, w)
+    am = s * a
+    if am <= 0.0:
+        return 1.0, 0.0, 0.0, g
+    r = w * k / am
+    f2 = r * r
+    if f2 >= 1.0:
+        return 1.0, 0.0, 0.0, g
+    dfw = 2.0 * f2 * (1.0 / w - da / a) if w > 0.0 else 0.0
+    dfk = 2.0 * f2 / k if k != 0.0 else 0.0
+    return f2, dfw, dfk, g
+
+
+@njit(cache=True, inline="always")
+def car_tyre(w, k, s, gn, kn, env, base, delta):
+    """(a, da/dv^2, da/dk): the tyres' largest force per unit mass of table `base` at speed^2
+    w and curvature k, s sqrt(T) (smoothed as sqrt(T + delta^2) - delta for delta > 0)."""
+    f2, dfw, dfk, g = lateral_share2(w, k, s, gn, kn, env)
+    t, tw, tf = tyre2(env, base, g, w, f2)
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0
+    root = math.sqrt(t + delta * delta)
+    c = 0.5 * s / root
+    return s * (root - delta), c * (tw + tf * dfw), c * tf * dfk
+
+
+@njit(cache=True, inline="always")
+def car_accel(w, k, s, gn, kn, kd, env):
+    """The car's largest forward acceleration: min(engine, tyres) minus drag."""
+    at, _, _ = car_tyre(w, k, s, gn, kn, env, int(env[E_A2]), 0.0)
+    fe, _ = engine(env, w)
+    return (fe if fe < at else at) - kd * w
+
+
+@njit(cache=True, inline="always")
+def car_brake(w, k, s, gn, kn, kd, env):
+    """The car's largest deceleration: the tyres' (and brakes') force plus drag."""
+    bt, _, _ = car_tyre(w, k, s, gn, kn, env, int(env[E_B2]), 0.0)
+    return bt + kd * w
