@@ -94,6 +94,14 @@ class Dynamics:
     #: right wheels, and the front axle's share of the roll stiffness (of the transfer)
     track_width_m: float = 1.6
     roll_stiffness_front_fraction: float = 0.5
+    #: the height at which the tyres' side forces act on the body (the roll centre): the
+    #: lateral transfer is m a_y (cg_height_m - roll_centre_height_m) / track_width_m
+    roll_centre_height_m: float = 0.0
+    #: the car model's own grip and downforce where they differ from the point mass's `mu`
+    #: and `downforce_coefficient` (a fit that folds the tyres' load sensitivity into them,
+    #: as `torcs car` makes); 0: the vehicle's
+    tyre_mu: float = 0.0
+    aero_downforce_coefficient: float = 0.0
     #: the tyres' friction against their load (TORCS's simuv2 law, wheel.cpp): a wheel's peak
     #: friction is mu (f_min + (f_max - f_min) exp(K F_z / F_op)), K = ln((1 - f_min) /
     #: (f_max - f_min)), so 1 at the operating load F_op; f_min = f_max = 1 (the default) is
@@ -143,7 +151,8 @@ def _validate(d: Dynamics, source: str) -> None:
         elif f.name in _FRACTIONS:
             if not (0.0 <= v <= 1.0):
                 raise InputError(f"{source}: field '{f.name}' must be in [0, 1], got {v}")
-        elif f.name in ("shift_time_s", "tyre_operating_load_n"):
+        elif f.name in ("shift_time_s", "tyre_operating_load_n", "roll_centre_height_m",
+                        "tyre_mu", "aero_downforce_coefficient"):
             if not (math.isfinite(v) and v >= 0.0):
                 raise InputError(f"{source}: field '{f.name}' must be >= 0, got {v}")
         elif not (math.isfinite(v) and v > 0.0):
@@ -160,6 +169,9 @@ def _validate(d: Dynamics, source: str) -> None:
         raise InputError(f"{source}: 'engine_rpm' must increase")
     if any(b >= a for a, b in zip(d.gear_ratios, d.gear_ratios[1:], strict=False)):
         raise InputError(f"{source}: 'gear_ratios' must decrease from first gear to top")
+    if d.roll_centre_height_m > d.cg_height_m:
+        raise InputError(f"{source}: 'roll_centre_height_m' ({d.roll_centre_height_m:g}) must "
+                         f"not be above 'cg_height_m' ({d.cg_height_m:g})")
     lo, hi = d.tyre_load_factor_min, d.tyre_load_factor_max
     if not (lo == hi == 1.0 or lo < 1.0 < hi):
         raise InputError(f"{source}: 'tyre_load_factor_min' must be below 1 and "

@@ -78,8 +78,8 @@ BISECT = 48
 
 # the builder's parameter vector
 (P_M, P_LF, P_LR, P_H, P_KDF, P_AEROF, P_KD, P_TW, P_ROLLF, P_MU, P_LFMIN, P_LFMAX, P_OPF,
- P_OPR, P_DRIVE, P_BF, P_BRAKE) = range(17)
-N_P = 17
+ P_OPR, P_DRIVE, P_BF, P_BRAKE, P_HRC) = range(18)
+N_P = 18
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,7 +150,7 @@ def _axles(gn, w, ax, ay, p):
     fzr = m * gn * p[P_LF] / L + m * ax * p[P_H] / L + p[P_KDF] * w * (1.0 - p[P_AEROF])
     fzf = max(fzf, 0.0)
     fzr = max(fzr, 0.0)
-    lat = m * abs(ay) * p[P_H] / p[P_TW]
+    lat = m * abs(ay) * p[P_HRC] / p[P_TW]
     capf = _pair(fzf, lat * p[P_ROLLF], p[P_OPF], p)
     capr = _pair(fzr, lat * (1.0 - p[P_ROLLF]), p[P_OPR], p)
     return capf, capr, m * abs(ay) * p[P_LR] / L, m * abs(ay) * p[P_LF] / L, fzf, fzr
@@ -283,7 +283,7 @@ def _check(vehicle: Vehicle, d: Dynamics) -> None:
     L = d.wheelbase_m
     lr = L * d.front_weight_fraction  # the centre of gravity's distance to the rear axle
     lf = L - lr
-    mu = vehicle.mu
+    mu = d.tyre_mu or vehicle.mu
     if mu * d.cg_height_m >= lf:
         raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m tips the car over "
                          f"its front axle under full braking (mu h = {mu * d.cg_height_m:.2f} m "
@@ -292,9 +292,10 @@ def _check(vehicle: Vehicle, d: Dynamics) -> None:
         raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m lifts the front "
                          f"wheels under full power (mu h = {mu * d.cg_height_m:.2f} m is beyond "
                          f"the {lr:.2f} m from the centre of gravity to the rear axle)")
-    if 2.0 * mu * d.cg_height_m >= d.track_width_m:
+    h_roll = d.cg_height_m - d.roll_centre_height_m
+    if 2.0 * mu * h_roll >= d.track_width_m:
         raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m rolls the car over "
-                         f"before its tyres slide (2 mu h = {2 * mu * d.cg_height_m:.2f} m is "
+                         f"before its tyres slide (2 mu (h - h_rc) = {2 * mu * h_roll:.2f} m is "
                          f"beyond track_width_m = {d.track_width_m:g})")
 
 
@@ -308,12 +309,15 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     p[P_LF] = L * (1.0 - d.front_weight_fraction)
     p[P_LR] = L * d.front_weight_fraction
     p[P_H] = d.cg_height_m
-    p[P_KDF] = 0.5 * RHO * vehicle.frontal_area_m2 * vehicle.downforce_coefficient
+    p[P_HRC] = d.cg_height_m - d.roll_centre_height_m
+    c_df = d.aero_downforce_coefficient or vehicle.downforce_coefficient
+    mu = d.tyre_mu or vehicle.mu
+    p[P_KDF] = 0.5 * RHO * vehicle.frontal_area_m2 * c_df
     p[P_KD] = 0.5 * RHO * vehicle.frontal_area_m2 * vehicle.drag_coefficient
     p[P_AEROF] = d.aero_front_fraction
     p[P_TW] = d.track_width_m
     p[P_ROLLF] = d.roll_stiffness_front_fraction
-    p[P_MU] = vehicle.mu
+    p[P_MU] = mu
     p[P_LFMIN], p[P_LFMAX] = d.tyre_load_factor_min, d.tyre_load_factor_max
     static = (m * G * d.front_weight_fraction / 2.0, m * G * (1.0 - d.front_weight_fraction) / 2.0)
     op = d.tyre_operating_load_n
