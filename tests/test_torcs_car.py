@@ -14,6 +14,7 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 import pytest
 from torcs_helpers import need_torcs, set_up_torcs
 
@@ -157,6 +158,29 @@ def test_dynamics_follow_the_xml_and_simuv2(made, name):
         down += kw
         down_f += kw * min(1.0, max(0.0, (num(wing, "xpos") - xr) / (xf - xr)))
     assert d.aero_front_fraction == pytest.approx(down_f / down)
+    # the car model's own downforce: the physical one, rho S c_df / 2 (rho 1.2041, S the front
+    # area in m2), not the point mass's fit
+    area = num("Aerodynamics", "front area")
+    assert d.aero_downforce_coefficient == pytest.approx(2 * down / (1.2041 * area))
+    # the lateral transfer's lever: the axles' roll center heights weighted by their
+    # cornering shares (simuv2's roll moment F_y x rollCenter)
+    lever = (num("Front Axle", "roll center height") * front
+             + num("Rear Axle", "roll center height") * (1 - front))
+    assert d.cg_height_m - d.roll_centre_height_m == pytest.approx(lever)
+    # the car model's tyre mu: the wheels' mu x camber (deg) x the semi-pro slip bonus
+    # 1 + 0.3 s at the magic formula's peak: C atan(B s (1 - E) + E atan(B s)) = pi / 2
+    own = []
+    for w in WHEELS:
+        wx = x[f"{w} Wheel"]
+        cw = 2 - math.asin(float(wx["dynamic friction"]) / 100) * 2 / math.pi
+        bw = float(wx["stiffness"]) / cw
+        slip = np.linspace(1e-5, 1.0, 200001)
+        bx = bw * slip
+        peak = slip[np.argmax(np.sin(cw * np.arctan(bx * 0.3 + 0.7 * np.arctan(bx))))]
+        camber = 1 + 0.05 * math.sin(-math.radians(float(wx["camber"])) * 18)
+        own.append(float(wx["mu"]) * camber * (1 + 0.3 * peak))
+    assert d.tyre_mu == pytest.approx(sum(own) / 4, rel=1e-5)
+    assert d.tyre_mu > made[name].vehicle.mu  # the fit folds the load factor in
 
 
 @pytest.mark.parametrize("name", CARS)
@@ -189,7 +213,8 @@ def test_point_mass_figures_are_unchanged(made):
 
 
 def test_wings_move_the_aero_balance_alone(made):
-    """A setup's wings (`wings_deg`) change the downforce's front share and nothing else."""
+    """A setup's wings (`wings_deg`) change the downforce's front share and its physical
+    coefficient, nothing else."""
     from dataclasses import replace
 
     from racingline.torcs.car import torcs_car
@@ -197,7 +222,9 @@ def test_wings_move_the_aero_balance_alone(made):
     base = made["car1-ow1"].dynamics
     more_rear = torcs_car(DATADIR, "car1-ow1", (0.0, 35.0)).dynamics
     assert more_rear.aero_front_fraction < base.aero_front_fraction
-    assert replace(more_rear, aero_front_fraction=base.aero_front_fraction) == base
+    assert more_rear.aero_downforce_coefficient != base.aero_downforce_coefficient
+    assert replace(more_rear, aero_front_fraction=base.aero_front_fraction,
+                   aero_downforce_coefficient=base.aero_downforce_coefficient) == base
 
 
 def test_vehicle_file_round_trip(made, tmp_path):

@@ -23,9 +23,13 @@ comes from the same XML with simuv2's formulas (car.cpp, axle.cpp, susp.cpp, whe
 brake.cpp, engine.cpp, transmission.cpp, steer.cpp), each key with its note
 (`TorcsCar.dynamics_notes`, the comments of `vehicle_file`). These read the numbers as TORCS
 does: in SI by tgf's units, the car's XML merged over its category's (the car's value within
-the narrower range). What a single-track car with one figure per key cannot hold is said in
-the notes: simuv2's lateral load transfer at the roll centres' height, per-wheel tyres with
-combined slip and camber, the semi-pro robot's slip bonus, one operating load for both axles,
+the narrower range). The car model's own grip and downforce (`tyre_mu`: the tyres' mu with
+the camber and the semi-pro robot's slip bonus at the peak; `aero_downforce_coefficient`: the
+physical downforce) are the tyres' and wings' figures, where the point mass's `mu` and
+`downforce_coefficient` are the fit above: the envelope applies simuv2's load factor once.
+What a single-track car with one figure per key cannot hold is said in the notes: each axle's
+roll centre (one lever for the lateral transfer, the axles' cornering shares weighted),
+per-wheel tyres with combined slip and camber, one operating load for both axles,
 gear-dependent down-shifts.
 
 `race_setup` is racingline's car setup for a race: the suspension springs stiffer.
@@ -292,6 +296,26 @@ def _mean(xs) -> float:
     return sum(xs) / len(xs)
 
 
+SKID_FACTOR = 0.3  # simuv2's simSkidFactor for a semi-pro driver (categories.cpp)
+
+
+def _peak_slip(b: float, c: float, e: float) -> float:
+    """The slip s at which simuv2's magic formula sin(C atan(B s (1 - E) + E atan(B s)))
+    peaks: C atan(x) = pi / 2 with x = B s (1 - E) + E atan(B s), solved for B s by
+    bisection (x grows with it); 1.5 (simuv2's cap on s) where it never peaks (C <= 1)."""
+    if c <= 1.0:
+        return 1.5
+    target = math.tan(math.pi / (2.0 * c))
+    lo, hi = 0.0, 1e6
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid * (1.0 - e) + e * math.atan(mid) < target:
+            lo = mid
+        else:
+            hi = mid
+    return min(0.5 * (lo + hi) / b, 1.5)
+
+
 def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
                     ) -> tuple[Dynamics, tuple[tuple[str, str], ...]]:
     """The `[dynamics]` table of a TORCS car from its `figures` with simuv2 1.3.7's formulas,
@@ -329,7 +353,20 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         "tyre's F_y at its axle's roll center height instead (F_y x rollCenter: front "
         f"{rc_f:g}, rear {rc_r:g} m), so its lateral load transfer is that of a centre of "
         f"gravity {rc_f * front + rc_r * (1 - front):.4f} m high (the axles' cornering shares "
-        "weighted), which this one figure for both cannot hold")
+        "weighted): roll_centre_height_m holds that")
+    # simuv2's roll moment is sum F_y x rollCenter: the axles' cornering shares (front m a_y
+    # x the repartition) weight their roll centre heights into the transfer's lever
+    h_lat = rc_f * front + rc_r * (1.0 - front)
+    h_rc = min(max(gc + ride_cg - h_lat, 0.0), gc + ride_cg)
+    clipped = ("" if h_rc == gc + ride_cg - h_lat else
+               f"; clipped to [0, cg_height_m]: the lever {h_lat:g} m is beyond what one "
+               "height below the centre of gravity holds")
+    notes["roll_centre_height_m"] = (
+        f"cg_height_m - {h_lat:.4f} m, so that the lateral load transfer m a_y (cg_height_m - "
+        "roll_centre_height_m) / track_width_m is simuv2's: its roll moment takes each tyre's "
+        "F_y at its axle's roll center height (car.cpp, F_y x rollCenter; axle.cpp, default "
+        f"0.15 m), Front Axle {rc_f:g} m and Rear Axle {rc_r:g} m weighted by the axles' "
+        f"cornering shares ({front:g} front){clipped}")
     m_dry = si("Car", "mass")
     length, width = si("Car", "body length"), si("Car", "body width")
     k = si("Car", "mass repartition coefficient")
@@ -405,7 +442,7 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         "so in pure cornering s = sin a, = a (rad) within 1 % to 14 degrees: B per rad of "
         "slip angle. For racingline's robot (no 'skill level' in its robot XML: semi-pro) "
         "simuv2 also multiplies F by 1 + 0.3 min(s, 1.5) (simSkidFactor), which no "
-        "Magic Formula coefficient holds")
+        "Magic Formula coefficient holds (tyre_mu takes it at the peak)")
     notes["tyre_b_rear"] = (f"B = Ca / C with the rear wheels' stiffness ({ca[2]:g}, "
                             f"{ca[3]:g}), as tyre_b")
     e = min(_mean(es), 0.999)
@@ -431,6 +468,30 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
     notes["tyre_load_factor_max"] = (
         f"simuv2's lfMax, max(1.6, the wheels' 'load factor max') "
         f"({', '.join(f'{x:g}' for x in lf_max)}), mean of the four")
+    # the peak of simuv2's tyre: its magic formula peaks at sin(C atan(...)) = 1, and F is
+    # also multiplied by 1 + SKID_FACTOR min(s, 1.5) (simSkidFactor of the robot's skill)
+    peaks = [_peak_slip(bb, c, min(es[i], 0.999)) for i, bb in enumerate(
+        ca[i] / cs[i] for i in range(4))]
+    own = [grip[i] * (1.0 + SKID_FACTOR * peaks[i]) for i in range(4)]
+    tyre_mu = _mean(own)
+    notes["tyre_mu"] = (
+        "the car model's own tyre friction (its load factor applied by the envelope, once): "
+        "the wheels' mu x the camber's 1 + 0.05 sin(-18 camber) (front "
+        f"{grip[0]:.4f}, rear {grip[2]:.4f}) x simuv2's skid bonus 1 + {SKID_FACTOR:g} s at "
+        "the magic formula's peak slip s (front "
+        f"{peaks[0]:.3f}, rear {peaks[2]:.3f}: {1 + SKID_FACTOR * peaks[0]:.4f}, "
+        f"{1 + SKID_FACTOR * peaks[2]:.4f}), mean of the four. simuv2 multiplies F by 1 + "
+        "simSkidFactor[skill] min(s, 1.5) (wheel.cpp, categories.cpp: 0.3 for racingline's "
+        "robot, semi-pro, no 'skill level' in its XML); past the peak the product still rises "
+        "slowly with s while the car slides off its line, so the peak's bonus is the force "
+        "a driver holds; the point mass's mu is a fit over speed with the load factor folded "
+        "in (`mu` above), which the car model must not apply twice")
+    total_c = 2.0 * (down[0] + down[1]) / (RHO * si("Aerodynamics", "front area"))
+    notes["aero_downforce_coefficient"] = (
+        f"the physical downforce {down[0] + down[1]:.4f} v^2 N (the wings' 4 x 1.23 A_w "
+        "sin(angle) v^2 and the ground effect's (front + rear Clift) hm v^2 at the static ride "
+        "heights, as for aero_front_fraction) = rho S c_df / 2 with S the front area, where the "
+        "point mass's downforce_coefficient is the fit's trade with its mu")
     ops = [si(w, "operating load", 1.2 * w0) for w, w0 in zip(WHEELS, weight0, strict=True)]
     notes["tyre_operating_load_n"] = (
         "simuv2's opLoad per wheel, the wheels' 'operating load' or 1.2 x the wheel's static "
@@ -558,6 +619,7 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         shift_up_rpm=up, shift_down_rpm=down, shift_time_s=si("Gearbox", "shift time", 0.2),
         brake_force_n=brake_n, brake_front_fraction=(forces[0] + forces[1]) / brake_n,
         track_width_m=track, roll_stiffness_front_fraction=roll_front,
+        roll_centre_height_m=h_rc, tyre_mu=tyre_mu, aero_downforce_coefficient=total_c,
         tyre_load_factor_min=_mean(lf_min), tyre_load_factor_max=_mean(lf_max),
         tyre_operating_load_n=_mean(ops))
     order = [f.name for f in fields(Dynamics)]
