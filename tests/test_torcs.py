@@ -218,6 +218,12 @@ def test_a_real_race_against_a_robot(torcs, capsys):
     chosen = [c for c in res["calibration"] if c["clean"]]
     assert chosen and res["grip"] in [c["grip"] for c in chosen]
     assert res["best_lap_s"]["racingline"] == ours["best_lap_s"]
+    # planned with the car's own model (the default), calibrated in at most 12 test races;
+    # the raced lap within 6 % of the plan's estimate (measured +5.4 %: TORCS's car leaves
+    # the corners slower than the car model, see docs/torcs.md; the point mass's plan was
+    # 7.8 % under it after 72 test races)
+    assert res["model"] == "car" and res["test_races"] == len(res["calibration"]) <= 12
+    assert res["estimate_s"] < ours["best_lap_s"] < 1.06 * res["estimate_s"]
 
 
 def test_car_calibration_by_test_laps(torcs, tmp_path):
@@ -250,6 +256,36 @@ def test_car_calibration_by_test_laps(torcs, tmp_path):
         assert got.drag_coefficient != base.drag_coefficient
     else:
         assert got.power_kw == pytest.approx(base.power_kw)
+
+
+def test_the_grip_factor_reaches_the_car_model():
+    """plan.at_grip scales the car model's own tyre friction (Dynamics.tyre_mu) with the
+    point mass's mu and downforce, so a calibration's grip factor moves the car model's plan
+    (the envelope reads tyre_mu, not mu, where the TORCS car has one); the point mass's
+    figures are Vehicle.at_grip's, bit for bit."""
+    need_torcs(build=False)
+    import numpy as np
+
+    from racingline.laptime import lap_time
+    from racingline.torcs.car import torcs_car
+    from racingline.torcs.plan import at_grip, plan_line
+    from racingline.track import Track
+
+    v = torcs_car(DATADIR, "car1-trb1").vehicle
+    d = v.dynamics
+    low = at_grip(v, 0.9)
+    assert low.dynamics.tyre_mu == pytest.approx(0.9 * d.tyre_mu)
+    assert low.dynamics.aero_downforce_coefficient == d.aero_downforce_coefficient
+    assert (low.mu, low.downforce_coefficient) == (v.at_grip(0.9).mu,
+                                                   v.at_grip(0.9).downforce_coefficient)
+    a = np.linspace(0.0, 2.0 * math.pi, 160, endpoint=False)
+    ring = Track("ring", np.column_stack([120.0 * np.cos(a), 80.0 * np.sin(a)]),
+                 np.full(160, 6.0), np.full(160, 6.0))
+    t = {g: plan_line(ring, v, g, model="car").estimate_s for g in (0.9, 1.0)}
+    assert t[0.9] > 1.02 * t[1.0]  # about 1/sqrt(0.9) slower in the bends
+    pm = plan_line(ring, v, 0.9, model="point-mass")
+    assert pm.model == "point-mass"
+    assert pm.estimate_s == lap_time(pm.points, v.at_grip(0.9)).time_s
 
 
 def test_races_are_deterministic(torcs):
@@ -288,6 +324,10 @@ def test_cli_errors(torcs, capsys, tmp_path):
     code = main(["torcs", "race", "g-track-1", "--vs", "nobody"])
     err = capsys.readouterr().err
     assert code == 2 and "unknown TORCS robot 'nobody'" in err
+    code = main(["torcs", "race", "g-track-1", "--vs", "", "--model", "pointmass"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "--model: expected point-mass or car, got 'pointmass'" in err
     out = tmp_path / "car.toml"
     assert main(["torcs", "car", "car1-trb1", "--out", str(out)]) == 0
     from racingline.vehicle import Vehicle
@@ -417,7 +457,7 @@ def test_wings_raced_against_the_cars_own(monkeypatch):
         vehicle = None
 
     monkeypatch.setattr(C, "torcs_car", lambda datadir, car, wings=None: Car())
-    monkeypatch.setattr(C, "plan_line", lambda track, vehicle, grip, wings_deg=None:
+    monkeypatch.setattr(C, "plan_line", lambda track, vehicle, grip, wings_deg=None, **k:
                         P.Plan(grip, None, None, 60.0, wings_deg=wings_deg))
     monkeypatch.setattr(P, "drive_plan", lambda torcs, name, car, plan, n, springs: RaceResult(
         "racingline", car, name, n, laps[plan.wings_deg, plan.grip][0], 180.0,
@@ -590,7 +630,8 @@ def test_race_table_text_and_wings_parsing():
                       {"inferno": result("inferno", 39.25), "bt": result("bt", None, 12.0)},
                       estimate_s=36.2, wings_deg=(12.0, 8.5), profile="road")
     lines = table.text().splitlines()
-    assert "grip x0.940 (estimate 36.200 s)" in lines[0] and "wings 12/8.5 deg" in lines[0]
+    assert "(car model) at grip x0.940 (estimate 36.200 s, 0 test races)" in lines[0]
+    assert "wings 12/8.5 deg" in lines[0]
     assert "speed profile road" in lines[0]
     rows = {line.split()[0]: line.split()[1:] for line in lines[2:]}
     assert rows["racingline"][:2] == ["38.500", "-0.750"]

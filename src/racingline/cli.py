@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--power", default="derived", choices=("derived", "identify"),
                     help="the plan's power and drag: derived from the car's XML (default) "
                     "or identified from a test race's full-throttle telemetry")
+    tr.add_argument("--model", default="car",
+                    help="the plan's lap-time model: car (default: the car's own, from the "
+                    "TORCS car's [dynamics]) or point-mass (the thesis's)")
     tr.add_argument("--json", action="store_true", help="print the table as JSON")
     return parser
 
@@ -444,19 +447,21 @@ def _torcs(args: argparse.Namespace) -> None:
               + "\n".join(table) + f"\n-> {out}")
         return
     from .console import TestRaceBar
+    from .torcs.plan import check_model
     from .torcs.race import parse_wings, race
     from .torcs.tracks import export_track, track_heights
 
     if args.laps < 1:
         raise InputError(f"--laps must be at least 1, got {args.laps}")
     wings = parse_wings(args.wings_deg)
+    check_model(args.model)
     car = torcs_car(torcs.datadir, args.car).vehicle
     track = export_track(torcs, args.track)
     with TestRaceBar(disable=args.json) as bar:
         table = race(torcs, args.track, track, car, laps=args.laps,
                      vs=tuple(r for r in args.vs.split(",") if r), grip=args.grip,
                      heights=track_heights(torcs, args.track), wings=wings,
-                     power=args.power, callback=bar)
+                     power=args.power, callback=bar, model=args.model)
     print(json.dumps(table.to_json(), indent=2) if args.json else table.text())
 
 

@@ -15,10 +15,17 @@ corner of the car inside the edges. Its figures are one `CalibrationSettings`
    line is planned again; a clean round raises the global factor. Where the best clean factor
    is low (a bumpy track), also from `learn_high` over the road's heights.
 
-The car's wings are chosen by the point mass (`choose_wings`) and raced against the car's own
-(`test_wings`); its power and drag can be fitted to a test race (`identify`). The fastest clean
-test is racingline's race (the races are deterministic). `calibrate_car` makes the vehicle file
-of `racingline torcs car --calibrate`.
+The car's wings are chosen by the lap-time model (`choose_wings`) and raced against the car's
+own (`test_wings`); its power and drag can be fitted to a test race (`identify`). The fastest
+clean test is racingline's race (the races are deterministic). `calibrate_car` makes the vehicle
+file of `racingline torcs car --calibrate`.
+
+The settings name the lap-time model of every plan (`CalibrationSettings.model`).
+DEFAULT_SETTINGS are the point mass's, whose prediction is 6-16 % under the raced lap, so it
+scans widely (72 test races on g-track-1). CAR_SETTINGS start from the car's own model (the
+TORCS car's `[dynamics]`): its cornering speeds at a grip factor near 0.9 are TORCS's within
+about 1 %, so a few grips around it, one margin, one setup and one learning chain suffice
+(at most 12 test races with the wing test).
 """
 
 from __future__ import annotations
@@ -35,7 +42,19 @@ from ..vehicle import RHO, Vehicle
 from .car import SPRING_FACTOR, Identified, identify_power_drag, torcs_car, wing_ranges
 from .elevation import road_profile, road_slope
 from .install import Torcs
-from .plan import MARGIN_M, SPACING_M, Plan, Test, drive_plan, judge, plan_line, road_plan, run_test
+from .plan import (
+    MARGIN_M,
+    PROFILES,
+    SPACING_M,
+    Plan,
+    Test,
+    at_grip,
+    drive_plan,
+    judge,
+    plan_line,
+    road_plan,
+    run_test,
+)
 from .run import RaceResult
 from .tracks import export_track, track_heights
 
@@ -45,9 +64,11 @@ class CalibrationSettings:
     """The calibration's figures (the defaults are the benchmark's, bench/bench_torcs.py):
     change one with `dataclasses.replace(DEFAULT_SETTINGS, grip_scan=(...))`."""
 
+    model: str = "point-mass"  # the lap-time model of every plan (`laptime.MODELS`)
     # the scan (`calibrate`)
     grip_scan: tuple[float, ...] = (0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
-    grip_lower: float = 0.9  # while no test of the scan is clean: the next grip below
+    grip_lower: float = 0.9  # while no test of the scan is clean: the next grip below,
+    lower_times: int = 4  # this many times at most
     setups: tuple[float, ...] = (1.0, SPRING_FACTOR)  # the car's springs, and stiffer
     margins_m: tuple[float, ...] = (1.0, MARGIN_M)  # the line's margins on each side
     # trouble in a test lap (`trouble_spots`)
@@ -80,9 +101,20 @@ class CalibrationSettings:
     wing_gain: float = 0.003  # and kept only if they gain this share of the lap on the own
     wing_test_grips: tuple[float, ...] = (0.88, 0.94)  # and then raced against the car's own
     # at these grips
+    profiles: tuple[str, ...] = PROFILES  # the scan's speed profiles (with the heights; the
+    # flat one without them), each only where it changes the plan
 
 
 DEFAULT_SETTINGS = CalibrationSettings()
+#: the car model's calibration: its prediction is already close, so the grip is scanned near
+#: the factor at which its cornering speeds are TORCS's (0.90 on g-track-1 in car1-trb1:
+#: the apexes within 1 %), in racingline's setup with the plan's margin over the road's
+#: heights with its caps, the wings tested at one grip, one learning chain of a few rounds:
+#: 2 + 3 + 6 test races (and one or two lower grips where none of the scan is clean)
+CAR_SETTINGS = CalibrationSettings(
+    model="car", grip_scan=(0.86, 0.90, 0.94), lower_times=1, setups=(SPRING_FACTOR,),
+    margins_m=(MARGIN_M,), learn_rounds=6, learn_above=(1.03,), learn_high=(),
+    wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",))
 Progress = Callable[[Test], None]  # told each test race as it is judged
 
 
@@ -108,16 +140,21 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         plans = []  # planned first, then raced
         for grip in batch:
             for margin in settings.margins_m:
-                flat = plan_line(track, vehicle, grip, margin, wings_deg=wings_deg)
-                plans.append(flat)
+                flat = plan_line(track, vehicle, grip, margin, wings_deg=wings_deg,
+                                 model=settings.model)
+                if z_m is None or "flat" in settings.profiles:
+                    plans.append(flat)
                 if z_m is None:
                     continue
                 # over the road's heights, and capped on crests and dips, where each tells
                 road = road_plan(flat, track, vehicle, z_m, "road")
                 capped = road_plan(flat, track, vehicle, z_m, "caps")
-                if abs(road.estimate_s - flat.estimate_s) > 1e-6 * flat.estimate_s:
+                alone = len(settings.profiles) == 1  # the one profile, whatever it changes
+                if "road" in settings.profiles and (
+                        alone or abs(road.estimate_s - flat.estimate_s) > 1e-6 * flat.estimate_s):
                     plans.append(road)
-                if capped.estimate_s > road.estimate_s * (1.0 + 1e-6):
+                if "caps" in settings.profiles and (
+                        alone or capped.estimate_s > road.estimate_s * (1.0 + 1e-6)):
                     plans.append(capped)
         jobs = [(plan, springs) for plan in plans for springs in settings.setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
@@ -131,7 +168,7 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
     grips = settings.grip_scan
     done = run(list(grips))
     low = min(grips)
-    for _ in range(4):
+    for _ in range(settings.lower_times):
         if any(t.clean for _, _, t in done):
             break
         low *= settings.grip_lower
@@ -206,7 +243,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     for _ in range(rounds):
         plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
                          wings_deg=wings_deg, profile=profile,
-                         cap_mps=cap if np.isfinite(cap).any() else None)
+                         cap_mps=cap if np.isfinite(cap).any() else None, model=settings.model)
         test = run_test(torcs, name, vehicle.name, plan, laps, springs,
                         f" (grip map, min {local.min():.2f}, {np.isfinite(cap).sum()} capped)")
         res, ok = test.result, test.clean
@@ -252,7 +289,7 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
              and t.margin_m == margin and t.profile == plan.profile]
     top = max(clean) if clean else plan.grip
     jobs = [(top * f, plan.profile, settings.learn_rounds) for f in settings.learn_above]
-    if top < min(settings.learn_high):
+    if settings.learn_high and top < min(settings.learn_high):
         high = "road" if z_m is not None else plan.profile
         jobs += [(g, high, settings.learn_high_rounds) for g in settings.learn_high]
     with ThreadPoolExecutor(max_workers=2) as learners:
@@ -282,7 +319,8 @@ def identify(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int 
     car's. TORCS's car accelerates less than its peak power says (it shifts through the
     revs): car1-trb1 fits at 300-343 kW over g-track-1, forza, e-track-4 and aalborg against
     the derived 372."""
-    plan = plan_line(track, vehicle, settings.identify_grip, wings_deg=wings_deg)
+    plan = plan_line(track, vehicle, settings.identify_grip, wings_deg=wings_deg,
+                     model=settings.model)
     res = drive_plan(torcs, name, vehicle.name, plan, laps)
     ident = fit_power_drag(res, track, vehicle, z_m, settings)
     return (vehicle, None) if ident is None else (ident.vehicle(vehicle), ident)
@@ -325,13 +363,14 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float | None = None
     if all(lo == hi for lo, _, hi in ranges) or all(val == 0 for _, val, _ in ranges):
         return None
     base = torcs_car(torcs.datadir, car).vehicle
-    line = plan_line(track, base, grip).points  # the caps change speeds, not the line
+    model = settings.model
+    line = plan_line(track, base, grip, model=model).points  # the caps change speeds only
 
     def estimate(wings: tuple[float, float] | None) -> float:
-        v = torcs_car(torcs.datadir, car, wings).vehicle.at_grip(grip)
+        v = at_grip(torcs_car(torcs.datadir, car, wings).vehicle, grip)
         if z_m is None:
-            return lap_time(line, v, mu_scale=track.mu_scale).time_s
-        return road_profile(line, z_m, v, track.mu_scale)[1]
+            return lap_time(line, v, mu_scale=track.mu_scale, model=model).time_s
+        return road_profile(line, z_m, v, track.mu_scale, model=model)[1]
 
     own = estimate(None)
     grid = []
@@ -362,7 +401,8 @@ def test_wings(torcs: Torcs, name: str, track: Track, car: str, wings: tuple[flo
 
     def trial(job: tuple[tuple[float, float] | None, float]) -> Test:
         w, grip = job
-        plan = plan_line(track, torcs_car(torcs.datadir, car, w).vehicle, grip, wings_deg=w)
+        plan = plan_line(track, torcs_car(torcs.datadir, car, w).vehicle, grip, wings_deg=w,
+                         model=settings.model)
         return run_test(torcs, name, car, plan, laps)
 
     with ThreadPoolExecutor(max_workers=2) as pool:

@@ -2,8 +2,10 @@
 (`calibration`) and the race (`race`).
 
 A plan is mintime's line on the exported track (resampled every SPACING_M) for the car at a
-grip factor (mu and downforce scaled together), with a margin to spare on each side (MARGIN_M
-unless given), and the estimate's speeds: flat, or over the track's heights with the road's
+grip factor (`at_grip`), with a margin to spare on each side (MARGIN_M unless given), under a
+lap-time model (`laptime.MODELS`: the thesis's point mass, or the car's own envelope from the
+vehicle's `[dynamics]`: the line is that model's fastest and the speeds its own), and the
+estimate's speeds: flat, or over the track's heights with the road's
 vertical curvature in the grip, with or without the caps on crests and in dips (PROFILES,
 `elevation.road_profile`). racingline's robot drives it (`drive_plan`); a test race is judged
 clean (`judge`) when every lap is completed with no damage and every corner of the car inside
@@ -13,6 +15,7 @@ the edges.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from ..csvfile import write_table
-from ..laptime import lap_time
+from ..errors import InputError
+from ..laptime import MODELS, lap_time
 from ..optimize import optimize
 from ..track import Track
 from ..vehicle import Vehicle
@@ -47,6 +51,7 @@ class Plan:
     wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
     profile: str = "flat"  # of PROFILES
     cap_mps: np.ndarray | None = None  # the learnt speed caps at the track's vertices
+    model: str = "point-mass"  # the lap-time model of the line and its speeds (MODELS)
 
 
 @dataclass(frozen=True)
@@ -64,24 +69,46 @@ class Test:
     profile: str = "flat"  # the plan's speed profile, of PROFILES
 
 
+def check_model(model: str) -> str:
+    """`model` if it is one of the lap-time models (`laptime.MODELS`), else a one-line error
+    naming --model."""
+    if model not in MODELS:
+        raise InputError(f"--model: expected {' or '.join(MODELS)}, got '{model}'")
+    return model
+
+
+def at_grip(vehicle: Vehicle, grip: float) -> Vehicle:
+    """The car at grip factor `grip`: the point mass's mu and downforce scaled together
+    (`Vehicle.at_grip`), and the car model's own tyre friction (`Dynamics.tyre_mu`, where
+    the vehicle has one) by the same factor; the car model's physical downforce
+    (`aero_downforce_coefficient`) stays: the factor is on the tyres, which is what the
+    car model leaves to the calibration. The point mass's figures are `Vehicle.at_grip`'s."""
+    car = vehicle.at_grip(grip)
+    d = vehicle.dynamics
+    if d is None or d.tyre_mu <= 0.0 or grip == 1.0 or not math.isfinite(grip):
+        return car
+    return car.replace(dynamics=dataclasses.replace(d, tyre_mu=d.tyre_mu * grip))
+
+
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
               local: np.ndarray | None = None, z_m: np.ndarray | None = None,
               wings_deg: tuple[float, float] | None = None, profile: str = "caps",
-              cap_mps: np.ndarray | None = None) -> Plan:
-    """mintime's line for the car with its grip (mu and downforce) scaled by `grip`, and by
-    `local` at each vertex (the grip map learnt from test laps; None: 1 everywhere); with the
-    track's heights `z_m` at its vertices, the speeds follow `profile` (of PROFILES,
-    `road_plan`); `cap_mps` caps them further at the track's vertices (learnt).
-    `wings_deg` names the setup's wings `vehicle` was made with (`car.torcs_car`)."""
-    car = vehicle.at_grip(grip)
+              cap_mps: np.ndarray | None = None, model: str = "point-mass") -> Plan:
+    """mintime's line for the car at grip factor `grip` (`at_grip`), scaled by `local` at
+    each vertex (the grip map learnt from test laps; None: 1 everywhere), under the lap-time
+    `model` (its fastest line, its speeds); with the track's heights `z_m` at its vertices,
+    the speeds follow `profile` (of PROFILES, `road_plan`); `cap_mps` caps them further at
+    the track's vertices (learnt). `wings_deg` names the setup's wings `vehicle` was made
+    with (`car.torcs_car`)."""
+    car = at_grip(vehicle, grip)
     margin_m = MARGIN_M if margin_m is None else margin_m
     if local is not None:
         base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
         track = track.with_mu_scale(base * local)
-    res = optimize(track, car.widened(margin_m))
-    est = lap_time(res.points, car, mu_scale=track.mu_scale)
+    res = optimize(track, car.widened(margin_m), model=check_model(model))
+    est = lap_time(res.points, car, mu_scale=track.mu_scale, model=model)
     plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
-                margin_m, wings_deg)
+                margin_m, wings_deg, model=model)
     if z_m is None or profile == "flat":
         if cap_mps is None:
             return plan
@@ -95,8 +122,8 @@ def road_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray,
     at the track's vertices (the line's point i is the offset of vertex i): the road's
     vertical curvature in the grip and, for the profile "caps", the crests' and dips' caps
     (`elevation.road_profile`); `cap_mps` caps the speeds further."""
-    v, time_s = road_profile(plan.points, z_m, vehicle.at_grip(plan.grip), track.mu_scale,
-                             profile == "caps", cap_mps=cap_mps)
+    v, time_s = road_profile(plan.points, z_m, at_grip(vehicle, plan.grip), track.mu_scale,
+                             profile == "caps", cap_mps=cap_mps, model=plan.model)
     return dataclasses.replace(plan, v_mps=v, estimate_s=time_s, profile=profile,
                                cap_mps=cap_mps)
 

@@ -3,7 +3,9 @@ driven by racingline's robot, against TORCS's own robots, each in a race of its 
 blocks anybody).
 
 The line is mintime's on the exported track for the car with a margin to spare on each side
-(`plan`); the robot follows its estimate's speed profile (flat, or over the track's heights
+(`plan`), under the lap-time model `race(model=...)` (the car's own by default, from the TORCS
+car's `[dynamics]`; "point-mass" plans and calibrates as before it); the robot follows its
+estimate's speed profile (flat, or over the track's heights
 with the road's vertical curvature in the grip, with or without the caps on crests and in
 dips; the calibration tries each). The car's wings are set to `calibration.choose_wings`'s
 (raced against the car's own, `calibration.test_wings`) unless `race(wings=...)` names angles
@@ -15,6 +17,7 @@ racingline's race (the races are deterministic).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -25,6 +28,7 @@ from ..errors import InputError
 from ..track import Track
 from ..vehicle import Vehicle
 from .calibration import (
+    CAR_SETTINGS,
     DEFAULT_SETTINGS,
     CalibrationSettings,
     Progress,
@@ -37,7 +41,16 @@ from .calibration import (
 )
 from .car import SPRING_FACTOR, Identified, torcs_car
 from .install import Torcs
-from .plan import MARGIN_M, SPACING_M, Test, drive_plan, judge, plan_line, resample_heights
+from .plan import (
+    MARGIN_M,
+    SPACING_M,
+    Test,
+    check_model,
+    drive_plan,
+    judge,
+    plan_line,
+    resample_heights,
+)
 from .run import RaceResult, robot_index, run_race
 
 ROBOTS = ("inferno", "berniw", "olethros", "bt")
@@ -58,6 +71,7 @@ class RaceTable:
     wings_deg: tuple[float, float] | None = None
     profile: str = "flat"
     identified: Identified | None = None  # the power and drag the plans used (`identify`)
+    model: str = "car"  # the lap-time model of the plans (`laptime.MODELS`)
 
     def rows(self) -> list[dict]:
         entries = ([("racingline", self.racingline)] if self.racingline else []) + \
@@ -79,7 +93,8 @@ class RaceTable:
         per driver."""
         wings = "the car's" if self.wings_deg is None else "{:g}/{:g} deg".format(*self.wings_deg)
         head = (f"{self.track} / {self.car}, {self.laps} laps from a standing start; "
-                f"racingline's line at grip x{self.grip:.3f} (estimate {self.estimate_s:.3f} s),"
+                f"racingline's line ({self.model} model) at grip x{self.grip:.3f} (estimate "
+                f"{self.estimate_s:.3f} s, {len(self.tests)} test races),"
                 f" springs x{self.springs:g}, wings {wings}, speed profile {self.profile}"
                 + ("" if self.identified is None else
                    f", power {self.identified.power_kw:.0f} kW identified"))
@@ -94,9 +109,10 @@ class RaceTable:
         return "\n".join(lines)
 
     def to_json(self) -> dict:
-        return {"track": self.track, "car": self.car, "laps": self.laps, "grip": self.grip,
+        return {"track": self.track, "car": self.car, "laps": self.laps, "model": self.model,
+                "grip": self.grip,
                 "spring_factor": self.springs, "estimate_s": self.estimate_s,
-                "rows": self.rows(),
+                "test_races": len(self.tests), "rows": self.rows(),
                 "best_lap_s": {row["driver"]: row["best_lap_s"] for row in self.rows()},
                 "margin_m": self.margin_m,
                 "wings_deg": None if self.wings_deg is None else list(self.wings_deg),
@@ -130,8 +146,8 @@ def parse_wings(text: str) -> str | tuple[float, float] | None:
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
          heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = "best",
-         power: str = "derived", settings: CalibrationSettings = DEFAULT_SETTINGS,
-         callback: Progress | None = None) -> RaceTable:
+         power: str = "derived", settings: CalibrationSettings | None = None,
+         callback: Progress | None = None, model: str | None = None) -> RaceTable:
     """Race racingline's robot (calibrated unless `grip` is given) and each robot in `vs`;
     `heights` (m, at `track`'s vertices: `tracks.track_heights`): the calibration also
     tries the plans over the road's heights, without and with the caps on crests and in
@@ -141,8 +157,18 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
     is then the car's point mass as given); `power`: "derived" plans with `vehicle`'s power
     and drag, "identify" with those `identify` finds (when calibrating: in a full bench at
     1af8ac0 it lost e-track-4 and g-track-3 in car1-trb1, won with the derived figures);
-    `settings`: the calibration's figures (`calibration.CalibrationSettings`); `callback`
-    is told each test race as it is judged."""
+    `settings`: the calibration's figures (`calibration.CalibrationSettings`; None: the
+    model's, CAR_SETTINGS or DEFAULT_SETTINGS); `callback` is told each test race as it is
+    judged; `model`: the plans' lap-time model, "car" (the car's own from `vehicle`'s
+    `[dynamics]`) or "point-mass" (None: the settings', else "car"); it replaces the given
+    settings' own."""
+    if model is None:
+        model = "car" if settings is None else settings.model
+    check_model(model)
+    if settings is None:
+        settings = CAR_SETTINGS if model == "car" else DEFAULT_SETTINGS
+    elif settings.model != model:
+        settings = dataclasses.replace(settings, model=model)
     if power not in ("identify", "derived"):
         raise InputError(f"power: '{power}' is neither 'identify' nor 'derived'")
     for robot in vs:
@@ -177,11 +203,11 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
             tests = wing_tests + tests
         else:
             springs = SPRING_FACTOR
-            plan = plan_line(track, vehicle, grip, z_m=z_m, wings_deg=wings_deg)
+            plan = plan_line(track, vehicle, grip, z_m=z_m, wings_deg=wings_deg, model=model)
             own = drive_plan(torcs, name, vehicle.name, plan, laps)
             ok, why = judge(own, laps)
             tests = [Test(grip, own, ok, why, wings_deg=wings_deg, profile=plan.profile)]
         robots = {r: f.result() for r, f in futures.items()}
     return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests,
                      chosen_springs(tests, own) if grip is None else springs, plan.margin_m,
-                     wings_deg, plan.profile, ident)
+                     wings_deg, plan.profile, ident, model)
