@@ -6,7 +6,7 @@ line, with each of the single-track car's effects in turn taken away, against th
 For each track and benchmark car the line is the one `racingline drive` follows (mintime's with
 LINE_MARGIN_M to spare); `predicted_s` is its lap-time estimate (the point mass: one friction
 circle for the whole car, power P / v). The other columns are the lap time of the speed profile
-the simulated car can follow on that line (sim/reference.py, full grip, no driver), in % against
+the simulated car can follow on that line (sim/limit.py, full grip, no driver), in % against
 the prediction:
 
 - `car_%`: the car as it drives by default (load transfer, its driven axle, the gearbox, the
@@ -44,7 +44,7 @@ from _common import (
 
 from racingline.laptime import lap_time
 from racingline.sim import dynamics_for, margin_line
-from racingline.sim.reference import car_lap_time_s
+from racingline.sim.limit import limit_lap_time_s
 
 VARIANTS = {"car_%": ({}, True), "no_yaw_%": ({}, False),
             "no_transfer_%": ({"cg_height_m": 1e-6}, True), "awd_%": ({"drive": "all"}, True),
@@ -76,7 +76,7 @@ def main() -> None:
             row = {"track": tname, "car": cname, "predicted_s": pred}
             for key, (change, yaw) in VARIANTS.items():
                 v = vehicle.replace(dynamics=replace(dynamics_for(vehicle), **change))
-                row[key] = 100.0 * (car_lap_time_s(line, v, yaw=yaw) / pred - 1.0)
+                row[key] = 100.0 * (limit_lap_time_s(line, v, yaw=yaw) / pred - 1.0)
             table.row(**row)
     for key in VARIANTS:
         vals = [r[key] for r in table.rows]

@@ -8,7 +8,7 @@ a driven car is never exactly on it): LINE_MARGIN_M (0.6 m) for the tracking dri
 driver's per-car margin (it cuts corners by metres) for the thesis's. `predicted_s` /
 `thesis_pred_s` is the estimate of each (the point mass); `car_ref_s` the lap time of the speed
 profile the simulator's single-track car can drive on the tracking line at full grip
-(sim/reference.py, no driver: what load transfer, the driven axle and the gearbox cost; see
+(sim/limit.py, no driver: what load transfer, the driven axle and the gearbox cost; see
 bench_car_limit.py for each effect alone), `cvt_ref_s` the same with the CVT (the optimizer's
 constant power) instead of the gearbox. Then for each driver the last completed lap of `--laps` (a
 flying start, so every lap is a flying lap), its gap to the prediction in % (`_gap_%`) and to the
@@ -42,7 +42,7 @@ from _common import (
 from racingline.circuits import builtin_track
 from racingline.optimize import optimize
 from racingline.sim import LINE_MARGIN_M, drive, dynamics_for, line_margin_m, margin_line
-from racingline.sim.reference import car_lap_time_s
+from racingline.sim.limit import limit_lap_time_s
 
 
 def car_reference_s(points: np.ndarray, vehicle, cvt: bool = False) -> float:
@@ -50,7 +50,7 @@ def car_reference_s(points: np.ndarray, vehicle, cvt: bool = False) -> float:
     cvt: with its CVT instead of its gearbox."""
     if cvt:
         vehicle = vehicle.replace(dynamics=replace(dynamics_for(vehicle), transmission="cvt"))
-    return car_lap_time_s(points, vehicle)
+    return limit_lap_time_s(points, vehicle)
 
 
 def main() -> None:

@@ -241,16 +241,16 @@ def test_car_limit_against_the_point_mass(name):
     line is the point mass's to 2 % (their passes are discretised differently), never faster;
     as it drives by default it is slower, and each effect taken away makes it no slower."""
     from racingline.laptime import lap_time
-    from racingline.sim.reference import car_lap_time_s
+    from racingline.sim.limit import limit_lap_time_s
 
     track = builtin_track("club")
     car = Vehicle.preset(name)
     pts = optimize(track, car).points
     pred = lap_time(pts, car).time_s
     matched = _car(name, cg_height_m=1e-6, drive="all", transmission="cvt")
-    t_matched = car_lap_time_s(pts, matched, yaw=False)
+    t_matched = limit_lap_time_s(pts, matched, yaw=False)
     assert pred * (1 - 1e-3) <= t_matched <= pred * 1.02
-    t_car = car_lap_time_s(pts, car)
+    t_car = limit_lap_time_s(pts, car)
     assert t_car > t_matched
-    assert car_lap_time_s(pts, _car(name, drive="all")) <= t_car + 1e-9
-    assert car_lap_time_s(pts, _car(name, transmission="cvt")) <= t_car + 1e-3
+    assert limit_lap_time_s(pts, _car(name, drive="all")) <= t_car + 1e-9
+    assert limit_lap_time_s(pts, _car(name, transmission="cvt")) <= t_car + 1e-3

@@ -44,6 +44,14 @@ def _common(p: argparse.ArgumentParser) -> None:
                    "closed; start at rest at the first point, stop the clock at the last")
 
 
+def _model(p: argparse.ArgumentParser, default: str) -> None:
+    from .laptime import MODELS
+
+    p.add_argument("--model", default=default, choices=MODELS,
+                   help=f"lap-time model: point-mass (the thesis's) or car (the car's own, from "
+                   f"its [dynamics]; default {default})")
+
+
 def _out(p: argparse.ArgumentParser, command: str) -> None:
     p.add_argument("--out", default=f"out/{command}", help=f"output folder (default "
                    f"./out/{command}); its earlier run is replaced, one of another command "
@@ -62,12 +70,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     lt = sub.add_parser("laptime", help="lap time of a line (default: the centre line)")
     _common(lt)
+    _model(lt, "point-mass")
     lt.add_argument("--line", help="line CSV (x_m,y_m columns) of this track, evaluated on "
                     "exactly its points")
     lt.add_argument("--json", action="store_true", help="print a JSON object")
     op = sub.add_parser("optimize", help="optimize a line and write line.csv, summary.json, "
                         "plot.png")
     _common(op)
+    _model(op, "point-mass")
     op.add_argument("--method", default=None, choices=METHODS,
                     help="default: mintime for --objective time, else linear")
     op.add_argument("--objective", default="time", choices=OBJECTIVES)
@@ -92,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     dr = sub.add_parser("drive", help="drive a simulated car along a line and write "
                         "telemetry.csv, laps.json, drive.png (and drive.gif)")
     _track_and_car(dr)
+    _model(dr, "car")
     dr.add_argument("--line", help="line CSV (x_m,y_m) of this track to follow (default: "
                     "optimize one with mintime first, with --margin-m to spare)")
     dr.add_argument("--margin-m", type=float, default=None,
@@ -251,15 +262,17 @@ def _laptime(args: argparse.Namespace) -> None:
         points = track.xy
         mu_scale = track.mu_scale
         what = "centre line"
-    lap = lap_time(points, vehicle, mode=mode, mu_scale=mu_scale)
+    lap = lap_time(points, vehicle, mode=mode, mu_scale=mu_scale, model=args.model)
     if args.json:
         print(json.dumps({"track": track.name, "vehicle": vehicle.name, "line": what,
-                          "mode": lap.mode, "lap_time_s": lap.time_s, "length_m": lap.length_m,
+                          "mode": lap.mode, "model": lap.model, "lap_time_s": lap.time_s,
+                          "length_m": lap.length_m,
                           "v_max_mps": lap.v_max_mps, "v_min_mps": lap.v_min_mps,
                           "points": int(len(points))}, indent=2))
     else:
         kind = "open stage" if lap.mode == "open" else f"{lap.mode} lap"
-        print(f"{track.name} / {vehicle.name} / {what}: {lap.time_s:.3f} s ({kind}), "
+        print(f"{track.name} / {vehicle.name} / {what}: {lap.time_s:.3f} s ({kind}, "
+              f"{lap.model} model), "
               f"{lap.length_m:.0f} m, {lap.v_min_mps * 3.6:.0f}-{lap.v_max_mps * 3.6:.0f} km/h")
 
 
@@ -285,10 +298,10 @@ def _optimize(args: argparse.Namespace) -> None:
     mode = _mode(args)
     result = optimize(track, vehicle, method=args.method, objective=args.objective, init=init,
                       mode=mode, seed=args.seed, callback=optimize_progress(not args.no_progress),
-                      pins=pins, **options)
+                      pins=pins, model=args.model, **options)
     lined = result.track  # with the pinned vertices in place; track.csv is the track as given
     centre = lap_time(lined.points(lined.centerline_offsets(vehicle.width_m)), vehicle,
-                      mode=mode, mu_scale=lined.mu_scale)
+                      mode=mode, mu_scale=lined.mu_scale, model=args.model)
     summary = {**result.summary(), "centerline_lap_time_s": centre.time_s,
                "init": args.init or "default", "seed": args.seed}
     with RunFolder(args.out, "optimize", force=args.force) as run:
@@ -297,7 +310,7 @@ def _optimize(args: argparse.Namespace) -> None:
                   f"{track.name} / {vehicle.name}: {args.method}, {args.objective}")
     what = f"{args.method} ({args.objective})" if args.method in ("linear", "ga") else args.method
     print(f"{track.name} / {vehicle.name}: {what} lap "
-          f"{result.time_s:.3f} s (centre line {centre.time_s:.3f} s), "
+          f"{result.time_s:.3f} s ({args.model} model; centre line {centre.time_s:.3f} s), "
           f"{result.lap.length_m:.0f} m, in {result.runtime_s:.1f} s -> {args.out}/")
 
 
@@ -325,16 +338,16 @@ def _drive(args: argparse.Namespace) -> None:
             else args.margin_m
         if not (math.isfinite(margin) and margin >= 0.0):
             raise InputError(f"--margin-m must be a number >= 0, got {margin}")
-        points = optimize(track, vehicle.widened(margin),
+        points = optimize(track, vehicle.widened(margin), model=args.model,
                           callback=optimize_progress(not args.no_progress)).points
-        source = f"mintime, {margin:g} m margin"
+        source = f"mintime ({args.model} model), {margin:g} m margin"
     with DriveBar(args.laps, disable=args.no_progress) as bar:
         result = drive(track, vehicle, points, laps=args.laps, driver=args.driver,
-                       aids=not args.no_aids, callback=bar)
+                       aids=not args.no_aids, callback=bar, model=args.model)
     with RunFolder(args.out, "drive", force=args.force) as run:
         write_drive_run(run, track, result.telemetry,
                         {**result.laps_json(), "track": track.name, "car": vehicle.name,
-                         "line": source, "aids": not args.no_aids},
+                         "line": source, "aids": not args.no_aids, "model": args.model},
                         result.line_xy, result.line_v_mps)
         plot_drive(run / "drive.png", track, result, f"{track.name} / {vehicle.name}")
         if args.video:
@@ -343,7 +356,7 @@ def _drive(args: argparse.Namespace) -> None:
     laps = ", ".join(f"{t:.3f}" for t in result.lap_times_s) or "none"
     state = "completed" if result.completed else f"NOT completed ({result.status})"
     print(f"{track.name} / {vehicle.name}: {args.driver} driver, laps {laps} s (predicted "
-          f"{result.predicted_lap_s:.3f} s), {state}, max off track "
+          f"{result.predicted_lap_s:.3f} s, {args.model} model), {state}, max off track "
           f"{result.max_off_track_m:.2f} m, {result.real_time_factor:.0f}x real time "
           f"-> {args.out}/")
 

@@ -55,6 +55,7 @@ from .kernels.envelope import (
     E_GI,
     E_GN0,
     E_HEADER,
+    E_KC,
     E_KDF,
     E_MU,
     E_NE,
@@ -292,11 +293,6 @@ def _check(vehicle: Vehicle, d: Dynamics) -> None:
         raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m lifts the front "
                          f"wheels under full power (mu h = {mu * d.cg_height_m:.2f} m is beyond "
                          f"the {lr:.2f} m from the centre of gravity to the rear axle)")
-    h_roll = d.cg_height_m - d.roll_centre_height_m
-    if 2.0 * mu * h_roll >= d.track_width_m:
-        raise InputError(f"{src}: field 'cg_height_m' = {d.cg_height_m:g} m rolls the car over "
-                         f"before its tyres slide (2 mu (h - h_rc) = {2 * mu * h_roll:.2f} m is "
-                         f"beyond track_width_m = {d.track_width_m:g})")
 
 
 @lru_cache(maxsize=32)
@@ -362,7 +358,11 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     head[E_A2] = E_HEADER + ay.size
     head[E_B2] = head[E_A2] + a2.size
     head[E_FE] = head[E_B2] + b2.size
-    table = np.concatenate([head, ay.ravel(), a2.ravel(), b2.ravel(), fe])
+    head[E_KC] = head[E_FE] + fe.size
+    wv = np.arange(NV) * dv2
+    with np.errstate(divide="ignore"):
+        kc = np.where(wv > 0, ay[below] / np.where(wv > 0, wv, 1.0), np.inf)
+    table = np.concatenate([head, ay.ravel(), a2.ravel(), b2.ravel(), fe, kc])
     table.setflags(write=False)
     return table
 

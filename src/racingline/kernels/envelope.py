@@ -27,8 +27,8 @@ from numba import njit
 
 # header fields of the flat array
 E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, E_A2, E_B2, \
-    E_FE, E_GI = range(16)
-E_HEADER = 16
+    E_FE, E_GI, E_KC = range(17)
+E_HEADER = 24
 
 
 @njit(cache=True, inline="always")
@@ -59,29 +59,38 @@ def _loc_g(env, gn):
 
 
 @njit(cache=True, inline="always")
-def ay_max(env, gn, w):
-    """(ay_max, d ay_max / d v^2) at load gn and speed^2 w."""
-    nv = int(env[E_NV])
+def _cells(env, gn, w):
+    """The load's and the speed^2's cells (index, fraction; and whether w is on the grid)."""
     g, tg = _loc_g(env, gn)
-    j, tw, inside = _loc(w, 0.0, env[E_DV2], nv)
+    j, tw, inw = _loc(w, 0.0, env[E_DV2], int(env[E_NV]))
+    return g, tg, j, tw, inw
+
+
+@njit(cache=True, inline="always")
+def _ay_at(env, g, tg, j, tw, inw):
+    nv = int(env[E_NV])
     r0 = int(env[E_AY]) + g * nv + j
     s0 = env[r0 + 1] - env[r0]
     lo = env[r0] + tw * s0
     if tg == 0.0:
-        return lo, inside * s0 / env[E_DV2]
+        return lo, inw * s0 / env[E_DV2]
     r1 = r0 + nv
     s1 = env[r1 + 1] - env[r1]
     hi = env[r1] + tw * s1
-    return lo + tg * (hi - lo), inside * (s0 + tg * (s1 - s0)) / env[E_DV2]
+    return lo + tg * (hi - lo), inw * (s0 + tg * (s1 - s0)) / env[E_DV2]
 
 
 @njit(cache=True, inline="always")
-def tyre2(env, base, gn, w, f2):
-    """(T, dT/dv^2, dT/df^2) of the squared tyre table at `base` (A^2 or B^2), trilinear."""
+def ay_max(env, gn, w):
+    """(ay_max, d ay_max / d v^2) at load gn and speed^2 w."""
+    g, tg, j, tw, inw = _cells(env, gn, w)
+    return _ay_at(env, g, tg, j, tw, inw)
+
+
+@njit(cache=True, inline="always")
+def _tyre_at(env, base, g, tg, j, tw, inw, f2):
     nv = int(env[E_NV])
     nf = int(env[E_NF])
-    g, tg = _loc_g(env, gn)
-    j, tw, inw = _loc(w, 0.0, env[E_DV2], nv)
     i, tf, inf_ = _loc(f2, 0.0, 1.0 / (nf - 1), nf)
     val = 0.0
     dw = 0.0
@@ -102,6 +111,13 @@ def tyre2(env, base, gn, w, f2):
 
 
 @njit(cache=True, inline="always")
+def tyre2(env, base, gn, w, f2):
+    """(T, dT/dv^2, dT/df^2) of the squared tyre table at `base` (A^2 or B^2), trilinear."""
+    g, tg, j, tw, inw = _cells(env, gn, w)
+    return _tyre_at(env, base, g, tg, j, tw, inw, f2)
+
+
+@njit(cache=True, inline="always")
 def engine(env, w):
     """(F, dF/dv^2): the engine's drive force per unit mass at speed^2 w."""
     j, t, inside = _loc(w, 0.0, env[E_DVE], int(env[E_NE]))
@@ -119,67 +135,91 @@ def load_at(env, gn, kn, w):
 
 @njit(cache=True)
 def car_corner_limit2(k, s, gn, kn, env):
-    """(v^2, d v^2 / d|k|) at which |k| v^2 = s ay_max: the first crossing on the v^2 grid (a
-    bisection over its nodes, then the cell's linear piece); (inf, 0) where the grip outgrows
-    the curvature over the whole grid."""
+    """(v^2, d v^2 / d|k|) at which |k| v^2 = s ay_max. On a flat road by a bisection over
+    the nodes' limiting curvatures (E_KC), then the cell's linear piece; else by Newton's
+    method on phi(w) = s ay_max(w) - |k| w kept inside a bracket (bisection where a step leaves
+    it). (inf, 0) where the grip outgrows the curvature over the whole grid."""
     ak = abs(k)
     nv = int(env[E_NV])
     dv2 = env[E_DV2]
     wtop = (nv - 1) * dv2
-    a, _ = ay_max(env, load_at(env, gn, kn, wtop), wtop)
+    if gn == env[E_GN0] and kn == env[E_KDF]:
+        # a flat road: the curvature each node is the limit of, ay_max(w_j) / w_j (E_KC),
+        # falls with w; the crossing is in the first cell whose far node's is below |k| / s
+        kc = int(env[E_KC])
+        x = ak / s
+        if env[kc + nv - 1] >= x:
+            return np.inf, 0.0
+        lo_j = 0
+        hi_j = nv - 1
+        while hi_j - lo_j > 1:
+            mid = (lo_j + hi_j) >> 1
+            if env[kc + mid] >= x:
+                lo_j = mid
+            else:
+                hi_j = mid
+        r = int(env[E_AY]) + int(env[E_GI]) * nv + lo_j
+        w0 = lo_j * dv2
+        p0 = s * env[r] - w0 * ak
+        p1 = s * env[r + 1] - (w0 + dv2) * ak
+        w = w0 + dv2 * p0 / (p0 - p1)
+        den = ak - s * (env[r + 1] - env[r]) / dv2
+        return w, (-w / den if den > 0.0 else 0.0)
+    a, da = ay_max(env, load_at(env, gn, kn, wtop), wtop)
     if s * a - wtop * ak >= 0.0:
         return np.inf, 0.0
-    lo = 0
-    hi = nv - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        wm = mid * dv2
-        a, _ = ay_max(env, load_at(env, gn, kn, wm), wm)
-        if s * a - wm * ak >= 0.0:
-            lo = mid
+    lo = 0.0
+    hi = wtop
+    a, da = ay_max(env, load_at(env, gn, kn, 0.0), 0.0)
+    w = s * a / ak if ak > 0.0 else wtop
+    if w > wtop:
+        w = 0.5 * wtop
+    tol = 1e-12 * wtop
+    for _ in range(60):
+        a, da = ay_max(env, load_at(env, gn, kn, w), w)
+        phi = s * a - w * ak
+        if phi >= 0.0:
+            lo = w
         else:
-            hi = mid
-    w0 = lo * dv2
-    w1 = hi * dv2
-    a0, _ = ay_max(env, load_at(env, gn, kn, w0), w0)
-    a1, _ = ay_max(env, load_at(env, gn, kn, w1), w1)
-    p0 = s * a0 - w0 * ak
-    p1 = s * a1 - w1 * ak
-    u = w0 + dv2 * p0 / (p0 - p1)
-    slope = s * (a1 - a0) / dv2
-    den = ak - slope
-    return u, (-u / den if den > 0.0 else 0.0)
-
-
-@njit(cache=True, inline="always")
-def lateral_share2(w, k, s, gn, kn, env):
-    """(f^2, df^2/dv^2, df^2/dk): the squared share of the lateral limit a cornering
-    acceleration v^2 k uses (clipped to [0, 1]), and the load the tables are read at."""
-    g = load_at(env, gn, kn, w)
-    a, da = ay_max(env, g, w)
-    am = s * a
-    if am <= 0.0:
-        return 1.0, 0.0, 0.0, g
-    r = w * k / am
-    f2 = r * r
-    if f2 >= 1.0:
-        return 1.0, 0.0, 0.0, g
-    dfw = 2.0 * f2 * (1.0 / w - da / a) if w > 0.0 else 0.0
-    dfk = 2.0 * f2 / k if k != 0.0 else 0.0
-    return f2, dfw, dfk, g
+            hi = w
+        slope = s * da - ak
+        nxt = w - phi / slope if slope < 0.0 else 0.5 * (lo + hi)
+        if not (lo < nxt < hi):
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - w) <= tol or hi - lo <= tol:
+            w = nxt
+            break
+        w = nxt
+    a, da = ay_max(env, load_at(env, gn, kn, w), w)
+    den = ak - s * da
+    return w, (-w / den if den > 0.0 else 0.0)
 
 
 @njit(cache=True, inline="always")
 def car_tyre(w, k, s, gn, kn, env, base, delta):
     """(a, da/dv^2, da/dk): the tyres' largest force per unit mass of table `base` at speed^2
-    w and curvature k, s sqrt(T) (smoothed as sqrt(T + delta^2) - delta for delta > 0)."""
-    f2, dfw, dfk, g = lateral_share2(w, k, s, gn, kn, env)
-    t, tw, tf = tyre2(env, base, g, w, f2)
+    w and curvature k, s sqrt(T) (smoothed as sqrt(T + delta^2) - delta for delta > 0), T read
+    at the squared share f^2 = (w k / (s ay_max))^2 of the lateral limit (clipped to 1)."""
+    g, tg, j, tw, inw = _cells(env, load_at(env, gn, kn, w), w)
+    a, da = _ay_at(env, g, tg, j, tw, inw)
+    am = s * a
+    f2 = 1.0
+    dfw = 0.0
+    dfk = 0.0
+    if am > 0.0:
+        r = w * k / am
+        if r * r < 1.0:
+            f2 = r * r
+            if w > 0.0:
+                dfw = 2.0 * f2 * (1.0 / w - da / a)
+            if k != 0.0:
+                dfk = 2.0 * f2 / k
+    t, dtw, dtf = _tyre_at(env, base, g, tg, j, tw, inw, f2)
     if t <= 0.0:
         return 0.0, 0.0, 0.0
     root = math.sqrt(t + delta * delta)
     c = 0.5 * s / root
-    return s * (root - delta), c * (tw + tf * dfw), c * tf * dfk
+    return s * (root - delta), c * (dtw + dtf * dfw), c * dtf * dfk
 
 
 @njit(cache=True, inline="always")

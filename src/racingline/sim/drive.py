@@ -23,10 +23,10 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
-from ..laptime import lap_time
+from ..laptime import lap_time, model_table
 from ..track import Track
 from ..vehicle import Vehicle
-from . import model
+from . import model as single_track
 from .driver import (
     DRIVERS,
     THESIS_BY_CAR,
@@ -40,7 +40,6 @@ from .driver import (
     tracking_driver,
 )
 from .model import GEAR, MU, PSI, RPM, STEER, VX, VY, X, Y
-from .reference import car_speed_profile
 
 LOST_M = 25.0  # the car has lost the line when it is this far from it
 #: room left on each side when drive() optimizes the line itself: the optimal line touches the
@@ -139,7 +138,7 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         if t > t_max:
             aux[A_STATUS] = TIMEOUT
             break
-        model.step(state, p, gears, rpm_t, torque_t, thr, steer, mu, aids, dt, k1, k2)
+        single_track.step(state, p, gears, rpm_t, torque_t, thr, steer, mu, aids, dt, k1, k2)
         aux[A_T] = t + dt
         aux[A_STEP] = step_i + 1
 
@@ -205,29 +204,34 @@ def line_margin_m(driver: str, car: str = "") -> float:
     return THESIS_MARGIN_BY_CAR.get(car, THESIS_MARGIN_M) if driver == "thesis" else LINE_MARGIN_M
 
 
-def margin_line(track: Track, vehicle: Vehicle, margin_m: float = LINE_MARGIN_M) -> np.ndarray:
-    """The default optimizer's line for the car with `margin_m` to spare on each side (it is
-    optimized for a car 2 margin_m wider), the line drive() follows when given none."""
+def margin_line(track: Track, vehicle: Vehicle, margin_m: float = LINE_MARGIN_M,
+                model: str = "point-mass") -> np.ndarray:
+    """The default optimizer's line under `model` for the car with `margin_m` to spare on each
+    side (it is optimized for a car 2 margin_m wider), the line drive() follows when given
+    none (with drive's model)."""
     from ..optimize import optimize
 
-    return optimize(track, vehicle.widened(margin_m)).points
+    return optimize(track, vehicle.widened(margin_m), model=model).points
 
 
 def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, laps: int = 3,
           driver: str = "tracking", driver_params: dict | None = None, dt: float = 0.001,
           log_dt: float = 0.01, aids: bool = True, plan_vehicle: Vehicle | None = None,
           callback: Callable[[dict], Any] | None = None,
-          chunk_s: float = 5.0) -> DriveResult:
+          chunk_s: float = 5.0, model: str = "car") -> DriveResult:
     """Drive `laps` laps of the closed `line` ((n, 2) points; None: `margin_line`, the default
     optimizer's line with `line_margin_m(driver, car)` to spare on each side) on `track` with
     `vehicle` and a driver ('tracking', the default, or 'thesis'), the car's ABS and traction
     control on (`aids`) or off. `plan_vehicle` (default: the same car) is the car the drivers
     believe they drive: its estimate is `predicted_lap_s` and its mu sets the speeds they aim
     for (a plan with more grip than the car has shows as the car running wide, off track, or
-    not completing).
+    not completing). `model` is the lap-time model of the prediction and of the speeds the
+    drivers aim for (`laptime.MODELS`): the car's own by default, whose speeds the car can
+    follow; the point mass's are out of its reach (bench/bench_car_limit.py).
     `callback(info)` after each chunk of simulated time (progress bars)."""
     if driver not in DRIVERS:
         raise InputError(f"unknown driver '{driver}' (drivers: {', '.join(DRIVERS)})")
+    model_table(vehicle, model)  # checks the name (and builds the car's envelope once)
     if not track.closed:
         raise InputError(f"track '{track.name}': the simulator drives closed tracks only")
     if not (isinstance(laps, int) and laps >= 1):
@@ -239,17 +243,17 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     params = _driver_params(driver, driver_params, vehicle.name)
     prm = np.array(list(params.values()))
     if line is None:
-        line = margin_line(track, vehicle, line_margin_m(driver, vehicle.name))
+        line = margin_line(track, vehicle, line_margin_m(driver, vehicle.name), model)
     line = np.asarray(line, dtype=np.float64)
     if line.ndim != 2 or line.shape[1] != 2 or len(line) < 4 or not np.isfinite(line).all():
         raise InputError("line: needs an (n >= 4, 2) array of finite points")
     mu_line = track.mu_scale_at(line)  # the plan's grip: the nearest track vertex's
     planner = vehicle if plan_vehicle is None else plan_vehicle
-    plan = lap_time(line, planner, mu_scale=mu_line)
-    p, gears, rpm_t, torque_t = model.car_arrays(vehicle)
-    # both drivers follow the speed profile this car can follow on the line (reference.py)
-    mu_v = planner.mu * params["plan_grip"] * (np.ones(len(line)) if mu_line is None else mu_line)
-    v_ref = car_speed_profile(line, vehicle, mu_v)
+    plan = lap_time(line, planner, mu_scale=mu_line, model=model)
+    p, gears, rpm_t, torque_t = single_track.car_arrays(vehicle)
+    # both drivers follow the model's speed profile on the line with plan_grip of the grip
+    v_ref = lap_time(line, vehicle.replace(mu=planner.mu * params["plan_grip"]),
+                     mu_scale=mu_line, model=model).v_mps
     pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref)
     length = float(sl[-1])
     tpts = np.ascontiguousarray(track.xy, dtype=np.float64)
@@ -260,13 +264,13 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     twl = np.ascontiguousarray(track.width_left_m, dtype=np.float64)
     twr = np.ascontiguousarray(track.width_right_m, dtype=np.float64)
 
-    state = np.zeros(model.N_STATE)
+    state = np.zeros(single_track.N_STATE)
     state[X], state[Y] = pts[0]
     state[PSI] = hd_plan[0]
     state[VX] = v_plan[0]
-    if p[model.CVT] < 0.5:
-        state[GEAR] = model.start_gear(v_plan[0], p, gears)
-        state[RPM] = model.engine_rpm(v_plan[0], int(state[GEAR]), p, gears)
+    if p[single_track.CVT] < 0.5:
+        state[GEAR] = single_track.start_gear(v_plan[0], p, gears)
+        state[RPM] = single_track.engine_rpm(v_plan[0], int(state[GEAR]), p, gears)
     state[STEER] = 0.0
     aux = np.zeros(12)
     d0 = np.hypot(*(tpts - pts[0]).T)

@@ -1,28 +1,26 @@
-"""The speed profile the simulated car can actually follow on a line (the tracking driver's
-reference), by the thesis's forward and backward passes (5.3) with the single-track car's
-limits instead of the point mass's.
+"""The simulated car's own quasi-steady limit on a line: a check of the car model, computed
+vertex by vertex from `model.py`'s force laws, with the yaw moment that the g-g-V envelope
+leaves out.
 
-The lap-time estimate's point mass shares one friction circle between cornering and
-accelerating. The car of model.py cannot quite: accelerating moves load off the front axle,
-which then lacks the grip for its share of the cornering force (the car runs wide on power);
-braking unloads the rear (it steps out); only the driven axle can put power down; the engine
-delivers the power of its current gear. So, at each vertex with speed v and curvature kappa,
-with each axle's share of the cornering force F_y = m v^2 kappa (rear L_f / L, front L_r / L)
-and loads F_z(a_x) = static + downforce share -+ m a_x h / L:
+The car model (`racingline.envelope`, `lap_time(..., model="car")`) tabulates the car's steady
+limits once and is what the drivers and the optimizers use. This module computes the same car's
+limits directly on the line, by the thesis's forward and backward passes (5.3), as the simulator's
+car would reach them at each vertex with speed v and curvature kappa, with each axle's share of
+the cornering force F_y = m v^2 kappa (rear L_f / L, front L_r / L) and loads F_z(a_x) = static +
+downforce share -+ m a_x h / L:
 
-- the cornering limit: v^2 such that neither axle's share exceeds q mu F_z;
-- the largest acceleration: the front keeps F_z,f >= F_y,f / (q mu); the driven axle's force
-  is at most sqrt((q mu F_z)^2 - F_y^2); the engine's best gear gives at most its force;
-- the largest deceleration: the rear keeps F_z,r >= F_y,r / (q mu); each axle brakes with at
-  most sqrt((q mu F_z)^2 - F_y^2) (the car's ABS works per axle) and the brakes with
-  `brake_force_n`;
+- the cornering limit: v^2 such that neither axle's share exceeds mu F_z;
+- the largest acceleration: the front keeps F_z,f >= F_y,f / mu; the driven axle's force is at
+  most sqrt((mu F_z)^2 - F_y^2) (traction control); the engine gives the force of the gear the
+  automatic gearbox holds (the lowest below `shift_up_rpm`; nothing past the rev limiter);
+- the largest deceleration: the rear keeps F_z,r >= F_y,r / mu; each axle brakes with its share
+  of `brake_force_n` (`brake_front_fraction`), at most sqrt((mu F_z)^2 - F_y^2) (the ABS);
 
-with q = `plan_grip` a margin for control. A change of curvature also needs a yaw moment
-I_z v^2 dkappa/ds, which loads one axle and unloads the other (the car has to start turning
-before the apex and stop turning after it); that is in the axles' lateral forces too. The load
-transfer depends on the acceleration it limits; a few fixed-point steps settle it. Written by
-hand for the same reason as the estimate's passes (laptime.py): it is this model's own
-recursion.
+and, unlike the envelope, the yaw moment I_z v^2 dkappa/ds a change of curvature needs, which
+loads one axle and unloads the other (the car has to start turning before the apex and stop
+turning after it). The load transfer depends on the acceleration it limits; a few fixed-point
+steps settle it. `bench/bench_car_limit.py` compares it with the car model's prediction.
+Written by hand for the same reason as the estimate's passes: it is this check's own recursion.
 """
 
 from __future__ import annotations
@@ -36,6 +34,7 @@ from ..vehicle import G
 from .model import (
     AEROF,
     BRAKE,
+    BRAKE_F,
     CVT,
     DRIVE,
     FINAL,
@@ -46,6 +45,7 @@ from .model import (
     LR,
     POWER,
     RW,
+    UP,
     H,
     M,
     _interp,
@@ -56,16 +56,16 @@ from .model import (
 
 @njit(cache=True)
 def _engine_force(v, p, gears, rpm_t, torque_t):
-    """The largest drive force over the gears at speed v (full throttle), N."""
+    """The drive force at speed v at full throttle in the gear the automatic holds, N."""
     if p[CVT] > 0.5:
         return p[POWER] / max(v, 1.0)
-    best = 0.0
-    for g in range(gears.shape[0]):
-        rpm = engine_rpm(v, g, p, gears)
-        if rpm <= rpm_t[rpm_t.shape[0] - 1]:
-            torque = _interp(max(rpm, rpm_t[0]), rpm_t, torque_t)
-            best = max(best, torque * gears[g] * p[FINAL] / p[RW])
-    return best
+    g = 0
+    while g < gears.shape[0] - 1 and engine_rpm(v, g, p, gears) > p[UP]:
+        g += 1
+    rpm = engine_rpm(v, g, p, gears)
+    if rpm > rpm_t[rpm_t.shape[0] - 1]:
+        return 0.0  # the rev limiter
+    return _interp(max(rpm, rpm_t[0]), rpm_t, torque_t) * gears[g] * p[FINAL] / p[RW]
 
 
 @njit(cache=True)
@@ -108,7 +108,8 @@ def _decel(v2, cf, cr, mu, p):
         fzf, fzr = axle_loads(v2, -dec, p)
         capf = math.sqrt(max(0.0, (mu * fzf) ** 2 - fyf * fyf))
         capr = math.sqrt(max(0.0, (mu * fzr) ** 2 - fyr * fyr))
-        dec = min((min(capf + capr, p[BRAKE]) + drag) / m, max(dec_load, 0.0))
+        brk = min(capf, p[BRAKE_F] * p[BRAKE]) + min(capr, (1.0 - p[BRAKE_F]) * p[BRAKE])
+        dec = min((brk + drag) / m, max(dec_load, 0.0))
     return max(dec, drag / m)
 
 
@@ -169,7 +170,7 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t):
     return v2
 
 
-def car_speed_profile(points: np.ndarray, vehicle, mu: np.ndarray, yaw: bool = True
+def limit_speed_profile(points: np.ndarray, vehicle, mu: np.ndarray, yaw: bool = True
                       ) -> np.ndarray:
     """The speed (m/s) the simulated `vehicle` can drive at each vertex of the closed line
     `points` with friction `mu` per vertex; yaw=False leaves out the yaw-inertia term."""
@@ -188,11 +189,11 @@ def car_speed_profile(points: np.ndarray, vehicle, mu: np.ndarray, yaw: bool = T
                                      rpm, torque))
 
 
-def car_lap_time_s(points: np.ndarray, vehicle, mu: np.ndarray | None = None,
+def limit_lap_time_s(points: np.ndarray, vehicle, mu: np.ndarray | None = None,
                    yaw: bool = True) -> float:
-    """The lap time of car_speed_profile on the closed line (grip `mu` per vertex, default the
+    """The lap time of limit_speed_profile on the closed line (grip `mu` per vertex, default the
     vehicle's): the simulated car's own limit there, before any driver."""
     mu = np.full(len(points), vehicle.mu) if mu is None else mu
-    v = car_speed_profile(points, vehicle, mu, yaw=yaw)
+    v = limit_speed_profile(points, vehicle, mu, yaw=yaw)
     d = np.hypot(*(np.roll(points, -1, axis=0) - points).T)
     return float(np.sum(2.0 * d / (v + np.roll(v, -1))))
