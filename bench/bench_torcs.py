@@ -2,7 +2,8 @@
 
     python bench/bench_torcs.py [--tracks g-track-1,forza] [--classes car1-trb1] [--laps 3]
                                 [--json PATH] [--wings-deg car|best]
-                                [--power derived|identify]
+                                [--power derived|identify] [--model car|point-mass]
+                                [--part K/N]
 
 For each road track shipped with TORCS (21) and each class (car1-trb1 against inferno, berniw,
 olethros and bt; car1-ow1 against inferno and olethros, the robots that drive it): racingline's
@@ -12,7 +13,10 @@ flat, over the track's heights `road`, or over them capped on crests and in dips
 calibration chose, its best lap,
 each robot's best lap (a race of its own each, 3 laps from a standing start), the gap to the
 fastest robot, damage, and whether racingline won cleanly (faster than every robot, no damage,
-inside the edges). The last lines count the wins per class. Needs TORCS and
+inside the edges), the plan's lap-time model (`--model`: the car's own by default, or the
+point mass), its estimate, the raced lap's gap to it (`plan_gap_pct`) and the number of test
+races the calibration took (`tests`). The last lines count the wins per class. `--part K/N`
+runs every N-th track from the K-th (two halves side by side: 1/2 and 2/2). Needs TORCS and
 `racingline torcs setup`.
 """
 
@@ -47,16 +51,27 @@ def main() -> None:
     ap.add_argument("--power", default="derived", choices=("derived", "identify"),
                     help="the plan's power and drag: the car's XML's (default) or "
                     "`calibration.identify`'s")
+    ap.add_argument("--model", default="car", choices=("car", "point-mass"),
+                    help="the plans' lap-time model (default car)")
+    ap.add_argument("--part", default="1/1", help="K/N: every N-th track from the K-th")
     args = ap.parse_args()
+    try:
+        part, parts = (int(x) for x in args.part.split("/"))
+        assert 1 <= part <= parts
+    except (ValueError, AssertionError):
+        ap.error(f"--part: expected K/N with 1 <= K <= N, got '{args.part}'")
     out = sys.stderr if args.json == "-" else sys.stdout
     header(out)
     torcs = setup(progress=False)
 
     tracks = args.tracks.split(",") if args.tracks else road_tracks(torcs.datadir)
+    tracks = tracks[part - 1::parts]
     robots = sorted({r for c in args.classes.split(",") for r in CLASSES[c]})
     cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
             Col("springs", "g", width=7), Col("margin_m", ".1f", width=8),
-            Col("profile", width=7), Col("racingline_s", ".3f")]
+            Col("profile", width=7), Col("model", width=10), Col("estimate_s", ".3f"),
+            Col("racingline_s", ".3f"), Col("plan_gap_pct", "+.2f", width=12),
+            Col("tests", "d", width=5)]
     cols += [Col(f"{r}_s", ".3f") for r in robots]
     cols += [Col("gap_s", "+.3f"), Col("damage", ".0f"), Col("edge_m", ".2f"),
              Col("won", width=4), Col("wall_s", ".1f")]
@@ -69,12 +84,17 @@ def main() -> None:
             track = export_track(torcs, name)
             tab = race(torcs, name, track, vehicle, laps=args.laps, vs=CLASSES[car_name],
                        wings=None if args.wings_deg == "car" else "best",
-                       heights=track_heights(torcs, name), power=args.power)
+                       heights=track_heights(torcs, name), power=args.power,
+                       model=args.model)
             own = tab.racingline
             row = {"track": name, "car": car_name, "grip": tab.grip, "springs": tab.springs,
                    "profile": tab.profile,
                    "margin_m": tab.margin_m,
-                   "racingline_s": own.best_lap_s if own else None}
+                   "model": tab.model, "estimate_s": tab.estimate_s,
+                   "racingline_s": own.best_lap_s if own else None,
+                   "plan_gap_pct": None if own is None or own.best_lap_s is None else
+                   100.0 * (own.best_lap_s / tab.estimate_s - 1.0),
+                   "tests": len(tab.tests)}
             for r in CLASSES[car_name]:
                 row[f"{r}_s"] = tab.robots[r].best_lap_s
             best_robot = min((tab.robots[r].best_lap_s for r in CLASSES[car_name]
@@ -96,8 +116,13 @@ def main() -> None:
         wins = sum(r["won"] == "yes" for r in rows)
         gaps = [r["gap_s"] for r in rows if r["gap_s"] is not None]
         span = f"{min(gaps):+.3f} to {max(gaps):+.3f} s" if gaps else "-"
+        pcts = [r["plan_gap_pct"] for r in rows if r["plan_gap_pct"] is not None]
+        within = sum(abs(x) <= 2.0 for x in pcts)
         print(f"{car_name}: racingline won {wins} of {len(rows)} (clean and faster than "
-              f"{', '.join(CLASSES[car_name])}); gap to the fastest robot {span}", file=out)
+              f"{', '.join(CLASSES[car_name])}); gap to the fastest robot {span}; raced "
+              f"within 2 % of the plan in {within} of {len(rows)}"
+              + (f" ({min(pcts):+.2f} to {max(pcts):+.2f} %)" if pcts else "")
+              + f"; test races {max((r['tests'] for r in rows), default=0)} at most", file=out)
     write_json(args.json, {"rows": table.rows})
 
 

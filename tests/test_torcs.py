@@ -551,6 +551,54 @@ def test_high_learning_chains_where_the_scan_is_clean_only_low(monkeypatch):
     assert table.racingline.best_lap_s == 59.0
 
 
+def test_race_picks_the_models_calibration(monkeypatch):
+    """race() plans with the car model by default and calibrates with CAR_SETTINGS, whose
+    worst case is at most 12 test races (the wing test, the scan, its lower grips, the
+    learning chain); model="point-mass" keeps DEFAULT_SETTINGS, the point mass's; a given
+    settings' model is replaced by the model asked for."""
+    import dataclasses
+
+    import numpy as np
+
+    from racingline.torcs import calibration as C
+    from racingline.torcs import plan as P
+    from racingline.torcs import race as R
+    from racingline.torcs.run import RaceResult
+    from racingline.track import Track
+    from racingline.vehicle import Vehicle
+
+    car = C.CAR_SETTINGS
+    assert car.model == "car" and C.DEFAULT_SETTINGS.model == "point-mass"
+    per_grip = len(car.margins_m) * len(car.setups) * len(car.profiles)
+    worst = (2 * len(car.wing_test_grips) + per_grip * (len(car.grip_scan) + car.lower_times)
+             + car.learn_rounds * len(car.learn_above) + car.learn_high_rounds * len(
+                 car.learn_high))
+    assert worst <= 12
+    a = np.linspace(0.0, 2.0 * math.pi, 200, endpoint=False)
+    track = Track("ring", np.column_stack([300.0 * np.cos(a), 300.0 * np.sin(a)]),
+                  np.full(200, 6.0), np.full(200, 6.0))
+    seen = []
+    res = RaceResult("racingline", "car", "ring", 3, 60.0, 180.0, 0.0, 80.0)
+
+    def calibrate(*a, settings, **k):
+        seen.append(settings)
+        return P.Plan(0.9, None, None, 59.0, profile="caps", model=settings.model), res, [
+            P.Test(0.9, res, True, "clean", 2.0, P.MARGIN_M, None, "caps")]
+
+    monkeypatch.setattr(R, "calibrate", calibrate)
+    monkeypatch.setattr(C, "learn_grip", lambda *a, **k: (None, res, []))
+    for kwargs, want in (({}, car), ({"model": "point-mass"}, C.DEFAULT_SETTINGS),
+                         ({"settings": C.DEFAULT_SETTINGS, "model": "car"},
+                          dataclasses.replace(C.DEFAULT_SETTINGS, model="car"))):
+        seen.clear()
+        table = R.race(None, "ring", track, Vehicle.preset("gt"), vs=(), wings=None,
+                       heights=np.zeros(track.n), **kwargs)
+        assert seen == [want] and table.model == want.model
+        assert table.to_json()["model"] == want.model
+    with pytest.raises(InputError, match="--model: expected point-mass or car"):
+        R.race(None, "ring", track, Vehicle.preset("gt"), vs=(), model="car-model")
+
+
 def test_a_missing_build_dependency_skips_outside_ci_and_fails_under_it(monkeypatch,
                                                                         tmp_path):
     """The TORCS tests' rule (`torcs_helpers`): with TORCS but without plib's headers (or make,

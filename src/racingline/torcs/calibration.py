@@ -106,14 +106,14 @@ class CalibrationSettings:
 
 
 DEFAULT_SETTINGS = CalibrationSettings()
-#: the car model's calibration: its prediction is already close, so the grip is scanned near
+#: the car model's calibration: its prediction is already close, so the grip is scanned from
 #: the factor at which its cornering speeds are TORCS's (0.90 on g-track-1 in car1-trb1:
-#: the apexes within 1 %), in racingline's setup with the plan's margin over the road's
-#: heights with its caps, the wings tested at one grip, one learning chain of a few rounds:
-#: 2 + 3 + 6 test races (and one or two lower grips where none of the scan is clean)
+#: the apexes within 1 %) to 1.02, in racingline's setup with the plan's margin over the
+#: road's heights with its caps, the wings tested at one grip, one learning chain of a few
+#: rounds: at most 2 + 3 + 2 lower grips (where none of the scan is clean) + 5 = 12 races
 CAR_SETTINGS = CalibrationSettings(
-    model="car", grip_scan=(0.86, 0.90, 0.94), lower_times=1, setups=(SPRING_FACTOR,),
-    margins_m=(MARGIN_M,), learn_rounds=6, learn_above=(1.03,), learn_high=(),
+    model="car", grip_scan=(0.90, 0.96, 1.02), lower_times=2, setups=(SPRING_FACTOR,),
+    margins_m=(MARGIN_M,), learn_rounds=5, learn_above=(1.03,), learn_high=(),
     wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",))
 Progress = Callable[[Test], None]  # told each test race as it is judged
 
