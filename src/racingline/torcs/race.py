@@ -94,7 +94,8 @@ class RaceTable:
         wings = "the car's" if self.wings_deg is None else "{:g}/{:g} deg".format(*self.wings_deg)
         head = (f"{self.track} / {self.car}, {self.laps} laps from a standing start; "
                 f"racingline's line ({self.model} model) at grip x{self.grip:.3f} (estimate "
-                f"{self.estimate_s:.3f} s, {len(self.tests)} test races),"
+                f"{self.estimate_s:.3f} s, {len(self.tests)} test "
+                f"race{'' if len(self.tests) == 1 else 's'}),"
                 f" springs x{self.springs:g}, wings {wings}, speed profile {self.profile}"
                 + ("" if self.identified is None else
                    f", power {self.identified.power_kw:.0f} kW identified"))
