@@ -20,8 +20,10 @@ gn (g on a flat road), speed v and lateral acceleration a_y, the car's limits ar
   force and what its friction ellipse leaves beside its cornering force, both axles still
   holding their cornering shares;
 - `F(v)`: the engine's drive force in the gear an automatic gearbox holds at v (the lowest
-  gear below the up-shift rpm; the clutch slips below the curve's first rpm; the rev limiter)
-  or, with `transmission = "cvt"`, P / v.
+  gear below the up-shift rpm; the clutch slips below the curve's first rpm; the rev limiter),
+  or, with `transmission = "cvt"`, P / v; and the time each up-shift costs (no drive for
+  `shift_time_s`), charged over the second of acceleration after it
+  (`kernels.envelope.shift_loss`).
 
 The tables (`kernels.envelope` reads them) span gn from 0.25 g to 3 g (for 3-D roads; g itself
 is a node) and v^2
@@ -62,6 +64,9 @@ from .kernels.envelope import (
     E_NF,
     E_NG,
     E_NV,
+    E_SB,
+    E_TB,
+    E_TS,
     E_VTOP2,
     ay_max,
     car_accel,
@@ -76,6 +81,8 @@ NV = 161
 NF = 17
 NE = 1025
 BISECT = 48
+#: s: the up-shift's lost drive is spread over the speeds gained in this time after it
+SHIFT_BAND_S = 1.0
 
 # the builder's parameter vector
 (P_M, P_LF, P_LR, P_H, P_KDF, P_AEROF, P_KD, P_TW, P_ROLLF, P_MU, P_LFMIN, P_LFMAX, P_OPF,
@@ -278,6 +285,25 @@ def _engine_table(vehicle: Vehicle, d: Dynamics, w: np.ndarray) -> np.ndarray:
     return force / vehicle.mass_kg
 
 
+def _shift_bands(vehicle: Vehicle, d: Dynamics, w: np.ndarray, force: np.ndarray
+                 ) -> np.ndarray:
+    """1 at the speeds^2 w the car gains in SHIFT_BAND_S after each up-shift (at its net
+    acceleration there), 0 elsewhere: where `kernels.envelope.shift_loss` charges the shift."""
+    band = np.zeros(len(w))
+    if d.transmission == "cvt" or d.shift_time_s <= 0.0:
+        return band
+    v = np.sqrt(w)
+    net = force - vehicle.k_drag * w
+    gears = np.array(d.gear_ratios)
+    v_up = d.shift_up_rpm * math.pi / 30.0 * d.wheel_radius_m / (gears[:-1] * d.final_drive)
+    for v_s, v_next in zip(v_up, np.append(v_up[1:], np.inf), strict=True):
+        after = float(np.interp(v_s * v_s, w, net, right=0.0))
+        if after > 0.0:
+            band[(v >= v_s) & (v < min(v_s + after * SHIFT_BAND_S, v_next))] = 1.0
+    return band
+
+
+
 def _check(vehicle: Vehicle, d: Dynamics) -> None:
     """One-line errors for a `[dynamics]` whose envelope would be empty or non-physical."""
     src = f"vehicle '{vehicle.name}' [dynamics]"
@@ -349,6 +375,7 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
                          "rest (no grip to corner, drive or brake: check mu and the loads)")
     we = np.linspace(0.0, w_max, NE)
     fe = _engine_table(vehicle, d, we)
+    bands = _shift_bands(vehicle, d, we, fe)
     head = np.zeros(E_HEADER)
     head[E_NV], head[E_DV2], head[E_NG] = NV, dv2, ng
     head[E_GN0], head[E_DGN], head[E_GI], head[E_NF] = G, step_g * G, below, NF
@@ -359,10 +386,13 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     head[E_B2] = head[E_A2] + a2.size
     head[E_FE] = head[E_B2] + b2.size
     head[E_KC] = head[E_FE] + fe.size
+    head[E_SB] = head[E_KC] + NV
+    head[E_TS] = 0.0 if d.transmission == "cvt" else d.shift_time_s
+    head[E_TB] = SHIFT_BAND_S
     wv = np.arange(NV) * dv2
     with np.errstate(divide="ignore"):
         kc = np.where(wv > 0, ay[below] / np.where(wv > 0, wv, 1.0), np.inf)
-    table = np.concatenate([head, ay.ravel(), a2.ravel(), b2.ravel(), fe, kc])
+    table = np.concatenate([head, ay.ravel(), a2.ravel(), b2.ravel(), fe, kc, bands])
     table.setflags(write=False)
     return table
 

@@ -27,7 +27,7 @@ from numba import njit
 
 # header fields of the flat array
 E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, E_A2, E_B2, \
-    E_FE, E_GI, E_KC = range(17)
+    E_FE, E_GI, E_KC, E_TS, E_TB, E_SB = range(20)
 E_HEADER = 24
 
 
@@ -223,11 +223,39 @@ def car_tyre(w, k, s, gn, kn, env, base, delta):
 
 
 @njit(cache=True, inline="always")
+def shift_loss(env, w, net, fx):
+    """(a, da/dnet, da/dfx, da/dv^2): the net acceleration `net` (of the drive force fx per
+    unit mass) less what the up-shifts cost. After a shift of T_s the car lacks fx T_s of
+    speed, regained at `net` in T_s fx / net; over the speeds it gains in T_b after the shift
+    (the band table E_SB, 1 inside), net is scaled to net T_b / (T_b + T_s fx / net) so that
+    crossing them takes that much longer (the passes cannot resolve the shift itself)."""
+    ts = env[E_TS]
+    if ts <= 0.0 or net <= 0.0:
+        return net, 1.0, 0.0, 0.0
+    j, t, inside = _loc(w, 0.0, env[E_DVE], int(env[E_NE]))
+    r0 = int(env[E_SB]) + j
+    ds = env[r0 + 1] - env[r0]
+    sg = env[r0] + t * ds
+    if sg <= 0.0:
+        return net, 1.0, 0.0, 0.0
+    tb = env[E_TB]
+    den = net * tb + ts * fx
+    r = net * net * tb / den
+    dr_q = (net * net * tb * tb + 2.0 * net * tb * ts * fx) / (den * den)
+    dr_f = -net * net * tb * ts / (den * den)
+    return ((1.0 - sg) * net + sg * r, (1.0 - sg) + sg * dr_q, sg * dr_f,
+            (r - net) * inside * ds / env[E_DVE])
+
+
+@njit(cache=True, inline="always")
 def car_accel(w, k, s, gn, kn, kd, env):
-    """The car's largest forward acceleration: min(engine, tyres) minus drag."""
+    """The car's largest forward acceleration: min(engine, tyres) minus drag, less the
+    up-shifts' cost (`shift_loss`)."""
     at, _, _ = car_tyre(w, k, s, gn, kn, env, int(env[E_A2]), 0.0)
     fe, _ = engine(env, w)
-    return (fe if fe < at else at) - kd * w
+    fx = fe if fe < at else at
+    a, _, _, _ = shift_loss(env, w, fx - kd * w, fx)
+    return a
 
 
 @njit(cache=True, inline="always")

@@ -39,7 +39,15 @@ import numpy as np
 from numba import njit
 
 from ..kernels import geometry, model_top_speed2
-from ..kernels.envelope import E_A2, E_B2, E_MU, car_corner_limit2, car_tyre, engine
+from ..kernels.envelope import (
+    E_A2,
+    E_B2,
+    E_MU,
+    car_corner_limit2,
+    car_tyre,
+    engine,
+    shift_loss,
+)
 from ..vehicle import G
 
 
@@ -134,9 +142,11 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
             at, dat_w, dat_k = car_tyre(w, k[h], mu[h] / mu_ref, G, kdf, env, a2,
                                         0.1 * eps * mu[h] * G)
             fe, dfe = engine(env, w)
-            aa, sd, st = _smin(fe, at, eps * mu[h] * G)
-            aa -= kd * w
-            daa_w = sd * dfe + st * dat_w - kd
+            fx, sd, st = _smin(fe, at, eps * mu[h] * G)
+            dfx_w = sd * dfe + st * dat_w
+            aa, hq, hf, hw = shift_loss(env, w, fx - kd * w, fx)
+            daa_w = hq * (dfx_w - kd) + hf * dfx_w + hw
+            kfac = (hq + hf) * st
         else:
             at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
             if w > 0.0:
@@ -145,14 +155,15 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
                 daa_w = sd * (-0.5 * pm / (w * math.sqrt(w)) - kd) + st * dat_w
             else:
                 aa, st, daa_w = at, 1.0, dat_w
+            kfac = st
         prop = w + 2.0 * d[h] * aa
         if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
-            prop, st, daa_w, aa = 1e-9, 0.0, -0.5 / d[h], 0.0
+            prop, kfac, daa_w, aa = 1e-9, 0.0, -0.5 / d[h], 0.0
         s, sl, sp = _smin(u[j], prop, eps * 2.0 * dref[h] * mu[h] * G)
         f[q + 1] = s
         tape[0, q] = sl
         tape[1, q] = sp * (1.0 + 2.0 * d[h] * daa_w)
-        tape[2, q] = sp * 2.0 * d[h] * st * dat_k
+        tape[2, q] = sp * 2.0 * d[h] * kfac * dat_k
         tape[3, q] = sp * 2.0 * aa
     # backward pass from the last node: v_q = smin(cap_q, v_{q+1} + 2 d (a_grip,t + k_d v^2)),
     # cap_q = f of node q (of the second lap when flying); the tape keeps the partials of v_q

@@ -16,10 +16,13 @@ downforce share -+ m a_x h / L:
 - the largest deceleration: the rear keeps F_z,r >= F_y,r / mu; each axle brakes with its share
   of `brake_force_n` (`brake_front_fraction`), at most sqrt((mu F_z)^2 - F_y^2) (the ABS);
 
-and, unlike the envelope, the yaw moment I_z v^2 dkappa/ds a change of curvature needs, which
-loads one axle and unloads the other (the car has to start turning before the apex and stop
-turning after it). The load transfer depends on the acceleration it limits; a few fixed-point
-steps settle it. `bench/bench_car_limit.py` compares it with the car model's prediction.
+no drive for `shift_time_s` after each up-shift (over the distance v T_s the car covers
+meanwhile: the envelope spreads that loss over the speeds after the shift), and, unlike the
+envelope, the yaw moment I_z v^2 dkappa/ds a change of curvature needs, which loads one axle
+and unloads the other (the car has to start turning before the apex and stop turning after
+it). The load transfer depends on the acceleration it limits; a few fixed-point
+steps settle it (40: with a driven front axle it converges slowly).
+`bench/bench_car_limit.py` compares it with the car model's prediction.
 Written by hand for the same reason as the estimate's passes: it is this check's own recursion.
 """
 
@@ -36,6 +39,7 @@ from .model import (
     BRAKE,
     BRAKE_F,
     CVT,
+    DOWN,
     DRIVE,
     FINAL,
     IZ,
@@ -45,6 +49,7 @@ from .model import (
     LR,
     POWER,
     RW,
+    SHIFT_T,
     UP,
     H,
     M,
@@ -55,13 +60,20 @@ from .model import (
 
 
 @njit(cache=True)
-def _engine_force(v, p, gears, rpm_t, torque_t):
-    """The drive force at speed v at full throttle in the gear the automatic holds, N."""
-    if p[CVT] > 0.5:
-        return p[POWER] / max(v, 1.0)
+def _held_gear(v, p, gears):
+    """The gear the automatic holds at speed v while accelerating: the lowest below the
+    up-shift rpm (the top gear past it)."""
     g = 0
     while g < gears.shape[0] - 1 and engine_rpm(v, g, p, gears) > p[UP]:
         g += 1
+    return g
+
+
+@njit(cache=True)
+def _engine_force(v, g, p, gears, rpm_t, torque_t):
+    """The drive force at speed v at full throttle in gear g, N (the CVT: P / v)."""
+    if p[CVT] > 0.5:
+        return p[POWER] / max(v, 1.0)
     rpm = engine_rpm(v, g, p, gears)
     if rpm > rpm_t[rpm_t.shape[0] - 1]:
         return 0.0  # the rev limiter
@@ -69,20 +81,20 @@ def _engine_force(v, p, gears, rpm_t, torque_t):
 
 
 @njit(cache=True)
-def _accel(v2, cf, cr, mu, p, gears, rpm_t, torque_t):
+def _accel(v2, cf, cr, mu, p, gears, rpm_t, torque_t, g):
     """The largest longitudinal acceleration at speed^2 v2 where the axles' lateral forces are
-    cf v2 and cr v2 (>= 0, or the least deceleration if none is possible)."""
+    cf v2 and cr v2 in gear g (>= 0, or the least deceleration if none is possible)."""
     m = p[M]
     L = p[LF] + p[LR]
     v = math.sqrt(v2)
     fyf, fyr = cf * v2, cr * v2
     drag = p[KDRAG] * v2
-    feng = _engine_force(v, p, gears, rpm_t, torque_t)
+    feng = _engine_force(v, g, p, gears, rpm_t, torque_t)
     ax = (feng - drag) / m
     fzf0, _ = axle_loads(v2, 0.0, p)
     # the front keeps the load its cornering share needs
     ax_load = (fzf0 - fyf / mu) * L / (m * p[H])
-    for _ in range(4):
+    for _ in range(40):
         fzf, fzr = axle_loads(v2, ax, p)
         drive = int(p[DRIVE])
         capr = math.sqrt(max(0.0, (mu * fzr) ** 2 - fyr * fyr))
@@ -104,7 +116,7 @@ def _decel(v2, cf, cr, mu, p):
     # the rear keeps the load its cornering share needs
     dec_load = (fzr0 - fyr / mu) * L / (m * p[H])
     dec = dec_load
-    for _ in range(4):
+    for _ in range(40):
         fzf, fzr = axle_loads(v2, -dec, p)
         capf = math.sqrt(max(0.0, (mu * fzf) ** 2 - fyf * fyf))
         capr = math.sqrt(max(0.0, (mu * fzr) ** 2 - fyr * fyr))
@@ -150,12 +162,26 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t):
             start = i
     v2 = vl.copy()
     cur = vl[start]
+    shift_left = 0.0  # m still to drive without drive after an up-shift
+    gear = _held_gear(math.sqrt(cur), p, gears)
     for _lap in range(2):
         for s in range(n):
             i = (start + s) % n
             j = (i + 1) % n
-            a = _accel(cur, cf[i], cr[i], mu[i], p, gears, rpm_t, torque_t)
+            a = _accel(cur, cf[i], cr[i], mu[i], p, gears, rpm_t, torque_t, gear)
+            if shift_left > 0.0:  # shifting over part of the segment: no drive, only drag
+                share = min(shift_left / d[i], 1.0)
+                a = (1.0 - share) * a - share * p[KDRAG] * cur / p[M]
+                shift_left -= d[i]
             nxt = min(vl[j], max(cur + 2.0 * d[i] * a, 0.25))
+            if p[CVT] < 0.5:  # the automatic: up past shift_up_rpm, down below shift_down_rpm
+                v = math.sqrt(nxt)
+                held = _held_gear(v, p, gears)
+                if held > gear:
+                    gear = held
+                    shift_left = v * p[SHIFT_T]
+                elif gear > 0 and engine_rpm(v, gear, p, gears) < p[DOWN]:
+                    gear = max(held, gear - 1)
             v2[j] = nxt
             cur = nxt
     cur = v2[start]

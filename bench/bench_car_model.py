@@ -1,0 +1,107 @@
+"""Benchmark: the car's own lap-time model against the car that drives it, and the time its line
+wins when driven.
+
+    python bench/bench_car_model.py [--tracks Spa,Monza] [--all] [--cars gt] [--laps 3]
+                                    [--json PATH]
+
+For each track and benchmark car, on the drive line (mintime's under the car model with
+LINE_MARGIN_M to spare each side, as `racingline drive` makes it):
+
+- `car_s`: the car model's prediction of that line (`lap_time(..., model="car")`);
+- `pm_s`: the thesis's point mass on the same line, and `pm_%` its gap to `car_s`;
+- `limit_%`: the simulated car's quasi-steady limit on the line, vertex by vertex from the
+  simulator's force laws with the yaw moment and discrete gear shifts (sim/limit.py, no
+  driver), against `car_s`;
+- `drive_s`, `drive_%`: the tracking driver's last of `--laps` laps from a flying start on the
+  car line (the car model's speeds at its plan_grip), against `car_s`; `off_m` the largest
+  distance of the car's footprint outside the edges;
+- `pm_line_s`: the same driver, car and model on the point mass's mintime line with the same
+  margin, and `win_s` = `pm_line_s` - `drive_s`: what the car model's line gains when driven.
+
+The last lines count the issue's targets: `limit_%` within 0.5 %, `drive_%` within 1.5 % on the
+track throughout, and the car line driven faster than the point-mass line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+from _common import (
+    CARS,
+    Col,
+    Table,
+    all_tracks,
+    car,
+    header,
+    names,
+    require_shared,
+    track,
+    write_json,
+)
+
+from racingline.laptime import lap_time
+from racingline.sim import drive, margin_line
+from racingline.sim.limit import limit_lap_time_s
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tracks", help="comma-separated shared tracks (default Budapest,Monza,Spa)")
+    ap.add_argument("--all", action="store_true", help="all 13 shared tracks")
+    ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(CARS)})")
+    ap.add_argument("--laps", type=int, default=3, help="laps per drive (default 3)")
+    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
+    args = ap.parse_args()
+    require_shared()
+    out = sys.stderr if args.json == "-" else sys.stdout
+    header(out)
+    cols = [Col("track", width=11), Col("car", width=7), Col("car_s", ".3f"),
+            Col("pm_s", ".3f"), Col("pm_%", "+.2f"), Col("limit_%", "+.2f"),
+            Col("drive_s", ".3f"), Col("drive_%", "+.2f"), Col("off_m", ".2f"),
+            Col("pm_line_s", ".3f"), Col("win_s", "+.3f"), Col("wall_s", ".1f")]
+    table = Table(cols, out, "the car model's prediction of its drive line against the point "
+                  "mass, the simulated car's limit (no driver) and the tracking driver; win_s: "
+                  "the car line's lap against the point-mass line's, both driven")
+    tnames = all_tracks() if args.all else names(args.tracks, ("Budapest", "Monza", "Spa"))
+    for tname in tnames:
+        tr = track(tname)
+        for cname in names(args.cars, CARS):
+            t0 = time.perf_counter()
+            vehicle = car(cname)
+            line = margin_line(tr, vehicle, model="car")
+            car_s = lap_time(line, vehicle, model="car").time_s
+            pm_s = lap_time(line, vehicle).time_s
+            limit = limit_lap_time_s(line, vehicle)
+            own = drive(tr, vehicle, line, laps=args.laps)
+            other = drive(tr, vehicle, margin_line(tr, vehicle), laps=args.laps)
+            lap = own.lap_times_s[-1] if own.completed else float("nan")
+            lap_pm = other.lap_times_s[-1] if other.completed else float("nan")
+            table.row(track=tname, car=cname, car_s=car_s, pm_s=pm_s,
+                      **{"pm_%": 100 * (pm_s / car_s - 1), "limit_%": 100 * (limit / car_s - 1),
+                         "drive_%": 100 * (lap / car_s - 1)},
+                      drive_s=lap, off_m=own.max_off_track_m, pm_line_s=lap_pm,
+                      win_s=lap_pm - lap, wall_s=time.perf_counter() - t0)
+    rows = table.rows
+    n = len(rows)
+    lim = [r["limit_%"] for r in rows]
+    drv = [r["drive_%"] for r in rows]
+    print(f"limit_% {min(lim):+.2f} to {max(lim):+.2f} (median {float(np.median(lim)):+.2f}); "
+          f"within 0.5 %: {sum(abs(x) <= 0.5 for x in lim)} of {n}", file=out)
+    ok = sum(abs(r["drive_%"]) <= 1.5 and r["off_m"] == 0.0 for r in rows)
+    print(f"drive_% {np.nanmin(drv):+.2f} to {np.nanmax(drv):+.2f} (median "
+          f"{float(np.nanmedian(drv)):+.2f}); within 1.5 % and on the track: {ok} of {n}",
+          file=out)
+    wins = [r["win_s"] for r in rows]
+    print(f"win_s {np.nanmin(wins):+.3f} to {np.nanmax(wins):+.3f} s; the car line driven "
+          f"faster: {sum(w > 0 for w in wins)} of {n}", file=out)
+    pm = [r["pm_%"] for r in rows]
+    print(f"pm_% (the point mass against the car model) {min(pm):+.2f} to {max(pm):+.2f}",
+          file=out)
+    write_json(args.json, {"rows": rows})
+
+
+if __name__ == "__main__":
+    main()
