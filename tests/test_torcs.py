@@ -551,6 +551,29 @@ def test_high_learning_chains_where_the_scan_is_clean_only_low(monkeypatch):
     assert table.racingline.best_lap_s == 59.0
 
 
+def test_a_torcs_crash_is_an_unclean_test(monkeypatch):
+    """A test race whose TORCS process crashes is judged not clean (no lap), so the
+    calibration goes on; any other error still ends it."""
+    from racingline.torcs import plan as P
+
+    plan = P.Plan(0.9, None, None, 60.0)
+
+    def crash(*a, **k):
+        raise InputError("TORCS exited with -11 on alpine-2 ()")
+
+    monkeypatch.setattr(P, "drive_plan", crash)
+    test = P.run_test(None, "alpine-2", "car1-trb1", plan, 3)
+    assert not test.clean and test.result.laps == 0 and test.result.best_lap_s is None
+    assert test.why.startswith("TORCS crashed")
+
+    def other(*a, **k):
+        raise InputError("unknown TORCS track 'x'")
+
+    monkeypatch.setattr(P, "drive_plan", other)
+    with pytest.raises(InputError, match="unknown TORCS track"):
+        P.run_test(None, "x", "car1-trb1", plan, 3)
+
+
 def test_race_picks_the_models_calibration(monkeypatch):
     """race() plans with the car model by default and calibrates with CAR_SETTINGS, whose
     worst case is at most 12 test races (the wing test, the scan, its lower grips, the

@@ -173,8 +173,17 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
 
 def run_test(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
              springs: float = SPRING_FACTOR, note: str = "") -> Test:
-    """A test race of `plan` (`drive_plan`), judged (`judge`; `note` added to why)."""
-    res = drive_plan(torcs, name, car, plan, laps, springs)
+    """A test race of `plan` (`drive_plan`), judged (`judge`; `note` added to why); one where
+    TORCS itself crashes (a segfault, once on alpine-2 in car1-trb1 in the car model's scan)
+    is not clean, with no lap, instead of ending the calibration."""
+    try:
+        res = drive_plan(torcs, name, car, plan, laps, springs)
+    except InputError as err:
+        if "TORCS exited with" not in str(err):
+            raise
+        res = RaceResult("racingline", car, name, 0, None, None, 0.0, None)
+        return Test(plan.grip, res, False, f"TORCS crashed ({err})" + note, springs,
+                    plan.margin_m, plan.wings_deg, plan.profile)
     ok, why = judge(res, laps)
     return Test(plan.grip, res, ok, why + note, springs, plan.margin_m, plan.wings_deg,
                 plan.profile)
