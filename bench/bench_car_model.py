@@ -11,10 +11,12 @@ LINE_MARGIN_M to spare each side, as `racingline drive` makes it):
 - `pm_s`: the thesis's point mass on the same line, and `pm_%` its gap to `car_s`;
 - `limit_%`: the simulated car's quasi-steady limit on the line, vertex by vertex from the
   simulator's force laws with the yaw moment and discrete gear shifts (sim/limit.py, no
-  driver), against `car_s`;
+  driver), against `car_s`; `noshift_%` the same with shifts that take no time, in both
+  (what is left once the two ways of charging a shift are taken out);
 - `drive_s`, `drive_%`: the tracking driver's last of `--laps` laps from a flying start on the
-  car line (the car model's speeds at its plan_grip), against `car_s`; `off_m` the largest
-  distance of the car's footprint outside the edges;
+  car line (the car model's speeds at its plan_grip), against `car_s`; `plan_%` the car
+  model's lap at that plan_grip (the margin the driver keeps: `drive_%` - `plan_%` is what
+  its tracking loses); `off_m` the largest distance of the car's footprint outside the edges;
 - `pm_line_s`: the same driver, car and model on the point mass's mintime line with the same
   margin, and `win_s` = `pm_line_s` - `drive_s`: what the car model's line gains when driven.
 
@@ -27,6 +29,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 from _common import (
@@ -43,7 +46,8 @@ from _common import (
 )
 
 from racingline.laptime import lap_time
-from racingline.sim import drive, margin_line
+from racingline.sim import drive, dynamics_for, margin_line
+from racingline.sim.driver import TRACKING_PARAMS
 from racingline.sim.limit import limit_lap_time_s
 
 
@@ -60,7 +64,8 @@ def main() -> None:
     header(out)
     cols = [Col("track", width=11), Col("car", width=7), Col("car_s", ".3f"),
             Col("pm_s", ".3f"), Col("pm_%", "+.2f"), Col("limit_%", "+.2f"),
-            Col("drive_s", ".3f"), Col("drive_%", "+.2f"), Col("off_m", ".2f"),
+            Col("noshift_%", "+.2f"), Col("drive_s", ".3f"), Col("drive_%", "+.2f"),
+            Col("plan_%", "+.2f"), Col("off_m", ".2f"),
             Col("pm_line_s", ".3f"), Col("win_s", "+.3f"), Col("wall_s", ".1f")]
     table = Table(cols, out, "the car model's prediction of its drive line against the point "
                   "mass, the simulated car's limit (no driver) and the tracking driver; win_s: "
@@ -75,13 +80,18 @@ def main() -> None:
             car_s = lap_time(line, vehicle, model="car").time_s
             pm_s = lap_time(line, vehicle).time_s
             limit = limit_lap_time_s(line, vehicle)
+            still = vehicle.replace(dynamics=replace(dynamics_for(vehicle), shift_time_s=0.0))
+            noshift = limit_lap_time_s(line, still) / lap_time(line, still, model="car").time_s
+            plan = lap_time(line, vehicle.replace(mu=vehicle.mu * TRACKING_PARAMS["plan_grip"]),
+                            model="car").time_s
             own = drive(tr, vehicle, line, laps=args.laps)
             other = drive(tr, vehicle, margin_line(tr, vehicle), laps=args.laps)
             lap = own.lap_times_s[-1] if own.completed else float("nan")
             lap_pm = other.lap_times_s[-1] if other.completed else float("nan")
             table.row(track=tname, car=cname, car_s=car_s, pm_s=pm_s,
                       **{"pm_%": 100 * (pm_s / car_s - 1), "limit_%": 100 * (limit / car_s - 1),
-                         "drive_%": 100 * (lap / car_s - 1)},
+                         "noshift_%": 100 * (noshift - 1), "drive_%": 100 * (lap / car_s - 1),
+                         "plan_%": 100 * (plan / car_s - 1)},
                       drive_s=lap, off_m=own.max_off_track_m, pm_line_s=lap_pm,
                       win_s=lap_pm - lap, wall_s=time.perf_counter() - t0)
     rows = table.rows
@@ -97,6 +107,14 @@ def main() -> None:
     wins = [r["win_s"] for r in rows]
     print(f"win_s {np.nanmin(wins):+.3f} to {np.nanmax(wins):+.3f} s; the car line driven "
           f"faster: {sum(w > 0 for w in wins)} of {n}", file=out)
+    ns = [r["noshift_%"] for r in rows]
+    print(f"noshift_% {min(ns):+.2f} to {max(ns):+.2f}; within 0.5 %: "
+          f"{sum(abs(x) <= 0.5 for x in ns)} of {n}", file=out)
+    loss = [r["drive_%"] - r["plan_%"] for r in rows]
+    print(f"the driver's tracking loss (drive_% - plan_%) {np.nanmin(loss):+.2f} to "
+          f"{np.nanmax(loss):+.2f}; its plan's margin (plan_%) "
+          f"{min(r['plan_%'] for r in rows):+.2f} to {max(r['plan_%'] for r in rows):+.2f}",
+          file=out)
     pm = [r["pm_%"] for r in rows]
     print(f"pm_% (the point mass against the car model) {min(pm):+.2f} to {max(pm):+.2f}",
           file=out)

@@ -48,6 +48,8 @@ def _loc(x, x0, dx, n):
 def _loc_g(env, gn):
     """The load's cell: the grid is g_i = E_GN0 + (i - E_GI) E_DGN, so that gn = E_GN0 (g, a
     flat road) is a node exactly and needs no interpolation between load layers."""
+    if gn == env[E_GN0]:
+        return int(env[E_GI]), 0.0
     n = int(env[E_NG])
     t = (gn - env[E_GN0]) / env[E_DGN] + env[E_GI]
     if t <= 0.0:
@@ -91,7 +93,13 @@ def ay_max(env, gn, w):
 def _tyre_at(env, base, g, tg, j, tw, inw, f2):
     nv = int(env[E_NV])
     nf = int(env[E_NF])
-    i, tf, inf_ = _loc(f2, 0.0, 1.0 / (nf - 1), nf)
+    # f^2 on its grid i / (nf - 1), f^2 in [0, 1]
+    t = f2 * (nf - 1)
+    i = int(t)
+    if i > nf - 2:
+        i = nf - 2
+    tf = t - i
+    inf_ = 1.0
     val = 0.0
     dw = 0.0
     df = 0.0
