@@ -5,18 +5,19 @@
 For each track and benchmark car: `line0_s`, the estimate of its mintime line, and the lines
 driven: mintime's for the car with room to spare on each side (the optimal line touches the edges;
 a driven car is never exactly on it): LINE_MARGIN_M (0.6 m) for the tracking driver, the thesis
-driver's per-car margin (it cuts corners by metres) for the thesis's. `predicted_s` /
-`thesis_pred_s` is the estimate of each (the point mass); `car_ref_s` the lap time of the speed
-profile the simulator's single-track car can drive on the tracking line at full grip
-(sim/limit.py, no driver: what load transfer, the driven axle and the gearbox cost; see
+driver's per-car margin (it cuts corners by metres) for the thesis's (both lines the point mass's
+mintime; `bench_car_model.py` drives the car model's). `predicted_s` / `thesis_pred_s` is the
+estimate of each under the car model, drive's default, whose speeds both drivers aim at (`line0_s`
+is the point mass's); `car_ref_s` the simulated car's quasi-steady limit on the tracking line at
+full grip (sim/limit.py, no driver: what load transfer, the driven axle and the gearbox cost; see
 bench_car_limit.py for each effect alone), `cvt_ref_s` the same with the CVT (the optimizer's
 constant power) instead of the gearbox. Then for each driver the last completed lap of `--laps` (a
 flying start, so every lap is a flying lap), its gap to the prediction in % (`_gap_%`) and to the
-car's own limit on that line (`_vs_car_%`), the largest distance of the car's footprint outside
-the track edges, the largest distance from the line, whether all laps were completed, and the
-real-time factor (simulated time / wall time, one core, after the compile). The last lines count
-the issue's targets: laps completed with the footprint on the track, within 5 % (thesis) and
-1.5 % (tracking) of the prediction, and the real-time factor against 500.
+car's own limit on that line (`_vs_car_%`), the largest distance of the car's footprint outside the
+track edges, the largest distance from the line, whether all laps were completed, and the real-time
+factor (simulated time / wall time, one core, after the compile). The last lines count the issue's
+targets: laps completed with the footprint on the track, within 5 % (thesis) and 1.5 % (tracking)
+of the prediction, and the real-time factor against 500.
 """
 
 from __future__ import annotations
@@ -123,7 +124,7 @@ def main() -> None:
               f"against the car's own limit {vspan})", file=out)
     refs = [100.0 * (r["car_ref_s"] / r["predicted_s"] - 1.0) for r in rows]
     print(f"the car's own limit (car_ref_s) is {min(refs):+.1f} to {max(refs):+.1f} % from the "
-          "point-mass prediction", file=out)
+          "prediction (the car model)", file=out)
     rt = [r["realtime_x"] for r in rows]
     print(f"real-time factor {min(rt):.0f}x to {max(rt):.0f}x (target >= 500x)", file=out)
     write_json(args.json, {"rows": rows})
