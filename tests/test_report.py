@@ -267,12 +267,14 @@ def test_path_lap_of_a_drive_matches_its_lap_time():
                    tele["t_s"][sel], v=tele["v_mps"][sel], yaw=tele["yaw_rad"][sel])
     # a lap by the track's start/finish line, not the driven line's: the same to a few ms
     assert lap.lap_time_s == pytest.approx(r.lap_times_s[1], abs=0.02)
-    # the lateral acceleration (speed times yaw rate) is v^2 kappa of the path, mid-turn
+    # the lateral acceleration (speed times yaw rate) is v^2 kappa of the path, mid-turn (the
+    # stations of the top fifth of |a_y|: a single sample's peak is a transient)
     path = track.xy + lap.st["offset_m"][:, None] * track.normals
     kap = _curvature(path)
-    k = int(np.argmax(np.abs(lap.st["ay_g"])))
-    assert abs(lap.st["ay_g"][k]) * 9.80665 == pytest.approx(
-        lap.st["v_mps"][k] ** 2 * abs(kap[k]), rel=0.15)
+    ay = np.abs(lap.st["ay_g"]) * 9.80665
+    turn = ay >= 0.8 * ay.max()
+    ratio = ay[turn] / (lap.st["v_mps"][turn] ** 2 * np.abs(kap[turn]))
+    assert float(np.median(ratio)) == pytest.approx(1.0, rel=0.1)
 
 
 def _curvature(xy):
