@@ -57,6 +57,8 @@ from .kernels.envelope import (
     E_GI,
     E_GN0,
     E_HEADER,
+    E_IDV2,
+    E_IDVE,
     E_KC,
     E_KDF,
     E_MU,
@@ -83,6 +85,8 @@ NE = 1025
 BISECT = 48
 #: s: the up-shift's lost drive is spread over the speeds gained in this time after it
 SHIFT_BAND_S = 1.0
+#: m/s: the engine's force and the shifts' bands are averaged over this much speed
+SMOOTH_MPS = 1.0
 
 # the builder's parameter vector
 (P_M, P_LF, P_LR, P_H, P_KDF, P_AEROF, P_KD, P_TW, P_ROLLF, P_MU, P_LFMIN, P_LFMAX, P_OPF,
@@ -304,6 +308,19 @@ def _shift_bands(vehicle: Vehicle, d: Dynamics, w: np.ndarray, force: np.ndarray
 
 
 
+def _smoothed(table: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """`table` (at the speeds^2 w) averaged over SMOOTH_MPS of speed: the steps where a gear
+    changes or a shift's band begins become ramps, which the optimizer's gradient can follow
+    (a step within one cell of the table made mintime's line searches backtrack)."""
+    v = np.sqrt(w)
+    fine = np.arange(0.0, v[-1] + SMOOTH_MPS, SMOOTH_MPS / 20.0)
+    vals = np.interp(fine, v, table)
+    k = 21
+    padded = np.concatenate([np.full(k // 2, vals[0]), vals, np.full(k // 2, vals[-1])])
+    avg = np.convolve(padded, np.full(k, 1.0 / k), "valid")
+    return np.interp(v, fine, avg)
+
+
 def _check(vehicle: Vehicle, d: Dynamics) -> None:
     """One-line errors for a `[dynamics]` whose envelope would be empty or non-physical."""
     src = f"vehicle '{vehicle.name}' [dynamics]"
@@ -374,13 +391,14 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
         raise InputError(f"vehicle '{vehicle.name}' [dynamics]: the car's envelope is empty at "
                          "rest (no grip to corner, drive or brake: check mu and the loads)")
     we = np.linspace(0.0, w_max, NE)
-    fe = _engine_table(vehicle, d, we)
-    bands = _shift_bands(vehicle, d, we, fe)
+    fe = _smoothed(_engine_table(vehicle, d, we), we)
+    bands = _smoothed(_shift_bands(vehicle, d, we, fe), we)
     head = np.zeros(E_HEADER)
     head[E_NV], head[E_DV2], head[E_NG] = NV, dv2, ng
     head[E_GN0], head[E_DGN], head[E_GI], head[E_NF] = G, step_g * G, below, NF
     head[E_MU], head[E_VTOP2], head[E_KDF] = vehicle.mu, vtop2, vehicle.k_downforce
     head[E_NE], head[E_DVE] = NE, we[1] - we[0]
+    head[E_IDV2], head[E_IDVE] = 1.0 / dv2, 1.0 / (we[1] - we[0])
     head[E_AY] = E_HEADER
     head[E_A2] = E_HEADER + ay.size
     head[E_B2] = head[E_A2] + a2.size

@@ -27,15 +27,15 @@ from numba import njit
 
 # header fields of the flat array
 E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, E_A2, E_B2, \
-    E_FE, E_GI, E_KC, E_TS, E_TB, E_SB = range(20)
+    E_FE, E_GI, E_KC, E_TS, E_TB, E_SB, E_IDV2, E_IDVE = range(22)
 E_HEADER = 24
 
 
 @njit(cache=True, inline="always")
-def _loc(x, x0, dx, n):
-    """Cell index and fraction of x on the uniform grid x0 + i dx (n nodes), clipped; the
-    third value is 0.0 where x is beyond the grid (no slope there)."""
-    t = (x - x0) / dx
+def _loc(x, inv_dx, n):
+    """Cell index and fraction of x >= 0 on the uniform grid i / inv_dx (n nodes), clipped;
+    the third value is 0.0 where x is beyond the grid (no slope there)."""
+    t = x * inv_dx
     if t <= 0.0:
         return 0, 0.0, 0.0
     if t >= n - 1:
@@ -64,7 +64,7 @@ def _loc_g(env, gn):
 def _cells(env, gn, w):
     """The load's and the speed^2's cells (index, fraction; and whether w is on the grid)."""
     g, tg = _loc_g(env, gn)
-    j, tw, inw = _loc(w, 0.0, env[E_DV2], int(env[E_NV]))
+    j, tw, inw = _loc(w, env[E_IDV2], int(env[E_NV]))
     return g, tg, j, tw, inw
 
 
@@ -75,11 +75,11 @@ def _ay_at(env, g, tg, j, tw, inw):
     s0 = env[r0 + 1] - env[r0]
     lo = env[r0] + tw * s0
     if tg == 0.0:
-        return lo, inw * s0 / env[E_DV2]
+        return lo, inw * s0 * env[E_IDV2]
     r1 = r0 + nv
     s1 = env[r1 + 1] - env[r1]
     hi = env[r1] + tw * s1
-    return lo + tg * (hi - lo), inw * (s0 + tg * (s1 - s0)) / env[E_DV2]
+    return lo + tg * (hi - lo), inw * (s0 + tg * (s1 - s0)) * env[E_IDV2]
 
 
 @njit(cache=True, inline="always")
@@ -115,7 +115,7 @@ def _tyre_at(env, base, g, tg, j, tw, inw, f2):
         val += ga * (lo + tw * (hi - lo))
         dw += ga * (hi - lo)
         df += ga * ((c01 - c00) + tw * ((c11 - c10) - (c01 - c00)))
-    return val, inw * dw / env[E_DV2], inf_ * df * (nf - 1)
+    return val, inw * dw * env[E_IDV2], inf_ * df * (nf - 1)
 
 
 @njit(cache=True, inline="always")
@@ -128,10 +128,10 @@ def tyre2(env, base, gn, w, f2):
 @njit(cache=True, inline="always")
 def engine(env, w):
     """(F, dF/dv^2): the engine's drive force per unit mass at speed^2 w."""
-    j, t, inside = _loc(w, 0.0, env[E_DVE], int(env[E_NE]))
+    j, t, inside = _loc(w, env[E_IDVE], int(env[E_NE]))
     r = int(env[E_FE]) + j
     s = env[r + 1] - env[r]
-    return env[r] + t * s, inside * s / env[E_DVE]
+    return env[r] + t * s, inside * s * env[E_IDVE]
 
 
 @njit(cache=True, inline="always")
@@ -215,13 +215,13 @@ def car_tyre(w, k, s, gn, kn, env, base, delta):
     dfw = 0.0
     dfk = 0.0
     if am > 0.0:
-        r = w * k / am
+        inv = 1.0 / am
+        r = w * k * inv
         if r * r < 1.0:
+            # f^2 = (w k / (s a))^2: d/dw = 2 w k^2 / am^2 - 2 f^2 a' / a, d/dk = 2 w^2 k / am^2
             f2 = r * r
-            if w > 0.0:
-                dfw = 2.0 * f2 * (1.0 / w - da / a)
-            if k != 0.0:
-                dfk = 2.0 * f2 / k
+            dfw = 2.0 * r * k * inv - 2.0 * f2 * da * s * inv
+            dfk = 2.0 * r * w * inv
     t, dtw, dtf = _tyre_at(env, base, g, tg, j, tw, inw, f2)
     if t <= 0.0:
         return 0.0, 0.0, 0.0
@@ -240,7 +240,7 @@ def shift_loss(env, w, net, fx):
     ts = env[E_TS]
     if ts <= 0.0 or net <= 0.0:
         return net, 1.0, 0.0, 0.0
-    j, t, inside = _loc(w, 0.0, env[E_DVE], int(env[E_NE]))
+    j, t, inside = _loc(w, env[E_IDVE], int(env[E_NE]))
     r0 = int(env[E_SB]) + j
     ds = env[r0 + 1] - env[r0]
     sg = env[r0] + t * ds
@@ -252,7 +252,7 @@ def shift_loss(env, w, net, fx):
     dr_q = (net * net * tb * tb + 2.0 * net * tb * ts * fx) / (den * den)
     dr_f = -net * net * tb * ts / (den * den)
     return ((1.0 - sg) * net + sg * r, (1.0 - sg) + sg * dr_q, sg * dr_f,
-            (r - net) * inside * ds / env[E_DVE])
+            (r - net) * inside * ds * env[E_IDVE])
 
 
 @njit(cache=True, inline="always")
