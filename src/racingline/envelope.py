@@ -391,8 +391,10 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
         raise InputError(f"vehicle '{vehicle.name}' [dynamics]: the car's envelope is empty at "
                          "rest (no grip to corner, drive or brake: check mu and the loads)")
     we = np.linspace(0.0, w_max, NE)
-    fe = _smoothed(_engine_table(vehicle, d, we), we)
-    bands = _smoothed(_shift_bands(vehicle, d, we, fe), we)
+    fe = _engine_table(vehicle, d, we)
+    bands = _shift_bands(vehicle, d, we, fe)
+    if d.transmission != "cvt":  # the CVT's P / v has no steps
+        fe, bands = _smoothed(fe, we), _smoothed(bands, we)
     head = np.zeros(E_HEADER)
     head[E_NV], head[E_DV2], head[E_NG] = NV, dv2, ng
     head[E_GN0], head[E_DGN], head[E_GI], head[E_NF] = G, step_g * G, below, NF
