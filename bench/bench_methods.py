@@ -1,6 +1,7 @@
 """Every line optimizer side by side: lap time, wall time, gap to the best, per track and car.
 
-    python bench/bench_methods.py [--tracks Spa,Monza] [--cars gt] [--all] [--nlp] [--json PATH]
+    python bench/bench_methods.py [--tracks Spa,Monza] [--cars gt] [--all] [--nlp]
+                                  [--model point-mass|car] [--json PATH]
 
 Methods: mintime, linear, mincurv (1 and 3 iterations), spring, shortest, the GA seeded with the
 linear line, and with --nlp the IPOPT reference (slow: seconds to minutes per run) with its
@@ -10,7 +11,9 @@ limit); its wall time does not include mintime's. Every lap time is the estimate
 the method returned (flying lap, native spacing, the three benchmark cars); `tum2m_s` is TUM's
 iterative minimum-curvature line under this model where known (2 m car, 2 m spacing: spacing
 alone moves a lap time by about 0.1 %). `python bench/bench_methods.py --all --nlp` is the
-issue's full table (about 12 minutes here; 6 as two halves side by side).
+issue's full table (about 12 minutes here; 6 as two halves side by side). `--model car` runs
+every method, and the NLP's constraints, under the car's own model (its g-g-V envelope) and
+times every line with it; `tum2m_s` is then left out (a point-mass figure).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from _common import (
 from bench_optimizers import TUM_2M
 
 from racingline.circuits import builtin_track
+from racingline.laptime import MODELS
 from racingline.optimize import LineProblem, nlp, optimize
 
 RUNS = (("mintime", "mintime", {}), ("linear", "linear", {}), ("mincurv", "mincurv", {}),
@@ -53,14 +57,18 @@ def main() -> None:
     ap.add_argument("--all", action="store_true", help="all 13 shared tracks")
     ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(CARS)})")
     ap.add_argument("--nlp", action="store_true", help="also the IPOPT reference (slow)")
+    ap.add_argument("--model", choices=MODELS, default="point-mass",
+                    help="the lap-time model every method optimises and is timed with "
+                    "(default point-mass)")
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args = ap.parse_args()
+    model = args.model
     require_shared()
     out = sys.stderr if args.json == "-" else sys.stdout
     header(out)
     warm = builtin_track("oval")
     for _, method, opts in RUNS:  # compile every kernel off the clock
-        optimize(warm, car("gt"), method=method, **opts)
+        optimize(warm, car("gt"), method=method, model=model, **opts)
     labels = [label for label, _, _ in RUNS] + ["ga_seeded"] + (["nlp"] if args.nlp else [])
     cols = [Col("track", width=11), Col("car", width=7)]
     for label in labels:
@@ -70,8 +78,8 @@ def main() -> None:
         cols += [Col("nlp_status", width=15), Col("gap_to_nlp_%", ".3f"),
                  Col("nlp/mintime_rt", ".1f")]
     cols += [Col("tum2m_s", ".2f")]
-    table = Table(cols, out, "lap time (s) and wall time (rt, s) of each method; gap of mintime "
-                  "to the best line")
+    table = Table(cols, out, f"lap time (s, model {model}) and wall time (rt, s) of each method; "
+                  "gap of mintime to the best line")
     tnames = all_tracks() if args.all else names(args.tracks, ("Budapest", "Monza", "Spa"))
     for tname in tnames:
         tr = track(tname)
@@ -80,14 +88,14 @@ def main() -> None:
             row: dict = {"track": tname, "car": cname}
             results = {}
             for label, method, opts in RUNS:
-                results[label] = optimize(tr, vehicle, method=method, **opts)
+                results[label] = optimize(tr, vehicle, method=method, model=model, **opts)
             results["ga_seeded"] = optimize(tr, vehicle, method="ga",
                                             init=results["linear"].offsets, population=30,
-                                            generations=30, seed=0)
+                                            generations=30, seed=0, model=model)
             status = None
             if args.nlp:
                 t0 = time.perf_counter()
-                ref = nlp.run_isolated(LineProblem(tr, vehicle),
+                ref = nlp.run_isolated(LineProblem(tr, vehicle, model=model),
                                        results["mintime"].offsets)
                 status = ref.message  # IPOPT's return status
                 # value: the estimate (the passes) of the NLP's line, not IPOPT's objective
@@ -103,7 +111,7 @@ def main() -> None:
                 row["gap_to_nlp_%"] = 100 * (results["mintime"].time_s / results["nlp"].time_s
                                              - 1)
                 row["nlp/mintime_rt"] = results["nlp"].runtime_s / results["mintime"].runtime_s
-            row["tum2m_s"] = TUM_2M.get(tname, {}).get(cname)
+            row["tum2m_s"] = TUM_2M.get(tname, {}).get(cname) if model == "point-mass" else None
             table.row(**row)
     rows = table.rows
     wins = sum(r["best"] == "mintime" for r in rows)
@@ -124,7 +132,7 @@ def main() -> None:
               f"better) in {close} of {len(rows)} (worst {worst:+.3f} %); "
               f"speed-up of mintime over nlp {ratios[0]:.0f}x to {ratios[-1]:.0f}x "
               f"(median {ratios[len(ratios) // 2]:.0f}x)", file=out, flush=True)
-    write_json(args.json, {"rows": table.rows})
+    write_json(args.json, {"model": model, "rows": table.rows})
 
 
 if __name__ == "__main__":

@@ -183,3 +183,91 @@ def test_ipopt_status_codes() -> None:
     assert nlp.ipopt_status("Maximum_CpuTime_Exceeded") == LIMIT
     assert nlp.ipopt_status("Restoration_Failed") == FAILED
     assert nlp.ipopt_status("Infeasible_Problem_Detected") == FAILED
+
+
+# --- the car model (the car's own g-g-V envelope as constraints, nlp_car) ---------------------
+
+
+@pytest.fixture(scope="module")
+def club_car() -> tuple[LineProblem, object, MethodResult]:
+    """The car-model NLP on club (gt) from mintime's car-model line, its usual start."""
+    track, car = builtin_track("club"), _car("gt")
+    start = optimize(track, car, model="car")
+    problem = LineProblem(track, car, model="car")
+    return problem, start, nlp.run(problem, start.offsets)
+
+
+def test_car_model_converges_and_keeps_its_start(club_car) -> None:
+    """IPOPT converges under the car model; the passes' time of its line is no worse than its
+    start (mintime's car line) by more than 0.05 %, its own objective is the passes' figure to
+    a few per cent (its speeds are free), and it is timed under the car model, not the point
+    mass (which is some 1.5 % faster on club)."""
+    problem, start, res = club_car
+    assert res.status == SUCCESS
+    assert res.message in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    lo, hi = problem.bounds
+    assert (res.offsets >= lo).all() and (res.offsets <= hi).all()
+    assert res.value == problem.evaluate(res.offsets)
+    assert res.value <= start.time_s * (1 + 5e-4)
+    assert abs(res.info["nlp_time_s"] / res.value - 1.0) < 0.03
+    assert LineProblem(problem.track, problem.vehicle).evaluate(res.offsets) < 0.99 * res.value
+
+
+@pytest.mark.parametrize(("name", "car"), [("oval", "formula"), ("club", "road")])
+def test_car_model_speeds_are_the_passes_on_a_fixed_line(name: str, car: str) -> None:
+    """With every offset pinned only the speeds are free: under the car model the NLP's
+    constraints are the passes' own (drive at the segment start, traction there, braking at its
+    end, the corner limit at every vertex, the up-shifts' cost), so its speeds are the passes'
+    (the point mass's constraints would be 3-4 % off here)."""
+    from racingline import lap_time
+
+    track, vehicle = builtin_track(name), _car(car)
+    line = optimize(track, vehicle, model="car").offsets
+    problem = LineProblem(track, vehicle, model="car")
+    object.__setattr__(problem, "pins", tuple((i, float(line[i])) for i in range(problem.n)))
+    res = nlp.run(problem, line)
+    assert res.status == SUCCESS
+    v = lap_time(track.points(line), vehicle, model="car").v_mps
+    assert np.abs(res.info["v_mps"] - v).max() < 0.02
+    assert res.info["nlp_time_s"] == pytest.approx(problem.evaluate(line), rel=1e-4)
+
+
+@pytest.mark.parametrize("mode", ["standing", "open"])
+def test_car_model_from_rest(mode: str) -> None:
+    """A standing lap (oval) and an open stage (club's first 300 points) under the car model:
+    at rest at the start, converged, no slower than mintime's car line."""
+    if mode == "standing":
+        track = builtin_track("oval")
+    else:
+        club = builtin_track("club")
+        track = Track("club-open", club.xy[:300], club.width_right_m[:300],
+                      club.width_left_m[:300], None, False)
+    car = _car("gt")
+    start = optimize(track, car, model="car", mode=mode)
+    res = nlp.run(LineProblem(track, car, model="car", mode=mode), start.offsets)
+    assert res.status == SUCCESS
+    assert res.info["v_mps"][0] == 0.0
+    assert res.value <= start.time_s * (1 + 5e-4)
+
+
+def test_car_model_through_optimize() -> None:
+    """optimize(method="nlp", model="car"): timed by the car model's passes."""
+    from racingline import lap_time
+
+    track, car = builtin_track("oval"), _car("road")
+    res = optimize(track, car, method="nlp", model="car")
+    assert res.success
+    assert res.time_s == lap_time(track.points(res.offsets), car, model="car").time_s
+    assert res.summary()["model"] == "car"
+
+
+def test_unknown_model_and_interpolation_are_one_line_errors() -> None:
+    from racingline.errors import InputError
+
+    track, car = builtin_track("oval"), _car()
+    with pytest.raises(InputError, match="unknown model 'bogus'") as err:
+        optimize(track, car, method="nlp", model="bogus")
+    assert "\n" not in str(err.value)
+    with pytest.raises(InputError, match="envelope_interp: 'cubic'") as err:
+        nlp.run(LineProblem(track, car, model="car"), envelope_interp="cubic")
+    assert "\n" not in str(err.value)

@@ -35,6 +35,12 @@ the lap-time model's own (see `racingline.laptime`), written smoothly:
   squared speeds w_i (fewer iterations than speeds v_i: the time is convex in them and the
   accelerations linear).
 
+Under the car model (`problem.model == "car"`) the same variables carry the car's envelope as
+the passes read it instead (`nlp_car`: the engine's drive, traction and braking from its tables
+at the segment's start and end, the corner limit at every vertex, the up-shifts' cost), its
+tables interpolated with rounded corners (IPOPT does not converge on the kinks of the passes'
+linear interpolation) and IPOPT's tolerance 1e-6.
+
 Modes as in the model: "flying" is periodic (indices wrap); "standing" starts at rest at vertex
 0 and ends at a free speed back at vertex 0 (one more speed node); "open" starts at rest at the
 first vertex and ends at the last, with no wrap (its end vertices have kappa = 0). Variables are
@@ -60,6 +66,7 @@ import numpy as np
 from ..errors import InputError
 from ..laptime import lap_time
 from ..vehicle import G
+from .nlp_car import CAR_TOL, INTERPOLANTS, car_constraints, traction_start
 from .problem import LineProblem
 from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCallback
 
@@ -82,7 +89,8 @@ def _speed_init(problem: LineProblem, offsets: np.ndarray) -> np.ndarray:
     """The passes' speed profile on the line with these offsets (node speeds as the NLP has
     them: for a standing lap one more, the end speed back at vertex 0)."""
     track, car = problem.track, problem.vehicle
-    lap = lap_time(problem.points(offsets), car, mode=problem.mode, mu_scale=track.mu_scale)
+    lap = lap_time(problem.points(offsets), car, mode=problem.mode, mu_scale=track.mu_scale,
+                   model=problem.model)
     v = np.asarray(lap.v_mps, dtype=np.float64)
     if problem.mode == "standing":
         # the end speed at vertex 0: the last vertex's speed is a fair guess
@@ -91,9 +99,10 @@ def _speed_init(problem: LineProblem, offsets: np.ndarray) -> np.ndarray:
 
 
 def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int = 3000,
-        tol: float = 1e-8, print_level: int = 0, speed_scale: float = 1.0,
+        tol: float | None = None, print_level: int = 0, speed_scale: float = 1.0,
         mu_init: float = MU_INIT, mu_strategy: str = "monotone", hessian: str = "exact",
         spral_order: str = "metis", spral_scaling: str = "none", bound_push: float = BOUND_PUSH,
+        envelope_interp: str = "smooth",
         callback: ProgressCallback | None = None) -> MethodResult:
     """Solve the minimum-time line as one NLP from offsets `init` (None: the centre line).
 
@@ -106,13 +115,19 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     IPOPT's settings as measured
     here (mu_init, mu_strategy, bound_push, hessian "exact" or "limited-memory", SPRAL's
     spral_order and spral_scaling) and speed_scale, a factor on the start's speeds (below 1
-    starts inside the speed constraints)."""
+    starts inside the speed constraints); under the car model (`problem.model`, constraints
+    in `nlp_car`), envelope_interp, how its tables are interpolated (nlp_car.INTERPOLANTS:
+    "smooth", the passes' linear interpolation with rounded corners; "linear"; "bspline"), and
+    tol defaults to nlp_car.CAR_TOL (1e-8 for the point mass)."""
     try:
         import casadi as ca
     except ImportError as err:  # pragma: no cover - depends on the environment
         raise InputError("method 'nlp' needs CasADi: pip install racingline[nlp]") from err
     if problem.objective != "time":
         raise InputError(f"method 'nlp' minimises lap time only, not '{problem.objective}'")
+    if envelope_interp not in INTERPOLANTS:
+        raise InputError(f"envelope_interp: '{envelope_interp}' is not one of "
+                         f"{', '.join(INTERPOLANTS)}")
     t0 = time.perf_counter()
     if callback is not None:
         callback(Progress("nlp", "building the NLP"))
@@ -139,6 +154,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
 
     ka = problem.kernel_args
     closed, mu_v, kdf, kd, pm = ka.closed, ka.mu, ka.kdf, ka.kd, ka.pm
+    env = np.asarray(ka.env, dtype=np.float64)
+    car_model = env.shape[0] > 0  # the car's envelope (kernels.envelope); empty: point mass
     mu_v = np.asarray(mu_v, dtype=np.float64)
     r = np.asarray(track.xy, dtype=np.float64)
     nrm = np.asarray(track.normals, dtype=np.float64)
@@ -195,22 +212,26 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     mub = ca.DM(mu_v[vert[sb]])
     alpha, beta = G * xa, G * xb
     dw = (wb - wa) / (2.0 * ds)  # the segment's longitudinal acceleration
-    aga = mua * (G + kdf * wa)
-    agb = mub * (G + kdf * wb)
-    g_pow = va * (dw + kd * wa) / pm - 1.0
-    if at_rest:
-        g_pow = g_pow[1:]  # from rest only grip limits the first segment (as the model)
-    g_acc = (dw - alpha) / G
-    g_brk = (-dw - kd * wb - beta) / G
-    # the friction circles in norm form, |(alpha, w kappa, delta)| <= |(a_grip, delta)|
-    dl2 = ca.DM((FRICTION_DELTA * mu_v * G) ** 2)
-    dla, dlb = dl2[list(vert[sa])], dl2[list(vert[sb])]
-    mug = ca.DM(mu_v * G)
-    g_acc_c = (ca.sqrt(alpha * alpha + wa * wa * ka2 + dla) - ca.sqrt(aga * aga + dla)) \
-        / mug[list(vert[sa])]
-    g_brk_c = (ca.sqrt(beta * beta + wb * wb * kb2 + dlb) - ca.sqrt(agb * agb + dlb)) \
-        / mug[list(vert[sb])]
-    g = ca.vertcat(g_pow, g_acc, g_acc_c, g_brk, g_brk_c)
+    if car_model:
+        g = car_constraints(ca, env, envelope_interp, w, k2, vert, sa, sb, at_rest, mu_v, kd,
+                            alpha, beta, dw, FRICTION_DELTA)
+    else:  # the point mass (the thesis's model)
+        aga = mua * (G + kdf * wa)
+        agb = mub * (G + kdf * wb)
+        g_pow = va * (dw + kd * wa) / pm - 1.0
+        if at_rest:
+            g_pow = g_pow[1:]  # from rest only grip limits the first segment (as the model)
+        g_acc = (dw - alpha) / G
+        g_brk = (-dw - kd * wb - beta) / G
+        # the friction circles in norm form, |(alpha, w kappa, delta)| <= |(a_grip, delta)|
+        dl2 = ca.DM((FRICTION_DELTA * mu_v * G) ** 2)
+        dla, dlb = dl2[list(vert[sa])], dl2[list(vert[sb])]
+        mug = ca.DM(mu_v * G)
+        g_acc_c = (ca.sqrt(alpha * alpha + wa * wa * ka2 + dla) - ca.sqrt(aga * aga + dla)) \
+            / mug[list(vert[sa])]
+        g_brk_c = (ca.sqrt(beta * beta + wb * wb * kb2 + dlb) - ca.sqrt(agb * agb + dlb)) \
+            / mug[list(vert[sb])]
+        g = ca.vertcat(g_pow, g_acc, g_acc_c, g_brk, g_brk_c)
     f_time = ca.sum1(2.0 * ds / (va + vb))
     # a tiny cost on alpha and beta makes them unique (the least that the speeds need)
     f = f_time + PENALTY * f_ref * ca.sum1(xa + xb) / m
@@ -225,7 +246,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
         "ipopt.spral_order": str(spral_order),
         "ipopt.spral_scaling": str(spral_scaling),
         "ipopt.max_iter": int(max_iter),
-        "ipopt.tol": float(tol),
+        "ipopt.tol": float((CAR_TOL if car_model else 1e-8) if tol is None else tol),
         "ipopt.print_level": int(print_level),
         "ipopt.mu_strategy": str(mu_strategy),
         "ipopt.hessian_approximation": str(hessian),
@@ -244,7 +265,10 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     da = track.points(o0)
     seg = np.hypot(*(np.roll(da, -1, axis=0) - da).T)[sa]
     acc0 = (w0[sb] - w0[sa]) / (2.0 * seg)
-    a_init = np.maximum(acc0, 0.0) / G
+    if car_model:  # the car's traction holds the drag too (and the up-shifts' cost)
+        a_init = traction_start(env, w0[sa], acc0, kd) / G
+    else:
+        a_init = np.maximum(acc0, 0.0) / G
     b_init = np.maximum(-acc0 - kd * w0[sb], 0.0) / G
     xv0 = (w0[1:] if at_rest else w0) / v_ref**2
     x0 = np.concatenate([o0, np.maximum(xv0, (V_MIN / v_ref)**2), a_init, b_init])

@@ -1,0 +1,206 @@
+"""The NLP reference's constraints under the car model: its g-g-V envelope as CasADi expressions.
+
+`nlp.run` writes the same per-segment limits as the passes read them (`kernels.passes` with the
+envelope `kernels.envelope`), with w = v^2, dw = (w_{i+1} - w_i) / (2 d_i), s = mu_i / mu_car
+and the lateral share f^2 = (w kappa)^2 / (s ay_max(w))^2 (kappa^2 is an expression of the
+offsets):
+
+- drive at the segment start: dw <= a(F(w_i), w_i), the engine's force in the gear held;
+- traction at the segment start: dw <= a(alpha_i, w_i), alpha_i <= s_i sqrt(A^2(w_i, f_i^2)),
+  where a(fx, w) = fx - k_d w less the up-shifts' cost (`kernels.envelope.shift_loss`, which
+  grows with fx: so min(F, tyres) splits into the two constraints);
+- braking at the segment end: -dw - k_d w_{i+1} <= beta_i,
+  beta_i <= s_{i+1} sqrt(B^2(w_{i+1}, f_{i+1}^2));
+- the corner limit at every speed node: w |kappa| <= s ay_max(w).
+
+The roots are in the point mass's norm form (|(alpha, delta)| <= |(s sqrt(A^2), delta)|,
+|(w kappa, delta)| <= |(s ay_max, delta)|, delta = FRICTION_DELTA mu g): smooth where A^2 or
+B^2 reach 0. The tables are read on a flat road (the load layer g itself, E_GI, as the passes
+read it), on the kernels' own nodes.
+
+Interpolation ("smooth", the default): CasADi's B-spline "smooth_linear", the kernels' linear
+interpolation with each node's corner rounded over a tenth of its cells. The kernels' own
+"linear" is also available, but it leaves IPOPT without a converged point: A^2 has a knee in
+f^2 (where the driven axle's limit takes over from the other axle's) and the optimum sits on
+it, so the Newton steps jump from one side of the corner to the other (club and the oval,
+3000 iterations, no convergence; the cubic "bspline" through the same nodes overshoots at the
+knee and went through restoration phases). Past the grids' ends (f^2 > 1 is beyond the corner
+limit, which its own constraint excludes; v^2 beyond 1.1 times the top speed) the tables are
+extended linearly, so the constraints stay smooth across f^2 = 1 (the apexes) where the
+kernels clip.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..kernels import envelope as layout
+from ..vehicle import G
+
+#: CasADi's interpolants the car model's tables may be read with (nlp.run's envelope_interp)
+INTERPOLANTS = {"smooth": ("bspline", {"algorithm": "smooth_linear"}),
+                "linear": ("linear", {}),
+                "bspline": ("bspline", {})}
+#: IPOPT's tolerance under the car model: the last barrier steps (mu below 1e-8) stall in the
+#: line search on the envelope's rounded corners; at 1e-6 every case converged (the lap time
+#: moves by less than 1e-5 relative between the two)
+CAR_TOL = 1e-6
+#: the tyre roots sqrt(s^2 A^2 + delta^2) are kept above sqrt(FLOOR) delta (A^2 extended far
+#: past the corner limit goes below -delta^2)
+FLOOR = 1e-2
+#: the up-shifts' cost is charged on 0.5 (net + sqrt(net^2 + eps^2)), eps = NET_SMOOTH g, for
+#: max(net, 0): at an apex inside a band the tyres give just the drag (net = 0), and max's
+#: corner left IPOPT at its iteration limit (club/formula, the line fixed: 3000 iterations;
+#: 175 with net >= 0 as an extra variable, which then stalled on the free line); the smooth
+#: max charges at most eps / 2 too much there (club/formula: eps 0.01 g 153 iterations,
+#: 35.0136 s; 0.001 g 203, 35.0121 s; 0.0005 g 234, 35.0120 s)
+NET_SMOOTH = 1e-3
+#: ay_max is kept above this share of g (the extended table far past the top speed)
+AY_FLOOR = 1e-3
+#: the grids' extension past their last node, in multiples of their span
+EXTEND = (1.0, 2.0, 4.0)
+
+
+class Tables(NamedTuple):
+    """CasADi interpolants of the envelope on a flat road: ay_max(v^2), A^2(v^2, f^2),
+    B^2(v^2, f^2), F(v^2), the up-shift band (None without shift losses) and its T_s, T_b."""
+
+    ay: Any
+    a2: Any
+    b2: Any
+    fe: Any
+    band: Any
+    ts: float
+    tb: float
+
+
+def _extend(nodes: np.ndarray, values: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid and values with nodes past the last one (EXTEND), values linear in the last
+    cell's slope along `axis`: CasADi's B-splines are zero outside their grid."""
+    span = nodes[-1] - nodes[0]
+    extra = nodes[-1] + span * np.asarray(EXTEND)
+    v = np.moveaxis(values, axis, 0)
+    slope = (v[-1] - v[-2]) / (nodes[-1] - nodes[-2])
+    ext = v[-1][None] + (extra - nodes[-1]).reshape((-1,) + (1,) * (v.ndim - 1)) * slope[None]
+    return np.concatenate([nodes, extra]), np.moveaxis(np.concatenate([v, ext]), 0, axis)
+
+
+def envelope_tables(ca: Any, env: np.ndarray, interp: str) -> Tables:
+    """The envelope's tables as CasADi interpolants of kind `interp` (INTERPOLANTS)."""
+    plugin, opts = INTERPOLANTS[interp]
+    nv, nf, ng = int(env[layout.E_NV]), int(env[layout.E_NF]), int(env[layout.E_NG])
+    gi, ne = int(env[layout.E_GI]), int(env[layout.E_NE])
+
+    def block(field: int, size: int) -> np.ndarray:
+        at = int(env[field])
+        return np.array(env[at:at + size])
+
+    wn = np.arange(nv) * env[layout.E_DV2]
+    fn = np.arange(nf) / (nf - 1.0)
+    we = np.arange(ne) * env[layout.E_DVE]
+    ay = block(layout.E_AY, ng * nv).reshape(ng, nv)[gi]
+    a2 = block(layout.E_A2, ng * nv * nf).reshape(ng, nv, nf)[gi]
+    b2 = block(layout.E_B2, ng * nv * nf).reshape(ng, nv, nf)[gi]
+    fe = block(layout.E_FE, ne)
+
+    def one(name: str, nodes: np.ndarray, values: np.ndarray) -> Any:
+        x, y = _extend(nodes, values, 0)
+        return ca.interpolant(name, plugin, [x], y, opts)
+
+    def two(name: str, values: np.ndarray) -> Any:
+        x, y = _extend(wn, values, 0)
+        f, y = _extend(fn, y, 1)
+        # CasADi's values run with the first axis fastest (column-major)
+        return ca.interpolant(name, plugin, [x, f], y.ravel(order="F"), opts)
+
+    ts = float(env[layout.E_TS])
+    band = one("shift_band", we, block(layout.E_SB, ne)) if ts > 0.0 else None
+    return Tables(one("ay_max", wn, ay), two("A2", a2), two("B2", b2), one("F", we, fe), band,
+                  ts, float(env[layout.E_TB]))
+
+
+def _row(ca: Any, f: Any, *args: Any) -> Any:
+    """f at each row of the column arguments (CasADi maps a function over the columns)."""
+    return f(ca.horzcat(*args).T).T
+
+
+def _net(ca: Any, tab: Tables, sg: Any, fx: Any, w: Any, kd: float) -> Any:
+    """The forward acceleration of the drive force fx at speed^2 w: fx - k_d w less the
+    up-shifts' cost in their bands (sg, `kernels.envelope.shift_loss`: net (1 - sg) +
+    sg net^2 T_b / (net T_b + T_s fx)), charged on a smooth max(net, 0) (NET_SMOOTH)."""
+    net = fx - kd * w
+    eps = NET_SMOOTH * G
+    pos = 0.5 * (net + ca.sqrt(net * net + eps * eps))
+    return net - sg * pos * tab.ts * fx / (pos * tab.tb + tab.ts * fx)
+
+
+def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert: np.ndarray,
+                    sa: np.ndarray, sb: np.ndarray, at_rest: bool, mu_v: np.ndarray, kd: float,
+                    alpha: Any, beta: Any, dw: Any, delta: float) -> Any:
+    """The car model's constraints (see the module), each <= 0, scaled as the point mass's:
+    w the node speeds^2, k2 kappa^2 per vertex, vert each node's vertex, sa and sb each
+    segment's start and end node, alpha and beta the traction and braking variables (m/s^2),
+    dw each segment's acceleration, delta the norm form's delta in mu g."""
+    tab = envelope_tables(ca, env, interp)
+    vn = vert[:int(w.shape[0])]
+    s_n = ca.DM(mu_v[vn] / env[layout.E_MU])
+    dl2 = ca.DM((delta * mu_v[vn] * G) ** 2)
+    mug = ca.DM(mu_v[vn] * G)
+    ay = ca.fmax(_row(ca, tab.ay, w), AY_FLOOR * G)  # ay_max at each speed node
+    lat2 = w * w * k2[list(vn)]  # (w kappa)^2
+    lim2 = s_n * s_n * ay * ay  # (s ay_max)^2
+    f2 = lat2 / lim2
+    g_corner = (ca.sqrt(lat2 + dl2) - ca.sqrt(lim2 + dl2)) / mug
+    if at_rest:
+        g_corner = g_corner[1:]  # the node at rest is no variable
+    ia, ib = list(sa), list(sb)
+    wa, wb = w[ia], w[ib]
+    s_a, s_b = s_n[ia], s_n[ib]
+    dla, dlb = dl2[ia], dl2[ib]
+    root_a = ca.sqrt(ca.fmax(s_a * s_a * _row(ca, tab.a2, wa, f2[ia]) + dla, FLOOR * dla))
+    root_b = ca.sqrt(ca.fmax(s_b * s_b * _row(ca, tab.b2, wb, f2[ib]) + dlb, FLOOR * dlb))
+    fe = _row(ca, tab.fe, wa)
+    if tab.band is None:
+        net_e, net_t = fe - kd * wa, alpha - kd * wa
+    else:
+        sg = _row(ca, tab.band, wa)
+        net_e, net_t = _net(ca, tab, sg, fe, wa, kd), _net(ca, tab, sg, alpha, wa, kd)
+    g_drive = (dw - net_e) / G
+    g_acc = (dw - net_t) / G
+    g_acc_c = (ca.sqrt(alpha * alpha + dla) - root_a) / mug[ia]
+    g_brk = (-dw - kd * wb - beta) / G
+    g_brk_c = (ca.sqrt(beta * beta + dlb) - root_b) / mug[ib]
+    return ca.vertcat(g_drive, g_acc, g_acc_c, g_brk, g_brk_c, g_corner)
+
+
+def traction_start(env: np.ndarray, w: np.ndarray, acc: np.ndarray, kd: float) -> np.ndarray:
+    """alpha's start: the least drive force per unit mass whose acceleration (less drag and the
+    up-shifts' cost, as the kernels' shift_loss) is acc at speed^2 w (0 where none is needed);
+    a bisection, as the cost grows with the force."""
+    need = np.maximum(acc + kd * w, 0.0)
+    ts, tb = float(env[layout.E_TS]), float(env[layout.E_TB])
+    if ts <= 0.0:
+        return need
+    ne = int(env[layout.E_NE])
+    at = int(env[layout.E_SB])
+    sg = np.interp(w, np.arange(ne) * env[layout.E_DVE], env[at:at + ne])
+
+    def accel(fx: np.ndarray) -> np.ndarray:
+        net = fx - kd * w
+        pos = np.maximum(net, 0.0)
+        return net - sg * pos * ts * fx / (pos * tb + ts * fx + 1e-12)
+
+    lo, hi = need.copy(), need.copy()
+    for _ in range(60):  # an upper end: the loss is below the whole of the net acceleration
+        short = accel(hi) < acc
+        if not short.any():
+            break
+        hi = np.where(short, 2.0 * hi + 1.0, hi)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        ok = accel(mid) >= acc
+        hi = np.where(ok, mid, hi)
+        lo = np.where(ok, lo, mid)
+    return np.where(sg > 0.0, hi, need)
