@@ -93,12 +93,13 @@ THESIS_BY_CAR = {"formula": {"k_throttle": 0.201, "k_target": 4.73, "plan_grip":
                  "road": {"k_throttle": 1.80, "k_target": 11.9, "plan_grip": 0.607}}
 THESIS_MARGIN_M = 2.5
 THESIS_MARGIN_BY_CAR = {"formula": 1.5, "gt": 2.5, "road": 2.5}
-#: the tracking driver's; plan_grip 0.97: on the car model's speeds it keeps 3 % of the grip for
-#: control (Budapest, Monza, Spa x 3 cars: 0.97 gave +1.6-2.5 % on the prediction, 0.98
-#: +1.4-2.0 %, 0.99 +1.2-1.8 % but 0.5 m off the track on Budapest/gt; on the demo's track made
-#: from GPS, whose curvature is noisier, 0.98 lost the line with gt and 0.97 drove all 3 cars)
+#: the tracking driver's; plan_grip 0.95: on the car model's speeds it keeps 5 % of the grip for
+#: control. Budapest, Monza, Spa x 3 cars: 0.97 gave +1.6-2.5 % on the prediction, 0.98
+#: +1.4-2.0 %, 0.99 +1.2-1.8 % but 0.5 m off the track on Budapest/gt; 0.98 lost the line on the
+#: demo's track made from GPS (its curvature is noisier), and 0.97 with examples/hatch.toml
+#: (front drive, 0.5 m centre of gravity) on club, which 0.95 drives
 TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, "x_la": 23.5,
-                   "k_r": 0.17, "plan_grip": 0.97, "margin": 1.0}
+                   "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0}
 
 
 @njit(cache=True)
