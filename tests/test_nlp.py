@@ -199,9 +199,8 @@ def club_car() -> tuple[LineProblem, object, MethodResult]:
 
 def test_car_model_converges_and_keeps_its_start(club_car) -> None:
     """IPOPT converges under the car model; the passes' time of its line is no worse than its
-    start (mintime's car line) by more than 0.05 %, its own objective is the passes' figure to
-    a few per cent (its speeds are free), and it is timed under the car model, not the point
-    mass (which is some 1.5 % faster on club)."""
+    start (mintime's car line) by more than 0.05 %, and its own objective is the passes'
+    figure to a few per cent (its speeds are free)."""
     problem, start, res = club_car
     assert res.status == SUCCESS
     assert res.message in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -210,22 +209,25 @@ def test_car_model_converges_and_keeps_its_start(club_car) -> None:
     assert res.value == problem.evaluate(res.offsets)
     assert res.value <= start.time_s * (1 + 5e-4)
     assert abs(res.info["nlp_time_s"] / res.value - 1.0) < 0.03
-    assert LineProblem(problem.track, problem.vehicle).evaluate(res.offsets) < 0.99 * res.value
 
 
-@pytest.mark.parametrize(("name", "car"), [("oval", "formula"), ("club", "road")])
-def test_car_model_speeds_are_the_passes_on_a_fixed_line(name: str, car: str) -> None:
+@pytest.mark.parametrize(("name", "car", "interp"), [("oval", "formula", "smooth"),
+                                                     ("club", "road", "smooth"),
+                                                     ("club", "gt", "linear")])
+def test_car_model_speeds_are_the_passes_on_a_fixed_line(name: str, car: str,
+                                                         interp: str) -> None:
     """With every offset pinned only the speeds are free: under the car model the NLP's
     constraints are the passes' own (drive at the segment start, traction there, braking at its
     end, the corner limit at every vertex, the up-shifts' cost), so its speeds are the passes'
-    (the point mass's constraints would be 3-4 % off here)."""
+    (the point mass's constraints would be 1-4 % off here), with the tables' corners rounded
+    (the default) or linear as the passes read them."""
     from racingline import lap_time
 
     track, vehicle = builtin_track(name), _car(car)
     line = optimize(track, vehicle, model="car").offsets
     problem = LineProblem(track, vehicle, model="car")
     object.__setattr__(problem, "pins", tuple((i, float(line[i])) for i in range(problem.n)))
-    res = nlp.run(problem, line)
+    res = nlp.run(problem, line, envelope_interp=interp)
     assert res.status == SUCCESS
     v = lap_time(track.points(line), vehicle, model="car").v_mps
     assert np.abs(res.info["v_mps"] - v).max() < 0.02

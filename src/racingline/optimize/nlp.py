@@ -117,8 +117,9 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
     spral_order and spral_scaling) and speed_scale, a factor on the start's speeds (below 1
     starts inside the speed constraints); under the car model (`problem.model`, constraints
     in `nlp_car`), envelope_interp, how its tables are interpolated (nlp_car.INTERPOLANTS:
-    "smooth", the passes' linear interpolation with rounded corners; "linear"; "bspline"), and
-    tol defaults to nlp_car.CAR_TOL (1e-8 for the point mass)."""
+    "smooth", the passes' linear interpolation with rounded corners; "linear"; "bspline", cubic
+    through the same nodes), and tol defaults to nlp_car.CAR_TOL (1e-8 for the point
+    mass)."""
     try:
         import casadi as ca
     except ImportError as err:  # pragma: no cover - depends on the environment

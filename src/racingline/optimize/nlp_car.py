@@ -19,15 +19,22 @@ B^2 reach 0. The tables are read on a flat road (the load layer g itself, E_GI, 
 read it), on the kernels' own nodes.
 
 Interpolation ("smooth", the default): CasADi's B-spline "smooth_linear", the kernels' linear
-interpolation with each node's corner rounded over a tenth of its cells. The kernels' own
-"linear" is also available, but it leaves IPOPT without a converged point: A^2 has a knee in
-f^2 (where the driven axle's limit takes over from the other axle's) and the optimum sits on
-it, so the Newton steps jump from one side of the corner to the other (club and the oval,
-3000 iterations, no convergence; the cubic "bspline" through the same nodes overshoots at the
-knee and went through restoration phases). Past the grids' ends (f^2 > 1 is beyond the corner
-limit, which its own constraint excludes; v^2 beyond 1.1 times the top speed) the tables are
-extended linearly, so the constraints stay smooth across f^2 = 1 (the apexes) where the
-kernels clip.
+interpolation with each node's corner rounded over a tenth of its cells: on a fixed line its
+speeds are the passes' (IPOPT's objective within 1e-5 of their lap time). The kernels' own
+"linear" gives the same on a fixed line, but with the line free it leaves IPOPT without a
+converged point: A^2 has a knee in f^2 (where the driven axle's limit takes over from the other
+axle's), the optimum sits on it, and the Newton steps jump across the corner (oval/gt, club/gt
+and club/formula: 3000 iterations, club/gt ending 3 % slower than its start). "bspline" (cubic
+through the same nodes) deviates more from the passes (objective within 0.013 % of their time of
+its line on the free problem; on fixed lines it overshoots so that the passes' speeds are
+infeasible, and IPOPT ended Infeasible_Problem_Detected on club/gt and club/road), but from
+mintime's car lines on the 13 shared tracks x 3 cars its lines were the faster ones in 30 of 39
+cases (by up to 0.02 %, "smooth" in 9 by up to 0.03 %, failures aside), in a median 160
+iterations against 233; each failed once (smooth: BrandsHatch/gt Infeasible_Problem_Detected;
+bspline: IMS/gt, 2911 iterations to a line 0.14 % slower than its start). Past the grids' ends
+(f^2 > 1 is beyond the corner limit, which its own constraint excludes; v^2 beyond 1.1 times the
+top speed) the tables are extended linearly, so the constraints stay smooth across f^2 = 1 (the
+apexes), where the kernels clip (a B-spline is 0 outside its grid).
 """
 
 from __future__ import annotations
@@ -43,9 +50,9 @@ from ..vehicle import G
 INTERPOLANTS = {"smooth": ("bspline", {"algorithm": "smooth_linear"}),
                 "linear": ("linear", {}),
                 "bspline": ("bspline", {})}
-#: IPOPT's tolerance under the car model: the last barrier steps (mu below 1e-8) stall in the
-#: line search on the envelope's rounded corners; at 1e-6 every case converged (the lap time
-#: moves by less than 1e-5 relative between the two)
+#: IPOPT's tolerance under the car model: 1e-8 gave the same lines (lap times within 1e-4 s,
+#: oval/gt and club x 3 cars) in 7-36 % more iterations, club/formula only to IPOPT's
+#: acceptable level
 CAR_TOL = 1e-6
 #: the tyre roots sqrt(s^2 A^2 + delta^2) are kept above sqrt(FLOOR) delta (A^2 extended far
 #: past the corner limit goes below -delta^2)
@@ -54,8 +61,8 @@ FLOOR = 1e-2
 #: max(net, 0): at an apex inside a band the tyres give just the drag (net = 0), and max's
 #: corner left IPOPT at its iteration limit (club/formula, the line fixed: 3000 iterations;
 #: 175 with net >= 0 as an extra variable, which then stalled on the free line); the smooth
-#: max charges at most eps / 2 too much there (club/formula: eps 0.01 g 153 iterations,
-#: 35.0136 s; 0.001 g 203, 35.0121 s; 0.0005 g 234, 35.0120 s)
+#: max charges at most eps / 2 too much there (club/formula with "smooth" tables: eps 0.01 g
+#: 153 iterations, 35.0136 s; 0.001 g 203, 35.0121 s; 0.0005 g 234, 35.0120 s)
 NET_SMOOTH = 1e-3
 #: ay_max is kept above this share of g (the extended table far past the top speed)
 AY_FLOOR = 1e-3
