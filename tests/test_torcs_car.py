@@ -181,6 +181,10 @@ def test_dynamics_follow_the_xml_and_simuv2(made, name):
         own.append(float(wx["mu"]) * camber * (1 + 0.3 * peak))
     assert d.tyre_mu == pytest.approx(sum(own) / 4, rel=1e-5)
     assert d.tyre_mu > made[name].vehicle.mu  # the fit folds the load factor in
+    # the rear differential: LIMITED SLIP, which simuv2 splits as FREE below its slip
+    # allowance and its locking torque: open, equal torques
+    assert x["Rear Differential"]["type"] == "LIMITED SLIP"
+    assert (d.differential, d.differential_bias_ratio) == ("open", 1.0)
 
 
 @pytest.mark.parametrize("name", CARS)
@@ -303,3 +307,36 @@ def test_cli_writes_and_prints_the_table(tmp_path, capsys):
     assert "[dynamics]" in printed and f"wheelbase_m = {d.wheelbase_m!r}" in printed
     assert Vehicle.load(out).dynamics == d
     assert "# brake_front_fraction: the front wheels' share" in out.read_text()
+
+
+@pytest.mark.parametrize("kind,expected", [
+    ("SPOOL", ("locked", None)), ("FREE", ("open", 1.0)), ("LIMITED SLIP", ("open", 1.0)),
+    ("VISCOUS COUPLER", ("limited-slip", 19.0)),
+])
+def test_differential_types(tmp_path, kind, expected):
+    """simuv2's differential types as the car model's: a SPOOL locked, FREE and LIMITED
+    SLIP open, a VISCOUS COUPLER limited-slip with (1 - min torque bias) / min torque bias
+    (simuv2's default 0.05: 19); NONE (no drive) a one-line error naming the key."""
+    need_torcs(build=False)
+    from racingline.torcs.car import torcs_car
+
+    def made_with(value: str):
+        text = _car_xml("car1-trb1").read_text()
+        start = text.index('<section name="Rear Differential">')
+        at = text.index('name="type"', start)
+        val = text.index('val="', at) + len('val="')
+        text = text[:val] + value + text[text.index('"', val):]
+        car_dir = tmp_path / value / "cars" / "car1-trb1"
+        car_dir.mkdir(parents=True)
+        (car_dir / "car1-trb1.xml").write_text(text)
+        return torcs_car(tmp_path / value, "car1-trb1")
+
+    car = made_with(kind)
+    d = car.dynamics
+    assert d.differential == expected[0]
+    if expected[1] is not None:
+        assert d.differential_bias_ratio == pytest.approx(expected[1])
+    assert dict(car.dynamics_notes)["differential"].startswith(f"Rear Differential/type {kind}")
+    with pytest.raises(InputError) as err:
+        made_with("NONE")
+    assert "Rear Differential/type" in str(err.value) and "\n" not in str(err.value)

@@ -54,6 +54,7 @@ from .errors import InputError
 #: the built-in cars, each with its [dynamics] table in racingline/cars/
 PRESET_NAMES = ("formula", "gt", "road")
 DRIVES = ("rear", "front", "all")
+DIFFERENTIALS = ("locked", "open", "limited-slip")
 TRANSMISSIONS = ("automatic", "cvt")
 
 
@@ -109,6 +110,16 @@ class Dynamics:
     tyre_load_factor_min: float = 1.0
     tyre_load_factor_max: float = 1.0
     tyre_operating_load_n: float = 0.0
+    #: how a driven axle shares its drive between its two wheels (the car model's envelope):
+    #: "locked" (a spool, the default: the axle puts down its whole friction ellipse, the two
+    #: wheels' together), "open" (equal drive on both wheels, so the axle gives at most twice
+    #: what the lighter-loaded wheel has left beside its cornering force), "limited-slip"
+    #: (the more-loaded wheel takes at most differential_bias_ratio times the other's drive)
+    differential: str = "locked"
+    #: the limited-slip differential's torque bias ratio (>= 1, dimensionless): the largest
+    #: ratio of the two wheels' drive torques; 1 is an open differential, a large figure a
+    #: locked one; read only with differential = "limited-slip"
+    differential_bias_ratio: float = 2.0
 
     def __post_init__(self) -> None:
         _validate(self, "dynamics")
@@ -123,7 +134,7 @@ class Dynamics:
 
 _KEYS = {f.name: f for f in fields(Dynamics)}
 _TUPLES = ("gear_ratios", "engine_rpm", "torque_shape", "steer_speed_kmh", "steer_speed_factor")
-_STRINGS = {"drive": DRIVES, "transmission": TRANSMISSIONS}
+_STRINGS = {"drive": DRIVES, "transmission": TRANSMISSIONS, "differential": DIFFERENTIALS}
 _FRACTIONS = ("front_weight_fraction", "aero_front_fraction", "brake_front_fraction",
               "roll_stiffness_front_fraction")
 
@@ -148,6 +159,10 @@ def _validate(d: Dynamics, source: str) -> None:
             if not (0.0 <= v < 1.0):
                 raise InputError(f"{source}: field 'tyre_load_sensitivity' must be in [0, 1), "
                                  f"got {v}")
+        elif f.name == "differential_bias_ratio":
+            if not (math.isfinite(v) and v >= 1.0):
+                raise InputError(f"{source}: field 'differential_bias_ratio' must be a finite "
+                                 f"number >= 1 (1: an open differential), got {v}")
         elif f.name in _FRACTIONS:
             if not (0.0 <= v <= 1.0):
                 raise InputError(f"{source}: field '{f.name}' must be in [0, 1], got {v}")
@@ -207,8 +222,12 @@ def dynamics_from_dict(data: dict, source: str, base: Dynamics | None = None) ->
                                  f"got {value!r}")
             value = float(value)
         values[key] = value
-    out = replace(base if base is not None else Dynamics(), **values)
-    _validate(out, f"{source} [dynamics]")
+    try:
+        out = replace(base if base is not None else Dynamics(), **values)
+    except InputError as err:  # __post_init__'s check, which names no file: name it
+        text = str(err)
+        raise InputError(f"{source} [dynamics]" + text[len("dynamics"):]
+                         if text.startswith("dynamics:") else text) from None
     return out
 
 

@@ -44,7 +44,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit, prange
 
-from .dynamics import DRIVES, Dynamics, dynamics_for
+from .dynamics import DIFFERENTIALS, DRIVES, Dynamics, dynamics_for
 from .errors import InputError
 from .kernels.envelope import (
     E_A2,
@@ -90,8 +90,8 @@ SMOOTH_MPS = 1.0
 
 # the builder's parameter vector
 (P_M, P_LF, P_LR, P_H, P_KDF, P_AEROF, P_KD, P_TW, P_ROLLF, P_MU, P_LFMIN, P_LFMAX, P_OPF,
- P_OPR, P_DRIVE, P_BF, P_BRAKE, P_HRC) = range(18)
-N_P = 18
+ P_OPR, P_DRIVE, P_BF, P_BRAKE, P_HRC, P_DIFF, P_BIAS) = range(20)
+N_P = 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,10 +176,38 @@ def _left(cap, fy):
     return math.sqrt(x) if x >= 0.0 else -1.0
 
 
+@njit(cache=True, inline="always")
+def _split_left(fz, dfz, op, fy, left, p):
+    """What a driven axle gives for drive beside its cornering force fy through a differential
+    of torque bias ratio r = p[P_BIAS] (1: open): its two wheels' peak forces c_o >= c_i (at
+    fz / 2 -+ dfz, as `_pair`), the drive split x_o <= r x_i. Where c_o <= r c_i the ellipse's
+    own split (each wheel's drive in proportion to its grip) is allowed and the axle gives
+    `left`, its whole ellipse's; else the bias binds, x_o = r x_i, and the largest x_i is where
+    the wheels' side forces sqrt(c_i^2 - x_i^2) + sqrt(c_o^2 - r^2 x_i^2) just hold fy (the
+    root of a quadratic, written without cancellation at r = 1)."""
+    r = p[P_BIAS]
+    fo = 0.5 * fz + dfz
+    fi = 0.5 * fz - dfz
+    if fi < 0.0:
+        fo, fi = fz, 0.0
+    lo, hi = p[P_LFMIN], p[P_LFMAX]
+    co = p[P_MU] * fo * _factor(fo, op, lo, hi)
+    ci = p[P_MU] * fi * _factor(fi, op, lo, hi)
+    if co <= r * ci:
+        return left
+    k = co * co - r * r * ci * ci  # > 0: what the outer wheel has left with x_i = c_i
+    if fy * fy <= k:
+        return (1.0 + r) * ci  # the inner wheel's whole grip to drive, no side force
+    d = r * r * fy * fy - (r * r - 1.0) * k
+    a = (fy * fy - k) / (fy + math.sqrt(d))  # the inner wheel's side force
+    return (1.0 + r) * math.sqrt(max(ci * ci - a * a, 0.0))
+
+
 @njit(cache=True)
 def _drive_ok(gn, w, ay, fx, p):
     """Can the driven axle(s) give the force fx (N) while both axles hold their cornering
-    shares, under the load transfer of the acceleration (fx - drag) / m?"""
+    shares, under the load transfer of the acceleration (fx - drag) / m? With an open or
+    limited-slip differential (p[P_DIFF] > 0) a driven axle gives what `_split_left` allows."""
     m = p[P_M]
     ax = (fx - p[P_KD] * w) / m
     capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, ax, ay, p)
@@ -188,6 +216,12 @@ def _drive_ok(gn, w, ay, fx, p):
     if lf < 0.0 or lr < 0.0:
         return False
     drive = int(p[P_DRIVE])
+    if p[P_DIFF] > 0.0:
+        lat = m * abs(ay) * p[P_HRC] / p[P_TW]
+        if drive != 1:
+            lr = _split_left(fzr, lat * (1.0 - p[P_ROLLF]), p[P_OPR], fyr, lr, p)
+        if drive != 0:
+            lf = _split_left(fzf, lat * p[P_ROLLF], p[P_OPF], fyf, lf, p)
     if drive == 0:
         return fx <= lr
     if drive == 1:
@@ -365,6 +399,9 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     p[P_DRIVE] = DRIVES.index(d.drive)
     p[P_BF] = d.brake_front_fraction
     p[P_BRAKE] = d.brake_force_n
+    # the differential: 0 locked (the axle's whole ellipse), else the torque bias ratio's
+    p[P_DIFF] = DIFFERENTIALS.index(d.differential)
+    p[P_BIAS] = 1.0 if d.differential == "open" else d.differential_bias_ratio
     # the top speed: the engine's force meets the drag (on a fine grid up to 150 m/s)
     wf = np.linspace(0.0, 150.0 ** 2, 20001)
     net = _engine_table(vehicle, d, wf) - vehicle.k_drag * wf

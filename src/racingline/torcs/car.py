@@ -316,6 +316,64 @@ def _peak_slip(b: float, c: float, e: float) -> float:
     return min(0.5 * (lo + hi) / b, 1.5)
 
 
+#: simuv2's differential types (differential.cpp) as the car model's `differential`
+_DIFFERENTIALS = {"SPOOL": "locked", "FREE": "open", "LIMITED SLIP": "open",
+                  "VISCOUS COUPLER": "limited-slip"}
+
+
+def _differential(figures: _Figures, kind: str, first_gear_nm: float,
+                  notes: dict[str, str]) -> tuple[str, float]:
+    """The car model's (differential, differential_bias_ratio) of the driven axles'
+    differentials (differential.cpp), their notes in `notes`; `first_gear_nm` is the
+    engine's peak torque through first gear and the final drive (at the wheels)."""
+    axles = {"RWD": ("Rear Differential",), "FWD": ("Front Differential",),
+             "4WD": ("Front Differential", "Rear Differential")}[kind]
+    found = []
+    for sec in axles:
+        typ = figures.text(sec, "type", "NONE")
+        if typ not in _DIFFERENTIALS:
+            raise InputError(f"{figures.path}: '{sec}/type' must be one of "
+                             f"{', '.join(_DIFFERENTIALS)}, got {typ!r} (simuv2 drives no "
+                             "wheel through a differential of type NONE)")
+        found.append((sec, typ))
+    # the most open of the driven axles' (4WD: the central one is taken as locked)
+    rank = {"open": 0, "limited-slip": 1, "locked": 2}
+    sec, typ = min(found, key=lambda st: rank[_DIFFERENTIALS[st[1]]])
+    out = _DIFFERENTIALS[typ]
+    why = {
+        "SPOOL": "a SPOOL turns both wheels at one speed (updateSpool): locked",
+        "FREE": "FREE gives each wheel half the torque (with the spider gear's reaction): "
+                "open",
+    }
+    if typ == "LIMITED SLIP":
+        slip = figures.num(sec, "max slip bias", 0.03)
+        lock = figures.num(sec, "locking input torque", 3000.0)
+        why["LIMITED SLIP"] = (
+            f"simuv2's LIMITED SLIP (max slip bias {slip:g}, locking input torque {lock:g} "
+            "N m) splits the torque exactly as FREE (bias 0 in differential.cpp) while the "
+            "wheels' spin differs by less than max slip bias x (1 - T / locking input "
+            "torque) of their sum, T the torque into it, and is a SPOOL only above the "
+            f"locking torque (the engine's peak through first gear is {first_gear_nm:.0f} "
+            "N m; the traction control holds T to what the tyres put down): open. Measured: "
+            "car1-trb1's races with its rear differential set to FREE were the same to the "
+            "millisecond on g-track-1 and aalborg (grip 0.90), car1-ow1's within 0.04 s on "
+            "g-track-1 (grip 0.95)")
+    if typ == "VISCOUS COUPLER":
+        lo = figures.num(sec, "min torque bias", 0.05)
+        bias = (1.0 - lo) / lo if 0.0 < lo < 0.5 else 1.0
+        why["VISCOUS COUPLER"] = (
+            f"a VISCOUS COUPLER gives the faster wheel at least min torque bias {lo:g} of the "
+            "torque: limited-slip with the ratio (1 - it) / it")
+    else:
+        bias = 1.0 if out == "open" else Dynamics().differential_bias_ratio
+    notes["differential"] = f"{sec}/type {typ}: {why[typ]}"
+    notes["differential_bias_ratio"] = (
+        f"{bias:g}: " + ("(1 - min torque bias) / min torque bias" if out == "limited-slip"
+                         else "not read with a locked differential" if out == "locked"
+                         else "an open differential's (equal torques)"))
+    return out, bias
+
+
 def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
                     ) -> tuple[Dynamics, tuple[tuple[str, str], ...]]:
     """The `[dynamics]` table of a TORCS car from its `figures` with simuv2 1.3.7's formulas,
@@ -541,6 +599,7 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
                             "ratio is each times the differential's, final_drive)")
     final = si(diff, "ratio")
     notes["final_drive"] = f"{diff}/ratio (the driven differential of {kind})"
+    differential, bias = _differential(figures, kind, torque.max() * gears[0] * final, notes)
     radius = [si(w, "rim diameter") / 2.0 + si(w, "tire width") * si(w, "tire height-width "
                                                                           "ratio")
               for w in WHEELS]
@@ -621,7 +680,8 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         track_width_m=track, roll_stiffness_front_fraction=roll_front,
         roll_centre_height_m=h_rc, tyre_mu=tyre_mu, aero_downforce_coefficient=total_c,
         tyre_load_factor_min=_mean(lf_min), tyre_load_factor_max=_mean(lf_max),
-        tyre_operating_load_n=_mean(ops))
+        tyre_operating_load_n=_mean(ops), differential=differential,
+        differential_bias_ratio=bias)
     order = [f.name for f in fields(Dynamics)]
     return dynamics, tuple((key, notes[key]) for key in order if key in notes)
 
