@@ -1,7 +1,7 @@
 """Benchmark: the car's own lap-time model against the car that drives it, and the time its line
 wins when driven.
 
-    python bench/bench_car_model.py [--tracks Spa,Monza] [--all] [--cars gt] [--laps 3]
+    python bench/bench_car_model.py [--tracks Spa,Monza] [--all] [--cars gt] [--laps 8]
                                     [--json PATH]
 
 For each track and benchmark car, on the drive line (mintime's under the car model with
@@ -13,15 +13,21 @@ LINE_MARGIN_M to spare each side, as `racingline drive` makes it):
   simulator's force laws with the yaw moment and discrete gear shifts (sim/limit.py, no
   driver), against `car_s`; `noshift_%` the same with shifts that take no time, in both
   (what is left once the two ways of charging a shift are taken out);
-- `drive_s`, `drive_%`: the tracking driver's last of `--laps` laps from a flying start on the
-  car line (the car model's speeds at its plan_grip), against `car_s`; `plan_%` the car
-  model's lap at that plan_grip (the margin the driver keeps: `drive_%` - `plan_%` is what
-  its tracking loses); `off_m` the largest distance of the car's footprint outside the edges;
-- `pm_line_s`: the same driver, car and model on the point mass's mintime line with the same
-  margin, and `win_s` = `pm_line_s` - `drive_s`: what the car model's line gains when driven.
+- `drive_s`, `drive_%`: the tracking driver's best of `--laps` laps from a flying start on the
+  car line, against `car_s`. Its first lap aims at the car model's speeds at plan_grip (0.95)
+  of the grip (`lap1_%`, today's driver without learning); after each lap it re-plans with a
+  grip fraction per vertex learned from that lap (sim/driver.py, learned_grip); `best` is the
+  best lap's number, `grip` the mean grip fraction its plan used. `plan_%` is the car model's
+  lap of the speeds the best lap aimed at (the margin the driver kept: `drive_%` - `plan_%`
+  is what its tracking loses); `off_m` the largest distance of the car's footprint outside
+  the edges over all the laps;
+- `pm_line_s`: the same driver, car, model and laps on the point mass's mintime line with the
+  same margin (its best lap), and `win_s` = `pm_line_s` - `drive_s`: what the car model's line
+  gains when driven.
 
 The last lines count the issue's targets: `limit_%` within 0.5 %, `drive_%` within 1.5 % on the
-track throughout, and the car line driven faster than the point-mass line.
+track throughout (all laps completed, `off_m` 0), and the car line driven faster than the
+point-mass line.
 """
 
 from __future__ import annotations
@@ -56,7 +62,8 @@ def main() -> None:
     ap.add_argument("--tracks", help="comma-separated shared tracks (default Budapest,Monza,Spa)")
     ap.add_argument("--all", action="store_true", help="all 13 shared tracks")
     ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(CARS)})")
-    ap.add_argument("--laps", type=int, default=3, help="laps per drive (default 3)")
+    ap.add_argument("--laps", type=int, default=8, help="laps per drive (default 8: the "
+                    "tracking driver's learning settles in about 6)")
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args = ap.parse_args()
     require_shared()
@@ -65,6 +72,7 @@ def main() -> None:
     cols = [Col("track", width=11), Col("car", width=7), Col("car_s", ".3f"),
             Col("pm_s", ".3f"), Col("pm_%", "+.2f"), Col("limit_%", "+.2f"),
             Col("noshift_%", "+.2f"), Col("drive_s", ".3f"), Col("drive_%", "+.2f"),
+            Col("lap1_%", "+.2f"), Col("best", "d"), Col("grip", ".3f"),
             Col("plan_%", "+.2f"), Col("off_m", ".2f"),
             Col("pm_line_s", ".3f"), Col("win_s", "+.3f"), Col("wall_s", ".1f")]
     table = Table(cols, out, "the car model's prediction of its drive line against the point "
@@ -82,18 +90,20 @@ def main() -> None:
             limit = limit_lap_time_s(line, vehicle)
             still = vehicle.replace(dynamics=replace(dynamics_for(vehicle), shift_time_s=0.0))
             noshift = limit_lap_time_s(line, still) / lap_time(line, still, model="car").time_s
-            plan = lap_time(line, vehicle.replace(mu=vehicle.mu * TRACKING_PARAMS["plan_grip"]),
-                            model="car").time_s
             own = drive(tr, vehicle, line, laps=args.laps)
             other = drive(tr, vehicle, margin_line(tr, vehicle), laps=args.laps)
-            lap = own.lap_times_s[-1] if own.completed else float("nan")
-            lap_pm = other.lap_times_s[-1] if other.completed else float("nan")
+            best = int(np.argmin(own.lap_times_s)) if own.lap_times_s else 0
+            lap = own.best_lap_s if own.completed else float("nan")
+            lap_pm = other.best_lap_s if other.completed else float("nan")
+            lap1 = own.lap_times_s[0] if own.lap_times_s else float("nan")
+            plan = own.lap_plan_s[best]
+            grip = own.lap_grip[best]
             table.row(track=tname, car=cname, car_s=car_s, pm_s=pm_s,
                       **{"pm_%": 100 * (pm_s / car_s - 1), "limit_%": 100 * (limit / car_s - 1),
                          "noshift_%": 100 * (noshift - 1), "drive_%": 100 * (lap / car_s - 1),
-                         "plan_%": 100 * (plan / car_s - 1)},
-                      drive_s=lap, off_m=own.max_off_track_m, pm_line_s=lap_pm,
-                      win_s=lap_pm - lap, wall_s=time.perf_counter() - t0)
+                         "lap1_%": 100 * (lap1 / car_s - 1), "plan_%": 100 * (plan / car_s - 1)},
+                      drive_s=lap, best=best + 1, grip=grip, off_m=own.max_off_track_m,
+                      pm_line_s=lap_pm, win_s=lap_pm - lap, wall_s=time.perf_counter() - t0)
     rows = table.rows
     n = len(rows)
     lim = [r["limit_%"] for r in rows]
@@ -101,9 +111,14 @@ def main() -> None:
     print(f"limit_% {min(lim):+.2f} to {max(lim):+.2f} (median {float(np.median(lim)):+.2f}); "
           f"within 0.5 %: {sum(abs(x) <= 0.5 for x in lim)} of {n}", file=out)
     ok = sum(abs(r["drive_%"]) <= 1.5 and r["off_m"] == 0.0 for r in rows)
-    print(f"drive_% {np.nanmin(drv):+.2f} to {np.nanmax(drv):+.2f} (median "
-          f"{float(np.nanmedian(drv)):+.2f}); within 1.5 % and on the track: {ok} of {n}",
-          file=out)
+    print(f"drive_% (best lap) {np.nanmin(drv):+.2f} to {np.nanmax(drv):+.2f} (median "
+          f"{float(np.nanmedian(drv)):+.2f}); within 1.5 % and on the track: {ok} of {n}; "
+          f"off the track on {sum(r['off_m'] > 0.0 for r in rows)} of {n}, not completed on "
+          f"{sum(bool(np.isnan(r['drive_%'])) for r in rows)}", file=out)
+    first = [r["lap1_%"] for r in rows]
+    print(f"lap1_% (the first lap, at plan_grip {TRACKING_PARAMS['plan_grip']}) "
+          f"{np.nanmin(first):+.2f} to {np.nanmax(first):+.2f}; within 1.5 %: "
+          f"{sum(abs(x) <= 1.5 for x in first)} of {n}", file=out)
     wins = [r["win_s"] for r in rows]
     print(f"win_s {np.nanmin(wins):+.3f} to {np.nanmax(wins):+.3f} s; the car line driven "
           f"faster: {sum(w > 0 for w in wins)} of {n}", file=out)

@@ -34,10 +34,13 @@ from .driver import (
     THESIS_MARGIN_M,
     THESIS_PARAMS,
     TRACKING_PARAMS,
+    lap_stats,
+    learned_grip,
     line_plan,
     project,
     thesis_driver,
     tracking_driver,
+    tyre_usage,
 )
 from .model import GEAR, MU, PSI, RPM, STEER, VX, VY, X, Y
 
@@ -59,9 +62,12 @@ STATUS = {0: "running", DONE: "completed", LOST: "lost the line", STUCK: "stuck"
 @njit(cache=True)
 def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, kind, dprm,
           p, gears, rpm_t, torque_t, pts, sl, v_plan, a_plan, k_plan, hd_plan, length,
-          tpts, tsl, twl, twr, tmu, half_width, aids):
-    """Run up to n_steps steps (or until aux[A_STATUS] is set). Everything persists in the
-    arrays, so the caller can run it in chunks."""
+          tpts, tsl, twl, twr, tmu, half_width, aids, vstat, lap_stop):
+    """Run up to n_steps steps (or until aux[A_STATUS] is set; with lap_stop, until a lap is
+    completed). Everything persists in the arrays, so the caller can run it in chunks.
+    vstat[i] collects, over the steps on the line's segment i: the largest lateral error, the
+    smallest room between the footprint and the edges, the largest front and rear slip as a
+    fraction of the peak's (the learning driver's evidence)."""
     k1 = np.empty(6)
     k2 = np.empty(6)
     n_log = log.shape[0]
@@ -78,7 +84,8 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         mu = p[MU] * (tmu[tseg] + tf * (tmu[tj] - tmu[tseg]))
         wl = twl[tseg] + tf * (twl[tj] - twl[tseg])
         wr = twr[tseg] + tf * (twr[tj] - twr[tseg])
-        off = max(0.0, tlat + half_width - wl, -tlat + half_width - wr)
+        room = min(wl - tlat - half_width, wr + tlat - half_width)
+        off = max(0.0, -room)
         # lap counting: progress passes the start
         t = aux[A_T]
         sprev = aux[A_SPREV]
@@ -92,6 +99,9 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
             aux[A_LAP] = lap + 1
             if lap + 1 >= laps:
                 aux[A_STATUS] = DONE
+            elif lap_stop:
+                aux[A_SPREV] = s_now
+                break
         aux[A_SPREV] = s_now
         if kind == 0:
             thr, steer = thesis_driver(state, tstate, pts, sl, v_plan, length, dprm)
@@ -103,6 +113,12 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         v = math.sqrt(state[VX] ** 2 + state[VY] ** 2)
         aux[A_MAXOFF] = max(aux[A_MAXOFF], off)
         aux[A_MAXLAT] = max(aux[A_MAXLAT], abs(lat))
+        st = vstat[seg]
+        st[0] = max(st[0], abs(lat))
+        st[1] = min(st[1], room)
+        uf, ur = tyre_usage(state, p)
+        st[2] = max(st[2], uf)
+        st[3] = max(st[3], ur)
         step_i = int(aux[A_STEP])
         if step_i % log_every == 0:
             w = int(aux[A_LOG])
@@ -159,6 +175,13 @@ class DriveResult:
     driver: str
     line_xy: np.ndarray = field(repr=False)
     line_v_mps: np.ndarray = field(repr=False)
+    #: the car model's lap time of the speeds each lap aimed at (the tracking driver learns
+    #: them lap by lap; the thesis's keeps its first)
+    lap_plan_s: tuple[float, ...] = ()
+    #: the mean fraction of the grip each lap's plan used (plan_grip on the first)
+    lap_grip: tuple[float, ...] = ()
+    #: the fraction of the grip the last lap's plan used at each vertex of the line
+    grip_fraction: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def best_lap_s(self) -> float | None:
@@ -194,6 +217,16 @@ def _driver_params(driver: str, params: dict | None, car: str = "") -> dict[str,
     if not 0.0 < values["plan_grip"] <= 1.0:
         raise InputError(f"driver '{driver}': plan_grip must be in (0, 1], got "
                          f"{values['plan_grip']}")
+    if driver == "tracking":
+        if not 0.0 <= values["learn_step"] <= 0.05:
+            raise InputError(f"driver 'tracking': learn_step must be in [0, 0.05], got "
+                             f"{values['learn_step']}")
+        if not values["plan_grip"] <= values["learn_max"] <= 1.5:
+            raise InputError(f"driver 'tracking': learn_max must be in [plan_grip, 1.5], got "
+                             f"{values['learn_max']}")
+        for k in ("learn_err_m", "learn_hold_m", "learn_slip", "learn_window_s", "learn_ramp"):
+            if not values[k] > 0.0:
+                raise InputError(f"driver 'tracking': {k} must be > 0, got {values[k]}")
     return {k: float(values[k]) for k in table}
 
 
@@ -251,10 +284,18 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     planner = vehicle if plan_vehicle is None else plan_vehicle
     plan = lap_time(line, planner, mu_scale=mu_line, model=model)
     p, gears, rpm_t, torque_t = single_track.car_arrays(vehicle)
-    # both drivers follow the model's speed profile on the line with plan_grip of the grip
-    v_ref = lap_time(line, vehicle.replace(mu=planner.mu * params["plan_grip"]),
-                     mu_scale=mu_line, model=model).v_mps
-    pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref)
+    # both drivers follow the model's speed profile on the line with plan_grip of the grip;
+    # the tracking driver then learns, lap by lap, how much of it each vertex allows
+    aiming = vehicle.replace(mu=planner.mu * params["plan_grip"])
+    v_ref = lap_time(line, aiming, mu_scale=mu_line, model=model)
+    lap_plans = [float(v_ref.time_s)]
+    lap_grips = [params["plan_grip"]]
+    pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref.v_mps)
+    learning = driver == "tracking" and laps > 1 and params["learn_step"] > 0.0
+    grip = np.full(len(line), params["plan_grip"])
+    ceiling = np.full(len(line), params["learn_max"])
+    stats = lap_stats(len(line))
+    first = None
     length = float(sl[-1])
     tpts = np.ascontiguousarray(track.xy, dtype=np.float64)
     tseg = np.hypot(*(np.roll(tpts, -1, axis=0) - tpts).T)
@@ -285,10 +326,23 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     chunk = max(1, int(round(chunk_s / dt)))
     kind = DRIVERS[driver]
     t0 = time.perf_counter()
+    lap_seen = 0
     while aux[A_STATUS] == 0.0:
         _loop(state, aux, tstate, laps_t, log, chunk, laps, dt, log_every, t_max, kind, prm,
               p, gears, rpm_t, torque_t, pts, sl, v_plan, a_plan, k_plan, hd_plan, length,
-              tpts, tsl, twl, twr, tmu, half_width, aids)
+              tpts, tsl, twl, twr, tmu, half_width, aids, stats, learning)
+        if learning and aux[A_STATUS] == 0.0 and int(aux[A_LAP]) > lap_seen:
+            # a lap is done: re-plan the next one with what it showed, from where the car is
+            lap_seen = int(aux[A_LAP])
+            first = stats.copy() if first is None else first
+            grip, ceiling = learned_grip(grip, ceiling, stats, first, sl, v_plan, params)
+            scale = grip / params["plan_grip"]
+            v_ref = lap_time(line, aiming, model=model,
+                             mu_scale=scale if mu_line is None else mu_line * scale)
+            lap_plans.append(float(v_ref.time_s))
+            lap_grips.append(float(grip.mean()))
+            _p, _s, v_plan, a_plan, _k, _h = line_plan(line, v_ref.v_mps)
+            stats = lap_stats(len(line))
         if callback is not None:
             callback({"t_s": aux[A_T], "lap": int(aux[A_LAP]), "laps": laps,
                       "predicted_lap_s": plan.time_s})
@@ -304,5 +358,7 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
         predicted_lap_s=float(plan.time_s), completed=status == DONE, status=STATUS[status],
         max_off_track_m=float(aux[A_MAXOFF]), max_lateral_error_m=float(aux[A_MAXLAT]),
         sim_time_s=float(aux[A_T]), wall_s=wall, driver=driver, line_xy=pts,
-        line_v_mps=np.asarray(plan.v_mps[:len(line)], dtype=np.float64))
+        line_v_mps=np.asarray(plan.v_mps[:len(line)], dtype=np.float64),
+        lap_plan_s=tuple(lap_plans[:max(1, min(done, laps))]),
+        lap_grip=tuple(lap_grips[:max(1, min(done, laps))]), grip_fraction=grip)
 

@@ -19,9 +19,11 @@ speed v_i at each vertex (the plan).
 
 **The tracking driver** (the default), of this project's design:
 
-- the reference: the speed profile this car can drive on the line (reference.py) with mu
-  times `plan_grip` (a margin for control: at its full grip the car has nothing left to
-  correct a slide with);
+- the reference: the car model's speed profile on the line with mu times `plan_grip` (a
+  margin for control: at its full grip the car has nothing left to correct a slide with) on
+  the first lap; after each lap it re-plans with a grip fraction per vertex that it learns
+  from the lap (`learned_grip`: more where the lap stayed clean, less where the car slid or
+  came near an edge);
 - speed: feed-forward of the reference's acceleration v dv/ds at the car's progress plus
   `t_preview` seconds, plus feedback k_v (v_plan - v); the wanted force m a + drag is turned
   into throttle (by the engine's force at full throttle in the current gear) or brake pedal (by
@@ -60,9 +62,11 @@ from .model import (
     PSI,
     QLS,
     SMAX,
+    STEER,
     TB,
     TBR,
     TC,
+    TE,
     VX,
     VY,
     H,
@@ -93,13 +97,18 @@ THESIS_BY_CAR = {"formula": {"k_throttle": 0.201, "k_target": 4.73, "plan_grip":
                  "road": {"k_throttle": 1.80, "k_target": 11.9, "plan_grip": 0.607}}
 THESIS_MARGIN_M = 2.5
 THESIS_MARGIN_BY_CAR = {"formula": 1.5, "gt": 2.5, "road": 2.5}
-#: the tracking driver's; plan_grip 0.95: on the car model's speeds it keeps 5 % of the grip for
-#: control. Budapest, Monza, Spa x 3 cars: 0.97 gave +1.6-2.5 % on the prediction, 0.98
-#: +1.4-2.0 %, 0.99 +1.2-1.8 % but 0.5 m off the track on Budapest/gt; 0.98 lost the line on the
-#: demo's track made from GPS (its curvature is noisier), and 0.97 with examples/hatch.toml
-#: (front drive, 0.5 m centre of gravity) on club, which 0.95 drives
+#: the tracking driver's; plan_grip 0.95: its first lap on the car model's speeds keeps 5 % of
+#: the grip for control, the margin that is safe everywhere; a uniform 0.97 lost the line with
+#: examples/hatch.toml (front drive, 0.5 m centre of gravity) on club, 0.98 on the demo's track
+#: made from GPS, 0.99 went 0.5 m off the track on Budapest/gt. From there it learns, lap by
+#: lap, where it may plan with more (learned_grip; learn_step 0: never): on the 13 shared
+#: tracks x 3 cars the learned laps are 0.8-2.2 % over the prediction, against 1.8-4.5 % at a
+#: uniform 0.95 (bench/README.md, the car model's section)
 TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, "x_la": 23.5,
-                   "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0}
+                   "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0, "learn_step": 0.01,
+                   "learn_max": 1.0, "learn_err_m": 0.25, "learn_clear_m": 0.25,
+                   "learn_slip": 0.985, "learn_hold_m": 0.05, "learn_window_s": 3.0,
+                   "learn_ramp": 0.0005}
 
 
 @njit(cache=True)
@@ -276,6 +285,33 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     return throttle, delta / (p[SMAX] * steer_reach(v, p))
 
 
+@njit(cache=True)
+def _usage(alpha, b, p):
+    """The Magic Formula's force at slip angle alpha as a fraction of its peak, rising on
+    past the peak (2 - the fraction there), so that it orders slip angles."""
+    peak = math.tan(0.5 * math.pi / p[TC]) / b
+    ba = b * abs(alpha)
+    f = math.sin(p[TC] * math.atan(ba - p[TE] * (ba - math.atan(ba))))
+    return f if abs(alpha) <= peak else 2.0 - f
+
+
+@njit(cache=True)
+def tyre_usage(state, p):
+    """(front, rear) axle's cornering force as a fraction of its peak at its load (1: the
+    peak; past it, more, though the force falls: the front pushes, the rear lets go), from the
+    axles' slip angles and the Magic Formula (E = 0 for the peak's slip angle). The learning
+    driver watches the rear's (drive.py)."""
+    vx = max(state[VX], 1.0)
+    v2 = state[VX] ** 2 + state[VY] ** 2
+    fzf, fzr = axle_loads(v2, state[AX], p)
+    L = p[LF] + p[LR]
+    af = math.atan2(state[VY] + p[LF] * state[R], vx) - state[STEER]
+    ar = math.atan2(state[VY] - p[LR] * state[R], vx)
+    bf = p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0)) ** p[QLS]
+    br = p[TBR] * (p[M] * G * p[LF] / L / max(fzr, 1.0)) ** p[QLS]
+    return _usage(af, bf, p), _usage(ar, br, p)
+
+
 def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
     """(points, s with the closing length, v, a = v dv/ds, signed curvature, heading) at the
     vertices of a closed line, the arrays the drivers read."""
@@ -293,3 +329,83 @@ def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
     return pts, sl, v, a, loop_curvature(pts), heading
 
 
+
+
+#: the columns of the per-vertex evidence a lap leaves (drive.py's loop fills them)
+STAT_ERR, STAT_ROOM, STAT_SLIP_F, STAT_SLIP_R = range(4)
+
+
+def lap_stats(n: int) -> np.ndarray:
+    """An empty record of a lap's per-vertex evidence: (n, 4), the maxima at 0, the room at
+    +inf (a vertex the car did not reach keeps them)."""
+    out = np.zeros((n, 4))
+    out[:, STAT_ROOM] = np.inf
+    return out
+
+
+def _ahead(flag: np.ndarray, sl: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """Per vertex i: whether a flagged vertex lies within reach[i] ahead of it along the closed
+    line (vertex arc lengths sl, n + 1 of them) or at it."""
+    n = flag.shape[0]
+    length = sl[-1]
+    at = sl[:-1][flag]
+    if at.size == 0:
+        return np.zeros(n, dtype=bool)
+    marks = np.concatenate([at, at + length])
+    j = np.searchsorted(marks, sl[:-1])
+    return marks[np.minimum(j, marks.size - 1)] - sl[:-1] <= reach
+
+
+def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np.ndarray,
+                 sl: np.ndarray, v_mps: np.ndarray, prm: dict[str, float]
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The tracking driver's lesson from a lap (iterative learning, as Kapania and Gerdes's
+    Shelley learns a track lap by lap): the fraction of the grip its next lap plans with at
+    each vertex of the line, from the lap's per-vertex evidence `stats` (lap_stats) and the
+    first lap's `first` (planned at plan_grip, the margin that is safe everywhere).
+
+    - trouble within `learn_window_s` of driving after a vertex (where a too-fast entry shows):
+      the lateral error grew `learn_err_m` over the first lap's, or the footprint came within
+      `learn_clear_m` of an edge (and 5 cm nearer than on the first lap): its grip drops below
+      plan_grip by `learn_step` and stays at most there;
+    - a warning within half that window: the rear tyres past `learn_slip` of their peak force
+      and more than on the first lap (or past the peak), the error or the edge `learn_hold_m`
+      worse than on the first lap: its grip stays where it is, for good;
+    - elsewhere it rises by `learn_step`, up to `learn_max`.
+
+    The ceilings change by at most `learn_ramp` per metre along the line (a step in the grip
+    would ask for braking in the middle of a corner), and never fall below plan_grip less five
+    steps. Returns (grip, ceiling)."""
+    step = prm["learn_step"]
+    err, room, rear = stats[:, STAT_ERR], stats[:, STAT_ROOM], stats[:, STAT_SLIP_R]
+    err0, room0, rear0 = first[:, STAT_ERR], first[:, STAT_ROOM], first[:, STAT_SLIP_R]
+    window = v_mps * prm["learn_window_s"]
+    # trouble: the car left the line or came close to an edge; grip falls there
+    bad = _ahead((err > err0 + prm["learn_err_m"])
+                 | (room < np.minimum(prm["learn_clear_m"], room0 - 0.05)), sl, window)
+    # a warning: the rear near its peak, the error or the room a little worse than on the
+    # first lap; grip stays where it is
+    warn = _ahead(((rear > prm["learn_slip"]) & ((rear > rear0 + 0.01) | (rear >= 1.0)))
+                  | (err > err0 + prm["learn_hold_m"]) | (room < room0 - prm["learn_hold_m"]),
+                  sl, 0.5 * window)
+    # trouble sends the grip below the first lap's at once (the first lap was clean there)
+    low = np.minimum(grip, prm["plan_grip"]) - step
+    cap = np.where(bad, np.minimum(cap, low), np.where(warn, np.minimum(cap, grip), cap))
+    cap = _ramped(np.maximum(cap, prm["plan_grip"] - 5.0 * step), sl, prm["learn_ramp"])
+    grip = np.minimum(np.where(bad, low, grip + step), cap)
+    return grip, cap
+
+
+def _ramped(cap: np.ndarray, sl: np.ndarray, per_m: float) -> np.ndarray:
+    """The largest values <= cap that change by at most per_m per metre along the closed line
+    (a dip in the ceiling spreads to its neighbours: a step in the grip would ask for a step in
+    the speed, braking in the middle of a corner)."""
+    d = np.diff(sl)
+    out = cap.copy()
+    n = out.shape[0]
+    for _ in range(2):  # twice round: the closing segment carries the ramp across the start
+        for i in range(1, n + 1):
+            out[i % n] = min(out[i % n], out[i - 1] + per_m * d[i - 1])
+        for i in range(n - 1, -1, -1):
+            out[i] = min(out[i], out[(i + 1) % n] + per_m * d[i])
+    return out
