@@ -11,10 +11,12 @@ estimate of each under the car model, drive's default, whose speeds both drivers
 is the point mass's); `car_ref_s` the simulated car's quasi-steady limit on the tracking line at
 full grip (sim/limit.py, no driver: what load transfer, the driven axle and the gearbox cost; see
 bench_car_limit.py for each effect alone), `cvt_ref_s` the same with the CVT (the optimizer's
-constant power) instead of the gearbox. Then for each driver the last completed lap of `--laps` (a
-flying start, so every lap is a flying lap), its gap to the prediction in % (`_gap_%`) and to the
-car's own limit on that line (`_vs_car_%`), the largest distance of the car's footprint outside the
-track edges, the largest distance from the line, whether all laps were completed, and the real-time
+constant power) instead of the gearbox. Then for each driver the best completed lap of `--laps` (a
+flying start, so every lap is a flying lap; the tracking driver learns the track lap by lap, its
+first lap at 95 % of the grip, see bench_car_model.py), its gap to the prediction in % (`_gap_%`)
+and to the car's own limit on that line (`_vs_car_%`), the largest distance of the car's footprint
+outside the track edges, the largest distance from the line, whether all laps were completed, and
+the real-time
 factor (simulated time / wall time, one core, after the compile). The last lines count the issue's
 targets: laps completed with the footprint on the track, within 5 % (thesis) and 1.5 % (tracking)
 of the prediction, and the real-time factor against 500.
@@ -81,7 +83,7 @@ def main() -> None:
     cols += [Col("realtime_x", ".0f")]
     table = Table(cols, out, f"simulated drives of the mintime line with {LINE_MARGIN_M} m "
                   "margin (tracking) and the thesis driver's margin per car, "
-                  f"{args.laps} laps from a flying start; lap = the last completed one")
+                  f"{args.laps} laps from a flying start; lap = the best completed one")
     tnames = all_tracks() if args.all else names(args.tracks, ("Budapest", "Monza", "Spa"))
     for tname in tnames:
         tr = track(tname)
@@ -94,7 +96,7 @@ def main() -> None:
                 r = drive(tr, vehicle, line, laps=args.laps, driver=d)
                 pred = "predicted_s" if d == "tracking" else "thesis_pred_s"
                 row[pred] = r.predicted_lap_s
-                lap = r.lap_times_s[-1] if r.lap_times_s else None
+                lap = r.best_lap_s
                 ref = car_reference_s(line, vehicle)
                 if d == "tracking":
                     row["car_ref_s"] = ref

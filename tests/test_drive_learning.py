@@ -1,0 +1,122 @@
+"""The tracking driver's lap-by-lap learning (sim/driver.py learned_grip, sim/drive.py): it
+plans its first lap as before, then more of the grip where its laps stay clean and less where
+the car slides; it gets faster, stays on the track, and does the same every time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from racingline import InputError, Vehicle
+from racingline.circuits import builtin_track
+from racingline.sim import drive, margin_line
+from racingline.sim.driver import (
+    STAT_ERR,
+    STAT_ROOM,
+    STAT_SLIP_R,
+    TRACKING_PARAMS,
+    lap_stats,
+    learned_grip,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def hatch_on_club():
+    """The README's drive example: examples/hatch.toml (front drive, a high centre of
+    gravity: a uniform 0.97 of its grip lost the line here) on club, on drive's own line."""
+    track = builtin_track("club")
+    car = Vehicle.load(ROOT / "examples" / "hatch.toml")
+    return track, car, margin_line(track, car, model="car")
+
+
+def test_the_learned_laps_are_faster_and_stay_on_the_track(hatch_on_club):
+    track, car, line = hatch_on_club
+    learned = drive(track, car, line, laps=7)
+    fixed = drive(track, car, line, laps=7, driver_params={"learn_step": 0.0})
+    assert learned.completed and learned.max_off_track_m == 0.0
+    assert learned.max_lateral_error_m < 1.0
+    # the first lap is the driver's without learning, to the bit
+    assert learned.lap_times_s[0] == fixed.lap_times_s[0]
+    assert learned.lap_plan_s[0] == fixed.lap_plan_s[0]
+    # then it plans with more of the grip, and drives faster, by more than 0.8 %
+    assert learned.lap_grip[0] == TRACKING_PARAMS["plan_grip"]
+    assert learned.lap_grip[-1] > learned.lap_grip[0] + 0.02
+    assert all(np.diff(learned.lap_plan_s[:5]) < 0.0)
+    assert learned.best_lap_s < 0.992 * learned.lap_times_s[0]
+    assert learned.best_lap_s < 0.992 * min(fixed.lap_times_s)
+    # without learning every lap aims at the same plan
+    assert set(fixed.lap_plan_s) == {fixed.lap_plan_s[0]}
+    assert set(fixed.lap_grip) == {TRACKING_PARAMS["plan_grip"]}
+
+
+def test_the_learning_is_deterministic(hatch_on_club):
+    track, car, line = hatch_on_club
+    a = drive(track, car, line, laps=4)
+    b = drive(track, car, line, laps=4)
+    assert a.lap_times_s == b.lap_times_s and a.lap_plan_s == b.lap_plan_s
+    np.testing.assert_array_equal(a.grip_fraction, b.grip_fraction)
+    np.testing.assert_array_equal(a.telemetry["v_mps"], b.telemetry["v_mps"])
+
+
+def _line(n: int = 200, radius: float = 100.0):
+    """A circle's arc lengths and a speed of 30 m/s: what learned_grip reads of the line."""
+    step = 2.0 * np.pi * radius / n
+    return np.arange(n + 1) * step, np.full(n, 30.0)
+
+
+def test_learned_grip_rises_where_clean_and_falls_where_the_car_slid():
+    prm = dict(TRACKING_PARAMS)
+    sl, v = _line()
+    n = v.shape[0]
+    first = lap_stats(n)
+    first[:, STAT_ERR] = 0.2
+    first[:, STAT_ROOM] = 0.5
+    first[:, STAT_SLIP_R] = 0.9
+    grip = np.full(n, prm["plan_grip"])
+    cap = np.full(n, prm["learn_max"])
+    up, cap_up = learned_grip(grip, cap, first.copy(), first, sl, v, prm)
+    np.testing.assert_allclose(up, prm["plan_grip"] + prm["learn_step"])
+    # a slide at vertex 100: 1.5 m off the line
+    slid = first.copy()
+    slid[100, STAT_ERR] = 1.5
+    down, cap_down = learned_grip(up, cap_up, slid, first, sl, v, prm)
+    ds = sl[1] - sl[0]
+    before = int(round(v[0] * prm["learn_window_s"] / ds))  # the window before the slide
+    assert np.all(down[100 - before:101] < prm["plan_grip"])
+    assert np.all(cap_down[100 - before:101] < prm["plan_grip"])
+    # the ceiling ramps back up, at learn_ramp per metre, and far away the grip still rises
+    assert np.all(np.diff(cap_down) <= prm["learn_ramp"] * ds + 1e-12)
+    assert down[40] == pytest.approx(up[40] + prm["learn_step"])
+    # after the slide, it never rises there again above the level below plan_grip
+    again, _ = learned_grip(down, cap_down, first.copy(), first, sl, v, prm)
+    assert np.all(again[100 - before:101] <= down[100 - before:101])
+
+
+def test_learned_grip_holds_where_the_rear_nears_its_peak():
+    prm = dict(TRACKING_PARAMS)
+    sl, v = _line()
+    n = v.shape[0]
+    first = lap_stats(n)
+    first[:, STAT_ERR] = 0.2
+    first[:, STAT_ROOM] = 0.5
+    first[:, STAT_SLIP_R] = 0.9
+    grip = np.full(n, 0.97)
+    warm = first.copy()
+    warm[50, STAT_SLIP_R] = 0.99  # past learn_slip and more than on the first lap
+    held, cap = learned_grip(grip, np.full(n, prm["learn_max"]), warm, first, sl, v, prm)
+    assert held[50] == 0.97 and cap[50] == 0.97
+    assert held[150] == pytest.approx(0.98)
+
+
+@pytest.mark.parametrize(("params", "what"), [
+    ({"learn_step": -0.01}, "learn_step"), ({"learn_step": 0.2}, "learn_step"),
+    ({"learn_max": 0.9}, "learn_max"), ({"learn_window_s": 0.0}, "learn_window_s"),
+    ({"learn_ramp": float("nan")}, "learn_ramp")])
+def test_bad_learning_parameters_are_named(params, what):
+    track = builtin_track("oval")
+    with pytest.raises(InputError, match=what):
+        drive(track, Vehicle.preset("gt"), track.xy, driver_params=params)
