@@ -63,19 +63,21 @@ def test_the_learning_is_deterministic(hatch_on_club):
 
 
 def _line(n: int = 200, radius: float = 100.0):
-    """A circle's arc lengths and a speed of 30 m/s: what learned_grip reads of the line."""
+    """A circle's arc lengths, a speed of 30 m/s (what learned_grip reads of the line) and a
+    clean first lap's evidence: 0.2 m from the line, 0.5 m from the edges, the rear tyres at
+    90 % of their peak."""
     step = 2.0 * np.pi * radius / n
-    return np.arange(n + 1) * step, np.full(n, 30.0)
-
-
-def test_learned_grip_rises_where_clean_and_falls_where_the_car_slid():
-    prm = dict(TRACKING_PARAMS)
-    sl, v = _line()
-    n = v.shape[0]
     first = lap_stats(n)
     first[:, STAT_ERR] = 0.2
     first[:, STAT_ROOM] = 0.5
     first[:, STAT_SLIP_R] = 0.9
+    return np.arange(n + 1) * step, np.full(n, 30.0), first
+
+
+def test_learned_grip_rises_where_clean_and_falls_where_the_car_slid():
+    prm = dict(TRACKING_PARAMS)
+    sl, v, first = _line()
+    n = v.shape[0]
     grip = np.full(n, prm["plan_grip"])
     cap = np.full(n, prm["learn_max"])
     up, cap_up = learned_grip(grip, cap, first.copy(), first, sl, v, prm)
@@ -98,12 +100,8 @@ def test_learned_grip_rises_where_clean_and_falls_where_the_car_slid():
 
 def test_learned_grip_holds_where_the_rear_nears_its_peak():
     prm = dict(TRACKING_PARAMS)
-    sl, v = _line()
+    sl, v, first = _line()
     n = v.shape[0]
-    first = lap_stats(n)
-    first[:, STAT_ERR] = 0.2
-    first[:, STAT_ROOM] = 0.5
-    first[:, STAT_SLIP_R] = 0.9
     grip = np.full(n, 0.97)
     warm = first.copy()
     warm[50, STAT_SLIP_R] = 0.99  # past learn_slip and more than on the first lap
