@@ -4,6 +4,7 @@ the car slides; it gets faster, stays on the track, and does the same every time
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 from racingline import InputError, Vehicle
 from racingline.circuits import builtin_track
+from racingline.cli import main
 from racingline.sim import drive, margin_line
 from racingline.sim.driver import (
     STAT_ERR,
@@ -118,3 +120,15 @@ def test_bad_learning_parameters_are_named(params, what):
     track = builtin_track("oval")
     with pytest.raises(InputError, match=what):
         drive(track, Vehicle.preset("gt"), track.xy, driver_params=params)
+
+
+def test_laps_json_has_each_laps_plan(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["drive", "oval", "--car", "gt", "--laps", "3", "--out", str(out),
+                 "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    laps = json.loads((out / "laps.json").read_text())
+    assert laps["completed"] and len(laps["lap_plan_s"]) == len(laps["lap_grip"]) == 3
+    assert laps["lap_grip"][0] == TRACKING_PARAMS["plan_grip"] < laps["lap_grip"][2]
+    assert laps["lap_plan_s"][2] < laps["lap_plan_s"][0]
+    assert laps["best_lap_s"] == min(laps["lap_times_s"]) < laps["lap_times_s"][0]

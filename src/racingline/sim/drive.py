@@ -197,7 +197,8 @@ class DriveResult:
                 "predicted_lap_s": self.predicted_lap_s, "completed": self.completed,
                 "status": self.status, "max_off_track_m": self.max_off_track_m,
                 "max_lateral_error_m": self.max_lateral_error_m, "driver": self.driver,
-                "sim_time_s": self.sim_time_s, "real_time_factor": self.real_time_factor}
+                "sim_time_s": self.sim_time_s, "real_time_factor": self.real_time_factor,
+                "lap_plan_s": list(self.lap_plan_s), "lap_grip": list(self.lap_grip)}
 
 
 def _driver_params(driver: str, params: dict | None, car: str = "") -> dict[str, float]:
