@@ -134,37 +134,58 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         off = 0
     # forward pass over segments q: node q -> q + 1; the tape keeps, per step, the partials
     # of f_{q+1} by v_lim,j^2 (0), by f_q (1), by kappa_h (2) and by d_h (3)
+    # flying: once lap 2 reaches a node bit-equal to lap 1's, every later step repeats lap
+    # 1's exactly (the same vertex, speed and cap), so they are copied, not recomputed
     for q in range(nf):
         h = vx[q]
         j = vx[q + 1]
         w = f[q]
-        if car:  # min(engine, tyres) - drag
-            at, dat_w, dat_k = car_tyre(w, k[h], mu[h] / mu_ref, G, kdf, env, a2,
-                                        0.1 * eps * mu[h] * G)
-            fe, dfe = engine(env, w)
-            fx, sd, st = _smin(fe, at, eps * mu[h] * G)
-            dfx_w = sd * dfe + st * dat_w
-            aa, hq, hf, hw = shift_loss(env, w, fx - kd * w, fx)
-            daa_w = hq * (dfx_w - kd) + hf * dfx_w + hw
-            kfac = (hq + hf) * st
+        tau = eps * 2.0 * dref[h] * mu[h] * G
+        # a_a >= -k_d v^2 - log(2) eps mu g for both models (drive and grip >= 0, their soft
+        # minimum at most tau log 2 below): where even that leaves the speed above the next
+        # limit by more than the soft minimum's reach, the step is the limit exactly (its
+        # partials 1 by it, 0 else) and the drive and grip need no lookup
+        if u[j] > 1e-9 and w * (1.0 - 2.0 * d[h] * kd) - u[j] > (
+                25.0 * tau + 2.0 * d[h] * eps * mu[h] * G + 1e-12 * w):
+            f[q + 1] = u[j]
+            tape[0, q] = 1.0
+            tape[1, q] = 0.0
+            tape[2, q] = 0.0
+            tape[3, q] = 0.0
         else:
-            at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
-            if w > 0.0:
-                drive = pm / math.sqrt(w) - kd * w
-                aa, sd, st = _smin(drive, at, eps * mu[h] * G)
-                daa_w = sd * (-0.5 * pm / (w * math.sqrt(w)) - kd) + st * dat_w
+            if car:  # min(engine, tyres) - drag
+                at, dat_w, dat_k = car_tyre(w, k[h], mu[h] / mu_ref, G, kdf, env, a2,
+                                            0.1 * eps * mu[h] * G)
+                fe, dfe = engine(env, w)
+                fx, sd, st = _smin(fe, at, eps * mu[h] * G)
+                dfx_w = sd * dfe + st * dat_w
+                aa, hq, hf, hw = shift_loss(env, w, fx - kd * w, fx)
+                daa_w = hq * (dfx_w - kd) + hf * dfx_w + hw
+                kfac = (hq + hf) * st
             else:
-                aa, st, daa_w = at, 1.0, dat_w
-            kfac = st
-        prop = w + 2.0 * d[h] * aa
-        if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
-            prop, kfac, daa_w, aa = 1e-9, 0.0, -0.5 / d[h], 0.0
-        s, sl, sp = _smin(u[j], prop, eps * 2.0 * dref[h] * mu[h] * G)
-        f[q + 1] = s
-        tape[0, q] = sl
-        tape[1, q] = sp * (1.0 + 2.0 * d[h] * daa_w)
-        tape[2, q] = sp * 2.0 * d[h] * kfac * dat_k
-        tape[3, q] = sp * 2.0 * aa
+                at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
+                if w > 0.0:
+                    drive = pm / math.sqrt(w) - kd * w
+                    aa, sd, st = _smin(drive, at, eps * mu[h] * G)
+                    daa_w = sd * (-0.5 * pm / (w * math.sqrt(w)) - kd) + st * dat_w
+                else:
+                    aa, st, daa_w = at, 1.0, dat_w
+                kfac = st
+            prop = w + 2.0 * d[h] * aa
+            if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
+                prop, kfac, daa_w, aa = 1e-9, 0.0, -0.5 / d[h], 0.0
+            s, sl, sp = _smin(u[j], prop, tau)
+            f[q + 1] = s
+            tape[0, q] = sl
+            tape[1, q] = sp * (1.0 + 2.0 * d[h] * daa_w)
+            tape[2, q] = sp * 2.0 * d[h] * kfac * dat_k
+            tape[3, q] = sp * 2.0 * aa
+        if mode == 0 and q + 1 >= n and f[q + 1] == f[q + 1 - n]:
+            for r in range(q + 1, nf):
+                f[r + 1] = f[r + 1 - n]
+                for row in range(4):
+                    tape[row, r] = tape[row, r - n]
+            break
     # backward pass from the last node: v_q = smin(cap_q, v_{q+1} + 2 d (a_grip,t + k_d v^2)),
     # cap_q = f of node q (of the second lap when flying); the tape keeps the partials of v_q
     # by its cap (4), v_{q+1} (5), kappa_j (6), d_h (7)
@@ -173,19 +194,36 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         h = vx[q]
         j = vx[q + 1]
         w = v[q + 1]
-        if car:  # the tyres' and brakes' force
-            at, dat_w, dat_k = car_tyre(w, k[j], mu[j] / mu_ref, G, kdf, env, b2,
-                                        0.1 * eps * mu[j] * G)
-        else:
-            at, dat_w, dat_k = _grip_t(w, k[j], mu[j], kdf, 0.1 * eps * mu[j] * G)
-        prop = w + 2.0 * d[h] * (at + kd * w)
         c = q if mode != 0 else (q + off if q < n else q)
-        s, sa, sb = _smin(f[c], prop, eps * 2.0 * dref[h] * mu[j] * G)
-        v[q] = s
-        tape[4, q] = sa
-        tape[5, q] = sb * (1.0 + 2.0 * d[h] * (dat_w + kd))
-        tape[6, q] = sb * 2.0 * d[h] * dat_k
-        tape[7, q] = sb * 2.0 * (at + kd * w)
+        tau = eps * 2.0 * dref[h] * mu[j] * G
+        # braking only adds speed going backwards: a cap below w by more than the soft
+        # minimum's reach is the step exactly, with no lookup of the grip
+        if w - f[c] > 25.0 * tau or (tau == 0.0 and f[c] <= w):
+            v[q] = f[c]
+            tape[4, q] = 1.0
+            tape[5, q] = 0.0
+            tape[6, q] = 0.0
+            tape[7, q] = 0.0
+        else:
+            if car:  # the tyres' and brakes' force
+                at, dat_w, dat_k = car_tyre(w, k[j], mu[j] / mu_ref, G, kdf, env, b2,
+                                            0.1 * eps * mu[j] * G)
+            else:
+                at, dat_w, dat_k = _grip_t(w, k[j], mu[j], kdf, 0.1 * eps * mu[j] * G)
+            prop = w + 2.0 * d[h] * (at + kd * w)
+            s, sa, sb = _smin(f[c], prop, tau)
+            v[q] = s
+            tape[4, q] = sa
+            tape[5, q] = sb * (1.0 + 2.0 * d[h] * (dat_w + kd))
+            tape[6, q] = sb * 2.0 * d[h] * dat_k
+            tape[7, q] = sb * 2.0 * (at + kd * w)
+        # flying: lap 2 bit-equal to lap 1 at this node repeats it from here (as forward)
+        if mode == 0 and q <= n and v[q] == v[q + n]:
+            for r in range(q - 1, bstop - 1, -1):
+                v[r] = v[r + n]
+                for row in range(4, 8):
+                    tape[row, r] = tape[row, r + n]
+            break
     if mode != 0:
         v[0] = f[0]
     # time (5.5, 5.6) over nodes 0..nt and its partials by their speeds^2 and by d

@@ -65,6 +65,15 @@ from .result import MethodResult
 #: (eps, iterations) per stage on the coarse levels and on the full-resolution level
 COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.3, 400), (0.1, 400))
 FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 300), (0.0, 300))
+#: the car model's (its default): one coarse stage, not two, and a stage at 0.003 before the
+#: estimate itself, shorter. Its tables' interpolation is only piecewise linear: at eps = 0.3
+#: the smoothed engine-or-tyre minimum lies so far below both (the lap 15 % slow, against the
+#: point mass's 6 %) that the stage optimizes a line for the smoothing, and at eps = 0 a step
+#: costs 3.5 evaluations (the tables' kinks). Measured on 6 tracks x 3 cars against the point
+#: mass's schedule: 0.82 of the evaluations (vertex-weighted), lap times -0.019 to +0.001 %
+CAR_COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 400),)
+CAR_FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 300),
+                                                    (0.003, 150), (0.0, 100))
 #: the full level's iterations are for this many vertices (Spa, the largest shared track); a
 #: smaller track gets proportionally more (at most twice as many) in about the same time
 BUDGET_VERTICES = 1400
@@ -173,15 +182,16 @@ def _dent_inside(problem: LineProblem, o: np.ndarray) -> np.ndarray:
 
 def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | None = None,
         min_points: int = 50, memory: int = 40, precondition: float = PRECONDITION,
-        schedule: Sequence[tuple[float, int]] = FINE_SCHEDULE,
-        coarse_schedule: Sequence[tuple[float, int]] = COARSE_SCHEDULE,
+        schedule: Sequence[tuple[float, int]] | None = None,
+        coarse_schedule: Sequence[tuple[float, int]] | None = None,
         callback: Callable[[dict], Any] | None = None) -> MethodResult:
     """Minimise the lap time of `problem` (objective 'time', any mode).
 
     Without `init`: from the centre line on the coarsest level (halving while more than
     2 * min_points vertices remain, at most `levels` times), each level's stages
     (`coarse_schedule`, then `schedule` on the full level and on every level at most
-    FINE_SPACING_M apart, its iterations scaled by BUDGET_VERTICES / n between 1 and 2), each
+    FINE_SPACING_M apart, its iterations scaled by BUDGET_VERTICES / n between 1 and 2; None:
+    the model's, FINE_SCHEDULE and COARSE_SCHEDULE or the car's CAR_*), each
     finer level from the coarser line by `prolong`, preconditioned with c = `precondition`
     (0: none). With `init` (offsets): the full-level stages from it. Returns offsets, value
     (the estimate of that line), iterations, evaluations and levels; never worse than the
@@ -190,8 +200,11 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
         raise InputError(f"method 'mintime' minimises lap time, not '{problem.objective}'")
     if min_points < 3 or memory < 1 or not precondition >= 0.0:
         raise InputError("mintime: min_points must be >= 3, memory >= 1 and precondition >= 0")
-    fine = _schedule(schedule, "schedule")
-    coarse_stages = _schedule(coarse_schedule, "coarse_schedule")
+    car = problem.model == "car"
+    fine = _schedule((CAR_FINE_SCHEDULE if car else FINE_SCHEDULE) if schedule is None
+                     else schedule, "schedule")
+    coarse_stages = _schedule((CAR_COARSE_SCHEDULE if car else COARSE_SCHEDULE)
+                              if coarse_schedule is None else coarse_schedule, "coarse_schedule")
     chain = [problem]
     idxs: list[np.ndarray] = []
     if init is None:
@@ -218,7 +231,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
             o, value = solver(o, eps, round(iters * scale))
             if callback is not None:
                 callback({"level": level, "levels": len(chain), "eps": eps, "value": value,
-                          "n": prob.n})
+                          "n": prob.n, "stages": (len(chain) - 1) * len(coarse_stages)
+                          + len(fine)})
         iterations += solver.iterations
         evaluations += solver.evaluations
     o = problem.clip(o)

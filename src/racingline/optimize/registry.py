@@ -135,18 +135,14 @@ def linear_search(problem: LineProblem, init: np.ndarray | None = None, *,
 class _MintimeStages:
     """mintime's stage dicts as Progress events, with the fraction of its stages done."""
 
-    def __init__(self, callback: ProgressCallback, options: Mapping[str, Any],
-                 prefix: str = "") -> None:
-        defaults = inspect.signature(mintime.run).parameters
+    def __init__(self, callback: ProgressCallback, prefix: str = "") -> None:
         self.callback = callback
         self.prefix = prefix
-        self.fine = len(options.get("schedule", defaults["schedule"].default))
-        self.coarse = len(options.get("coarse_schedule", defaults["coarse_schedule"].default))
         self.done = 0
 
     def __call__(self, info: dict) -> None:
         self.done += 1
-        total = (info["levels"] - 1) * self.coarse + self.fine
+        total = info["stages"]
         self.callback(Progress("mintime", f"{self.prefix}level {info['levels'] - info['level']}/"
                                f"{info['levels']}, eps {info['eps']:g}, {info['n']} points",
                                info["value"], min(1.0, self.done / total)))
@@ -155,7 +151,7 @@ class _MintimeStages:
 def mintime_search(problem: LineProblem, init: np.ndarray | None = None, *,
                    callback: ProgressCallback | None = None, **options: Any) -> MethodResult:
     """mintime.run, its stages reported as Progress events."""
-    stages = None if callback is None else _MintimeStages(callback, options)
+    stages = None if callback is None else _MintimeStages(callback)
     return mintime.run(problem, init, callback=stages, **options)
 
 
@@ -166,7 +162,7 @@ def nlp_reference(problem: LineProblem, init: np.ndarray | None = None, *,
     line); an IPOPT run that does not end better than its start line (say, at its iteration
     limit) returns the start line, and its message says so."""
     if init is None:
-        stages = None if callback is None else _MintimeStages(callback, {}, "start line: ")
+        stages = None if callback is None else _MintimeStages(callback, "start line: ")
         init = mintime.run(problem, callback=stages).offsets
     res = nlp.run_isolated(problem, init, callback=callback, **options)
     start = problem.clip(init)
