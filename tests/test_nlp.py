@@ -273,3 +273,35 @@ def test_unknown_model_and_interpolation_are_one_line_errors() -> None:
     with pytest.raises(InputError, match="envelope_interp: 'cubic'") as err:
         nlp.run(LineProblem(track, car, model="car"), envelope_interp="cubic")
     assert "\n" not in str(err.value)
+
+
+def test_car_model_falls_back_to_the_other_interpolant(monkeypatch) -> None:
+    """Under the car model a run that IPOPT does not converge with the default tables is
+    solved once more with envelope_fallback from the same start, whose converged result counts
+    and whose message names both; a converged first run, the point mass, or no fallback solve
+    once."""
+    track, car = builtin_track("oval"), _car("gt")
+    start = optimize(track, car, model="car").offsets
+    real = nlp.solve
+    calls = []
+
+    def failing_smooth(problem, init, *, envelope_interp, **kw):
+        calls.append(envelope_interp)
+        res = real(problem, init, envelope_interp=envelope_interp, **kw)
+        if envelope_interp == "smooth":
+            return res.replace(status=FAILED, message="Infeasible_Problem_Detected")
+        return res
+
+    monkeypatch.setattr(nlp, "solve", failing_smooth)
+    problem = LineProblem(track, car, model="car")
+    res = nlp.run(problem, start)
+    assert calls == ["smooth", "bspline"]
+    assert res.status == SUCCESS
+    assert res.message == "smooth: Infeasible_Problem_Detected; bspline: Solve_Succeeded"
+    assert np.isclose(res.value, problem.evaluate(res.offsets))
+    calls.clear()
+    res = nlp.run(problem, start, envelope_fallback=None)
+    assert calls == ["smooth"] and res.status == FAILED
+    calls.clear()
+    nlp.run(LineProblem(track, car), optimize(track, car).offsets)
+    assert calls == ["smooth"]  # the point mass has no tables

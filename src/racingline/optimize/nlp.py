@@ -102,8 +102,39 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int =
         tol: float | None = None, print_level: int = 0, speed_scale: float = 1.0,
         mu_init: float = MU_INIT, mu_strategy: str = "monotone", hessian: str = "exact",
         spral_order: str = "metis", spral_scaling: str = "none", bound_push: float = BOUND_PUSH,
-        envelope_interp: str = "smooth",
+        envelope_interp: str = "smooth", envelope_fallback: str | None = "bspline",
         callback: ProgressCallback | None = None) -> MethodResult:
+    """Solve the minimum-time line as one NLP from offsets `init` (None: the centre line);
+    under the car model, where IPOPT does not converge with `envelope_interp`, once more from
+    the same start with `envelope_fallback` (None: not), whose result counts if it converged
+    (the two interpolants failed on different cases of the 39: nlp_car). The message then
+    names both. Everything else as `solve`."""
+    settings = dict(max_iter=max_iter, tol=tol, print_level=print_level,
+                    speed_scale=speed_scale, mu_init=mu_init, mu_strategy=mu_strategy,
+                    hessian=hessian, spral_order=spral_order, spral_scaling=spral_scaling,
+                    bound_push=bound_push, callback=callback)
+    if envelope_fallback is not None and envelope_fallback not in INTERPOLANTS:
+        raise InputError(f"envelope_fallback: '{envelope_fallback}' is not one of "
+                         f"{', '.join(INTERPOLANTS)}")
+    res = solve(problem, init, envelope_interp=envelope_interp, **settings)
+    if (problem.model != "car" or res.status == SUCCESS or envelope_fallback is None
+            or envelope_fallback == envelope_interp):
+        return res
+    again = solve(problem, init, envelope_interp=envelope_fallback, **settings)
+    if again.status != SUCCESS:
+        return res
+    return again.replace(message=f"{envelope_interp}: {res.message}; {envelope_fallback}: "
+                         f"{again.message}",
+                         info={**again.info, "solve_s": res.info["solve_s"]
+                               + again.info["solve_s"]})
+
+
+def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int = 3000,
+          tol: float | None = None, print_level: int = 0, speed_scale: float = 1.0,
+          mu_init: float = MU_INIT, mu_strategy: str = "monotone", hessian: str = "exact",
+          spral_order: str = "metis", spral_scaling: str = "none",
+          bound_push: float = BOUND_PUSH, envelope_interp: str = "smooth",
+          callback: ProgressCallback | None = None) -> MethodResult:
     """Solve the minimum-time line as one NLP from offsets `init` (None: the centre line).
 
     Returns offsets (within the bounds), value (the passes' lap time of that line,

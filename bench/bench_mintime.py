@@ -1,0 +1,98 @@
+"""mintime under each lap-time model, side by side: lap time and wall time per track and car.
+
+    python bench/bench_mintime.py [--tracks Spa,Monza] [--cars formula] [--repeats 3]
+                                  [--json PATH]
+
+For every track (default: all 13 shared ones, native spacing) and benchmark car, `optimize`
+(mintime, flying lap) under the thesis's point mass and under the car's own model
+(`model="car"`), one after the other on the same machine: each lap time, its best wall time of
+`--repeats` runs (the car's envelope is built once per car, before the clock starts, as a
+session does), and the ratio of the car's wall time to the point mass's. The issue-17 target:
+at most 1 s per circuit under the car model. A run is deterministic, so repeats give the same
+line; only the wall time varies with the machine's load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from _common import (
+    CARS,
+    Col,
+    Table,
+    all_tracks,
+    car,
+    header,
+    names,
+    require_shared,
+    track,
+    write_json,
+)
+
+from racingline.circuits import builtin_track
+from racingline.envelope import car_envelope
+from racingline.optimize import optimize
+
+TARGET_S = 1.0
+
+
+def best_run(tr, vehicle, model: str, repeats: int):
+    """(result, best wall time in s) of `repeats` mintime runs."""
+    best = None
+    wall = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = optimize(tr, vehicle, model=model)
+        wall = min(wall, time.perf_counter() - t0)
+        if best is not None and res.time_s != best.time_s:
+            sys.exit(f"{tr.name}: mintime is not deterministic ({best.time_s} s, then "
+                     f"{res.time_s} s)")
+        best = res
+    return best, wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tracks", help="comma-separated shared tracks (default: all 13)")
+    ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(CARS)})")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="runs per case; the best wall time counts (default 3)")
+    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
+    args = ap.parse_args()
+    if args.repeats < 1:
+        sys.exit(f"--repeats: needs at least 1, got {args.repeats}")
+    require_shared()
+    out = sys.stderr if args.json == "-" else sys.stdout
+    header(out)
+    for model in ("point-mass", "car"):  # compile the kernels off the clock
+        optimize(builtin_track("oval"), car("gt"), model=model)
+    cols = [Col("track", width=11), Col("car", width=7), Col("n", "d", 5),
+            Col("pm_s", ".3f", 8), Col("pm_rt", ".2f"), Col("car_s", ".3f", 8),
+            Col("car_rt", ".2f"), Col("car/pm_rt", ".2f")]
+    table = Table(cols, out, "mintime under the point mass and the car model: lap time (s) and "
+                  f"best wall time (rt, s) of {args.repeats}")
+    for tname in names(args.tracks, all_tracks()):
+        tr = track(tname)
+        for cname in names(args.cars, CARS):
+            vehicle = car(cname)
+            car_envelope(vehicle)  # built once per car, as in a session
+            pm, pm_rt = best_run(tr, vehicle, "point-mass", args.repeats)
+            cm, car_rt = best_run(tr, vehicle, "car", args.repeats)
+            table.row(track=tname, car=cname, n=tr.n, pm_s=pm.time_s, pm_rt=pm_rt,
+                      car_s=cm.time_s, car_rt=car_rt, **{"car/pm_rt": car_rt / pm_rt})
+    rows = table.rows
+    worst = max(rows, key=lambda r: r["car_rt"])
+    ratios = sorted(r["car/pm_rt"] for r in rows)
+    print(f"\ncar model: slowest run {worst['car_rt']:.2f} s ({worst['track']} / {worst['car']}; "
+          f"target <= {TARGET_S:g} s), {sum(r['car_rt'] <= TARGET_S for r in rows)} of "
+          f"{len(rows)} within it", file=out)
+    print(f"point mass: slowest run {max(r['pm_rt'] for r in rows):.2f} s; car / point mass "
+          f"wall time {ratios[0]:.2f} to {ratios[-1]:.2f} (median {ratios[len(ratios) // 2]:.2f})",
+          file=out, flush=True)
+    write_json(args.json, {"target_s": TARGET_S, "repeats": args.repeats, "rows": rows})
+
+
+if __name__ == "__main__":
+    main()
