@@ -18,18 +18,7 @@ import argparse
 import sys
 import time
 
-from _common import (
-    CARS,
-    Col,
-    Table,
-    all_tracks,
-    car,
-    header,
-    names,
-    require_shared,
-    track,
-    write_json,
-)
+import _common as bench
 
 from racingline.circuits import builtin_track
 from racingline.envelope import car_envelope
@@ -56,27 +45,27 @@ def best_run(tr, vehicle, model: str, repeats: int):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tracks", help="comma-separated shared tracks (default: all 13)")
-    ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(CARS)})")
+    ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(bench.CARS)})")
     ap.add_argument("--repeats", type=int, default=3,
                     help="runs per case; the best wall time counts (default 3)")
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args = ap.parse_args()
     if args.repeats < 1:
         sys.exit(f"--repeats: needs at least 1, got {args.repeats}")
-    require_shared()
+    bench.require_shared()
     out = sys.stderr if args.json == "-" else sys.stdout
-    header(out)
+    bench.header(out)
     for model in ("point-mass", "car"):  # compile the kernels off the clock
-        optimize(builtin_track("oval"), car("gt"), model=model)
-    cols = [Col("track", width=11), Col("car", width=7), Col("n", "d", 5),
-            Col("pm_s", ".3f", 8), Col("pm_rt", ".2f"), Col("car_s", ".3f", 8),
-            Col("car_rt", ".2f"), Col("car/pm_rt", ".2f")]
-    table = Table(cols, out, "mintime under the point mass and the car model: lap time (s) and "
-                  f"best wall time (rt, s) of {args.repeats}")
-    for tname in names(args.tracks, all_tracks()):
-        tr = track(tname)
-        for cname in names(args.cars, CARS):
-            vehicle = car(cname)
+        optimize(builtin_track("oval"), bench.car("gt"), model=model)
+    cols = [bench.Col("track", width=11), bench.Col("car", width=7), bench.Col("n", "d", 5),
+            bench.Col("pm_s", ".3f", 8), bench.Col("pm_rt", ".2f"), bench.Col("car_s", ".3f", 8),
+            bench.Col("car_rt", ".2f"), bench.Col("car/pm_rt", ".2f")]
+    table = bench.Table(cols, out, "mintime under the point mass and the car model: lap time "
+                        f"(s) and best wall time (rt, s) of {args.repeats}")
+    for tname in bench.names(args.tracks, bench.all_tracks()):
+        tr = bench.track(tname)
+        for cname in bench.names(args.cars, bench.CARS):
+            vehicle = bench.car(cname)
             car_envelope(vehicle)  # built once per car, as in a session
             pm, pm_rt = best_run(tr, vehicle, "point-mass", args.repeats)
             cm, car_rt = best_run(tr, vehicle, "car", args.repeats)
@@ -91,7 +80,7 @@ def main() -> None:
     print(f"point mass: slowest run {max(r['pm_rt'] for r in rows):.2f} s; car / point mass "
           f"wall time {ratios[0]:.2f} to {ratios[-1]:.2f} (median {ratios[len(ratios) // 2]:.2f})",
           file=out, flush=True)
-    write_json(args.json, {"target_s": TARGET_S, "repeats": args.repeats, "rows": rows})
+    bench.write_json(args.json, {"target_s": TARGET_S, "repeats": args.repeats, "rows": rows})
 
 
 if __name__ == "__main__":
