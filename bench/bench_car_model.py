@@ -25,6 +25,11 @@ LINE_MARGIN_M to spare each side, as `racingline drive` makes it):
   same margin (its best lap), and `win_s` = `pm_line_s` - `drive_s`: what the car model's line
   gains when driven.
 
+Last, `cornering drag`: what the simulated car's tyres cost in steady cornering at 97 % of its
+grip (at 30 and 70 m/s), which the car model leaves out: a tyre's force is square to its wheel,
+which runs at a slip angle to its path, so a cornering force pulls the car back by F_y sin(alpha)
+(sim/model.py's force laws, solved for the steady turn, coasting; against the aero drag there).
+
 The last lines count the issue's targets: `limit_%` within 0.5 %, `drive_%` within 1.5 % on the
 track throughout (all laps completed, `off_m` 0), and the car line driven faster than the
 point-mass line.
@@ -33,6 +38,7 @@ point-mass line.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from dataclasses import replace
@@ -50,11 +56,43 @@ from _common import (
     track,
     write_json,
 )
+from scipy.optimize import fsolve
 
+from racingline import Vehicle
 from racingline.laptime import lap_time
 from racingline.sim import drive, dynamics_for, margin_line
+from racingline.sim import model as sim
 from racingline.sim.driver import TRACKING_PARAMS
 from racingline.sim.limit import limit_lap_time_s
+from racingline.vehicle import G
+
+
+def cornering_drag(vehicle: Vehicle, v: float, frac: float = 0.97) -> tuple[float, float, float]:
+    """(lateral acceleration, the tyres' drag along the path, the aero drag), m/s^2, of the
+    simulated car coasting in a steady turn at speed v and `frac` of its cornering limit: the
+    body slip and the steering angle solved so that the lateral and yaw accelerations vanish
+    (the rear short of its peak), the derivatives taken by one sim/model.py step of 1 us."""
+    p, gears, rpm_t, torque_t = sim.car_arrays(vehicle)
+    ay = frac * vehicle.mu * (p[sim.M] * G + p[sim.KDF] * v * v) / p[sim.M]
+    k1, k2, dt = np.empty(6), np.empty(6), 1e-6
+
+    def rates(x: np.ndarray) -> np.ndarray:
+        vy, delta = x
+        st = np.zeros(sim.N_STATE)
+        st[sim.VX], st[sim.VY], st[sim.R], st[sim.STEER] = math.sqrt(v * v - vy * vy), vy, \
+            ay / v, delta
+        st[sim.GEAR] = sim.start_gear(v, p, gears) if p[sim.CVT] < 0.5 else 0.0
+        before = st.copy()
+        sim.step(st, p, gears, rpm_t, torque_t, 0.0, delta / (p[sim.SMAX] *
+                 sim.steer_reach(v, p)), vehicle.mu, True, dt, k1, k2)
+        return (st[[sim.VX, sim.VY, sim.R]] - before[[sim.VX, sim.VY, sim.R]]) / dt
+
+    # from the kinematic steering angle: the other root is a drift, the rear past its peak
+    vy, delta = fsolve(lambda x: rates(x)[1:], [0.0, (p[sim.LF] + p[sim.LR]) * ay / v / v])
+    vx = math.sqrt(v * v - vy * vy)
+    along = vx * rates(np.array([vy, delta]))[0] / v
+    aero = -p[sim.KDRAG] * v * v / p[sim.M]
+    return ay, along - aero, aero
 
 
 def main() -> None:
@@ -133,6 +171,11 @@ def main() -> None:
     pm = [r["pm_%"] for r in rows]
     print(f"pm_% (the point mass against the car model) {min(pm):+.2f} to {max(pm):+.2f}",
           file=out)
+    for cname in names(args.cars, CARS):
+        drags = [cornering_drag(car(cname), v) for v in (30.0, 70.0)]
+        print(f"cornering drag, {cname}: " + "; ".join(
+            f"{v:.0f} m/s, a_y {ay:.1f}: tyres {-d:.2f} m/s^2 ({-100 * d / ay:.1f} % of a_y), "
+            f"aero {-a:.2f}" for v, (ay, d, a) in zip((30, 70), drags, strict=True)), file=out)
     write_json(args.json, {"rows": rows})
 
 

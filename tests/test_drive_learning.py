@@ -110,6 +110,11 @@ def test_learned_grip_holds_where_the_rear_nears_its_peak():
     held, cap = learned_grip(grip, np.full(n, prm["learn_max"]), warm, first, sl, v, prm)
     assert held[50] == 0.97 and cap[50] == 0.97
     assert held[150] == pytest.approx(0.98)
+    # where the first lap already took the rear to its peak, the grip never rises
+    first[120, STAT_SLIP_R] = 0.998
+    start, _ = learned_grip(np.full(n, prm["plan_grip"]), np.full(n, prm["learn_max"]),
+                            first.copy(), first, sl, v, prm)
+    assert start[120] == prm["plan_grip"] and start[20] > prm["plan_grip"]
 
 
 @pytest.mark.parametrize(("params", "what"), [
@@ -132,3 +137,11 @@ def test_laps_json_has_each_laps_plan(tmp_path, capsys):
     assert laps["lap_grip"][0] == TRACKING_PARAMS["plan_grip"] < laps["lap_grip"][2]
     assert laps["lap_plan_s"][2] < laps["lap_plan_s"][0]
     assert laps["best_lap_s"] == min(laps["lap_times_s"]) < laps["lap_times_s"][0]
+
+
+def test_the_thesis_driver_does_not_learn():
+    track = builtin_track("oval")
+    car = Vehicle.preset("gt")
+    r = drive(track, car, margin_line(track, car, 2.5, model="car"), laps=2, driver="thesis")
+    assert r.completed and len(r.lap_plan_s) == 2 and r.lap_plan_s[0] == r.lap_plan_s[1]
+    assert r.lap_grip == (r.lap_grip[0],) * 2

@@ -294,7 +294,7 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref.v_mps)
     learning = driver == "tracking" and laps > 1 and params["learn_step"] > 0.0
     grip = np.full(len(line), params["plan_grip"])
-    ceiling = np.full(len(line), params["learn_max"])
+    ceiling = np.full(len(line), params["learn_max"]) if learning else grip
     stats = lap_stats(len(line))
     first = None
     length = float(sl[-1])
@@ -360,6 +360,13 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
         max_off_track_m=float(aux[A_MAXOFF]), max_lateral_error_m=float(aux[A_MAXLAT]),
         sim_time_s=float(aux[A_T]), wall_s=wall, driver=driver, line_xy=pts,
         line_v_mps=np.asarray(plan.v_mps[:len(line)], dtype=np.float64),
-        lap_plan_s=tuple(lap_plans[:max(1, min(done, laps))]),
-        lap_grip=tuple(lap_grips[:max(1, min(done, laps))]), grip_fraction=grip)
+        lap_plan_s=_per_lap(lap_plans, min(done, laps)),
+        lap_grip=_per_lap(lap_grips, min(done, laps)), grip_fraction=grip)
+
+
+def _per_lap(values: list[float], laps: int) -> tuple[float, ...]:
+    """A figure per completed lap (at least one) from those of the plans: without learning
+    every lap drove the first plan."""
+    n = max(1, laps)
+    return tuple((values + [values[-1]] * n)[:n])
 

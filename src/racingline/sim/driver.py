@@ -330,7 +330,9 @@ def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 
-
+#: the rear tyres' usage (fraction of the peak force) on the first lap above which the learning
+#: never raises the grip there: the safe margin already takes the car to its limit
+REAR_AT_PEAK = 0.995
 #: the columns of the per-vertex evidence a lap leaves (drive.py's loop fills them)
 STAT_ERR, STAT_ROOM, STAT_SLIP_F, STAT_SLIP_R = range(4)
 
@@ -369,8 +371,10 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
       `learn_clear_m` of an edge (and 5 cm nearer than on the first lap): its grip drops below
       plan_grip by `learn_step` and stays at most there;
     - a warning within half that window: the rear tyres past `learn_slip` of their peak force
-      and more than on the first lap (or past the peak), the error or the edge `learn_hold_m`
-      worse than on the first lap: its grip stays where it is, for good;
+      and more than on the first lap, or within 0.5 % of it already on the first lap (a car
+      that the safe margin takes to its limit there: examples/hatch.toml on club), the error
+      or the edge `learn_hold_m` worse than on the first lap: its grip stays where it is, for
+      good;
     - elsewhere it rises by `learn_step`, up to `learn_max`.
 
     The ceilings change by at most `learn_ramp` per metre along the line (a step in the grip
@@ -385,7 +389,7 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
                  | (room < np.minimum(prm["learn_clear_m"], room0 - 0.05)), sl, window)
     # a warning: the rear near its peak, the error or the room a little worse than on the
     # first lap; grip stays where it is
-    warn = _ahead(((rear > prm["learn_slip"]) & ((rear > rear0 + 0.01) | (rear >= 1.0)))
+    warn = _ahead(((rear > prm["learn_slip"]) & ((rear > rear0 + 0.01) | (rear0 > REAR_AT_PEAK)))
                   | (err > err0 + prm["learn_hold_m"]) | (room < room0 - prm["learn_hold_m"]),
                   sl, 0.5 * window)
     # trouble sends the grip below the first lap's at once (the first lap was clean there)
