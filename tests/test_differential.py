@@ -21,8 +21,9 @@ NF = 17  # the envelope's lateral-share nodes f^2 = i / (NF - 1)
 
 
 def _car(**dyn) -> Vehicle:
+    """The gt car without the tyres' cornering drag (the brute force below leaves it out)."""
     v = Vehicle.preset("gt")
-    return v.replace(dynamics=replace(dynamics_for(v), **dyn))
+    return v.replace(dynamics=replace(dynamics_for(v), **{"cornering_drag": "none", **dyn}))
 
 
 def _node(env, j: int, i: int) -> tuple[float, float]:

@@ -55,6 +55,7 @@ from .errors import InputError
 PRESET_NAMES = ("formula", "gt", "road")
 DRIVES = ("rear", "front", "all")
 DIFFERENTIALS = ("locked", "open", "limited-slip")
+CORNERING_DRAGS = ("none", "slip-angle")
 TRANSMISSIONS = ("automatic", "cvt")
 
 
@@ -120,6 +121,13 @@ class Dynamics:
     #: ratio of the two wheels' drive torques; 1 is an open differential, a large figure a
     #: locked one; read only with differential = "limited-slip"
     differential_bias_ratio: float = 2.0
+    #: the tyres' drag while cornering (the car model's envelope): "none" (the default: the
+    #: envelope as before it) or "slip-angle": each axle's side force F_y acts across its
+    #: wheels, which run at the slip angle a the Magic Formula (tyre_b, tyre_b_rear, tyre_c,
+    #: tyre_e, its load sensitivity) needs for it, so |F_y| sin a resists the motion
+    #: (racingline.tyre): the drive must also give it and it helps the brakes, as in the
+    #: simulator's car and TORCS's
+    cornering_drag: str = "none"
 
     def __post_init__(self) -> None:
         _validate(self, "dynamics")
@@ -134,7 +142,8 @@ class Dynamics:
 
 _KEYS = {f.name: f for f in fields(Dynamics)}
 _TUPLES = ("gear_ratios", "engine_rpm", "torque_shape", "steer_speed_kmh", "steer_speed_factor")
-_STRINGS = {"drive": DRIVES, "transmission": TRANSMISSIONS, "differential": DIFFERENTIALS}
+_STRINGS = {"drive": DRIVES, "transmission": TRANSMISSIONS, "differential": DIFFERENTIALS,
+            "cornering_drag": CORNERING_DRAGS}
 _FRACTIONS = ("front_weight_fraction", "aero_front_fraction", "brake_front_fraction",
               "roll_stiffness_front_fraction")
 

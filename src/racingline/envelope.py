@@ -44,7 +44,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit, prange
 
-from .dynamics import DIFFERENTIALS, DRIVES, Dynamics, dynamics_for
+from .dynamics import CORNERING_DRAGS, DIFFERENTIALS, DRIVES, Dynamics, dynamics_for
 from .errors import InputError
 from .kernels.envelope import (
     E_A2,
@@ -74,6 +74,7 @@ from .kernels.envelope import (
     car_accel,
     car_brake,
 )
+from .tyre import slip_drag
 from .vehicle import RHO, G, Vehicle
 
 #: the load axis (multiples of g: from, step, nodes below g, nodes above), the speed^2 nodes,
@@ -90,8 +91,9 @@ SMOOTH_MPS = 1.0
 
 # the builder's parameter vector
 (P_M, P_LF, P_LR, P_H, P_KDF, P_AEROF, P_KD, P_TW, P_ROLLF, P_MU, P_LFMIN, P_LFMAX, P_OPF,
- P_OPR, P_DRIVE, P_BF, P_BRAKE, P_HRC, P_DIFF, P_BIAS) = range(20)
-N_P = 20
+ P_OPR, P_DRIVE, P_BF, P_BRAKE, P_HRC, P_DIFF, P_BIAS, P_CD, P_TBF, P_TBR, P_TC, P_TE,
+ P_Q) = range(26)
+N_P = 26
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,6 +179,28 @@ def _left(cap, fy):
 
 
 @njit(cache=True, inline="always")
+def _cornering_drag(gn, w, ay, p):
+    """The tyres' drag while cornering at ay (N; 0 unless p[P_CD]): each axle's side force
+    F_y, at the slip angle the Magic Formula needs for it with the axle's peak force, resists
+    the motion by |F_y| sin a (`tyre.slip_drag`, as the simulator's car feels it), the
+    stiffness factor load-sensitive as the simulator's, B (F_z,static / F_z)^q, at the loads
+    of steady cornering (a_x = 0)."""
+    if p[P_CD] == 0.0:
+        return 0.0
+    capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, 0.0, ay, p)
+    m = p[P_M]
+    L = p[P_LF] + p[P_LR]
+    out = 0.0
+    if fzf > 0.0:
+        b = p[P_TBF] * (m * gn * p[P_LR] / L / fzf) ** p[P_Q]
+        out += slip_drag(fyf, capf, b, p[P_TC], p[P_TE])
+    if fzr > 0.0:
+        b = p[P_TBR] * (m * gn * p[P_LF] / L / fzr) ** p[P_Q]
+        out += slip_drag(fyr, capr, b, p[P_TC], p[P_TE])
+    return out
+
+
+@njit(cache=True, inline="always")
 def _split_left(fz, dfz, op, fy, left, p):
     """What a driven axle gives for drive beside its cornering force fy through a differential
     of torque bias ratio r = p[P_BIAS] (1: open): its two wheels' peak forces c_o >= c_i (at
@@ -209,7 +233,8 @@ def _drive_ok(gn, w, ay, fx, p):
     shares, under the load transfer of the acceleration (fx - drag) / m? With an open or
     limited-slip differential (p[P_DIFF] > 0) a driven axle gives what `_split_left` allows."""
     m = p[P_M]
-    ax = (fx - p[P_KD] * w) / m
+    # the load transfer of the net acceleration: the tyres' cornering drag acts at the road
+    ax = (fx - p[P_KD] * w - _cornering_drag(gn, w, ay, p)) / m
     capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, ax, ay, p)
     lf = _left(capf, fyf)
     lr = _left(capr, fyr)
@@ -234,7 +259,7 @@ def _brake_ok(gn, w, ay, fb, p):
     """Can the brakes give fb (N) with each axle at most its share of the brakes' force and
     what its ellipse leaves (the ABS), both axles holding their cornering shares?"""
     m = p[P_M]
-    ax = -(fb + p[P_KD] * w) / m
+    ax = -(fb + p[P_KD] * w + _cornering_drag(gn, w, ay, p)) / m
     capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, ax, ay, p)
     lf = _left(capf, fyf)
     lr = _left(capr, fyr)
@@ -273,7 +298,7 @@ def _ay_limit(gn, w, p):
     lo, hi = 0.0, top
     for _ in range(BISECT):
         mid = 0.5 * (lo + hi)
-        if _drive_ok(gn, w, mid, drag, p):
+        if _drive_ok(gn, w, mid, drag + _cornering_drag(gn, w, mid, p), p):
             lo = mid
         else:
             hi = mid
@@ -281,7 +306,11 @@ def _ay_limit(gn, w, p):
 
 
 @njit(cache=True, parallel=True)
-def _fill(p, gns, dv2, nv, nf, ay, a2, b2):
+def _fill(p, gns, dv2, nv, nf, fe, ay, a2, b2):
+    """The tables (see the module); `fe`, the engine's force per unit mass at the speed
+    nodes, is folded into A^2 where the tyres' cornering drag is on (p[P_CD]): A is then
+    min(tyres, engine) less that drag, which the passes' min(A, engine) keeps wherever the
+    engine limits too; B has the drag added (it slows the car beside the brakes)."""
     m = p[P_M]
     for g in prange(gns.shape[0]):
         gn = gns[g]
@@ -297,8 +326,13 @@ def _fill(p, gns, dv2, nv, nf, ay, a2, b2):
                 if fx < 0.0:
                     fx = _max_true(0, gn, w, a_y, 0.0, top, p)
                 fb = _max_true(1, gn, w, a_y, 0.0, top + p[P_BRAKE], p)
-                a2[g, j, i] = (max(fx, 0.0) / m) ** 2
-                b2[g, j, i] = (max(fb, 0.0) / m) ** 2
+                if p[P_CD] == 0.0:
+                    a2[g, j, i] = (max(fx, 0.0) / m) ** 2
+                    b2[g, j, i] = (max(fb, 0.0) / m) ** 2
+                else:
+                    cd = _cornering_drag(gn, w, a_y, p) / m
+                    a2[g, j, i] = max(min(max(fx, 0.0) / m, fe[j]) - cd, 0.0) ** 2
+                    b2[g, j, i] = (max(fb, 0.0) / m + cd) ** 2
 
 
 def _engine_table(vehicle: Vehicle, d: Dynamics, w: np.ndarray) -> np.ndarray:
@@ -402,6 +436,11 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     # the differential: 0 locked (the axle's whole ellipse), else the torque bias ratio's
     p[P_DIFF] = DIFFERENTIALS.index(d.differential)
     p[P_BIAS] = 1.0 if d.differential == "open" else d.differential_bias_ratio
+    # the tyres' cornering drag: on or off, and the Magic Formula's B (each axle), C, E and
+    # the stiffness's load sensitivity q (as the simulator's tyres)
+    p[P_CD] = CORNERING_DRAGS.index(d.cornering_drag)
+    p[P_TBF], p[P_TBR], p[P_TC], p[P_TE] = d.tyre_b, d.tyre_b_rear, d.tyre_c, d.tyre_e
+    p[P_Q] = d.tyre_load_sensitivity
     # the top speed: the engine's force meets the drag (on a fine grid up to 150 m/s)
     wf = np.linspace(0.0, 150.0 ** 2, 20001)
     net = _engine_table(vehicle, d, wf) - vehicle.k_drag * wf
@@ -422,16 +461,16 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     ay = np.zeros((ng, NV))
     a2 = np.zeros((ng, NV, NF))
     b2 = np.zeros((ng, NV, NF))
-    _fill(p, gns, dv2, NV, NF, ay, a2, b2)
-    g_index = below
-    if not (ay[g_index, 0] > 0.0 and a2[g_index, 0, 0] > 0.0 and b2[g_index, 0, 0] > 0.0):
-        raise InputError(f"vehicle '{vehicle.name}' [dynamics]: the car's envelope is empty at "
-                         "rest (no grip to corner, drive or brake: check mu and the loads)")
     we = np.linspace(0.0, w_max, NE)
     fe = _engine_table(vehicle, d, we)
     bands = _shift_bands(vehicle, d, we, fe)
     if d.transmission != "cvt":  # the CVT's P / v has no steps
         fe, bands = _smoothed(fe, we), _smoothed(bands, we)
+    _fill(p, gns, dv2, NV, NF, np.interp(np.arange(NV) * dv2, we, fe), ay, a2, b2)
+    g_index = below
+    if not (ay[g_index, 0] > 0.0 and a2[g_index, 0, 0] > 0.0 and b2[g_index, 0, 0] > 0.0):
+        raise InputError(f"vehicle '{vehicle.name}' [dynamics]: the car's envelope is empty at "
+                         "rest (no grip to corner, drive or brake: check mu and the loads)")
     head = np.zeros(E_HEADER)
     head[E_NV], head[E_DV2], head[E_NG] = NV, dv2, ng
     head[E_GN0], head[E_DGN], head[E_GI], head[E_NF] = G, step_g * G, below, NF

@@ -551,6 +551,14 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         "heights, as for aero_front_fraction) = rho S c_df / 2 with S the front area, where the "
         "point mass's downforce_coefficient is the fit's trade with its mu")
     ops = [si(w, "operating load", 1.2 * w0) for w, w0 in zip(WHEELS, weight0, strict=True)]
+    notes["cornering_drag"] = (
+        "slip-angle: simuv2 puts each tyre's side force across its wheel (wheel.cpp, the "
+        "force along and across the wheel's plane, the slip s_y = sin a), so F_y sin a resists "
+        "the car's motion while it corners, the Magic Formula's slope B C = the wheels' "
+        "stiffness at small slip. Measured: car1-trb1 at full throttle on g-track-1 (grip 0.8 "
+        "and 0.9, 2 races) accelerated 0.45 m/s^2 below the derived engine and drag on the "
+        "straights and 1.4 m/s^2 below them at 16-30 m/s^2 of lateral acceleration, the "
+        "driven wheels at s_y 0.05-0.06")
     notes["tyre_operating_load_n"] = (
         "simuv2's opLoad per wheel, the wheels' 'operating load' or 1.2 x the wheel's static "
         f"load without the fuel (weight0, car.cpp): front {ops[0]:.1f}, rear {ops[2]:.1f} N, "
@@ -681,7 +689,7 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         roll_centre_height_m=h_rc, tyre_mu=tyre_mu, aero_downforce_coefficient=total_c,
         tyre_load_factor_min=_mean(lf_min), tyre_load_factor_max=_mean(lf_max),
         tyre_operating_load_n=_mean(ops), differential=differential,
-        differential_bias_ratio=bias)
+        differential_bias_ratio=bias, cornering_drag="slip-angle")
     order = [f.name for f in fields(Dynamics)]
     return dynamics, tuple((key, notes[key]) for key in order if key in notes)
 

@@ -13,7 +13,7 @@
  *     own magic formula);
  *   - steering: feed-forward of the line's curvature ahead (the kinematic angle, plus the
  *     tyres' slip angle in proportion to the lateral acceleration it takes at the car's
- *     speed: without it a fast sweeper holds the car 1-2 m wide of its line), feedback on
+ *     speed, capped: without it a fast sweeper holds the car 1-2 m wide of its line), feedback on
  *     the lateral error projected ahead along the course error (Kapania & Gerdes' lookahead
  *     scheme), saturating, and yaw-rate feedback against the path's (it catches oversteer
  *     before the error grows); running wide of the line in a curve lifts the throttle;
@@ -86,7 +86,7 @@ double K_I = 0.05;              // 1/m: speed error integral -> pedal
 double I_MAX = 0.6;             // the integral's share of the pedal at most
 double LAP1_SCALE = 0.9;        // the plan's speeds on the first lap (from the grid) scaled
 double T_STEER = 0.10;          // s: curvature feed-forward ahead
-double K_P = 0.06;              // rad/m: lateral error feedback
+double K_P = 0.1;               // rad/m: lateral error feedback
 double X_LA = 16.0;             // m: lookahead of the error along the course error
 double LAT_CAP = 3.0;           // m: the lateral error the feedback acts on at most
 double FB_CAP = 0.25;           // rad: the feedback's steering angle at most
@@ -96,8 +96,15 @@ double TC_FRAC = 1.0;           // traction control: the driven wheels' slip kep
 double TC_RANGE = 0.08;         // slip beyond that over which the throttle goes to nothing
 double OUT0 = 0.3;              // m: running this far wide of the line in a curve lifts,
 double OUT_RANGE = 1.5;         // fully this much further
-double K_AY = 0.0015;           // rad/(m/s^2): the lateral acceleration the line takes at the
+double K_AY = 0.003;            // rad/(m/s^2): the lateral acceleration the line takes at the
                                 // car's speed -> steering (the tyres' slip angle, forward)
+double SLIP_CAP = 0.08;         // rad: that feed-forward at most (at high speed the downforce
+                                // carries the lateral acceleration with less slip)
+// K_P and K_AY (were 0.06 and 0.0015, no cap) retuned under the car model's plans: on 18 test
+// races (10 tracks, both classes, each at its calibrated grip of the car model's bench, no
+// grip map) 12 clean instead of 8, and 0.04-0.78 s faster on the 8 clean both ways: the car
+// ran wide of the line out of the corners and the lift for it cut the throttle below the
+// plan's speed; the cap keeps car1-ow1 on its line in e-track-4's sweepers (tests/test_torcs)
 double speed_int = 0.0;         // the speed integral's state
 
 double wrap(double a) {
@@ -271,7 +278,7 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
                 else if (k == "K_I") K_I = val; else if (k == "I_MAX") I_MAX = val;
                 else if (k == "LAP1_SCALE") LAP1_SCALE = val; else if (k == "OUT0") OUT0 = val;
                 else if (k == "OUT_RANGE") OUT_RANGE = val;
-                else if (k == "K_AY") K_AY = val;
+                else if (k == "K_AY") K_AY = val; else if (k == "SLIP_CAP") SLIP_CAP = val;
                 else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
             }
             pos = end + 1;
@@ -400,7 +407,8 @@ void drive(int index, tCarElt *car, tSituation *s) {
     fb = std::max(-FB_CAP, std::min(FB_CAP, fb));
     // yaw-rate feedback: a car turning faster than its path (oversteer) is steered out
     double yaw_err = car->_yaw_rate - v * ks;
-    double delta = atan(wheelbase * ks) + K_AY * v * v * ks - fb - K_R * yaw_err;
+    double slip_ff = std::max(-SLIP_CAP, std::min(SLIP_CAP, K_AY * v * v * ks));
+    double delta = atan(wheelbase * ks) + slip_ff - fb - K_R * yaw_err;
     // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
     // it lands straight
     double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
