@@ -15,7 +15,8 @@ the prediction:
 - `no_transfer_%`: with no load transfer (centre of gravity on the ground);
 - `awd_%`: all four wheels driven, each axle as far as its grip allows;
 - `cvt_%`: the CVT (the estimate's constant power) instead of the gearbox;
-- `matched_%`: all of the last three together and no yaw term: the estimate's own assumptions,
+- `no_tyre_drag_%`: without the tyres' cornering drag (`cornering_drag = "none"`);
+- `matched_%`: all of the last four together and no yaw term: the estimate's own assumptions,
   which should bring the car back to the point mass (what is left is each axle's share of the
   cornering force against its share of the downforce).
 
@@ -49,7 +50,9 @@ from racingline.sim.limit import limit_lap_time_s
 VARIANTS = {"car_%": ({}, True), "no_yaw_%": ({}, False),
             "no_transfer_%": ({"cg_height_m": 1e-6}, True), "awd_%": ({"drive": "all"}, True),
             "cvt_%": ({"transmission": "cvt"}, True),
-            "matched_%": ({"cg_height_m": 1e-6, "drive": "all", "transmission": "cvt"}, False)}
+            "no_tyre_drag_%": ({"cornering_drag": "none"}, True),
+            "matched_%": ({"cg_height_m": 1e-6, "drive": "all", "transmission": "cvt",
+                           "cornering_drag": "none"}, False)}
 
 
 def main() -> None:

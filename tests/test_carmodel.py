@@ -18,6 +18,7 @@ from racingline.envelope import car_envelope
 from racingline.optimize import optimize
 from racingline.optimize.gradient import TimeGradient
 from racingline.optimize.problem import LineProblem
+from racingline.sim.drive import drive
 from racingline.sim.limit import limit_lap_time_s
 from racingline.vehicle import G
 
@@ -33,10 +34,11 @@ def _car(name: str = "gt", vehicle: dict | None = None, **dyn) -> Vehicle:
 
 def _matched(name: str) -> Vehicle:
     """The car with the point mass's assumptions: no load transfer, every wheel driven, the
-    downforce split as the weight, constant power, brakes beyond the grip."""
+    downforce split as the weight, constant power, brakes beyond the grip, tyres without
+    cornering drag."""
     v = Vehicle.preset(name)
     d = dynamics_for(v)
-    return _car(name, cg_height_m=1e-6, drive="all", transmission="cvt",
+    return _car(name, cg_height_m=1e-6, drive="all", transmission="cvt", cornering_drag="none",
                 aero_front_fraction=d.front_weight_fraction,
                 brake_front_fraction=d.front_weight_fraction, brake_force_n=1e7)
 
@@ -153,7 +155,7 @@ def test_simulator_limit_agrees_with_the_car_model(name):
     car = Vehicle.preset(name)
     pts = optimize(track, car.widened(0.6), model="car").points
     t_car = lap_time(pts, car, model="car").time_s
-    assert limit_lap_time_s(pts, car) == pytest.approx(t_car, rel=0.01)
+    assert limit_lap_time_s(pts, car) == pytest.approx(t_car, rel=0.005)
     assert lap_time(pts, car).time_s < 0.995 * t_car
 
 
@@ -186,3 +188,21 @@ def test_unknown_model_is_a_one_line_error():
         lap_time(circle(100.0, 100), Vehicle.preset("gt"), model="bicycle")
     with pytest.raises(InputError, match="unknown model"):
         optimize(builtin_track("club"), Vehicle.preset("gt"), model="bicycle")
+
+
+@pytest.mark.parametrize("name", CARS)
+def test_tyres_cornering_drag_is_what_the_simulated_car_feels(name):
+    """The tyres' cornering drag (|F_y| sin a at the Magic Formula's slip angle, the default
+    `cornering_drag`) is in the car model: without it the model is 1.5-3.5 % faster on club
+    than the tracking driver's best of 8 learned laps in the simulator (whose tyres have it),
+    with it within 1.5 %."""
+    track = builtin_track("club")
+    car = Vehicle.preset(name)
+    assert dynamics_for(car).cornering_drag == "slip-angle"
+    pts = optimize(track, car.widened(0.6), model="car").points
+    best = drive(track, car, pts, laps=8).best_lap_s
+    with_drag = lap_time(pts, car, model="car").time_s
+    without = lap_time(pts, _car(name, cornering_drag="none"), model="car").time_s
+    assert without < with_drag
+    assert best == pytest.approx(with_drag, rel=0.015)
+    assert best > without * 1.012

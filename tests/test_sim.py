@@ -247,7 +247,8 @@ def test_car_limit_against_the_point_mass(name):
     car = Vehicle.preset(name)
     pts = optimize(track, car).points
     pred = lap_time(pts, car).time_s
-    matched = _car(name, cg_height_m=1e-6, drive="all", transmission="cvt")
+    matched = _car(name, cg_height_m=1e-6, drive="all", transmission="cvt",
+                   cornering_drag="none")
     t_matched = limit_lap_time_s(pts, matched, yaw=False)
     assert pred * (1 - 1e-3) <= t_matched <= pred * 1.02
     t_car = limit_lap_time_s(pts, car)

@@ -121,13 +121,13 @@ class Dynamics:
     #: ratio of the two wheels' drive torques; 1 is an open differential, a large figure a
     #: locked one; read only with differential = "limited-slip"
     differential_bias_ratio: float = 2.0
-    #: the tyres' drag while cornering (the car model's envelope): "none" (the default: the
-    #: envelope as before it) or "slip-angle": each axle's side force F_y acts across its
-    #: wheels, which run at the slip angle a the Magic Formula (tyre_b, tyre_b_rear, tyre_c,
-    #: tyre_e, its load sensitivity) needs for it, so |F_y| sin a resists the motion
-    #: (racingline.tyre): the drive must also give it and it helps the brakes, as in the
-    #: simulator's car and TORCS's
-    cornering_drag: str = "none"
+    #: the tyres' drag while cornering (the car model's envelope): "slip-angle" (the
+    #: default): each axle's side force F_y acts across its wheels, which run at the slip
+    #: angle a the Magic Formula (tyre_b, tyre_b_rear, tyre_c, tyre_e, its load sensitivity)
+    #: needs for it, so |F_y| sin a resists the motion (racingline.tyre): the drive must also
+    #: give it and it helps the brakes, as in the simulator's car and TORCS's; "none" leaves
+    #: it out (the envelope before it: 1-4 % optimistic for the benchmark cars' drives)
+    cornering_drag: str = "slip-angle"
 
     def __post_init__(self) -> None:
         _validate(self, "dynamics")

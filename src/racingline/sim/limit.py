@@ -16,8 +16,12 @@ downforce share -+ m a_x h / L:
 - the largest deceleration: the rear keeps F_z,r >= F_y,r / mu; each axle brakes with its share
   of `brake_force_n` (`brake_front_fraction`), at most sqrt((mu F_z)^2 - F_y^2) (the ABS);
 
-no drive for `shift_time_s` after each up-shift (over the distance v T_s the car covers
-meanwhile: the envelope spreads that loss over the speeds after the shift), and, unlike the
+the tyres' cornering drag (`tyre.slip_drag`, with the simulator's load-sensitive
+Magic Formula; unless the car's `cornering_drag` is "none"), which the drive must also give,
+helps the brakes, and lowers the cornering limit to where the driven axle still holds it and
+the air's drag (a steady corner); no drive for `shift_time_s` after each up-shift (over the
+distance v T_s the car covers meanwhile: the envelope spreads that loss over the speeds after
+the shift), and, unlike the
 envelope, the yaw moment I_z v^2 dkappa/ds a change of curvature needs, which loads one axle
 and unloads the other (the car has to start turning before the apex and stop turning after
 it). The load transfer depends on the acceleration it limits; a few fixed-point
@@ -33,6 +37,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..dynamics import dynamics_for
+from ..tyre import slip_drag
 from ..vehicle import G
 from .model import (
     AEROF,
@@ -48,8 +54,13 @@ from .model import (
     LF,
     LR,
     POWER,
+    QLS,
     RW,
     SHIFT_T,
+    TB,
+    TBR,
+    TC,
+    TE,
     UP,
     H,
     M,
@@ -57,6 +68,19 @@ from .model import (
     axle_loads,
     engine_rpm,
 )
+
+
+@njit(cache=True)
+def _tyre_drag(fyf, fyr, fzf, fzr, mu, p):
+    """Both axles' cornering drag (N, tyre.slip_drag) at side forces fyf, fyr and loads fzf,
+    fzr, with the simulator's load-sensitive stiffness B (F_z0 / F_z)^q (model.py)."""
+    L = p[LF] + p[LR]
+    out = 0.0
+    for fy, fz, fz0, b0 in ((fyf, fzf, p[M] * G * p[LR] / L, p[TB]),
+                            (fyr, fzr, p[M] * G * p[LF] / L, p[TBR])):
+        if fz > 0.0:
+            out += slip_drag(fy, mu * fz, b0 * (fz0 / fz) ** p[QLS], p[TC], p[TE])
+    return out
 
 
 @njit(cache=True)
@@ -81,7 +105,7 @@ def _engine_force(v, g, p, gears, rpm_t, torque_t):
 
 
 @njit(cache=True)
-def _accel(v2, cf, cr, mu, p, gears, rpm_t, torque_t, g):
+def _accel(v2, cf, cr, mu, p, gears, rpm_t, torque_t, g, cd):
     """The largest longitudinal acceleration at speed^2 v2 where the axles' lateral forces are
     cf v2 and cr v2 in gear g (>= 0, or the least deceleration if none is possible)."""
     m = p[M]
@@ -100,13 +124,13 @@ def _accel(v2, cf, cr, mu, p, gears, rpm_t, torque_t, g):
         capr = math.sqrt(max(0.0, (mu * fzr) ** 2 - fyr * fyr))
         capf = math.sqrt(max(0.0, (mu * fzf) ** 2 - fyf * fyf))
         cap = capr if drive == 0 else (capf if drive == 1 else capf + capr)
-        ax = (min(feng, cap) - drag) / m
+        ax = (min(feng, cap) - drag - cd * _tyre_drag(fyf, fyr, fzf, fzr, mu, p)) / m
         ax = min(ax, ax_load)
     return ax
 
 
 @njit(cache=True)
-def _decel(v2, cf, cr, mu, p):
+def _decel(v2, cf, cr, mu, p, cd):
     """The largest deceleration (> 0) at speed^2 v2 with axle lateral forces cf v2, cr v2."""
     m = p[M]
     L = p[LF] + p[LR]
@@ -121,7 +145,8 @@ def _decel(v2, cf, cr, mu, p):
         capf = math.sqrt(max(0.0, (mu * fzf) ** 2 - fyf * fyf))
         capr = math.sqrt(max(0.0, (mu * fzr) ** 2 - fyr * fyr))
         brk = min(capf, p[BRAKE_F] * p[BRAKE]) + min(capr, (1.0 - p[BRAKE_F]) * p[BRAKE])
-        dec = min((brk + drag) / m, max(dec_load, 0.0))
+        dec = min((brk + drag + cd * _tyre_drag(fyf, fyr, fzf, fzr, mu, p)) / m,
+                  max(dec_load, 0.0))
     return max(dec, drag / m)
 
 
@@ -141,7 +166,42 @@ def _vlim2(cf, cr, mu, p, vtop2):
 
 
 @njit(cache=True)
-def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t):
+def _holds(v2, cf, cr, mu, p, cd):
+    """Can the car corner steadily at speed^2 v2 (axle side forces cf v2, cr v2; a_x = 0):
+    each axle within mu F_z and the driven axle(s) also giving the drag, the air's and the
+    tyres' own (the car slows otherwise, and its speed there is no steady limit)?"""
+    fzf, fzr = axle_loads(v2, 0.0, p)
+    fyf, fyr = cf * v2, cr * v2
+    lf = (mu * fzf) ** 2 - fyf * fyf
+    lr = (mu * fzr) ** 2 - fyr * fyr
+    if lf < 0.0 or lr < 0.0:
+        return False
+    need = p[KDRAG] * v2 + cd * _tyre_drag(fyf, fyr, fzf, fzr, mu, p)
+    drive = int(p[DRIVE])
+    have = math.sqrt(lr) if drive == 0 else (math.sqrt(lf) if drive == 1
+                                              else math.sqrt(lf) + math.sqrt(lr))
+    return have >= need
+
+
+@njit(cache=True)
+def _steady_vlim2(cf, cr, mu, p, vtop2, cd):
+    """The cornering limit (`_vlim2`) lowered, by bisection, to the highest speed^2 at which
+    the car also holds its speed there (`_holds`)."""
+    hi = _vlim2(cf, cr, mu, p, vtop2)
+    if _holds(hi, cf, cr, mu, p, cd):
+        return hi
+    lo = 0.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if _holds(mid, cf, cr, mu, p, cd):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t, cd):
     """Speed^2 at each vertex of a closed line (signed curvature kap and its rate dkap along
     the line, segment lengths d, friction mu per vertex, already times the margin): periodic
     forward and backward passes from the slowest vertex. The axles' lateral forces are the
@@ -157,7 +217,7 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t):
     for i in range(n):
         cf[i] = abs(p[M] * kap[i] * p[LR] + p[IZ] * dkap[i]) / L
         cr[i] = abs(p[M] * kap[i] * p[LF] - p[IZ] * dkap[i]) / L
-        vl[i] = _vlim2(cf[i], cr[i], mu[i], p, vtop2)
+        vl[i] = _steady_vlim2(cf[i], cr[i], mu[i], p, vtop2, cd)
         if vl[i] < vl[start]:
             start = i
     v2 = vl.copy()
@@ -168,7 +228,7 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t):
         for s in range(n):
             i = (start + s) % n
             j = (i + 1) % n
-            a = _accel(cur, cf[i], cr[i], mu[i], p, gears, rpm_t, torque_t, gear)
+            a = _accel(cur, cf[i], cr[i], mu[i], p, gears, rpm_t, torque_t, gear, cd)
             if shift_left > 0.0:  # shifting over part of the segment: no drive, only drag
                 share = min(shift_left / d[i], 1.0)
                 a = (1.0 - share) * a - share * p[KDRAG] * cur / p[M]
@@ -189,7 +249,7 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t):
         for s in range(n):
             j = (start - s) % n
             i = (j - 1) % n
-            b = _decel(cur, cf[j], cr[j], mu[j], p)
+            b = _decel(cur, cf[j], cr[j], mu[j], p, cd)
             prv = min(v2[i], cur + 2.0 * d[i] * b)
             v2[i] = prv
             cur = prv
@@ -211,8 +271,11 @@ def limit_speed_profile(points: np.ndarray, vehicle, mu: np.ndarray, yaw: bool =
         raw = (np.roll(kap, -1) - np.roll(kap, 1)) / (d + np.roll(d, 1))
         dkap = sum(np.roll(raw, k) for k in range(-2, 3)) / 5.0
     p, gears, rpm, torque = car_arrays(vehicle)
+    # the tyres' cornering drag as the car's [dynamics] says ("none": the estimate's
+    # assumption, for the cross-checks that take its effects away one by one)
+    cd = 0.0 if dynamics_for(vehicle).cornering_drag == "none" else 1.0
     return np.sqrt(reference_profile(kap, dkap, d, np.asarray(mu, dtype=np.float64), p, gears,
-                                     rpm, torque))
+                                     rpm, torque, cd))
 
 
 def limit_lap_time_s(points: np.ndarray, vehicle, mu: np.ndarray | None = None,
