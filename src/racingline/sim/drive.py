@@ -225,7 +225,8 @@ def _driver_params(driver: str, params: dict | None, car: str = "") -> dict[str,
         if not values["plan_grip"] <= values["learn_max"] <= 1.5:
             raise InputError(f"driver 'tracking': learn_max must be in [plan_grip, 1.5], got "
                              f"{values['learn_max']}")
-        for k in ("learn_err_m", "learn_hold_m", "learn_slip", "learn_window_s", "learn_ramp"):
+        for k in ("learn_err_m", "learn_hold_m", "learn_slip", "learn_window_s", "learn_ramp",
+                  "learn_slide_m"):
             if not values[k] > 0.0:
                 raise InputError(f"driver 'tracking': {k} must be > 0, got {values[k]}")
     return {k: float(values[k]) for k in table}

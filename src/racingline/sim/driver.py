@@ -108,7 +108,7 @@ TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, 
                    "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0, "learn_step": 0.01,
                    "learn_max": 1.0, "learn_err_m": 0.25, "learn_clear_m": 0.25,
                    "learn_slip": 0.985, "learn_hold_m": 0.05, "learn_window_s": 3.0,
-                   "learn_ramp": 0.0005}
+                   "learn_ramp": 0.0005, "learn_slide_m": 1.0}
 
 
 @njit(cache=True)
@@ -367,7 +367,8 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
     first lap's `first` (planned at plan_grip, the margin that is safe everywhere).
 
     - trouble within `learn_window_s` of driving after a vertex (where a too-fast entry shows):
-      the lateral error grew `learn_err_m` over the first lap's, or the footprint came within
+      the lateral error grew `learn_err_m` over the first lap's (over `learn_slide_m` where the
+      first lap itself slid wider: a slide is trouble on any lap), or the footprint came within
       `learn_clear_m` of an edge (and 5 cm nearer than on the first lap): its grip drops below
       plan_grip by `learn_step` and stays at most there;
     - a warning within half that window: the rear tyres past `learn_slip` of their peak force
@@ -385,7 +386,7 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
     err0, room0, rear0 = first[:, STAT_ERR], first[:, STAT_ROOM], first[:, STAT_SLIP_R]
     window = v_mps * prm["learn_window_s"]
     # trouble: the car left the line or came close to an edge; grip falls there
-    bad = _ahead((err > err0 + prm["learn_err_m"])
+    bad = _ahead((err > np.minimum(err0, prm["learn_slide_m"]) + prm["learn_err_m"])
                  | (room < np.minimum(prm["learn_clear_m"], room0 - 0.05)), sl, window)
     # a warning: the rear near its peak, the error or the room a little worse than on the
     # first lap; grip stays where it is
