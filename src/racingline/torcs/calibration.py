@@ -75,6 +75,11 @@ class CalibrationSettings:
     edge_spare_m: float = 0.3  # a corner of the car nearer an edge than this
     lateral_limit_m: float = 1.2  # the car further than this from its line
     knock_lateral_m: float = 0.6  # a knock with the car nearer its line came from the road
+    # where no test of the scan is clean but one was damaged only by knocks on its line (all
+    # laps: a dip, a bump, a landing, which a lower grip does not take away),
+    # no lower grips: the chain learns the knocks' caps from the highest such grip instead,
+    # with the lower grips' test races as more rounds (`knocked_only`)
+    knock_start: bool = False
     # the grip map (`learn_grip`)
     learn_rounds: int = 12
     learn_step: float = 0.93  # the grip before a trouble spot is scaled by this
@@ -110,11 +115,16 @@ DEFAULT_SETTINGS = CalibrationSettings()
 #: the factor at which its cornering speeds are TORCS's (0.90 on g-track-1 in car1-trb1:
 #: the apexes within 1 %) to 1.02, in racingline's setup with the plan's margin over the
 #: road's heights with its caps, the wings tested at one grip, one learning chain of a few
-#: rounds: at most 2 + 3 + 2 lower grips (where none of the scan is clean) + 5 = 12 races
+#: rounds: at most 2 + 3 + 2 lower grips (where none of the scan is clean) + 5 = 12 races;
+#: where the scan was only knocked on its line, its lower grips' two races are rounds of a
+#: chain from the highest knocked grip instead (g-track-3's landing, ole-road-1's dips), and
+#: a knock is the road's wherever the car was within lateral_limit_m of its line (on
+#: g-track-3 it landed 0.63 m off it)
 CAR_SETTINGS = CalibrationSettings(
     model="car", grip_scan=(0.90, 0.96, 1.02), lower_times=2, setups=(SPRING_FACTOR,),
     margins_m=(MARGIN_M,), learn_rounds=5, learn_above=(1.03,), learn_high=(),
-    wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",))
+    wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",), knock_lateral_m=1.2,
+    knock_start=True)
 Progress = Callable[[Test], None]  # told each test race as it is judged
 
 
@@ -171,6 +181,9 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
     for _ in range(settings.lower_times):
         if any(t.clean for _, _, t in done):
             break
+        if settings.knock_start and any(knocked_only(t, laps, settings)
+                                        for _, _, t in done):
+            break
         low *= settings.grip_lower
         done += run([low])
     clean = [(p, r) for p, r, t in done if t.clean]
@@ -179,6 +192,22 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
         return plan, res, tests
     plan, res = min(clean, key=lambda pr: pr[1].best_lap_s or 1e9)
     return plan, res, tests
+
+
+def knocked_only(test: Test, laps: int,
+                 settings: CalibrationSettings = DEFAULT_SETTINGS) -> bool:
+    """Whether `test`'s damage came only from knocks on its line: every lap done and each
+    step of its damage where the car was inside the edges within the settings'
+    `knock_lateral_m` of its line (`trouble_spots`' knocks): the road's doing, which the
+    chain's speed caps take away where a lower global grip would not (the grip map takes
+    the car's excursions elsewhere)."""
+    res, tele = test.result, test.result.telemetry
+    if test.clean or res.laps < laps or res.damage <= 0 or tele is None:
+        return False
+    hit = np.flatnonzero(np.diff(tele["damage"]) > 0) + 1
+    return len(hit) > 0 and bool(np.all(
+        (np.abs(tele["lateral_error_m"][hit]) < settings.knock_lateral_m)
+        & (tele["edge_m"][hit] > 0.0)))
 
 
 def chosen_springs(tests: list[Test], result: RaceResult) -> float:
@@ -224,7 +253,8 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
                margin_m: float = MARGIN_M, z_m: np.ndarray | None = None,
                wings_deg: tuple[float, float] | None = None, profile: str = "caps",
                settings: CalibrationSettings = DEFAULT_SETTINGS,
-               callback: Progress | None = None) -> tuple[Plan, RaceResult, list[Test]]:
+               callback: Progress | None = None, seed: RaceResult | None = None
+               ) -> tuple[Plan, RaceResult, list[Test]]:
     """A grip map and speed caps learnt by test laps from the global `grip` (`trouble_spots`)
     over `rounds` rounds (None: the settings' `learn_rounds`): where the car came near an edge
     or off its line, the grip is lowered by `learn_step` over the `learn_before_m` before the
@@ -232,7 +262,8 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     knocked on its line, the speed is capped to `knock_step` of the knock's over
     `knock_around_m` either side (a lower grip would not slow it on a straight); a run with no
     such spot raises the global grip by `learn_raise`; each round plans the line again. The
-    fastest clean run wins."""
+    fastest clean run wins. `seed`: a test race already run of this plan (the scan's), learnt
+    from before the first round instead of racing it again."""
     rounds = settings.learn_rounds if rounds is None else rounds
     local = np.ones(track.n)
     cap = np.full(track.n, np.inf)
@@ -240,6 +271,27 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     length = track.length_m
     tests: list[Test] = []
     best: tuple[Plan, RaceResult] | None = None
+
+    def learn(res: RaceResult, grip: float) -> float:
+        """The grip map and caps updated from `res` (in place); the global grip after it."""
+        spots, knocks, v_knock = trouble_spots(res, track, settings)
+        if len(spots) == 0 and len(knocks) == 0:  # clean with room: ask for more everywhere
+            return grip * settings.learn_raise
+        window = np.zeros(track.n, dtype=bool)
+        for k in spots:
+            ahead = (s - s[k]) % length
+            window |= (ahead <= settings.learn_after_m) | \
+                (ahead >= length - settings.learn_before_m)
+        local[window] *= settings.learn_step
+        for k, v in zip(knocks, v_knock, strict=True):
+            ahead = (s - s[k]) % length
+            near = (ahead <= settings.knock_around_m) | \
+                (ahead >= length - settings.knock_around_m)
+            cap[near] = np.minimum(cap[near], settings.knock_step * v)
+        return grip
+
+    if seed is not None:
+        grip = learn(seed, grip)
     for _ in range(rounds):
         plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
                          wings_deg=wings_deg, profile=profile,
@@ -252,21 +304,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
             callback(tests[-1])
         if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
             best = (plan, res)
-        spots, knocks, v_knock = trouble_spots(res, track, settings)
-        if len(spots) == 0 and len(knocks) == 0:  # clean with room: ask for more everywhere
-            grip *= settings.learn_raise
-            continue
-        window = np.zeros(track.n, dtype=bool)
-        for k in spots:
-            ahead = (s - s[k]) % length
-            window |= (ahead <= settings.learn_after_m) | \
-                (ahead >= length - settings.learn_before_m)
-        local[window] *= settings.learn_step
-        for k, v in zip(knocks, v_knock, strict=True):
-            ahead = (s - s[k]) % length
-            near = (ahead <= settings.knock_around_m) | \
-                (ahead >= length - settings.knock_around_m)
-            cap[near] = np.minimum(cap[near], settings.knock_step * v)
+        grip = learn(res, grip)
     if best is None:
         return plan, res, tests
     return best[0], best[1], tests
@@ -289,6 +327,15 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
              and t.margin_m == margin and t.profile == plan.profile]
     top = max(clean) if clean else plan.grip
     jobs = [(top * f, plan.profile, settings.learn_rounds) for f in settings.learn_above]
+    seed = None
+    knocked = [t for t in tests if settings.knock_start and not clean
+               and knocked_only(t, laps, settings)]
+    if knocked:  # from the highest grip only the road knocked, with the lower grips' races
+        start = max(knocked, key=lambda t: t.grip)
+        lowered = sum(1 for t in tests if t.grip < min(settings.grip_scan))
+        springs, margin, seed = start.springs, start.margin_m, start.result
+        jobs = [(start.grip, start.profile,
+                 settings.learn_rounds + settings.lower_times - lowered)]
     if settings.learn_high and top < min(settings.learn_high):
         high = "road" if z_m is not None else plan.profile
         jobs += [(g, high, settings.learn_high_rounds) for g in settings.learn_high]
@@ -297,7 +344,7 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
             lambda job: learn_grip(torcs, name, track, vehicle, job[0], laps, rounds=job[2],
                                    springs=springs, margin_m=margin, z_m=z_m,
                                    wings_deg=wings_deg, profile=job[1], settings=settings,
-                                   callback=callback),
+                                   callback=callback, seed=seed),
             jobs))
     for plan2, result2, tests2 in chains:
         tests += tests2
