@@ -26,7 +26,8 @@ LINE_MARGIN_M to spare each side, as `racingline drive` makes it):
   gains when driven.
 
 Last, `cornering drag`: what the simulated car's tyres cost in steady cornering at 97 % of its
-grip (at 30 and 70 m/s), which the car model leaves out: a tyre's force is square to its wheel,
+grip (at 30 and 70 m/s), which the car model charges (`cornering_drag`, racingline.tyre, as
+sim/limit.py does; "none" leaves it out): a tyre's force is square to its wheel,
 which runs at a slip angle to its path, so a cornering force pulls the car back by F_y sin(alpha)
 (sim/model.py's force laws, solved for the steady turn, coasting; against the aero drag there).
 
