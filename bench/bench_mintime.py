@@ -6,9 +6,11 @@
 For every track (default: all 13 shared ones, native spacing) and benchmark car, `optimize`
 (mintime, flying lap) under the thesis's point mass and under the car's own model
 (`model="car"`), one after the other on the same machine: each lap time, its best wall time of
-`--repeats` runs (the car's envelope is built once per car, before the clock starts, as a
-session does), and the ratio of the car's wall time to the point mass's. The issue-17 target:
-at most 1 s per circuit under the car model. A run is deterministic, so repeats give the same
+`--repeats` runs and the car model's best process CPU time (`car_cpu`: what a machine loaded by
+other work leaves of it), and the ratio of the car's wall time to the point mass's (the car's
+envelope is built once per car, before the clock starts, as a session does). The issue-17
+target: at most 1 s per circuit under the car model. A run is deterministic, so repeats give
+the same
 line; only the wall time varies with the machine's load.
 """
 
@@ -28,18 +30,19 @@ TARGET_S = 1.0
 
 
 def best_run(tr, vehicle, model: str, repeats: int):
-    """(result, best wall time in s) of `repeats` mintime runs."""
+    """(result, best wall time, best process CPU time in s) of `repeats` mintime runs."""
     best = None
-    wall = float("inf")
+    wall = cpu = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = optimize(tr, vehicle, model=model)
         wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
         if best is not None and res.time_s != best.time_s:
             sys.exit(f"{tr.name}: mintime is not deterministic ({best.time_s} s, then "
                      f"{res.time_s} s)")
         best = res
-    return best, wall
+    return best, wall, cpu
 
 
 def main() -> None:
@@ -59,7 +62,7 @@ def main() -> None:
         optimize(builtin_track("oval"), bench.car("gt"), model=model)
     cols = [bench.Col("track", width=11), bench.Col("car", width=7), bench.Col("n", "d", 5),
             bench.Col("pm_s", ".3f", 8), bench.Col("pm_rt", ".2f"), bench.Col("car_s", ".3f", 8),
-            bench.Col("car_rt", ".2f"), bench.Col("car/pm_rt", ".2f")]
+            bench.Col("car_rt", ".2f"), bench.Col("car_cpu", ".2f"), bench.Col("car/pm_rt", ".2f")]
     table = bench.Table(cols, out, "mintime under the point mass and the car model: lap time "
                         f"(s) and best wall time (rt, s) of {args.repeats}")
     for tname in bench.names(args.tracks, bench.all_tracks()):
@@ -67,16 +70,18 @@ def main() -> None:
         for cname in bench.names(args.cars, bench.CARS):
             vehicle = bench.car(cname)
             car_envelope(vehicle)  # built once per car, as in a session
-            pm, pm_rt = best_run(tr, vehicle, "point-mass", args.repeats)
-            cm, car_rt = best_run(tr, vehicle, "car", args.repeats)
+            pm, pm_rt, _ = best_run(tr, vehicle, "point-mass", args.repeats)
+            cm, car_rt, car_cpu = best_run(tr, vehicle, "car", args.repeats)
             table.row(track=tname, car=cname, n=tr.n, pm_s=pm.time_s, pm_rt=pm_rt,
-                      car_s=cm.time_s, car_rt=car_rt, **{"car/pm_rt": car_rt / pm_rt})
+                      car_s=cm.time_s, car_rt=car_rt, car_cpu=car_cpu,
+                      **{"car/pm_rt": car_rt / pm_rt})
     rows = table.rows
     worst = max(rows, key=lambda r: r["car_rt"])
     ratios = sorted(r["car/pm_rt"] for r in rows)
     print(f"\ncar model: slowest run {worst['car_rt']:.2f} s ({worst['track']} / {worst['car']}; "
           f"target <= {TARGET_S:g} s), {sum(r['car_rt'] <= TARGET_S for r in rows)} of "
-          f"{len(rows)} within it", file=out)
+          f"{len(rows)} within it; its CPU time at most {max(r['car_cpu'] for r in rows):.2f} s "
+          "(what a loaded machine's wall time hides)", file=out)
     print(f"point mass: slowest run {max(r['pm_rt'] for r in rows):.2f} s; car / point mass "
           f"wall time {ratios[0]:.2f} to {ratios[-1]:.2f} (median {ratios[len(ratios) // 2]:.2f})",
           file=out, flush=True)
