@@ -272,7 +272,7 @@ def test_path_lap_of_a_drive_matches_its_lap_time():
     path = track.xy + lap.st["offset_m"][:, None] * track.normals
     kap = _curvature(path)
     ay = np.abs(lap.st["ay_g"]) * 9.80665
-    turn = ay >= 0.8 * ay.max()
+    turn = ay >= np.quantile(ay, 0.8)
     ratio = ay[turn] / (lap.st["v_mps"][turn] ** 2 * np.abs(kap[turn]))
     assert float(np.median(ratio)) == pytest.approx(1.0, rel=0.1)
 
