@@ -393,7 +393,13 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work):
             yy = 0.0
             for i in range(n):
                 yy += Y[c, i] * work[i] * mask[i]
-        gamma = sy / yy
+        if yy > 0.0:
+            gamma = sy / yy
+        else:  # the last pair's change lies in held variables only: scale as with none
+            gn2 = 0.0
+            for i in range(n):
+                gn2 += dirn[i] * dirn[i]
+            gamma = 0.1 / math.sqrt(gn2) if gn2 > 0.0 else 1.0
     else:
         gn2 = 0.0
         for i in range(n):
