@@ -228,13 +228,14 @@ def _split_left(fz, dfz, op, fy, left, p):
 
 
 @njit(cache=True)
-def _drive_ok(gn, w, ay, fx, p):
+def _drive_ok(gn, w, ay, fx, cd, p):
     """Can the driven axle(s) give the force fx (N) while both axles hold their cornering
-    shares, under the load transfer of the acceleration (fx - drag) / m? With an open or
-    limited-slip differential (p[P_DIFF] > 0) a driven axle gives what `_split_left` allows."""
+    shares, under the load transfer of the net acceleration (fx - drag - cd) / m (cd: the
+    tyres' cornering drag at ay, `_cornering_drag`, N)? With an open or limited-slip
+    differential (p[P_DIFF] > 0) a driven axle gives what `_split_left` allows."""
     m = p[P_M]
     # the load transfer of the net acceleration: the tyres' cornering drag acts at the road
-    ax = (fx - p[P_KD] * w - _cornering_drag(gn, w, ay, p)) / m
+    ax = (fx - p[P_KD] * w - cd) / m
     capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, ax, ay, p)
     lf = _left(capf, fyf)
     lr = _left(capr, fyr)
@@ -255,11 +256,12 @@ def _drive_ok(gn, w, ay, fx, p):
 
 
 @njit(cache=True)
-def _brake_ok(gn, w, ay, fb, p):
+def _brake_ok(gn, w, ay, fb, cd, p):
     """Can the brakes give fb (N) with each axle at most its share of the brakes' force and
-    what its ellipse leaves (the ABS), both axles holding their cornering shares?"""
+    what its ellipse leaves (the ABS), both axles holding their cornering shares (cd as in
+    `_drive_ok`)?"""
     m = p[P_M]
-    ax = -(fb + p[P_KD] * w + _cornering_drag(gn, w, ay, p)) / m
+    ax = -(fb + p[P_KD] * w + cd) / m
     capf, capr, fyf, fyr, fzf, fzr = _axles(gn, w, ax, ay, p)
     lf = _left(capf, fyf)
     lr = _left(capr, fyr)
@@ -271,14 +273,14 @@ def _brake_ok(gn, w, ay, fb, p):
 
 
 @njit(cache=True)
-def _max_true(kind, gn, w, ay, lo, hi, p):
+def _max_true(kind, gn, w, ay, cd, lo, hi, p):
     """The largest x in [lo, hi] for which the predicate `kind` holds (bisection from a lo
-    where it holds); -1 if it fails at lo."""
-    if not (_drive_ok(gn, w, ay, lo, p) if kind == 0 else _brake_ok(gn, w, ay, lo, p)):
+    where it holds; cd the cornering drag at ay); -1 if it fails at lo."""
+    if not (_drive_ok(gn, w, ay, lo, cd, p) if kind == 0 else _brake_ok(gn, w, ay, lo, cd, p)):
         return -1.0
     for _ in range(BISECT):
         mid = 0.5 * (lo + hi)
-        ok = _drive_ok(gn, w, ay, mid, p) if kind == 0 else _brake_ok(gn, w, ay, mid, p)
+        ok = _drive_ok(gn, w, ay, mid, cd, p) if kind == 0 else _brake_ok(gn, w, ay, mid, cd, p)
         if ok:
             lo = mid
         else:
@@ -293,12 +295,13 @@ def _ay_limit(gn, w, p):
     m = p[P_M]
     drag = p[P_KD] * w
     top = 4.0 * p[P_MU] * (gn + p[P_KDF] * w / m) + 1.0
-    if not _drive_ok(gn, w, 0.0, drag, p):
+    if not _drive_ok(gn, w, 0.0, drag, 0.0, p):  # no side force, no cornering drag
         return 0.0
     lo, hi = 0.0, top
     for _ in range(BISECT):
         mid = 0.5 * (lo + hi)
-        if _drive_ok(gn, w, mid, drag + _cornering_drag(gn, w, mid, p), p):
+        cd = _cornering_drag(gn, w, mid, p)
+        if _drive_ok(gn, w, mid, drag + cd, cd, p):
             lo = mid
         else:
             hi = mid
@@ -322,17 +325,17 @@ def _fill(p, gns, dv2, nv, nf, fe, ay, a2, b2):
             for i in range(nf):
                 a_y = am * math.sqrt(i / (nf - 1.0))
                 drag = p[P_KD] * w
-                fx = _max_true(0, gn, w, a_y, drag, top, p)
+                cd = _cornering_drag(gn, w, a_y, p)  # N, 0 unless p[P_CD]
+                fx = _max_true(0, gn, w, a_y, cd, drag, top, p)
                 if fx < 0.0:
-                    fx = _max_true(0, gn, w, a_y, 0.0, top, p)
-                fb = _max_true(1, gn, w, a_y, 0.0, top + p[P_BRAKE], p)
+                    fx = _max_true(0, gn, w, a_y, cd, 0.0, top, p)
+                fb = _max_true(1, gn, w, a_y, cd, 0.0, top + p[P_BRAKE], p)
                 if p[P_CD] == 0.0:
                     a2[g, j, i] = (max(fx, 0.0) / m) ** 2
                     b2[g, j, i] = (max(fb, 0.0) / m) ** 2
                 else:
-                    cd = _cornering_drag(gn, w, a_y, p) / m
-                    a2[g, j, i] = max(min(max(fx, 0.0) / m, fe[j]) - cd, 0.0) ** 2
-                    b2[g, j, i] = (max(fb, 0.0) / m + cd) ** 2
+                    a2[g, j, i] = max(min(max(fx, 0.0) / m, fe[j]) - cd / m, 0.0) ** 2
+                    b2[g, j, i] = (max(fb, 0.0) / m + cd / m) ** 2
 
 
 def _engine_table(vehicle: Vehicle, d: Dynamics, w: np.ndarray) -> np.ndarray:

@@ -67,7 +67,7 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
     completed). Everything persists in the arrays, so the caller can run it in chunks.
     vstat[i] collects, over the steps on the line's segment i: the largest lateral error, the
     smallest room between the footprint and the edges, the largest front and rear slip as a
-    fraction of the peak's (the learning driver's evidence)."""
+    fraction of the peak's (the learning driver's evidence, collected only with lap_stop)."""
     k1 = np.empty(6)
     k2 = np.empty(6)
     n_log = log.shape[0]
@@ -113,12 +113,13 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         v = math.sqrt(state[VX] ** 2 + state[VY] ** 2)
         aux[A_MAXOFF] = max(aux[A_MAXOFF], off)
         aux[A_MAXLAT] = max(aux[A_MAXLAT], abs(lat))
-        st = vstat[seg]
-        st[0] = max(st[0], abs(lat))
-        st[1] = min(st[1], room)
-        uf, ur = tyre_usage(state, p)
-        st[2] = max(st[2], uf)
-        st[3] = max(st[3], ur)
+        if lap_stop:  # the learning driver's evidence (only it reads vstat)
+            st = vstat[seg]
+            st[0] = max(st[0], abs(lat))
+            st[1] = min(st[1], room)
+            uf, ur = tyre_usage(state, p)
+            st[2] = max(st[2], uf)
+            st[3] = max(st[3], ur)
         step_i = int(aux[A_STEP])
         if step_i % log_every == 0:
             w = int(aux[A_LOG])

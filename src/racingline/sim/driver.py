@@ -50,6 +50,7 @@ import numpy as np
 from numba import njit
 
 from ..track import loop_curvature
+from ..tyre import side_force_share
 from ..vehicle import G
 from .model import (
     AEROF,
@@ -290,8 +291,7 @@ def _usage(alpha, b, p):
     """The Magic Formula's force at slip angle alpha as a fraction of its peak, rising on
     past the peak (2 - the fraction there), so that it orders slip angles."""
     peak = math.tan(0.5 * math.pi / p[TC]) / b
-    ba = b * abs(alpha)
-    f = math.sin(p[TC] * math.atan(ba - p[TE] * (ba - math.atan(ba))))
+    f = side_force_share(abs(alpha), b, p[TC], p[TE])
     return f if abs(alpha) <= peak else 2.0 - f
 
 
