@@ -40,13 +40,16 @@ def test_the_learned_laps_are_faster_and_stay_on_the_track(hatch_on_club):
     learned = drive(track, car, line, laps=7)
     fixed = drive(track, car, line, laps=7, driver_params={"learn_step": 0.0})
     assert learned.completed and learned.max_off_track_m == 0.0
-    # learning never makes the tracking worse than the driver's without it, and a slide is
-    # trouble on any lap (on this line the hatch slides 7.5 m wide near s = 815 m at 0.95 of
-    # its grip, on the track: without learning on every lap, learning it by lap 5)
+    # learning never makes the tracking worse than the driver's without it: every lap within
+    # 1 m of the line, the last ones within learn_hold_m of the first's error (the driver that
+    # followed the chords with the chords' headings slid 7.5 m wide near s = 815 m here at
+    # 0.95 of the grip; following the curve, 0.42 m on every lap; a slide is still trouble on
+    # any lap: test_learned_grip_rises_where_clean_and_falls_where_the_car_slid)
     assert learned.max_lateral_error_m < fixed.max_lateral_error_m + 0.5
     tele = learned.telemetry
     err = [np.abs(tele["lateral_error_m"][tele["lap"] == k]).max() for k in range(7)]
-    assert max(err[-2:]) < 1.0 and max(err[-2:]) < err[0]
+    assert max(err) < 1.0
+    assert max(err[-2:]) < err[0] + TRACKING_PARAMS["learn_hold_m"]
     # the first lap is the driver's without learning, to the bit
     assert learned.lap_times_s[0] == fixed.lap_times_s[0]
     assert learned.lap_plan_s[0] == fixed.lap_plan_s[0]

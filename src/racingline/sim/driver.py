@@ -27,8 +27,10 @@ speed v_i at each vertex (the plan).
 - speed: feed-forward of the reference's acceleration v dv/ds at the car's progress plus
   `t_preview` seconds, plus feedback k_v (v_plan - v); the wanted force m a + drag is turned
   into throttle (by the engine's force at full throttle in the current gear) or brake pedal (by
-  the brakes' force); the car's ABS and traction control (model.py) keep the tyres' cornering
-  force. Load transfer caps that force: no more acceleration than leaves the front axle the load
+  the brakes' force, pressed further where an axle's ABS holds its share back, so that the other
+  axle gives the rest, as the car model's braking limit assumes); the car's ABS and traction
+  control (model.py) keep the tyres' cornering force: the driver is made for them. Load
+  transfer caps that force: no more acceleration than leaves the front axle the load
   its share of the cornering force needs at `margin` of mu, no more braking than leaves the rear
   its share (and never forced acceleration when the rear is already at its limit);
 - steering, after Kapania & Gerdes, "Design of a feedback-feedforward steering controller for
@@ -36,7 +38,11 @@ speed v_i at each vertex (the plan).
   53 (2015): feed-forward atan(L kappa) plus the front minus the rear slip angle the plan's
   lateral force needs (kappa `t_steer` seconds ahead), feedback -k_p (e + x_la (dpsi +
   beta_ss)) on the lateral error e and the heading error dpsi against the plan's steady-state
-  sideslip beta_ss, and optional yaw-rate damping k_r (r - v kappa).
+  sideslip beta_ss, and optional yaw-rate damping k_r (r - v kappa). The line is read as the
+  smooth curve through its vertices that its curvature describes: the vertex headings are
+  that curve's tangents (`line_plan`) and e is taken from it, not from the chords (which cut
+  inside it by kappa d^2 / 8 at a chord's middle), so that the feedback does not fight the
+  feed-forward where the vertices are coarse or unevenly spaced.
 
 Why by hand: these are the thesis's own algorithms and a small controller around this
 project's model; no control library offers them for this car model and line format.
@@ -56,6 +62,7 @@ from .model import (
     AEROF,
     AX,
     BRAKE,
+    BRAKE_F,
     KDF,
     KDRAG,
     LF,
@@ -225,6 +232,48 @@ def _slip(fy, fmax, fz, b0, fz0, p):
 
 
 @njit(cache=True)
+def _brake_pedal(fb, state, fzf, fzr, mu, p):
+    """The brake pedal (0-1) that gives the braking force fb where the ABS lets each axle
+    brake only with what its friction ellipse leaves beside its present side force: the
+    brakes split the pedal's force by the balance, so where one axle's ABS holds it back (the
+    rear, cornering, at the entry of a turn) the pedal goes further for the other's, as the
+    car model's braking limit assumes (each axle at most its share of the brakes' force and
+    what its ellipse leaves). Without this the car brakes short of the plan there, arrives
+    too fast and runs wide. (With the aids off a held-back axle would lock instead: the
+    tracking driver is made for the ABS.)"""
+    lf, lr = _axles_left(state, fzf, fzr, mu, p)
+    bf = p[BRAKE_F] * p[BRAKE]
+    br = (1.0 - p[BRAKE_F]) * p[BRAKE]
+    u = fb / p[BRAKE]  # both axles within their ellipses
+    uf, ur = lf / bf if bf > 0.0 else 1e300, lr / br if br > 0.0 else 1e300
+    if u > ur and ur <= uf:  # the rear's ABS holds first
+        u = (fb - lr) / bf if bf > 0.0 else 1.0
+        if u > uf:
+            u = 1.0  # both held: the pedal cannot give more
+    elif u > uf:  # the front's first
+        u = (fb - lf) / br if br > 0.0 else 1.0
+        if u > ur:
+            u = 1.0
+    return min(max(u, 0.0), 1.0)
+
+
+@njit(cache=True)
+def _axles_left(state, fzf, fzr, mu, p):
+    """(front, rear) longitudinal force each axle's friction ellipse leaves beside the side
+    force of its present slip angle (the Magic Formula at its load, peak mu F_z), N."""
+    vx = max(state[VX], 1.0)
+    L = p[LF] + p[LR]
+    af = math.atan2(state[VY] + p[LF] * state[R], vx) - state[STEER]
+    ar = math.atan2(state[VY] - p[LR] * state[R], vx)
+    bf = p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0)) ** p[QLS]
+    br = p[TBR] * (p[M] * G * p[LF] / L / max(fzr, 1.0)) ** p[QLS]
+    cf, cr = mu * fzf, mu * fzr
+    yf = cf * side_force_share(abs(af), bf, p[TC], p[TE])
+    yr = cr * side_force_share(abs(ar), br, p[TC], p[TE])
+    return math.sqrt(max(cf * cf - yf * yf, 0.0)), math.sqrt(max(cr * cr - yr * yr, 0.0))
+
+
+@njit(cache=True)
 def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd_plan, length, prm,
                     p, gears, rpm_t, torque_t, mu):
     """The tracking driver on segment seg (fraction frac along it) at progress s_now (arc
@@ -259,7 +308,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
         full = drive_force(vx, state, p, gears, rpm_t, torque_t, 1.0)
         throttle = force / full if full > 0.0 else 1.0
     else:
-        throttle = force / p[BRAKE]
+        throttle = -_brake_pedal(-force, state, fzf, fzr, mu, p)
     # steering (Kapania & Gerdes 2015, "lookahead" feedback-feedforward): feed-forward of the
     # curvature, kinematic plus the tyres' slip angles for the lateral force it needs; feedback
     # on the lateral error projected x_la ahead along the heading error, the heading error
@@ -276,8 +325,14 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     dpsi = (state[PSI] - hd + math.pi) % (2.0 * math.pi) - math.pi
     beta_ss = p[LR] * kap - math.copysign(_slip(p[M] * v * v * abs(kap) * p[LF] / L, mu * fzr,
                                                 fzr, p[TBR], p[M] * G * p[LF] / L, p), kap)
+    # the lateral error from the smooth curve through the vertices that the curvature
+    # describes, not from the chord: a chord of length d cuts inside the arc by
+    # kappa d^2 f (1 - f) / 2 at the fraction f along it (0.17 m on Norisring's hairpin, where
+    # following the chords put the car half a metre inside the line at the apex)
+    d = sl[seg + 1] - sl[seg]
+    e = lat + 0.5 * kap * d * d * frac * (1.0 - frac)
     delta = math.atan(L * ks) + math.copysign(slip_f - slip_r, ks) \
-        - k_p * (lat + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap)
+        - k_p * (e + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap)
     # never past the front tyres' peak: more lock there only loses cornering force
     beta_f = math.atan2(vy + p[LF] * state[R], max(vx, 1.0))
     peak = math.tan(0.5 * math.pi / p[TC]) / (p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0))
@@ -322,10 +377,17 @@ def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
     sl = np.concatenate([[0.0], np.cumsum(d)])
     v = np.ascontiguousarray(v_mps, dtype=np.float64)
     a = (np.roll(v, -1) ** 2 - v**2) / (2.0 * d)
-    prv = np.roll(pts, 1, axis=0)
-    # the heading at each vertex: of the chord from the vertex before to the one after
-    chord_v = nxt - prv
-    heading = np.arctan2(chord_v[:, 1], chord_v[:, 0])
+    # the heading at each vertex: the tangent there of the circle through the vertex and its
+    # two neighbours, the incoming chord's heading turned by the share d_in / (d_in + d_out)
+    # of the turn to the outgoing one. (The chord from the vertex before to the one after is
+    # the tangent at the middle of that arc, kappa (d_out - d_in) / 2 off the vertex's where
+    # the segments differ in length: 0.03 rad on Norisring's line, which the heading feedback's
+    # x_la turned into 0.09 rad of steering and the formula car's rear past its peak.)
+    out_h = np.arctan2(seg[:, 1], seg[:, 0])
+    in_h = np.roll(out_h, 1)
+    d_in = np.roll(d, 1)
+    turn = (out_h - in_h + np.pi) % (2.0 * np.pi) - np.pi
+    heading = in_h + turn * d_in / (d_in + d)
     return pts, sl, v, a, loop_curvature(pts), heading
 
 
