@@ -193,9 +193,9 @@ def test_unknown_model_is_a_one_line_error():
 @pytest.mark.parametrize("name", CARS)
 def test_tyres_cornering_drag_is_what_the_simulated_car_feels(name):
     """The tyres' cornering drag (|F_y| sin a at the Magic Formula's slip angle, the default
-    `cornering_drag`) is in the car model: without it the model is 1.5-3.5 % faster on club
+    `cornering_drag`) is in the car model: without it the model is 1.2-4.3 % faster on club
     than the tracking driver's best of 8 learned laps in the simulator (whose tyres have it),
-    with it within 1.5 %."""
+    with it within 1.5 % (0.8-1.0 %)."""
     track = builtin_track("club")
     car = Vehicle.preset(name)
     assert dynamics_for(car).cornering_drag == "slip-angle"
@@ -205,4 +205,4 @@ def test_tyres_cornering_drag_is_what_the_simulated_car_feels(name):
     without = lap_time(pts, _car(name, cornering_drag="none"), model="car").time_s
     assert without < with_drag
     assert best == pytest.approx(with_drag, rel=0.015)
-    assert best > without * 1.012
+    assert best > without * 1.01

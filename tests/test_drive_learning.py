@@ -154,3 +154,29 @@ def test_the_thesis_driver_does_not_learn():
     r = drive(track, car, margin_line(track, car, 2.5, model="car"), laps=2, driver="thesis")
     assert r.completed and len(r.lap_plan_s) == 2 and r.lap_plan_s[0] == r.lap_plan_s[1]
     assert r.lap_grip == (r.lap_grip[0],) * 2
+
+
+def test_a_wide_line_is_a_slide_only_with_a_tyre_past_its_peak():
+    """Where the first lap already ran wide (1.3 m: at Norisring's first hairpin the formula
+    car's steering is at its lock at 14 m/s), a later lap as wide is no trouble while both
+    axles stay below their peak force; with a tyre past it, it is a slide (learn_slide_m:
+    trouble on any lap). Before, the lock's 1.26 m on lap 2 counted as a slide and took the
+    grip down over the 500 m before the hairpin."""
+    prm = dict(TRACKING_PARAMS)
+    sl, v, first = _line()
+    n = v.shape[0]
+    first[100, STAT_ERR] = 1.3
+    grip = np.full(n, prm["plan_grip"])
+    cap = np.full(n, prm["learn_max"])
+    lap = first.copy()
+    lap[100, STAT_ERR] = 1.32
+    up, _ = learned_grip(grip, cap, lap, first, sl, v, prm)
+    assert up[100] > prm["plan_grip"]
+    lap[100, STAT_SLIP_R] = 1.02
+    down, _ = learned_grip(grip, cap, lap, first, sl, v, prm)
+    assert down[100] < prm["plan_grip"]
+    # wider than the first lap by learn_err_m is trouble whatever the tyres
+    lap[100, STAT_SLIP_R] = 0.9
+    lap[100, STAT_ERR] = 1.3 + prm["learn_err_m"] + 0.01
+    down, _ = learned_grip(grip, cap, lap, first, sl, v, prm)
+    assert down[100] < prm["plan_grip"]

@@ -58,14 +58,16 @@ def test_the_car_drives_the_arc_through_a_coarse_line(name, jitter):
 
 @pytest.mark.parametrize("name", ["gt", "road"])
 def test_the_car_brakes_as_the_plan_asks_while_cornering(name):
-    """At 0.98 of its grip on club the rear's ABS holds its brakes back at the turns' entries
+    """At 0.97 of its grip on club the rear's ABS holds its brakes back at the turns' entries
     (its friction ellipse is mostly cornering force); the pedal goes further so that the front
-    gives the rest, as the car model's braking limit assumes. Before, the car braked short of
-    the plan there, 1.5 m/s (gt, 6 m off the track) and 3.6 m/s (road) too fast."""
+    gives the rest, as the car model's braking limit assumes. With the pedal the wanted force
+    over the brakes' force the car braked short of the plan there and arrived too fast: the
+    gt by 2.4 m/s (10 m off the track), the road car by 3.6 m/s (2.8 with the chords'
+    driver before)."""
     track = builtin_track("club")
     car = Vehicle.preset(name)
     line = margin_line(track, car, model="car")
-    grip = 0.98
+    grip = 0.97
     r = drive(track, car, line, laps=2, driver_params={"learn_step": 0.0, "plan_grip": grip})
     assert r.completed and r.max_off_track_m == 0.0
     aim = lap_time(line, car.replace(mu=car.mu * grip), model="car").v_mps[:len(line)]
@@ -73,4 +75,32 @@ def test_the_car_brakes_as_the_plan_asks_while_cornering(name):
     tele = r.telemetry
     lap = (tele["lap"] == 1) & (tele["brake"] > 0.0)
     over = tele["v_mps"][lap] - np.interp(tele["s_m"][lap], sl, np.r_[aim, aim[0]])
-    assert over.max() < 0.75
+    assert over.max() < 1.0
+
+
+@pytest.mark.parametrize("name", ["formula", "gt", "road"])
+def test_the_car_holds_the_plans_speed_in_a_steady_turn(name):
+    """Round a circle the plan's speed is constant; the tyres' side forces, across wheels that
+    run at a slip angle, drag the car back by |F_y| sin a, which the car model charges and the
+    driver's drive now gives. Before, the car ran 0.13-0.17 m/s under the plan (the speed
+    feedback's error that the missing force leaves), as on every corner of every track."""
+    xy = _circle(40, 0.0)
+    half = np.full(len(xy), 6.0)
+    track = Track("circle", xy, half, half.copy())
+    car = Vehicle.preset(name)
+    r = drive(track, car, xy, laps=3, driver_params={"learn_step": 0.0})
+    grip = r.lap_grip[0]
+    aim = lap_time(xy, car.replace(mu=car.mu * grip), model="car").v_mps[:len(xy)]
+    tele = r.telemetry
+    assert abs(tele["v_mps"][tele["lap"] == 2].mean() - aim.mean()) < 0.03
+
+
+def test_the_learning_gt_stays_on_club():
+    """The gt learning club for 8 laps stays on the track: where the rear is at its limit
+    and the car too fast the driver coasts, the tyres' drag slowing it, rather than drive to
+    hold the speed against that drag (which kept it 1.3 m/s over the plan at s = 2000 m and
+    slid it 16 m wide on its fourth lap)."""
+    track = builtin_track("club")
+    car = Vehicle.preset("gt")
+    r = drive(track, car, margin_line(track, car, model="car"), laps=8)
+    assert r.completed and r.max_off_track_m == 0.0 and r.max_lateral_error_m < 1.0

@@ -56,7 +56,7 @@ import numpy as np
 from numba import njit
 
 from ..track import loop_curvature
-from ..tyre import side_force_share
+from ..tyre import side_force_share, slip_drag
 from ..vehicle import G
 from .model import (
     AEROF,
@@ -232,6 +232,19 @@ def _slip(fy, fmax, fz, b0, fz0, p):
 
 
 @njit(cache=True)
+def _cornering_drag(fy, fzf, fzr, mu, p):
+    """The tyres' drag (N) in a steady turn with cornering force fy: each axle's share of it
+    (front L_r / L, rear L_f / L) at the slip angle the Magic Formula needs at its load
+    (`tyre.slip_drag`, with the load-sensitive stiffness factor)."""
+    L = p[LF] + p[LR]
+    f0, r0 = p[M] * G * p[LR] / L, p[M] * G * p[LF] / L
+    bf = p[TB] * (f0 / max(fzf, 1.0)) ** p[QLS]
+    br = p[TBR] * (r0 / max(fzr, 1.0)) ** p[QLS]
+    return slip_drag(fy * p[LR] / L, mu * fzf, bf, p[TC], p[TE]) \
+        + slip_drag(fy * p[LF] / L, mu * fzr, br, p[TC], p[TE])
+
+
+@njit(cache=True)
 def _brake_pedal(fb, state, fzf, fzr, mu, p):
     """The brake pedal (0-1) that gives the braking force fb where the ABS lets each axle
     brake only with what its friction ellipse leaves beside its present side force: the
@@ -302,8 +315,16 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     dff = p[KDF] * v * v
     ax_max = (m * G * p[LR] / L + dff * p[AEROF] - need_f) * L / (m * p[H])
     ax_min = -(m * G * p[LF] / L + dff * (1.0 - p[AEROF]) - need_r) * L / (m * p[H])
-    drag = p[KDRAG] * v * v
-    force = min(max(force, m * min(ax_min, 0.0) + drag), m * max(ax_max, 0.0) + drag)
+    # the drag: the air's, and the tyres' while cornering (each axle's side force, across a
+    # wheel that runs at a slip angle to its path, resists the motion by |F_y| sin a, as the
+    # car model charges it): the drive gives both, and the cap on accelerating is on the net
+    # acceleration. The cap on braking lets the car coast, the tyres' drag slowing it: where
+    # the rear is at its limit and the car too fast, holding the speed against that drag
+    # would keep it too fast (the gt on club at 0.98 of its grip: 1.3 m/s over, 16 m wide)
+    air = p[KDRAG] * v * v
+    drag = air + _cornering_drag(fy, fzf, fzr, mu, p)
+    force += drag - air
+    force = min(max(force, m * min(ax_min, 0.0) + air), m * max(ax_max, 0.0) + drag)
     if force >= 0.0:
         full = drive_force(vx, state, p, gears, rpm_t, torque_t, 1.0)
         throttle = force / full if full > 0.0 else 1.0
@@ -430,7 +451,9 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
 
     - trouble within `learn_window_s` of driving after a vertex (where a too-fast entry shows):
       the lateral error grew `learn_err_m` over the first lap's (over `learn_slide_m` where the
-      first lap itself slid wider: a slide is trouble on any lap), or the footprint came within
+      first lap itself slid wider, with a tyre past its peak force: a slide is trouble on any
+      lap; a line as wide as the first lap's with the tyres below their peak is not: the
+      formula car's steering lock at Norisring's first hairpin), or the footprint came within
       `learn_clear_m` of an edge (and 5 cm nearer than on the first lap): its grip drops below
       plan_grip by `learn_step` and stays at most there;
     - a warning within half that window: the rear tyres past `learn_slip` of their peak force
@@ -448,8 +471,10 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
     err0, room0, rear0 = first[:, STAT_ERR], first[:, STAT_ROOM], first[:, STAT_SLIP_R]
     window = v_mps * prm["learn_window_s"]
     # trouble: the car left the line or came close to an edge; grip falls there
-    bad = _ahead((err > np.minimum(err0, prm["learn_slide_m"]) + prm["learn_err_m"])
-                 | (room < np.minimum(prm["learn_clear_m"], room0 - 0.05)), sl, window)
+    past_peak = np.maximum(stats[:, STAT_SLIP_F], rear) > 1.0
+    slid = (err > err0 + prm["learn_err_m"]) \
+        | ((err > np.minimum(err0, prm["learn_slide_m"]) + prm["learn_err_m"]) & past_peak)
+    bad = _ahead(slid | (room < np.minimum(prm["learn_clear_m"], room0 - 0.05)), sl, window)
     # a warning: the rear near its peak, the error or the room a little worse than on the
     # first lap; grip stays where it is
     warn = _ahead(((rear > prm["learn_slip"]) & ((rear > rear0 + 0.01) | (rear0 > REAR_AT_PEAK)))
