@@ -35,7 +35,7 @@ def _profile(points, car, g_n=None, k_n=None, cap2=None, mode="flying"):
     cap2 = fc if cap2 is None else np.asarray(cap2, dtype=np.float64)
     mid = MODE_ID[mode]
     end2 = speed_profile(k, d, np.full(n, car.mu), g_n, k_n, cap2, car.k_drag,
-                         car.power_per_mass, mid, v2, vlim2, t, POINT_MASS)
+                         car.power_per_mass, mid, v2, vlim2, t, np.empty((4, n)), POINT_MASS)
     return np.sqrt(v2), segment_times(v2, d, mid, end2, t), k, d
 
 

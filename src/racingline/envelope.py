@@ -23,14 +23,16 @@ gn (g on a flat road), speed v and lateral acceleration a_y, the car's limits ar
   gear below the up-shift rpm; the clutch slips below the curve's first rpm; the rev limiter),
   or, with `transmission = "cvt"`, P / v; and the time each up-shift costs (no drive for
   `shift_time_s`), charged over the second of acceleration after it
-  (`kernels.envelope.shift_loss`).
+  (`kernels.envelope.shift_loss`) where the forward pass's gearbox, the simulator's automatic
+  with its hysteresis, shifts (`kernels.envelope.gearbox_step`, `_gearbox_thresholds`).
 
 The tables (`kernels.envelope` reads them) span gn from 0.25 g to 3 g (for 3-D roads; g itself
 is a node) and v^2
 up to 1.1^2 times the top speed^2, with a_y as a share f^2 = (a_y / ay_max)^2 in 17 steps.
 These are the simulator car's own force laws (`sim.model`): with the same data the simulator
 and the estimate agree, up to what a quasi-steady model leaves out (the yaw moment a change of
-curvature needs, the shifts' time without drive: `bench/bench_car_limit.py` measures both).
+curvature needs, the shift itself resolved in time: `bench/bench_car_limit.py` and
+`bench/bench_shifts.py` measure them).
 The builder is a numba loop (about 70 000 bisections), written by hand because it is this
 model's own fixed point; the envelope is cached per vehicle.
 """
@@ -54,8 +56,13 @@ from .kernels.envelope import (
     E_DV2,
     E_DVE,
     E_FE,
+    E_GDN,
     E_GI,
     E_GN0,
+    E_GRD,
+    E_GRN,
+    E_GTOP,
+    E_GUP,
     E_HEADER,
     E_IDV2,
     E_IDVE,
@@ -65,6 +72,7 @@ from .kernels.envelope import (
     E_NE,
     E_NF,
     E_NG,
+    E_NGB,
     E_NV,
     E_SB,
     E_TB,
@@ -88,6 +96,12 @@ BISECT = 48
 SHIFT_BAND_S = 1.0
 #: m/s: the engine's force and the shifts' bands are averaged over this much speed
 SMOOTH_MPS = 1.0
+#: m/s: a corner's slowest speed this far below a down-shift speed charges the next up-shift
+#: whole (0 at the down-shift speed, a ramp between: `kernels.envelope.gearbox_step`)
+DOWN_RAMP_MPS = 1.0
+#: m/s: below the highest speed since an up-shift, its band's charge ramps to 0 over this
+#: (`kernels.envelope.shift_charge`)
+CHARGED_RAMP_MPS = 0.5
 
 # the builder's parameter vector
 (P_M, P_LF, P_LR, P_H, P_KDF, P_AEROF, P_KD, P_TW, P_ROLLF, P_MU, P_LFMIN, P_LFMAX, P_OPF,
@@ -117,7 +131,8 @@ class Envelope:
     def ax_limits_mps2(self, v_mps: float, ay_mps2: float = 0.0, gn_mps2: float = G
                        ) -> tuple[float, float]:
         """(largest forward acceleration, largest deceleration) at speed v while cornering at
-        ay (drag included): the passes' limits."""
+        ay (drag included): the passes' limits (the forward one as just after an up-shift,
+        where a shift band's cost applies)."""
         w = v_mps * v_mps
         k = ay_mps2 / w if w > 0 else 0.0
         return _lookup_ax(self.table, w, k, gn_mps2, self.vehicle.k_drag)
@@ -131,8 +146,9 @@ def _lookup_ay(env, gn, w):
 
 @njit(cache=True)
 def _lookup_ax(env, w, k, gn, kd):
-    return car_accel(w, k, 1.0, gn, env[E_KDF], kd, env), car_brake(w, k, 1.0, gn, env[E_KDF],
-                                                                       kd, env)
+    # the forward limit as just after an up-shift (its band's cost charged, gate 1)
+    return (car_accel(w, k, 1.0, gn, env[E_KDF], kd, env, 1.0),
+            car_brake(w, k, 1.0, gn, env[E_KDF], kd, env))
 
 
 @njit(cache=True, inline="always")
@@ -379,6 +395,23 @@ def _shift_bands(vehicle: Vehicle, d: Dynamics, w: np.ndarray, force: np.ndarray
 
 
 
+def _gearbox_thresholds(d: Dynamics) -> tuple[np.ndarray, np.ndarray]:
+    """The speeds^2 where the forward pass's gearbox (`kernels.envelope.gearbox_step`) shifts:
+    up out of gear k where band k's smoothed charge begins (SMOOTH_MPS / 2 below the up-shift
+    speed, so that the gate opens where the charge is still 0), down out of gear g below its
+    `shift_down_rpm` speed (kept below the lower gear's up-shift, so that no speed shifts both
+    ways). None with a CVT or shifts that take no time: no band is ever charged."""
+    if d.transmission == "cvt" or d.shift_time_s <= 0.0:
+        return np.zeros(0), np.zeros(0)
+    gears = np.array(d.gear_ratios)
+    per_rpm = math.pi / 30.0 * d.wheel_radius_m / (gears * d.final_drive)
+    up = np.maximum(d.shift_up_rpm * per_rpm[:-1] - 0.5 * SMOOTH_MPS, 0.0)
+    down = d.shift_down_rpm * per_rpm
+    down[1:] = np.minimum(down[1:], up)
+    down[0] = 0.0
+    return up * up, down * down
+
+
 def _smoothed(table: np.ndarray, w: np.ndarray) -> np.ndarray:
     """`table` (at the speeds^2 w) averaged over SMOOTH_MPS of speed: the steps where a gear
     changes or a shift's band begins become ramps, which the optimizer's gradient can follow
@@ -488,10 +521,22 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     head[E_SB] = head[E_KC] + NV
     head[E_TS] = 0.0 if d.transmission == "cvt" else d.shift_time_s
     head[E_TB] = SHIFT_BAND_S
+    up2, down2 = _gearbox_thresholds(d)
+    # where each band's smoothed charge ends: the first speed^2 above its up-shift with none
+    tops = np.empty(len(up2))
+    for i, u in enumerate(up2):
+        past = (we > (math.sqrt(u) + SMOOTH_MPS) ** 2) & (bands <= 0.0)
+        tops[i] = we[np.argmax(past)] if past.any() else we[-1]
+    head[E_NGB] = len(up2)
+    head[E_GUP] = head[E_SB] + NE
+    head[E_GDN] = head[E_GUP] + len(up2)
+    head[E_GTOP] = head[E_GDN] + len(down2)
+    head[E_GRD], head[E_GRN] = DOWN_RAMP_MPS, CHARGED_RAMP_MPS
     wv = np.arange(NV) * dv2
     with np.errstate(divide="ignore"):
         kc = np.where(wv > 0, ay[below] / np.where(wv > 0, wv, 1.0), np.inf)
-    table = np.concatenate([head, ay.ravel(), a2.ravel(), b2.ravel(), fe, kc, bands])
+    table = np.concatenate([head, ay.ravel(), a2.ravel(), b2.ravel(), fe, kc, bands, up2, down2,
+                            tops])
     table.setflags(write=False)
     return table
 

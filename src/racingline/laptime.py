@@ -65,7 +65,8 @@ def profile_kernel(p, mu, kdf, kd, pm, mode, env, out):
             return UNLIMITED, 0, 0.0
     g_n, k_n, cap2 = flat_load(n, kdf)
     vlim2 = np.empty(n)
-    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v, vlim2, ts, env)
+    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v, vlim2, ts,
+                         np.empty((4, n)), env)
     # segment_times (5.5, 5.6) fused with the speeds' square roots and the running sums
     total = 0.0
     vi = math.sqrt(v[0])

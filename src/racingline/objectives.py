@@ -57,7 +57,8 @@ def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, env, v2
     n = p.shape[0]
     if obj == TIME:
         g_n, k_n, cap2 = flat_load(n, kdf)
-        end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t, env)
+        end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t,
+                             np.empty((4, n)), env)
         return segment_times(v2, d, mode, end2, t)
     total = 0.0
     if obj == LENGTH:

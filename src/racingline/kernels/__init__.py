@@ -11,21 +11,27 @@ from .args import KernelArgs
 from .geometry import geometry, kappa, segment
 from .passes import (
     accel,
+    arrive_state,
     backward_step,
     brake,
+    charge,
     corner_limit2,
     flat_load,
+    forward_state,
     forward_step,
     grip_t,
     lap_time_kernel,
     model_top_speed2,
+    put_state,
+    same_state,
     segment_times,
     speed_profile,
+    start_state,
     top_speed2,
     vertex_limit2,
 )
 
-__all__ = ["KernelArgs", "accel", "backward_step", "brake", "corner_limit2", "flat_load",
-           "forward_step", "geometry", "grip_t", "kappa", "lap_time_kernel",
-           "model_top_speed2", "segment", "segment_times", "speed_profile", "top_speed2",
-           "vertex_limit2"]
+__all__ = ["KernelArgs", "accel", "arrive_state", "backward_step", "brake", "charge",
+           "corner_limit2", "flat_load", "forward_state", "forward_step", "geometry", "grip_t",
+           "kappa", "lap_time_kernel", "model_top_speed2", "put_state", "same_state", "segment",
+           "segment_times", "speed_profile", "start_state", "top_speed2", "vertex_limit2"]

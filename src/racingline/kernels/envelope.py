@@ -11,7 +11,9 @@ model"); the passes here read them at each vertex instead of the point mass's fr
   in (gn, v^2, f^2): linear in f^2 is exact for a friction ellipse, so the point mass's circle
   is reproduced exactly;
 - `F(v^2)`: the engine's drive force per unit mass in the gear an automatic gearbox holds
-  (a finer table, linear in v^2).
+  (a finer table, linear in v^2);
+- the up-shifts' bands (`shift_loss`) and the gearbox's thresholds (`gearbox_step`): a band's
+  cost is charged only where the forward pass's gearbox has shifted into it (`shift_charge`).
 
 The track's grip scale s = mu / mu_car at a vertex multiplies the tyre figures (the loads'
 transfer is taken as it is at the car's own grip). One flat array (header + tables) keeps the
@@ -27,8 +29,12 @@ from numba import njit
 
 # header fields of the flat array
 E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, E_A2, E_B2, \
-    E_FE, E_GI, E_KC, E_TS, E_TB, E_SB, E_IDV2, E_IDVE = range(22)
-E_HEADER = 24
+    E_FE, E_GI, E_KC, E_TS, E_TB, E_SB, E_IDV2, E_IDVE, E_NGB, E_GUP, E_GDN, E_GRD, E_GRN, \
+    E_GTOP = range(28)
+E_HEADER = 28
+#: `gearbox_step`'s events: none, an up-shift whose charge depends on how far the speed fell
+#: below the down-shift speed (`UP_RAMP`), one charged whole, and a descent's first down-shift
+EV_NONE, EV_UP_RAMP, EV_UP_FULL, EV_DOWN = range(4)
 
 
 @njit(cache=True, inline="always")
@@ -231,38 +237,169 @@ def car_tyre(w, k, s, gn, kn, env, base, delta):
 
 
 @njit(cache=True, inline="always")
-def shift_loss(env, w, net, fx):
-    """(a, da/dnet, da/dfx, da/dv^2): the net acceleration `net` (of the drive force fx per
-    unit mass) less what the up-shifts cost. After a shift of T_s the car lacks fx T_s of
+def shift_loss(env, w, net, fx, c):
+    """(a, da/dnet, da/dfx, da/dv^2, da/dc): the net acceleration `net` (of the drive force fx
+    per unit mass) less what the up-shifts cost. After a shift of T_s the car lacks fx T_s of
     speed, regained at `net` in T_s fx / net; over the speeds it gains in T_b after the shift
     (the band table E_SB, 1 inside), net is scaled to net T_b / (T_b + T_s fx / net) so that
-    crossing them takes that much longer (the passes cannot resolve the shift itself)."""
+    crossing them takes that much longer (the passes cannot resolve the shift itself). `c` in
+    [0, 1] (`shift_charge`) is how much of the band the forward pass's gearbox charges here:
+    1 after an up-shift into it, 0 where no shift happened (a corner left in the gear it was
+    entered in, a speed the band was charged at before)."""
     ts = env[E_TS]
-    if ts <= 0.0 or net <= 0.0:
-        return net, 1.0, 0.0, 0.0
+    if ts <= 0.0 or net <= 0.0 or c == 0.0:
+        return net, 1.0, 0.0, 0.0, 0.0
     j, t, inside = _loc(w, env[E_IDVE], int(env[E_NE]))
     r0 = int(env[E_SB]) + j
     ds = env[r0 + 1] - env[r0]
     sg = env[r0] + t * ds
     if sg <= 0.0:
-        return net, 1.0, 0.0, 0.0
+        return net, 1.0, 0.0, 0.0, 0.0
+    sg0 = sg
+    sg = sg0 * c
     tb = env[E_TB]
     den = net * tb + ts * fx
     r = net * net * tb / den
     dr_q = (net * net * tb * tb + 2.0 * net * tb * ts * fx) / (den * den)
     dr_f = -net * net * tb * ts / (den * den)
     return ((1.0 - sg) * net + sg * r, (1.0 - sg) + sg * dr_q, sg * dr_f,
-            (r - net) * inside * ds * env[E_IDVE])
+            (r - net) * inside * ds * c * env[E_IDVE], sg0 * (r - net))
 
 
 @njit(cache=True, inline="always")
-def car_accel(w, k, s, gn, kn, kd, env):
-    """The car's largest forward acceleration: min(engine, tyres) minus drag, less the
-    up-shifts' cost (`shift_loss`)."""
+def _held(env, w):
+    """The gear the gearbox holds at speed^2 w: the number of bands whose start is below."""
+    nb = int(env[E_NGB])
+    up = int(env[E_GUP])
+    h = 0
+    while h < nb and w > env[up + h]:
+        h += 1
+    return h
+
+
+@njit(cache=True, inline="always")
+def gearbox_start(env, w):
+    """The gearbox's state (see `gearbox_step`) at speed^2 w with no history (a flying lap's
+    first node, a start from rest): the gear it holds there, climbing, nothing to charge."""
+    if int(env[E_NGB]) == 0:
+        return 0.0, 0.0, 0.0, 0.0
+    return 2.0 * _held(env, w), 0.0, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def _low(env, g, wlow):
+    """wlow as the state keeps it in gear g: 0 once it no longer matters (the next up-shift's
+    charge is whole: wlow at least E_GRD m/s below the down-shift speed into g; or g is the
+    top gear), so that passes in the same situation have the same state bit for bit."""
+    nb = int(env[E_NGB])
+    if g >= nb or wlow <= 0.0:
+        return 0.0
+    vd = math.sqrt(env[int(env[E_GDN]) + g + 1])
+    return 0.0 if math.sqrt(wlow) <= vd - env[E_GRD] else wlow
+
+
+@njit(cache=True, inline="always")
+def gearbox_arrive(env, w):
+    """The gearbox's state as a flying lap arrives at its slowest vertex, speed^2 w, after
+    braking into it (the guess its first lap starts from): descending, in the gear the
+    down-shifts have left (the highest whose down-shift speed is below), w its lowest speed.
+    The second lap arrives the same way, bit for bit, where the guess is right, and then
+    repeats the first from there (the passes stop it early)."""
+    nb = int(env[E_NGB])
+    if nb == 0:
+        return 0.0, 0.0, 0.0, 0.0
+    dn = int(env[E_GDN])
+    g = nb
+    while g > 0 and w < env[dn + g]:
+        g -= 1
+    return 2.0 * g + 1.0, 0.0, 0.0, _low(env, g, w)
+
+
+@njit(cache=True, inline="always")
+def gearbox_step(env, gd, c0, wmax, wlow, w):
+    """The forward pass's gearbox after it reaches speed^2 w, as the simulator's automatic
+    (`sim.model`), with its hysteresis: a corner whose slowest speed stays above the
+    down-shift speed is left in the gear it was entered in, and its exit costs no shift.
+
+    State: gd = 2 gear + (1 while descending: since a down-shift, no up-shift yet); c0 the
+    charge of the band of the last up-shift; wmax the highest speed^2 since that up-shift (the
+    band is charged only above it: `shift_charge`); wlow the lowest since the last down-shift.
+    Up to the gear held at w once w passes the next band's start (E_GUP, where its smoothed
+    charge begins); after a descent the band's charge ramps from 0 at the down-shift speed
+    (E_GDN) to 1 at E_GRD m/s below it, so that a corner whose slowest speed crosses the
+    down-shift speed changes the lap time continuously; with no descent since (the next gear
+    of a climb) it is 1. Down one gear when the rpm falls below `shift_down_rpm`. What no
+    longer matters is 0 (wmax once the band is passed (E_GTOP) or dropped by a down-shift;
+    wlow climbing, or once the charge it sets is whole: `_low`), so that two passes in the
+    same situation have the same state bit for bit (a flying lap's second lap then repeats its
+    first). Returns (gd, c0, wmax, wlow, event `EV_*`, dc0/dwlow)."""
+    nb = int(env[E_NGB])
+    if nb == 0:
+        return gd, c0, wmax, wlow, EV_NONE, 0.0
+    g = int(gd) >> 1
+    desc = gd - 2.0 * g
+    if g < nb and w > env[int(env[E_GUP]) + g]:
+        h = _held(env, w)
+        if w > env[int(env[E_GTOP]) + h - 1]:  # already past the band
+            return 2.0 * h, 0.0, 0.0, 0.0, EV_UP_FULL, 0.0
+        if desc > 0.0:
+            if wlow <= 0.0:
+                return 2.0 * h, 1.0, w, 0.0, EV_UP_RAMP, 0.0
+            vd = math.sqrt(env[int(env[E_GDN]) + g + 1])
+            vl = math.sqrt(wlow)
+            x = (vd - vl) / env[E_GRD]
+            if x >= 1.0:
+                return 2.0 * h, 1.0, w, 0.0, EV_UP_RAMP, 0.0
+            if x <= 0.0:
+                return 2.0 * h, 0.0, 0.0, 0.0, EV_UP_RAMP, 0.0
+            return 2.0 * h, x, w, 0.0, EV_UP_RAMP, -0.5 / (env[E_GRD] * vl)
+        return 2.0 * h, 1.0, w, 0.0, EV_UP_FULL, 0.0
+    ev = EV_NONE
+    if g > 0 and w < env[int(env[E_GDN]) + g]:
+        h = _held(env, w)
+        g = h if h > g - 1 else g - 1
+        c0 = 0.0
+        wmax = 0.0
+        desc = 1.0
+        wlow = _low(env, g, w)
+        ev = EV_DOWN
+    elif desc > 0.0 and w < wlow:
+        wlow = _low(env, g, w)
+    if c0 > 0.0:
+        if w > wmax:
+            wmax = w
+            if w > env[int(env[E_GTOP]) + g - 1]:  # past the band: nothing left to charge
+                c0 = 0.0
+                wmax = 0.0
+    return 2.0 * g + desc, c0, wmax, wlow, ev, 0.0
+
+
+@njit(cache=True, inline="always")
+def shift_charge(env, c0, wmax, w):
+    """(c, r, dr/dw, dr/dwmax): the share of the band's cost a step from speed^2 w charges,
+    c = c0 r: r is 1 at or above the highest speed since the up-shift and ramps to 0 over
+    E_GRN m/s below it (a climb back into speeds whose cost was charged before costs none)."""
+    if c0 == 0.0 or w <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    v = math.sqrt(w)
+    vm = math.sqrt(wmax)
+    x = (v - vm) / env[E_GRN] + 1.0
+    if x >= 1.0:
+        return c0, 1.0, 0.0, 0.0
+    if x <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    k = 0.5 / env[E_GRN]
+    return c0 * x, x, k / v, -k / vm
+
+
+@njit(cache=True, inline="always")
+def car_accel(w, k, s, gn, kn, kd, env, c):
+    """The car's largest forward acceleration: min(engine, tyres) minus drag, less the share c
+    of its up-shift band's cost (`shift_loss`, `shift_charge`)."""
     at, _, _ = car_tyre(w, k, s, gn, kn, env, int(env[E_A2]), 0.0)
     fe, _ = engine(env, w)
     fx = fe if fe < at else at
-    a, _, _, _ = shift_loss(env, w, fx - kd * w, fx)
+    a, _, _, _, _ = shift_loss(env, w, fx - kd * w, fx, c)
     return a
 
 

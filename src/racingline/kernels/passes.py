@@ -28,7 +28,17 @@ import numpy as np
 from numba import njit
 
 from ..vehicle import G
-from .envelope import E_MU, E_VTOP2, car_accel, car_brake, car_corner_limit2
+from .envelope import (
+    E_MU,
+    E_VTOP2,
+    car_accel,
+    car_brake,
+    car_corner_limit2,
+    gearbox_arrive,
+    gearbox_start,
+    gearbox_step,
+    shift_charge,
+)
 from .geometry import geometry
 
 
@@ -71,13 +81,14 @@ def top_speed2(kd, pm):
 
 
 @njit(cache=True, inline="always")
-def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2, env):
+def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2, env, c):
     """v_{i+1}^2 from v_i^2 = cur: min(v_lim,i+1^2, cur + 2 d_i a_a) (k, mu, load at point i).
     Below the drag-limited top speed the point mass's a_a >= 0, so cur >= lim is clipped
     without computing a_a; the car's (env not empty: `kernels.envelope`) is computed always,
-    as its a_a may be below 0 (the speed a corner's drag takes)."""
+    as its a_a may be below 0 (the speed a corner's drag takes), with the share c of its shift
+    band's cost that the gearbox's state charges at point i (`charge`)."""
     if env.shape[0] > 0:
-        a = car_accel(cur, abs(k), mu / env[E_MU], g, kl, kd, env)
+        a = car_accel(cur, abs(k), mu / env[E_MU], g, kl, kd, env, c)
         nxt = cur + 2.0 * di * a
         if nxt < 0.0:
             nxt = 0.0
@@ -86,6 +97,56 @@ def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2, env):
         return lim
     nxt = cur + 2.0 * di * accel(cur, abs(k), mu, g, kl, kd, pm)
     return lim if lim < nxt else nxt
+
+
+@njit(cache=True, inline="always")
+def forward_state(env, gd, c0, wmax, wlow, w):
+    """The car's gearbox after a forward step reaches speed^2 w
+    (`kernels.envelope.gearbox_step`: gear and descent, the band's charge, the highest and
+    the lowest speed^2 it remembers); the point mass, env empty, has none."""
+    if env.shape[0] > 0:
+        gd, c0, wmax, wlow, _, _ = gearbox_step(env, gd, c0, wmax, wlow, w)
+    return gd, c0, wmax, wlow
+
+
+@njit(cache=True, inline="always")
+def start_state(env, w):
+    """The gearbox's state with no history at speed^2 w (the point mass: none)."""
+    if env.shape[0] > 0:
+        return gearbox_start(env, w)
+    return 0.0, 0.0, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def arrive_state(env, w):
+    """The gearbox's state a flying lap starts its slowest vertex in (`gearbox_arrive`)."""
+    if env.shape[0] > 0:
+        return gearbox_arrive(env, w)
+    return 0.0, 0.0, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def charge(env, c0, wmax, w):
+    """The share of its shift band's cost a forward step from speed^2 w pays
+    (`kernels.envelope.shift_charge`; 0 for the point mass)."""
+    if env.shape[0] > 0:
+        c, _, _, _ = shift_charge(env, c0, wmax, w)
+        return c
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def same_state(gs, j, gd, c0, wmax, wlow):
+    """Is the gearbox's state at point j (the rows of gs) bit for bit this one?"""
+    return gs[0, j] == gd and gs[1, j] == c0 and gs[2, j] == wmax and gs[3, j] == wlow
+
+
+@njit(cache=True, inline="always")
+def put_state(gs, j, gd, c0, wmax, wlow):
+    gs[0, j] = gd
+    gs[1, j] = c0
+    gs[2, j] = wmax
+    gs[3, j] = wlow
 
 
 @njit(cache=True, inline="always")
@@ -124,13 +185,16 @@ def flat_load(n, kdf):
 
 
 @njit(cache=True)
-def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, env):
+def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env):
     """Fill v2 (speed^2 at each point) for curvature k, segments d, grip mu, the load
     g_n + k_n v^2 per unit mass and the speed^2 cap cap2 at each point (arrays), under the
     point mass (env empty) or the car's envelope `env` (`kernels.envelope`).
 
-    mode 0 flying, 1 standing, 2 open; vlim2 and fwd are scratch. Returns the end speed^2
-    (the point after the last segment: point 0 again for standing, unused otherwise)."""
+    mode 0 flying, 1 standing, 2 open; vlim2 and fwd are scratch (fwd ends as the forward
+    pass's profile); gs (4, n) receives the car's gearbox state at each point after the
+    forward pass (`forward_state`), which a window of the forward pass restarts from.
+    Returns the end speed^2 (the point after the last segment: point 0 again for standing,
+    unused otherwise)."""
     n = k.shape[0]
     start = 0
     for i in range(n):
@@ -142,7 +206,8 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, env):
     if mode == 0:
         # the periodic profile is at most the slowest limit and the drag-limited top speed
         cur = vlim2[start] if vlim2[start] < vtop2 else vtop2
-        # forward, lap 1 then lap 2 until it repeats lap 1
+        gd, c0, wmax, wlow = arrive_state(env, cur)
+        # forward, lap 1 then lap 2 until it repeats lap 1 (speed and gearbox)
         for lap in range(2):
             for s in range(n):
                 i = start + s
@@ -150,10 +215,12 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, env):
                     i -= n
                 j = i + 1 if i + 1 < n else 0
                 nxt = forward_step(cur, vlim2[j], k[i], mu[i], d[i], g_n[i], k_n[i], kd, pm,
-                                   vtop2, env)
-                if lap == 1 and nxt == v2[j]:
+                                   vtop2, env, charge(env, c0, wmax, cur))
+                gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, nxt)
+                if lap == 1 and nxt == v2[j] and same_state(gs, j, gd, c0, wmax, wlow):
                     break
                 v2[j] = nxt
+                put_state(gs, j, gd, c0, wmax, wlow)
                 cur = nxt
         # backward, the same way, capped by the forward profile (kept in fwd)
         for i in range(n):
@@ -176,12 +243,19 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, env):
     m = n if closed else n - 1  # number of segments driven
     v2[0] = 0.0
     cur = 0.0
+    gd, c0, wmax, wlow = start_state(env, 0.0)
+    put_state(gs, 0, gd, c0, wmax, wlow)
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
-        cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2, env)
+        cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2, env,
+                           charge(env, c0, wmax, cur))
+        gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
         if q + 1 < n:
             v2[q + 1] = cur
+            put_state(gs, q + 1, gd, c0, wmax, wlow)
     end = cur
+    for i in range(n):
+        fwd[i] = v2[i]
     cur = end
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
@@ -219,7 +293,8 @@ def lap_time_kernel(p, mu, kdf, kd, pm, mode, env):
     v2 = np.empty(n)
     vlim2 = np.empty(n)
     t = np.empty(n)
+    gs = np.empty((4, n))
     geometry(p, mode != 2, k, d)
     g_n, k_n, cap2 = flat_load(n, kdf)
-    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t, env)
+    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t, gs, env)
     return segment_times(v2, d, mode, end2, t)

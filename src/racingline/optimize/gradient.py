@@ -38,14 +38,18 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernels import geometry, model_top_speed2
+from ..kernels import arrive_state, geometry, model_top_speed2, start_state
 from ..kernels.envelope import (
     E_A2,
     E_B2,
     E_MU,
+    EV_UP_FULL,
+    EV_UP_RAMP,
     car_corner_limit2,
     car_tyre,
     engine,
+    gearbox_step,
+    shift_charge,
     shift_loss,
 )
 from ..vehicle import G
@@ -81,13 +85,13 @@ def _grip_t(w, kap, mu, kdf, delta):
 
 @njit(cache=True)
 def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k, d, u, vx, f,
-                      v, tape, grad):
+                      v, tape, ix, grad):
     """Lap time (mode 0 flying, 1 standing, 2 open) of the line with offsets o and its gradient
     (written into grad), under the point mass (env empty) or the car's envelope env (the
     tables' interpolation differentiated as it is: piecewise linear); smoothed for eps > 0
     (see the module), the soft minima's widths scaled by the fixed segment lengths dref (the
     centre line's). Scratch: p, gp (n, 2); k, d, u (n,: v_lim^2); vx (int, 2n + 1); f, v
-    (2n + 1,); tape (8, 2n + 1)."""
+    (2n + 1,); tape (10, 2n + 1); ix (int, 2, 2n + 1)."""
     n = o.shape[0]
     car = env.shape[0] > 0
     mu_ref = env[E_MU] if car else 1.0
@@ -134,8 +138,19 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         off = 0
     # forward pass over segments q: node q -> q + 1; the tape keeps, per step, the partials
     # of f_{q+1} by v_lim,j^2 (0), by f_q (1), by kappa_h (2) and by d_h (3)
-    # flying: once lap 2 reaches a node bit-equal to lap 1's, every later step repeats lap
-    # 1's exactly (the same vertex, speed and cap), so they are copied, not recomputed
+    # flying: once lap 2 reaches a node bit-equal to lap 1's (and in the same gearbox state),
+    # every later step repeats lap 1's exactly (the same vertex, speed and cap), so they are
+    # copied, not recomputed. The car's gearbox (kernels.envelope.gearbox_step) sets the share
+    # c = c0 r of its shift band's cost a step pays: r from f_q against the highest speed^2
+    # since the up-shift (node ix[0, q]: tape row 8 keeps f_{q+1}'s partial by it), c0 from
+    # the descent's lowest (node ix[1, q], row 9)
+    gbx, c0, wmax, wlow = arrive_state(env, f[0]) if mode == 0 else start_state(env, f[0])
+    gst = np.empty((4, nf + 1))
+    gst[0, 0], gst[1, 0], gst[2, 0], gst[3, 0] = gbx, c0, wmax, wlow
+    m_max = 0  # the nodes the state's wmax and wlow are, and the one c0 was taken from
+    m_low = 0
+    m_c0 = 0
+    dc0 = 0.0  # dc0 / d f[m_c0]
     for q in range(nf):
         h = vx[q]
         j = vx[q + 1]
@@ -152,15 +167,22 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
             tape[1, q] = 0.0
             tape[2, q] = 0.0
             tape[3, q] = 0.0
+            tape[8, q] = 0.0
+            tape[9, q] = 0.0
         else:
+            dmax = 0.0  # d a_a / d wmax, d a_a / d wlow (through the shift charge)
+            dlow = 0.0
             if car:  # min(engine, tyres) - drag
                 at, dat_w, dat_k = car_tyre(w, k[h], mu[h] / mu_ref, G, kdf, env, a2,
                                             0.1 * eps * mu[h] * G)
                 fe, dfe = engine(env, w)
                 fx, sd, st = _smin(fe, at, eps * mu[h] * G)
                 dfx_w = sd * dfe + st * dat_w
-                aa, hq, hf, hw = shift_loss(env, w, fx - kd * w, fx)
-                daa_w = hq * (dfx_w - kd) + hf * dfx_w + hw
+                c, rr, dr_w, dr_m = shift_charge(env, c0, wmax, w)
+                aa, hq, hf, hw, hc = shift_loss(env, w, fx - kd * w, fx, c)
+                daa_w = hq * (dfx_w - kd) + hf * dfx_w + hw + hc * c0 * dr_w
+                dmax = hc * c0 * dr_m
+                dlow = hc * dc0 * rr
                 kfac = (hq + hf) * st
             else:
                 at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
@@ -173,18 +195,38 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
                 kfac = st
             prop = w + 2.0 * d[h] * aa
             if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
-                prop, kfac, daa_w, aa = 1e-9, 0.0, -0.5 / d[h], 0.0
+                prop, kfac, daa_w, aa, dmax, dlow = 1e-9, 0.0, -0.5 / d[h], 0.0, 0.0, 0.0
             s, sl, sp = _smin(u[j], prop, tau)
             f[q + 1] = s
             tape[0, q] = sl
             tape[1, q] = sp * (1.0 + 2.0 * d[h] * daa_w)
             tape[2, q] = sp * 2.0 * d[h] * kfac * dat_k
             tape[3, q] = sp * 2.0 * aa
-        if mode == 0 and q + 1 >= n and f[q + 1] == f[q + 1 - n]:
+            tape[8, q] = sp * 2.0 * d[h] * dmax
+            tape[9, q] = sp * 2.0 * d[h] * dlow
+        ix[0, q] = m_max
+        ix[1, q] = m_c0
+        if car:
+            w1 = f[q + 1]
+            old_max, old_low = wmax, wlow
+            gbx, c0, wmax, wlow, ev, dlo = gearbox_step(env, gbx, c0, wmax, wlow, w1)
+            if ev == EV_UP_RAMP or ev == EV_UP_FULL:
+                m_c0, dc0, m_max = m_low, dlo, q + 1
+            else:
+                if wmax != old_max:
+                    m_max = q + 1
+                if wlow != old_low:
+                    m_low = q + 1
+            gst[0, q + 1], gst[1, q + 1], gst[2, q + 1], gst[3, q + 1] = gbx, c0, wmax, wlow
+        if mode == 0 and q + 1 >= n and f[q + 1] == f[q + 1 - n] and (not car or (
+                gst[0, q + 1] == gst[0, q + 1 - n] and gst[1, q + 1] == gst[1, q + 1 - n]
+                and gst[2, q + 1] == gst[2, q + 1 - n] and gst[3, q + 1] == gst[3, q + 1 - n])):
             for r in range(q + 1, nf):
                 f[r + 1] = f[r + 1 - n]
-                for row in range(4):
+                for row in (0, 1, 2, 3, 8, 9):
                     tape[row, r] = tape[row, r - n]
+                ix[0, r] = ix[0, r - n] + n
+                ix[1, r] = ix[1, r - n] + n
             break
     # backward pass from the last node: v_q = smin(cap_q, v_{q+1} + 2 d (a_grip,t + k_d v^2)),
     # cap_q = f of node q (of the second lap when flying); the tape keeps the partials of v_q
@@ -267,6 +309,10 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         gf[q] += g * tape[1, q]
         gk[vx[q]] += g * tape[2, q]
         gd[vx[q]] += g * tape[3, q]
+        if tape[8, q] != 0.0:
+            gf[ix[0, q]] += g * tape[8, q]
+        if tape[9, q] != 0.0:
+            gf[ix[1, q]] += g * tape[9, q]
     if mode == 0 and gf[0] != 0.0 and dw0_a != 0.0:
         gu[start] += gf[0] * dw0_a
     # v_lim^2 by |kappa|: -v_lim^4 / (mu g) (the car's: its own), with the sign of kappa
@@ -333,7 +379,7 @@ class TimeGradient:
         m = 2 * n + 1
         self.scratch = (np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n),
                         np.empty(n), np.empty(m, dtype=np.int64), np.empty(m), np.empty(m),
-                        np.empty((8, m)))
+                        np.empty((10, m)), np.empty((2, m), dtype=np.int64))
 
     def __call__(self, o: np.ndarray, eps: float = 0.0) -> tuple[float, np.ndarray]:
         grad = np.empty(o.shape[0])
@@ -430,7 +476,7 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work):
 
 @njit(cache=True)
 def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_iter, memory,
-                  ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape):
+                  ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
 
     Variables at a bound whose gradient pushes outwards are held; the two-loop recursion gives
@@ -453,7 +499,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
     for i in range(n):
         x[i] = min(max(x[i], lo[i]), hi[i])
     fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
-                           scratch_gp, k, d, u, vx, f, v, tape, g)
+                           scratch_gp, k, d, u, vx, f, v, tape, ix, g)
     evals = 1
     stored = 0
     head = 0
@@ -490,7 +536,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
                 xn[i] = xi
                 lin += g[i] * (xi - x[i])
             fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
-                                   scratch_gp, k, d, u, vx, f, v, tape, gn)
+                                   scratch_gp, k, d, u, vx, f, v, tape, ix, gn)
             evals += 1
             if fn <= fx + 1e-4 * lin:
                 accepted = True

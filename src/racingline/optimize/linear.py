@@ -27,14 +27,19 @@ from numba import njit
 from ..errors import InputError
 from ..kernels import (
     backward_step,
+    charge,
     flat_load,
+    forward_state,
     forward_step,
     geometry,
     kappa,
     model_top_speed2,
+    put_state,
+    same_state,
     segment,
     segment_times,
     speed_profile,
+    start_state,
     vertex_limit2,
 )
 from ..objectives import TIME, local_term, objective_from_geometry
@@ -121,30 +126,37 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
 
 
 @njit(cache=True)
-def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw, env):
+def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, tw, env):
     """Flying-lap time change after P_{h+1} moved (k, d, vlim2 already updated at h..h+2).
 
-    The forward profile is recomputed from h until it meets the old one again past h+2 (from
-    there every input is unchanged, so it stays equal); the final profile from the end of that
-    window downwards until it meets the old one below h; then the times of the segments in
-    between. fw, vw, tw receive the new values; returns (delta_s, flen, vlen), or flen = -1 when
-    a change runs all the way round the loop (the caller then recomputes everything)."""
+    The forward profile is recomputed from h until it meets the old one again past h+2, in
+    speed and in the car's gearbox state gs (from there every input is unchanged, so it stays
+    equal); the final profile from the end of that window downwards until it meets the old one
+    below h; then the times of the segments in between. fw, gw, vw, tw receive the new values;
+    returns (delta_s, flen, vlen), or flen = -1 when a change runs all the way round the loop
+    (the caller then recomputes everything)."""
     n = k.shape[0]
     prev = h - 1 if h > 0 else n - 1
+    gd, c0, wmax, wlow = gs[0, prev], gs[1, prev], gs[2, prev], gs[3, prev]
     cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], G, kdf, kd, pm, vtop2,
-                       env)
+                       env, charge(env, c0, wmax, f[prev]))
+    gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
     fw[0] = cur
+    put_state(gw, 0, gd, c0, wmax, wlow)
     flen = -1
     for s in range(1, n):
         q = h + s
         if q >= n:
             q -= n
         pq = q - 1 if q > 0 else n - 1
-        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], G, kdf, kd, pm, vtop2, env)
-        if s >= 3 and cur == f[q]:
+        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], G, kdf, kd, pm, vtop2, env,
+                           charge(env, c0, wmax, cur))
+        gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
+        if s >= 3 and cur == f[q] and same_state(gs, q, gd, c0, wmax, wlow):
             flen = s
             break
         fw[s] = cur
+        put_state(gw, s, gd, c0, wmax, wlow)
     if flen < 0:
         return 0.0, -1, 0
     e = h + flen - 1
@@ -196,10 +208,12 @@ def _in(q, lo, length, n):
 
 
 @njit(cache=True)
-def _commit(h, flen, vlen, f, v, tseg, fw, vw, tw):
+def _commit(h, flen, vlen, f, gs, v, tseg, fw, gw, vw, tw):
     n = f.shape[0]
     for s in range(flen):
         f[(h + s) % n] = fw[s]
+        for row in range(4):
+            gs[row, (h + s) % n] = gw[row, s]
     e = (h + flen - 1) % n
     for u in range(vlen):
         v[(e - u) % n] = vw[u]
@@ -225,16 +239,18 @@ def _move_vertex(p, r, nrm, i, o, k, d, closed, mu, kdf, vlim2, env):
 
 
 @njit(cache=True)
-def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, f, v, tseg,
-                      total, env):
+def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, f, gs, v,
+                      tseg, total, env):
     """One pass of the linear algorithm on the flying-lap time, each trial evaluated
     incrementally (see _window); returns (time, moves, trials, full_recomputes)."""
     n = o.shape[0]
     vtop2 = model_top_speed2(kd, pm, env)
     fw = np.empty(n)
+    gw = np.empty((4, n))
     vw = np.empty(n)
     tw = np.empty(n + 1)
     v2s = np.empty(n)
+    gws = np.empty((4, n))
     fs = np.empty(n)
     ts = np.empty(n)
     gn, kn, cap2 = flat_load(n, kdf)
@@ -250,11 +266,11 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
                 continue
             _move_vertex(p, r, nrm, i, on, k, d, True, mu, kdf, vlim2, env)
             trials += 1
-            delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
-                                        fw, vw, tw, env)
+            delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v,
+                                        tseg, fw, gw, vw, tw, env)
             if flen < 0:
                 fulls += 1
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts, env)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts, gws, env)
                 val = segment_times(v2s, d, 0, 0.0, ts)
             else:
                 val = total + delta
@@ -265,31 +281,35 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
         if best_o != o0:
             o[i] = best_o
             moves += 1
-            delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg,
-                                        fw, vw, tw, env)
+            delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v,
+                                        tseg, fw, gw, vw, tw, env)
             if flen < 0:
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f, env)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f, gs, env)
                 total = segment_times(v, d, 0, 0.0, tseg)
             else:
-                _commit(h, flen, vlen, f, v, tseg, fw, vw, tw)
+                _commit(h, flen, vlen, f, gs, v, tseg, fw, gw, vw, tw)
                 total += delta
     return total, moves, trials, fulls
 
 
 @njit(cache=True)
-def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg, env):
+def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v, tseg, env):
     """The standing-start (m = n segments, position n is point 0 again) or open-stage
-    (m = n - 1) profile on positions 0..m, as laptime.speed_profile computes it: forward f,
-    final v, segment times tseg; returns the time."""
+    (m = n - 1) profile on positions 0..m, as laptime.speed_profile computes it: forward f
+    and its gearbox states gs, final v, segment times tseg; returns the time."""
     n = k.shape[0]
     vtop2 = model_top_speed2(kd, pm, env)
     for i in range(n):
         vlim2[i] = vertex_limit2(k[i], mu[i], G, kdf, env)
     f[0] = 0.0
+    gd, c0, wmax, wlow = start_state(env, 0.0)
+    put_state(gs, 0, gd, c0, wmax, wlow)
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
         f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], G, kdf, kd, pm, vtop2,
-                                env)
+                                env, charge(env, c0, wmax, f[q]))
+        gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, f[q + 1])
+        put_state(gs, q + 1, gd, c0, wmax, wlow)
     v[m] = f[m]
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
@@ -302,24 +322,29 @@ def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg, env):
 
 
 @njit(cache=True)
-def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw, vw, tw,
-                      env):
+def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw,
+                      tw, env):
     """_window for a lap from rest (positions 0..m, no wrap-around); needs 1 <= h and
     h + 2 <= m - 1 so that no changed vertex is position 0 or m. Returns (delta, flen, vlen)."""
     n = k.shape[0]
+    gd, c0, wmax, wlow = gs[0, h - 1], gs[1, h - 1], gs[2, h - 1], gs[3, h - 1]
     cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], G, kdf, kd, pm,
-                       vtop2, env)
+                       vtop2, env, charge(env, c0, wmax, f[h - 1]))
+    gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
     fw[0] = cur
+    put_state(gw, 0, gd, c0, wmax, wlow)
     flen = m - h + 1  # unless it merges, the change runs to the end
     for s in range(1, m - h + 1):
         q = h + s
         pq = q - 1
         cur = forward_step(cur, vlim2[q if q < n else 0], k[pq], mu[pq], d[pq], G, kdf, kd, pm,
-                           vtop2, env)
-        if s >= 3 and cur == f[q]:
+                           vtop2, env, charge(env, c0, wmax, cur))
+        gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
+        if s >= 3 and cur == f[q] and same_state(gs, q, gd, c0, wmax, wlow):
             flen = s
             break
         fw[s] = cur
+        put_state(gw, s, gd, c0, wmax, wlow)
     e = h + flen - 1
     if e == m:
         cur = fw[flen - 1]
@@ -352,17 +377,19 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, v, tseg, fw,
 
 @njit(cache=True)
 def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k, d, vlim2, f,
-                         v, tseg, total, env):
+                         gs, v, tseg, total, env):
     """sweep_time_flying for a standing start (closed) or an open stage: trials near the
     ends, where a vertex is also position 0 or m, are evaluated in full."""
     n = o.shape[0]
     m = n if closed else n - 1
     vtop2 = model_top_speed2(kd, pm, env)
     fw = np.empty(m + 1)
+    gw = np.empty((4, m + 1))
     vw = np.empty(m + 1)
     tw = np.empty(m + 1)
     vl = np.empty(n)
     fs = np.empty(m + 1)
+    gss = np.empty((4, m + 1))
     vs = np.empty(m + 1)
     ts = np.empty(m)
     moves = trials = fulls = 0
@@ -380,11 +407,12 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
             trials += 1
             if local:
                 delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
-                                                      vlim2, f, v, tseg, fw, vw, tw, env)
+                                                      vlim2, f, gs, v, tseg, fw, gw, vw, tw,
+                                                      env)
                 val = total + delta
             else:
                 fulls += 1
-                val = profile_from_rest(k, d, mu, kdf, kd, pm, m, vl, fs, vs, ts, env)
+                val = profile_from_rest(k, d, mu, kdf, kd, pm, m, vl, fs, gss, vs, ts, env)
             if val < best - REL_TOL * abs(best):
                 best = val
                 best_o = on
@@ -394,9 +422,12 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
             moves += 1
             if local:
                 delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
-                                                      vlim2, f, v, tseg, fw, vw, tw, env)
+                                                      vlim2, f, gs, v, tseg, fw, gw, vw, tw,
+                                                      env)
                 for s in range(flen):
                     f[h + s] = fw[s]
+                    for row in range(4):
+                        gs[row, h + s] = gw[row, s]
                 e = h + flen - 1
                 for u in range(vlen):
                     v[e - u] = vw[u]
@@ -406,7 +437,8 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
                     tseg[q] = tw[q - first]
                 total += delta
             else:
-                total = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v, tseg, env)
+                total = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v, tseg,
+                                          env)
     return total, moves, trials, fulls
 
 
@@ -475,11 +507,13 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         mu, kdf, kd, pm, env = ka.mu, ka.kdf, ka.kd, ka.pm, ka.env
         n = prob.n
         k, d, v2, vlim2, t, f = (np.empty(n) for _ in range(6))
+        gs = np.empty((4, n))
         gn, kn, cap2 = flat_load(n, kdf)
         windowed = incremental and obj == TIME
         if windowed and mode != 0:  # positions 0..m of a lap from rest
             m = n if mode == 1 else n - 1
             f, v2, t = np.empty(m + 1), np.empty(m + 1), np.empty(m)
+            gs = np.empty((4, m + 1))
         first = step_m if level == len(chain) - 1 else min(step_m, fine_step)
         for step in step_schedule(first, min_step_m):
             moves = 1
@@ -488,18 +522,19 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
                 if windowed and mode == 0:  # the incremental state, exact each sweep
-                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f, env)
+                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f, gs, env)
                     value = segment_times(v2, d, 0, 0.0, t)
                     before = value
                     value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,
-                                                            kd, pm, p, k, d, vlim2, f, v2, t,
-                                                            value, env)
+                                                            kd, pm, p, k, d, vlim2, f, gs, v2,
+                                                            t, value, env)
                 elif windowed:
-                    value = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, v2, t, env)
+                    value = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v2, t,
+                                              env)
                     before = value
                     value, moves, tr, _ = sweep_time_from_rest(r, nrm, lo, hi, o, step, closed,
                                                                mu, kdf, kd, pm, p, k, d, vlim2,
-                                                               f, v2, t, value, env)
+                                                               f, gs, v2, t, value, env)
                 else:
                     value = prob.evaluate(o)  # exact each sweep: the deltas never drift
                     before = value

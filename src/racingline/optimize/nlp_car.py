@@ -6,6 +6,9 @@ and the lateral share f^2 = (w kappa)^2 / (s ay_max(w))^2 (kappa^2 is an express
 offsets):
 
 - drive at the segment start: dw <= a(F(w_i), w_i), the engine's force in the gear held;
+  an up-shift band's cost in the share the passes' gearbox charges each segment of the start
+  line (`shift_gates`: a fixed schedule; it changes with the line only where a corner's
+  slowest speed is near a down-shift speed or the speed climbs back into a charged band);
 - traction at the segment start: dw <= a(alpha_i, w_i), alpha_i <= s_i sqrt(A^2(w_i, f_i^2)),
   where a(fx, w) = fx - k_d w less the up-shifts' cost (`kernels.envelope.shift_loss`, which
   grows with fx: so min(F, tyres) splits into the two constraints);
@@ -43,6 +46,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..kernels import charge, flat_load, geometry, speed_profile
 from ..kernels import envelope as layout
 from ..vehicle import G
 
@@ -143,13 +147,29 @@ def _net(ca: Any, tab: Tables, sg: Any, fx: Any, w: Any, kd: float) -> Any:
     return net - sg * pos * tab.ts * fx / (pos * tab.tb + tab.ts * fx)
 
 
+def shift_gates(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, kd: float,
+                pm: float, mode: int, env: np.ndarray) -> np.ndarray:
+    """The share of its shift band's cost the passes charge each vertex's segment on this line
+    (`kernels.charge`: 1 after an up-shift into the band, 0 where the gearbox has not shifted,
+    a ramp between), from the forward pass's speeds and gearbox states."""
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    n = p.shape[0]
+    k, d, v2, vlim2, fwd = (np.empty(n) for _ in range(5))
+    gs = np.empty((4, n))
+    geometry(p, closed, k, d)
+    g_n, k_n, cap2 = flat_load(n, kdf)
+    speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env)
+    return np.array([charge(env, gs[1, i], gs[2, i], fwd[i]) for i in range(n)])
+
+
 def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert: np.ndarray,
                     sa: np.ndarray, sb: np.ndarray, at_rest: bool, mu_v: np.ndarray, kd: float,
-                    alpha: Any, beta: Any, dw: Any, delta: float) -> Any:
+                    alpha: Any, beta: Any, dw: Any, delta: float, gates: np.ndarray) -> Any:
     """The car model's constraints (see the module), each <= 0, scaled as the point mass's:
     w the node speeds^2, k2 kappa^2 per vertex, vert each node's vertex, sa and sb each
     segment's start and end node, alpha and beta the traction and braking variables (m/s^2),
-    dw each segment's acceleration, delta the norm form's delta in mu g."""
+    dw each segment's acceleration, delta the norm form's delta in mu g, gates each vertex's
+    shift gate (`shift_gates`)."""
     tab = envelope_tables(ca, env, interp)
     vn = vert[:int(w.shape[0])]
     s_n = ca.DM(mu_v[vn] / env[layout.E_MU])
@@ -172,7 +192,7 @@ def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert
     if tab.band is None:
         net_e, net_t = fe - kd * wa, alpha - kd * wa
     else:
-        sg = _row(ca, tab.band, wa)
+        sg = _row(ca, tab.band, wa) * ca.DM(gates[vert[sa]])
         net_e, net_t = _net(ca, tab, sg, fe, wa, kd), _net(ca, tab, sg, alpha, wa, kd)
     g_drive = (dw - net_e) / G
     g_acc = (dw - net_t) / G
@@ -182,17 +202,18 @@ def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert
     return ca.vertcat(g_drive, g_acc, g_acc_c, g_brk, g_brk_c, g_corner)
 
 
-def traction_start(env: np.ndarray, w: np.ndarray, acc: np.ndarray, kd: float) -> np.ndarray:
+def traction_start(env: np.ndarray, w: np.ndarray, acc: np.ndarray, kd: float,
+                   gate: np.ndarray) -> np.ndarray:
     """alpha's start: the least drive force per unit mass whose acceleration (less drag and the
-    up-shifts' cost, as the kernels' shift_loss) is acc at speed^2 w (0 where none is needed);
-    a bisection, as the cost grows with the force."""
+    up-shifts' cost where `gate` is 1, as the kernels' shift_loss) is acc at speed^2 w (0 where
+    none is needed); a bisection, as the cost grows with the force."""
     need = np.maximum(acc + kd * w, 0.0)
     ts, tb = float(env[layout.E_TS]), float(env[layout.E_TB])
     if ts <= 0.0:
         return need
     ne = int(env[layout.E_NE])
     at = int(env[layout.E_SB])
-    sg = np.interp(w, np.arange(ne) * env[layout.E_DVE], env[at:at + ne])
+    sg = np.interp(w, np.arange(ne) * env[layout.E_DVE], env[at:at + ne]) * gate
 
     def accel(fx: np.ndarray) -> np.ndarray:
         net = fx - kd * w

@@ -21,7 +21,7 @@ Magic Formula; unless the car's `cornering_drag` is "none"), which the drive mus
 helps the brakes, and lowers the cornering limit to where the driven axle still holds it and
 the air's drag (a steady corner); no drive for `shift_time_s` after each up-shift (over the
 distance v T_s the car covers meanwhile: the envelope spreads that loss over the speeds after
-the shift), and, unlike the
+the shift, where its forward pass's gearbox shifts), and, unlike the
 envelope, the yaw moment I_z v^2 dkappa/ds a change of curvature needs, which loads one axle
 and unloads the other (the car has to start turning before the apex and stop turning after
 it). The load transfer depends on the acceleration it limits; a few fixed-point

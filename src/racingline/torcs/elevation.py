@@ -113,5 +113,6 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
     v2, vlim2, t = np.empty(n), np.empty(n), np.empty(n)
     mode = MODE_ID["flying"]
     end2 = speed_profile(k, d, mu, np.full(n, G), load, cap2, kd, pm, mode, v2, vlim2, t,
+                         np.empty((4, n)),
                          model_table(vehicle, model))
     return np.sqrt(v2), float(segment_times(v2, d, mode, end2, t))
