@@ -47,10 +47,10 @@ def shift_cost(line: np.ndarray, car: Vehicle) -> tuple[float, float]:
 
 
 def test_a_corner_left_in_its_gear_costs_no_shift():
-    """The road car's hairpins at 40 m/s: above 4th gear's down-shift speed (39.3 m/s), so the
-    simulator's gearbox stays in 4th and its exit shifts only into 5th; the car model charges
-    the same (a model with no gear charged 3rd's band as well: 0.097 s a lap against the
-    car's 0.014). At 36.5 m/s the car drops to 3rd and both charge that shift too."""
+    """The road car's hairpins at 40 m/s: above 5th gear's down-shift speed (39.3 m/s), so the
+    simulator's gearbox stays in 5th and its exit shifts only into 6th; the car model charges
+    the same (a model with no gear charged 4th's band as well: 0.097 s a lap against the
+    car's 0.014). At 36.5 m/s the car drops to 4th and both charge that shift too."""
     car = Vehicle.preset("road")
     fast = hairpins(170.0)
     assert lap_time(fast, car, model="car").v_min_mps > down_shift_speed(car, 4)
@@ -65,7 +65,7 @@ def test_a_corner_left_in_its_gear_costs_no_shift():
 
 
 def test_lap_time_is_continuous_where_the_slowest_speed_crosses_a_down_shift_speed():
-    """Between the two hairpins above the exit's 3rd-to-4th shift appears (the car's lap jumps
+    """Between the two hairpins above the exit's 4th-to-5th shift appears (the car's lap jumps
     by about 0.09 s there); the model ramps its charge over 1 m/s of the slowest speed
     (DOWN_RAMP_MPS): each 0.25 m of radius lengthens the lap by about 0.01 s, and no step
     is twice the median (a charge switched on at the down-shift speed would be a 0.09 s step:
@@ -105,3 +105,18 @@ def test_gradient_is_exact_where_the_shift_charge_ramps():
         e[i] = h
         fd = (problem.evaluate(o + e) - problem.evaluate(o - e)) / (2 * h)
         assert grad[i] == pytest.approx(fd, rel=1e-3, abs=1e-4 * scale), (i, grad[i], fd)
+
+
+def test_a_gearbox_that_readies_the_exits_gear_shifts_on_the_exit():
+    """`shift_down_margin_mps` (racingline's TORCS robot's rule: down once the lower gear,
+    that much faster, would be under shift_up_rpm): with 0.5 m/s the road car's 5th comes down
+    at 40.8 m/s instead of 39.3, so the 39.5 m/s hairpins are left in 4th and their exits shift
+    into 5th again, in the simulated car and in the model alike."""
+    car = Vehicle.preset("road")
+    ready = car.replace(dynamics=replace(dynamics_for(car), shift_down_margin_mps=0.5))
+    line = hairpins(165.0)
+    model, limit = shift_cost(line, car)
+    model_r, limit_r = shift_cost(line, ready)
+    assert limit_r > limit + 0.03
+    assert model_r == pytest.approx(limit_r, rel=0.15)
+    assert model_r > model + 0.03

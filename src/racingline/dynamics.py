@@ -90,6 +90,10 @@ class Dynamics:
     shift_up_rpm: float = 8600.0
     shift_down_rpm: float = 5000.0
     shift_time_s: float = 0.05  # no drive while a gear changes
+    #: m/s, 0: off. Also down a gear once the lower one, this much faster, would be under
+    #: shift_up_rpm (a gearbox that readies the exit's gear: racingline's TORCS robot's rule,
+    #: whose down-shift speeds one shift_down_rpm cannot hold)
+    shift_down_margin_mps: float = 0.0
     brake_force_n: float = 30000.0  # all four brakes at full pedal
     brake_front_fraction: float = 0.6
     #: lateral load transfer (the car model's envelope): the distance between the left and
@@ -176,6 +180,7 @@ def _validate(d: Dynamics, source: str) -> None:
             if not (0.0 <= v <= 1.0):
                 raise InputError(f"{source}: field '{f.name}' must be in [0, 1], got {v}")
         elif f.name in ("shift_time_s", "tyre_operating_load_n", "roll_centre_height_m",
+                        "shift_down_margin_mps",
                         "tyre_mu", "aero_downforce_coefficient"):
             if not (math.isfinite(v) and v >= 0.0):
                 raise InputError(f"{source}: field '{f.name}' must be >= 0, got {v}")

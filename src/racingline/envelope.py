@@ -399,14 +399,18 @@ def _gearbox_thresholds(d: Dynamics) -> tuple[np.ndarray, np.ndarray]:
     """The speeds^2 where the forward pass's gearbox (`kernels.envelope.gearbox_step`) shifts:
     up out of gear k where band k's smoothed charge begins (SMOOTH_MPS / 2 below the up-shift
     speed, so that the gate opens where the charge is still 0), down out of gear g below its
-    `shift_down_rpm` speed (kept below the lower gear's up-shift, so that no speed shifts both
-    ways). None with a CVT or shifts that take no time: no band is ever charged."""
+    `shift_down_rpm` speed or, with `shift_down_margin_mps`, below the lower gear's up-shift
+    speed less that margin where that is higher (kept below the lower gear's up-shift, so that
+    no speed shifts both ways). None with a CVT or shifts that take no time: no band is ever
+    charged."""
     if d.transmission == "cvt" or d.shift_time_s <= 0.0:
         return np.zeros(0), np.zeros(0)
     gears = np.array(d.gear_ratios)
     per_rpm = math.pi / 30.0 * d.wheel_radius_m / (gears * d.final_drive)
     up = np.maximum(d.shift_up_rpm * per_rpm[:-1] - 0.5 * SMOOTH_MPS, 0.0)
     down = d.shift_down_rpm * per_rpm
+    if d.shift_down_margin_mps > 0.0:
+        down[1:] = np.maximum(down[1:], d.shift_up_rpm * per_rpm[:-1] - d.shift_down_margin_mps)
     down[1:] = np.minimum(down[1:], up)
     down[0] = 0.0
     return up * up, down * down

@@ -46,6 +46,7 @@ from .model import (
     BRAKE_F,
     CVT,
     DOWN,
+    DOWN_MARGIN,
     DRIVE,
     FINAL,
     IZ,
@@ -240,7 +241,9 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t, cd):
                 if held > gear:
                     gear = held
                     shift_left = v * p[SHIFT_T]
-                elif gear > 0 and engine_rpm(v, gear, p, gears) < p[DOWN]:
+                elif gear > 0 and (engine_rpm(v, gear, p, gears) < p[DOWN] or (
+                        p[DOWN_MARGIN] > 0.0 and engine_rpm(v + p[DOWN_MARGIN], gear - 1, p,
+                                                            gears) < p[UP])):
                     gear = max(held, gear - 1)
             v2[j] = nxt
             cur = nxt

@@ -20,7 +20,8 @@ velocities vx and vy, the yaw rate r, the road-wheel steering angle, the gear. P
   step); a demand beyond grip saturates and takes the lateral force away, which is how
   too much throttle or brake in a corner shows.
 - **Engine and gearbox**: torque = torque curve(rpm) x throttle; automatic shifting at
-  `shift_up_rpm` / `shift_down_rpm` (only where the other gear's rpm is in range), no drive
+  `shift_up_rpm` / `shift_down_rpm` (only where the other gear's rpm is in range; also down
+  where the lower gear would be under shift_up_rpm `shift_down_margin_mps` faster), no drive
   during `shift_time_s`, a rev limiter; the clutch slips below the curve's lowest rpm. The CVT
   mode gives drive force P / v at full throttle, the optimizer's constant power (5.4).
 - **Brakes**: the pedal times `brake_force_n`, split by `brake_front_fraction`.
@@ -47,8 +48,8 @@ from ..vehicle import RHO, G
 
 # car parameter vector
 M, IZ, LF, LR, H, MU, KDRAG, KDF, AEROF, TB, TC, TE, SMAX, SRATE, DRIVE, CVT, FINAL, RW, \
-    UP, DOWN, SHIFT_T, BRAKE, BRAKE_F, POWER, TBR, QLS, N_STEER = range(27)
-STEER_CURVE = 27  # then N_STEER speeds (m/s) and N_STEER factors
+    UP, DOWN, SHIFT_T, BRAKE, BRAKE_F, POWER, TBR, QLS, N_STEER, DOWN_MARGIN = range(28)
+STEER_CURVE = 28  # then N_STEER speeds (m/s) and N_STEER factors
 MAX_STEER_KEYS = 8
 N_CAR = STEER_CURVE + 2 * MAX_STEER_KEYS
 # state vector
@@ -80,6 +81,7 @@ def car_arrays(vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     p[CVT] = 1.0 if d.transmission == "cvt" else 0.0
     p[FINAL], p[RW] = d.final_drive, d.wheel_radius_m
     p[UP], p[DOWN], p[SHIFT_T] = d.shift_up_rpm, d.shift_down_rpm, d.shift_time_s
+    p[DOWN_MARGIN] = d.shift_down_margin_mps
     p[BRAKE], p[BRAKE_F] = d.brake_force_n, d.brake_front_fraction
     p[POWER] = vehicle.power_w
     keys = len(d.steer_speed_kmh)
@@ -265,7 +267,9 @@ def step(state, p, gears, rpm_t, torque_t, throttle, steer, mu, aids, dt, k1, k2
             if rpm > p[UP] and g < ng - 1 and engine_rpm(vx, g + 1, p, gears) > p[DOWN]:
                 state[GEAR] = g + 1
                 state[SHIFT_LEFT] = p[SHIFT_T]
-            elif rpm < p[DOWN] and g > 0 and engine_rpm(vx, g - 1, p, gears) < p[UP]:
+            elif g > 0 and engine_rpm(vx, g - 1, p, gears) < p[UP] and (
+                    rpm < p[DOWN] or (p[DOWN_MARGIN] > 0.0 and engine_rpm(
+                        vx + p[DOWN_MARGIN], g - 1, p, gears) < p[UP])):
                 state[GEAR] = g - 1
                 state[SHIFT_LEFT] = p[SHIFT_T]
         state[RPM] = engine_rpm(vx, int(state[GEAR]), p, gears)

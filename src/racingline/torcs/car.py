@@ -628,7 +628,8 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         down = downs[step]
         why = (f"the lower gear's rpm at 4 m/s more under shift_up_rpm: {down:.0f} rpm from "
                f"gear {step + 2} to {step + 1} (the largest step); the higher gears come "
-               f"down earlier (up to {max(downs):.0f} rpm), which one figure cannot hold")
+               f"down earlier (up to {max(downs):.0f} rpm): shift_down_margin_mps holds "
+               "that")
     else:
         down = (lo + up) / 2.0
         why = "one gear: half-way between the tickover and shift_up_rpm"
@@ -649,6 +650,10 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         f"racingline's robot's up-shift (TORCS leaves the shifts to the robot): "
         f"{ROBOT_SHIFT:g} x the rev limiter {hi:.0f} rpm; {where}")
     notes["shift_down_rpm"] = f"racingline's robot's down-shift, {why}"
+    notes["shift_down_margin_mps"] = (
+        f"racingline's robot's down-shift rule: down a gear once the lower one, "
+        f"{ROBOT_SHIFT_MARGIN_MPS:g} m/s faster, would be under shift_up_rpm (each gear's own "
+        "down-shift speed)")
     # -- brakes (brake.cpp)
     rep = si("Brake System", "front-rear brake repartition")
     pressure = si("Brake System", "max pressure")
@@ -683,7 +688,8 @@ def _torcs_dynamics(figures: _Figures, down: tuple[float, float]
         steer_rate_radps=rate, steer_speed_kmh=(0.0,), steer_speed_factor=(1.0,),
         drive=drive, transmission="automatic", gear_ratios=tuple(gears), final_drive=final,
         wheel_radius_m=wheel_r, engine_rpm=tuple(float(r) for r in rpm), torque_shape=shape,
-        shift_up_rpm=up, shift_down_rpm=down, shift_time_s=si("Gearbox", "shift time", 0.2),
+        shift_up_rpm=up, shift_down_rpm=down, shift_down_margin_mps=ROBOT_SHIFT_MARGIN_MPS,
+        shift_time_s=si("Gearbox", "shift time", 0.2),
         brake_force_n=brake_n, brake_front_fraction=(forces[0] + forces[1]) / brake_n,
         track_width_m=track, roll_stiffness_front_fraction=roll_front,
         roll_centre_height_m=h_rc, tyre_mu=tyre_mu, aero_downforce_coefficient=total_c,
