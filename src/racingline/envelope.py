@@ -146,7 +146,7 @@ def _lookup_ay(env, gn, w):
 
 @njit(cache=True)
 def _lookup_ax(env, w, k, gn, kd):
-    # the forward limit as just after an up-shift (its band's cost charged, gate 1)
+    # the forward limit as just after an up-shift (its band's cost charged whole, charge 1)
     return (car_accel(w, k, 1.0, gn, env[E_KDF], kd, env, 1.0),
             car_brake(w, k, 1.0, gn, env[E_KDF], kd, env))
 
@@ -398,11 +398,11 @@ def _shift_bands(vehicle: Vehicle, d: Dynamics, w: np.ndarray, force: np.ndarray
 def _gearbox_thresholds(d: Dynamics) -> tuple[np.ndarray, np.ndarray]:
     """The speeds^2 where the forward pass's gearbox (`kernels.envelope.gearbox_step`) shifts:
     up out of gear k where band k's smoothed charge begins (SMOOTH_MPS / 2 below the up-shift
-    speed, so that the gate opens where the charge is still 0), down out of gear g below its
-    `shift_down_rpm` speed or, with `shift_down_margin_mps`, below the lower gear's up-shift
-    speed less that margin where that is higher (kept below the lower gear's up-shift, so that
-    no speed shifts both ways). None with a CVT or shifts that take no time: no band is ever
-    charged."""
+    speed, so that the up-shift begins where the band's charge is still 0), down out of gear g
+    below its `shift_down_rpm` speed or, with `shift_down_margin_mps`, below the lower gear's
+    up-shift speed less that margin where that is higher (kept below the lower gear's
+    up-shift, so that no speed shifts both ways). None with a CVT or shifts that take no time:
+    no band is ever charged."""
     if d.transmission == "cvt" or d.shift_time_s <= 0.0:
         return np.zeros(0), np.zeros(0)
     gears = np.array(d.gear_ratios)

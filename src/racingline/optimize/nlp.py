@@ -66,7 +66,7 @@ import numpy as np
 from ..errors import InputError
 from ..laptime import lap_time
 from ..vehicle import G
-from .nlp_car import CAR_TOL, INTERPOLANTS, car_constraints, shift_gates, traction_start
+from .nlp_car import CAR_TOL, INTERPOLANTS, car_constraints, shift_charges, traction_start
 from .problem import LineProblem
 from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCallback
 
@@ -245,9 +245,9 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     alpha, beta = G * xa, G * xb
     dw = (wb - wa) / (2.0 * ds)  # the segment's longitudinal acceleration
     if car_model:
-        gates = shift_gates(track.points(o0), closed, mu_v, kdf, kd, pm, int(ka.mode), env)
+        charges = shift_charges(track.points(o0), closed, mu_v, kdf, kd, pm, int(ka.mode), env)
         g = car_constraints(ca, env, envelope_interp, w, k2, vert, sa, sb, at_rest, mu_v, kd,
-                            alpha, beta, dw, FRICTION_DELTA, gates)
+                            alpha, beta, dw, FRICTION_DELTA, charges)
     else:  # the point mass (the thesis's model)
         aga = mua * (G + kdf * wa)
         agb = mub * (G + kdf * wb)
@@ -299,7 +299,7 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     seg = np.hypot(*(np.roll(da, -1, axis=0) - da).T)[sa]
     acc0 = (w0[sb] - w0[sa]) / (2.0 * seg)
     if car_model:  # the car's traction holds the drag too (and the up-shifts' cost)
-        a_init = traction_start(env, w0[sa], acc0, kd, gates[vert[sa]]) / G
+        a_init = traction_start(env, w0[sa], acc0, kd, charges[vert[sa]]) / G
     else:
         a_init = np.maximum(acc0, 0.0) / G
     b_init = np.maximum(-acc0 - kd * w0[sb], 0.0) / G

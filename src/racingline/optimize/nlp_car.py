@@ -7,7 +7,7 @@ offsets):
 
 - drive at the segment start: dw <= a(F(w_i), w_i), the engine's force in the gear held;
   an up-shift band's cost in the share the passes' gearbox charges each segment of the start
-  line (`shift_gates`: a fixed schedule; it changes with the line only where a corner's
+  line (`shift_charges`: a fixed schedule; it changes with the line only where a corner's
   slowest speed is near a down-shift speed or the speed climbs back into a charged band);
 - traction at the segment start: dw <= a(alpha_i, w_i), alpha_i <= s_i sqrt(A^2(w_i, f_i^2)),
   where a(fx, w) = fx - k_d w less the up-shifts' cost (`kernels.envelope.shift_loss`, which
@@ -147,7 +147,7 @@ def _net(ca: Any, tab: Tables, sg: Any, fx: Any, w: Any, kd: float) -> Any:
     return net - sg * pos * tab.ts * fx / (pos * tab.tb + tab.ts * fx)
 
 
-def shift_gates(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, kd: float,
+def shift_charges(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, kd: float,
                 pm: float, mode: int, env: np.ndarray) -> np.ndarray:
     """The share of its shift band's cost the passes charge each vertex's segment on this line
     (`kernels.charge`: 1 after an up-shift into the band, 0 where the gearbox has not shifted,
@@ -164,12 +164,12 @@ def shift_gates(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, kd
 
 def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert: np.ndarray,
                     sa: np.ndarray, sb: np.ndarray, at_rest: bool, mu_v: np.ndarray, kd: float,
-                    alpha: Any, beta: Any, dw: Any, delta: float, gates: np.ndarray) -> Any:
+                    alpha: Any, beta: Any, dw: Any, delta: float, charges: np.ndarray) -> Any:
     """The car model's constraints (see the module), each <= 0, scaled as the point mass's:
     w the node speeds^2, k2 kappa^2 per vertex, vert each node's vertex, sa and sb each
     segment's start and end node, alpha and beta the traction and braking variables (m/s^2),
-    dw each segment's acceleration, delta the norm form's delta in mu g, gates each vertex's
-    shift gate (`shift_gates`)."""
+    dw each segment's acceleration, delta the norm form's delta in mu g, charges each vertex's
+    share of its up-shift band's cost (`shift_charges`)."""
     tab = envelope_tables(ca, env, interp)
     vn = vert[:int(w.shape[0])]
     s_n = ca.DM(mu_v[vn] / env[layout.E_MU])
@@ -192,7 +192,7 @@ def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert
     if tab.band is None:
         net_e, net_t = fe - kd * wa, alpha - kd * wa
     else:
-        sg = _row(ca, tab.band, wa) * ca.DM(gates[vert[sa]])
+        sg = _row(ca, tab.band, wa) * ca.DM(charges[vert[sa]])
         net_e, net_t = _net(ca, tab, sg, fe, wa, kd), _net(ca, tab, sg, alpha, wa, kd)
     g_drive = (dw - net_e) / G
     g_acc = (dw - net_t) / G
@@ -203,9 +203,9 @@ def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert
 
 
 def traction_start(env: np.ndarray, w: np.ndarray, acc: np.ndarray, kd: float,
-                   gate: np.ndarray) -> np.ndarray:
+                   share: np.ndarray) -> np.ndarray:
     """alpha's start: the least drive force per unit mass whose acceleration (less drag and the
-    up-shifts' cost where `gate` is 1, as the kernels' shift_loss) is acc at speed^2 w (0 where
+    up-shifts' cost in the share `share`, as the kernels' shift_loss) is acc at speed^2 w (0 where
     none is needed); a bisection, as the cost grows with the force."""
     need = np.maximum(acc + kd * w, 0.0)
     ts, tb = float(env[layout.E_TS]), float(env[layout.E_TB])
@@ -213,7 +213,7 @@ def traction_start(env: np.ndarray, w: np.ndarray, acc: np.ndarray, kd: float,
         return need
     ne = int(env[layout.E_NE])
     at = int(env[layout.E_SB])
-    sg = np.interp(w, np.arange(ne) * env[layout.E_DVE], env[at:at + ne]) * gate
+    sg = np.interp(w, np.arange(ne) * env[layout.E_DVE], env[at:at + ne]) * share
 
     def accel(fx: np.ndarray) -> np.ndarray:
         net = fx - kd * w
