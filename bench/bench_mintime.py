@@ -6,12 +6,13 @@
 For every track (default: all 13 shared ones, native spacing) and benchmark car, `optimize`
 (mintime, flying lap) under the thesis's point mass and under the car's own model
 (`model="car"`), one after the other on the same machine: each lap time, its best wall time of
-`--repeats` runs and the car model's best process CPU time (`car_cpu`: what a machine loaded by
-other work leaves of it), and the ratio of the car's wall time to the point mass's (the car's
-envelope is built once per car, before the clock starts, as a session does). The issue-17
-target: at most 1 s per circuit under the car model. A run is deterministic, so repeats give
-the same
-line; only the wall time varies with the machine's load.
+`--repeats` runs, the car model's best process CPU time (`car_cpu`: what a machine loaded by
+other work leaves of it) and its value-and-gradient evaluations (`car_evals`, over all the
+levels: with car_rt what the line search costs), and the ratio of the car's wall time to the
+point mass's (the car's envelope is built once per car, before the clock starts, as a session
+does). The issue-17 target: at most 1 s per circuit under the car model. A run is
+deterministic, so repeats give the same line; only the wall time varies with the machine's
+load.
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ def main() -> None:
         optimize(builtin_track("oval"), bench.car("gt"), model=model)
     cols = [bench.Col("track", width=11), bench.Col("car", width=7), bench.Col("n", "d", 5),
             bench.Col("pm_s", ".3f", 8), bench.Col("pm_rt", ".2f"), bench.Col("car_s", ".3f", 8),
-            bench.Col("car_rt", ".2f"), bench.Col("car_cpu", ".2f"), bench.Col("car/pm_rt", ".2f")]
+            bench.Col("car_rt", ".2f"), bench.Col("car_cpu", ".2f"), bench.Col("car_evals", "d"),
+            bench.Col("car/pm_rt", ".2f")]
     table = bench.Table(cols, out, "mintime under the point mass and the car model: lap time "
                         f"(s) and best wall time (rt, s) of {args.repeats}")
     for tname in bench.names(args.tracks, bench.all_tracks()):
@@ -73,7 +75,7 @@ def main() -> None:
             pm, pm_rt, _ = best_run(tr, vehicle, "point-mass", args.repeats)
             cm, car_rt, car_cpu = best_run(tr, vehicle, "car", args.repeats)
             table.row(track=tname, car=cname, n=tr.n, pm_s=pm.time_s, pm_rt=pm_rt,
-                      car_s=cm.time_s, car_rt=car_rt, car_cpu=car_cpu,
+                      car_s=cm.time_s, car_rt=car_rt, car_cpu=car_cpu, car_evals=cm.evaluations,
                       **{"car/pm_rt": car_rt / pm_rt})
     rows = table.rows
     worst = max(rows, key=lambda r: r["car_rt"])

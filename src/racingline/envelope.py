@@ -385,14 +385,17 @@ def _shift_bands(vehicle: Vehicle, d: Dynamics, w: np.ndarray, force: np.ndarray
         return band
     v = np.sqrt(w)
     net = force - vehicle.k_drag * w
-    gears = np.array(d.gear_ratios)
-    v_up = d.shift_up_rpm * math.pi / 30.0 * d.wheel_radius_m / (gears[:-1] * d.final_drive)
+    v_up = d.shift_up_rpm * _mps_per_rpm(d)[:-1]
     for v_s, v_next in zip(v_up, np.append(v_up[1:], np.inf), strict=True):
         after = float(np.interp(v_s * v_s, w, net, right=0.0))
         if after > 0.0:
             band[(v >= v_s) & (v < min(v_s + after * SHIFT_BAND_S, v_next))] = 1.0
     return band
 
+
+def _mps_per_rpm(d: Dynamics) -> np.ndarray:
+    """The road speed (m/s) per engine rpm in each gear."""
+    return math.pi / 30.0 * d.wheel_radius_m / (np.array(d.gear_ratios) * d.final_drive)
 
 
 def _gearbox_thresholds(d: Dynamics) -> tuple[np.ndarray, np.ndarray]:
@@ -405,8 +408,7 @@ def _gearbox_thresholds(d: Dynamics) -> tuple[np.ndarray, np.ndarray]:
     no band is ever charged."""
     if d.transmission == "cvt" or d.shift_time_s <= 0.0:
         return np.zeros(0), np.zeros(0)
-    gears = np.array(d.gear_ratios)
-    per_rpm = math.pi / 30.0 * d.wheel_radius_m / (gears * d.final_drive)
+    per_rpm = _mps_per_rpm(d)
     up = np.maximum(d.shift_up_rpm * per_rpm[:-1] - 0.5 * SMOOTH_MPS, 0.0)
     down = d.shift_down_rpm * per_rpm
     if d.shift_down_margin_mps > 0.0:

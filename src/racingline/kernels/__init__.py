@@ -14,11 +14,12 @@ from .passes import (
     arrive_state,
     backward_step,
     brake,
-    charge,
+    copy_state,
     corner_limit2,
     flat_load,
     forward_state,
     forward_step,
+    get_state,
     grip_t,
     lap_time_kernel,
     model_top_speed2,
@@ -31,7 +32,8 @@ from .passes import (
     vertex_limit2,
 )
 
-__all__ = ["KernelArgs", "accel", "arrive_state", "backward_step", "brake", "charge",
-           "corner_limit2", "flat_load", "forward_state", "forward_step", "geometry", "grip_t",
-           "kappa", "lap_time_kernel", "model_top_speed2", "put_state", "same_state", "segment",
-           "segment_times", "speed_profile", "start_state", "top_speed2", "vertex_limit2"]
+__all__ = ["KernelArgs", "accel", "arrive_state", "backward_step", "brake", "copy_state",
+           "corner_limit2", "flat_load", "forward_state", "forward_step", "geometry",
+           "get_state", "grip_t", "kappa", "lap_time_kernel", "model_top_speed2", "put_state",
+           "same_state", "segment", "segment_times", "speed_profile", "start_state",
+           "top_speed2", "vertex_limit2"]

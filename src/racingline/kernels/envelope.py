@@ -32,9 +32,6 @@ E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, 
     E_FE, E_GI, E_KC, E_TS, E_TB, E_SB, E_IDV2, E_IDVE, E_NGB, E_GUP, E_GDN, E_GRD, E_GRN, \
     E_GTOP = range(28)
 E_HEADER = 28
-#: `gearbox_step`'s events: none, an up-shift whose charge depends on how far the speed fell
-#: below the down-shift speed (`UP_RAMP`), one charged whole, and a descent's first down-shift
-EV_NONE, EV_UP_RAMP, EV_UP_FULL, EV_DOWN = range(4)
 
 
 @njit(cache=True, inline="always")
@@ -328,33 +325,31 @@ def gearbox_step(env, gd, c0, wmax, wlow, w):
     charge begins); after a descent the band's charge ramps from 0 at the down-shift speed
     (E_GDN) to 1 at E_GRD m/s below it, so that a corner whose slowest speed crosses the
     down-shift speed changes the lap time continuously; with no descent since (the next gear
-    of a climb) it is 1. Down one gear when the rpm falls below `shift_down_rpm`. What no
-    longer matters is 0 (wmax once the band is passed (E_GTOP) or dropped by a down-shift;
-    wlow climbing, or once the charge it sets is whole: `_low`), so that two passes in the
-    same situation have the same state bit for bit (a flying lap's second lap then repeats its
-    first). Returns (gd, c0, wmax, wlow, event `EV_*`, dc0/dwlow)."""
+    of a climb) it is 1. Down one gear below the gear's down-shift speed (E_GDN:
+    `shift_down_rpm`, `shift_down_margin_mps`). What no longer matters is 0 (wmax once the
+    band is passed (E_GTOP) or dropped by a down-shift; wlow climbing, or once the charge it
+    sets is whole: `_low`), so that two passes in the same situation have the same state bit
+    for bit (a flying lap's second lap then repeats its first). Returns (gd, c0, wmax, wlow,
+    whether it shifted up, dc0/dwlow: the charge's dependence on the lowest speed^2 it was set
+    from)."""
     nb = int(env[E_NGB])
     if nb == 0:
-        return gd, c0, wmax, wlow, EV_NONE, 0.0
+        return gd, c0, wmax, wlow, False, 0.0
     g = int(gd) >> 1
     desc = gd - 2.0 * g
     if g < nb and w > env[int(env[E_GUP]) + g]:
         h = _held(env, w)
         if w > env[int(env[E_GTOP]) + h - 1]:  # already past the band
-            return 2.0 * h, 0.0, 0.0, 0.0, EV_UP_FULL, 0.0
-        if desc > 0.0:
-            if wlow <= 0.0:
-                return 2.0 * h, 1.0, w, 0.0, EV_UP_RAMP, 0.0
-            vd = math.sqrt(env[int(env[E_GDN]) + g + 1])
-            vl = math.sqrt(wlow)
-            x = (vd - vl) / env[E_GRD]
-            if x >= 1.0:
-                return 2.0 * h, 1.0, w, 0.0, EV_UP_RAMP, 0.0
-            if x <= 0.0:
-                return 2.0 * h, 0.0, 0.0, 0.0, EV_UP_RAMP, 0.0
-            return 2.0 * h, x, w, 0.0, EV_UP_RAMP, -0.5 / (env[E_GRD] * vl)
-        return 2.0 * h, 1.0, w, 0.0, EV_UP_FULL, 0.0
-    ev = EV_NONE
+            return 2.0 * h, 0.0, 0.0, 0.0, True, 0.0
+        if desc == 0.0 or wlow <= 0.0:
+            return 2.0 * h, 1.0, w, 0.0, True, 0.0
+        vl = math.sqrt(wlow)
+        x = (math.sqrt(env[int(env[E_GDN]) + g + 1]) - vl) / env[E_GRD]
+        if x >= 1.0:
+            return 2.0 * h, 1.0, w, 0.0, True, 0.0
+        if x <= 0.0:
+            return 2.0 * h, 0.0, 0.0, 0.0, True, 0.0
+        return 2.0 * h, x, w, 0.0, True, -0.5 / (env[E_GRD] * vl)
     if g > 0 and w < env[int(env[E_GDN]) + g]:
         h = _held(env, w)
         g = h if h > g - 1 else g - 1
@@ -362,16 +357,14 @@ def gearbox_step(env, gd, c0, wmax, wlow, w):
         wmax = 0.0
         desc = 1.0
         wlow = _low(env, g, w)
-        ev = EV_DOWN
     elif desc > 0.0 and w < wlow:
         wlow = _low(env, g, w)
-    if c0 > 0.0:
-        if w > wmax:
-            wmax = w
-            if w > env[int(env[E_GTOP]) + g - 1]:  # past the band: nothing left to charge
-                c0 = 0.0
-                wmax = 0.0
-    return 2.0 * g + desc, c0, wmax, wlow, ev, 0.0
+    if c0 > 0.0 and w > wmax:
+        wmax = w
+        if w > env[int(env[E_GTOP]) + g - 1]:  # past the band: nothing left to charge
+            c0 = 0.0
+            wmax = 0.0
+    return 2.0 * g + desc, c0, wmax, wlow, False, 0.0
 
 
 @njit(cache=True, inline="always")

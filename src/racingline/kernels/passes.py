@@ -81,13 +81,15 @@ def top_speed2(kd, pm):
 
 
 @njit(cache=True, inline="always")
-def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2, env, c):
+def forward_step(cur, lim, k, mu, di, g, kl, kd, pm, vtop2, env, c0, wmax):
     """v_{i+1}^2 from v_i^2 = cur: min(v_lim,i+1^2, cur + 2 d_i a_a) (k, mu, load at point i).
     Below the drag-limited top speed the point mass's a_a >= 0, so cur >= lim is clipped
     without computing a_a; the car's (env not empty: `kernels.envelope`) is computed always,
-    as its a_a may be below 0 (the speed a corner's drag takes), with the share c of its shift
-    band's cost that the gearbox's state charges at point i (`charge`)."""
+    as its a_a may be below 0 (the speed a corner's drag takes), with the share of its shift
+    band's cost that the gearbox's state at point i (c0, wmax: `forward_state`) charges
+    (`kernels.envelope.shift_charge`)."""
     if env.shape[0] > 0:
+        c, _, _, _ = shift_charge(env, c0, wmax, cur)
         a = car_accel(cur, abs(k), mu / env[E_MU], g, kl, kd, env, c)
         nxt = cur + 2.0 * di * a
         if nxt < 0.0:
@@ -126,19 +128,15 @@ def arrive_state(env, w):
 
 
 @njit(cache=True, inline="always")
-def charge(env, c0, wmax, w):
-    """The share of its shift band's cost a forward step from speed^2 w pays
-    (`kernels.envelope.shift_charge`; 0 for the point mass)."""
-    if env.shape[0] > 0:
-        c, _, _, _ = shift_charge(env, c0, wmax, w)
-        return c
-    return 0.0
-
-
-@njit(cache=True, inline="always")
 def same_state(gs, j, gd, c0, wmax, wlow):
     """Is the gearbox's state at point j (the rows of gs) bit for bit this one?"""
     return gs[0, j] == gd and gs[1, j] == c0 and gs[2, j] == wmax and gs[3, j] == wlow
+
+
+@njit(cache=True, inline="always")
+def get_state(gs, j):
+    """The gearbox's state stored at point j (the rows of gs: `put_state`)."""
+    return gs[0, j], gs[1, j], gs[2, j], gs[3, j]
 
 
 @njit(cache=True, inline="always")
@@ -147,6 +145,13 @@ def put_state(gs, j, gd, c0, wmax, wlow):
     gs[1, j] = c0
     gs[2, j] = wmax
     gs[3, j] = wlow
+
+
+@njit(cache=True, inline="always")
+def copy_state(dst, i, src, j):
+    """dst's state at point i becomes src's at point j."""
+    for row in range(4):
+        dst[row, i] = src[row, j]
 
 
 @njit(cache=True, inline="always")
@@ -215,7 +220,7 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, en
                     i -= n
                 j = i + 1 if i + 1 < n else 0
                 nxt = forward_step(cur, vlim2[j], k[i], mu[i], d[i], g_n[i], k_n[i], kd, pm,
-                                   vtop2, env, charge(env, c0, wmax, cur))
+                                   vtop2, env, c0, wmax)
                 gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, nxt)
                 if lap == 1 and nxt == v2[j] and same_state(gs, j, gd, c0, wmax, wlow):
                     break
@@ -248,7 +253,7 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, en
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
         cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2, env,
-                           charge(env, c0, wmax, cur))
+                           c0, wmax)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
         if q + 1 < n:
             v2[q + 1] = cur

@@ -38,13 +38,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernels import arrive_state, geometry, model_top_speed2, start_state
+from ..kernels import arrive_state, geometry, model_top_speed2, put_state, same_state, start_state
 from ..kernels.envelope import (
     E_A2,
     E_B2,
     E_MU,
-    EV_UP_FULL,
-    EV_UP_RAMP,
     car_corner_limit2,
     car_tyre,
     engine,
@@ -85,13 +83,14 @@ def _grip_t(w, kap, mu, kdf, delta):
 
 @njit(cache=True)
 def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k, d, u, vx, f,
-                      v, tape, ix, grad):
+                      v, tape, ix, gst, grad):
     """Lap time (mode 0 flying, 1 standing, 2 open) of the line with offsets o and its gradient
     (written into grad), under the point mass (env empty) or the car's envelope env (the
     tables' interpolation differentiated as it is: piecewise linear); smoothed for eps > 0
     (see the module), the soft minima's widths scaled by the fixed segment lengths dref (the
     centre line's). Scratch: p, gp (n, 2); k, d, u (n,: v_lim^2); vx (int, 2n + 1); f, v
-    (2n + 1,); tape (10, 2n + 1); ix (int, 2, 2n + 1)."""
+    (2n + 1,); tape (10, 2n + 1); ix (int, 2, 2n + 1); gst (4, 2n + 1: the gearbox's state
+    at each node, `kernels.put_state`)."""
     n = o.shape[0]
     car = env.shape[0] > 0
     mu_ref = env[E_MU] if car else 1.0
@@ -145,8 +144,7 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
     # since the up-shift (node ix[0, q]: tape row 8 keeps f_{q+1}'s partial by it), c0 from
     # the descent's lowest (node ix[1, q], row 9)
     gbx, c0, wmax, wlow = arrive_state(env, f[0]) if mode == 0 else start_state(env, f[0])
-    gst = np.empty((4, nf + 1))
-    gst[0, 0], gst[1, 0], gst[2, 0], gst[3, 0] = gbx, c0, wmax, wlow
+    put_state(gst, 0, gbx, c0, wmax, wlow)
     m_max = 0  # the nodes the state's wmax and wlow are, and the one c0 was taken from
     m_low = 0
     m_c0 = 0
@@ -207,20 +205,18 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         ix[0, q] = m_max
         ix[1, q] = m_c0
         if car:
-            w1 = f[q + 1]
             old_max, old_low = wmax, wlow
-            gbx, c0, wmax, wlow, ev, dlo = gearbox_step(env, gbx, c0, wmax, wlow, w1)
-            if ev == EV_UP_RAMP or ev == EV_UP_FULL:
+            gbx, c0, wmax, wlow, up, dlo = gearbox_step(env, gbx, c0, wmax, wlow, f[q + 1])
+            if up:
                 m_c0, dc0, m_max = m_low, dlo, q + 1
             else:
                 if wmax != old_max:
                     m_max = q + 1
                 if wlow != old_low:
                     m_low = q + 1
-            gst[0, q + 1], gst[1, q + 1], gst[2, q + 1], gst[3, q + 1] = gbx, c0, wmax, wlow
-        if mode == 0 and q + 1 >= n and f[q + 1] == f[q + 1 - n] and (not car or (
-                gst[0, q + 1] == gst[0, q + 1 - n] and gst[1, q + 1] == gst[1, q + 1 - n]
-                and gst[2, q + 1] == gst[2, q + 1 - n] and gst[3, q + 1] == gst[3, q + 1 - n])):
+            put_state(gst, q + 1, gbx, c0, wmax, wlow)
+        if mode == 0 and q + 1 >= n and f[q + 1] == f[q + 1 - n] and (
+                not car or same_state(gst, q + 1 - n, gbx, c0, wmax, wlow)):
             for r in range(q + 1, nf):
                 f[r + 1] = f[r + 1 - n]
                 for row in (0, 1, 2, 3, 8, 9):
@@ -379,7 +375,8 @@ class TimeGradient:
         m = 2 * n + 1
         self.scratch = (np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n),
                         np.empty(n), np.empty(m, dtype=np.int64), np.empty(m), np.empty(m),
-                        np.empty((10, m)), np.empty((2, m), dtype=np.int64))
+                        np.empty((10, m)), np.empty((2, m), dtype=np.int64),
+                        np.empty((4, m)))
 
     def __call__(self, o: np.ndarray, eps: float = 0.0) -> tuple[float, np.ndarray]:
         grad = np.empty(o.shape[0])
@@ -476,7 +473,7 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work):
 
 @njit(cache=True)
 def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_iter, memory,
-                  ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix):
+                  ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix, gst):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
 
     Variables at a bound whose gradient pushes outwards are held; the two-loop recursion gives
@@ -499,7 +496,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
     for i in range(n):
         x[i] = min(max(x[i], lo[i]), hi[i])
     fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
-                           scratch_gp, k, d, u, vx, f, v, tape, ix, g)
+                           scratch_gp, k, d, u, vx, f, v, tape, ix, gst, g)
     evals = 1
     stored = 0
     head = 0
@@ -536,7 +533,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
                 xn[i] = xi
                 lin += g[i] * (xi - x[i])
             fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
-                                   scratch_gp, k, d, u, vx, f, v, tape, ix, gn)
+                                   scratch_gp, k, d, u, vx, f, v, tape, ix, gst, gn)
             evals += 1
             if fn <= fx + 1e-4 * lin:
                 accepted = True

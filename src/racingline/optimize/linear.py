@@ -27,11 +27,12 @@ from numba import njit
 from ..errors import InputError
 from ..kernels import (
     backward_step,
-    charge,
+    copy_state,
     flat_load,
     forward_state,
     forward_step,
     geometry,
+    get_state,
     kappa,
     model_top_speed2,
     put_state,
@@ -137,9 +138,9 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, 
     (the caller then recomputes everything)."""
     n = k.shape[0]
     prev = h - 1 if h > 0 else n - 1
-    gd, c0, wmax, wlow = gs[0, prev], gs[1, prev], gs[2, prev], gs[3, prev]
+    gd, c0, wmax, wlow = get_state(gs, prev)
     cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], G, kdf, kd, pm, vtop2,
-                       env, charge(env, c0, wmax, f[prev]))
+                       env, c0, wmax)
     gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
     fw[0] = cur
     put_state(gw, 0, gd, c0, wmax, wlow)
@@ -150,7 +151,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, 
             q -= n
         pq = q - 1 if q > 0 else n - 1
         cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], G, kdf, kd, pm, vtop2, env,
-                           charge(env, c0, wmax, cur))
+                           c0, wmax)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
         if s >= 3 and cur == f[q] and same_state(gs, q, gd, c0, wmax, wlow):
             flen = s
@@ -212,8 +213,7 @@ def _commit(h, flen, vlen, f, gs, v, tseg, fw, gw, vw, tw):
     n = f.shape[0]
     for s in range(flen):
         f[(h + s) % n] = fw[s]
-        for row in range(4):
-            gs[row, (h + s) % n] = gw[row, s]
+        copy_state(gs, (h + s) % n, gw, s)
     e = (h + flen - 1) % n
     for u in range(vlen):
         v[(e - u) % n] = vw[u]
@@ -307,7 +307,7 @@ def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v, tseg, env):
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
         f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], G, kdf, kd, pm, vtop2,
-                                env, charge(env, c0, wmax, f[q]))
+                                env, c0, wmax)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, f[q + 1])
         put_state(gs, q + 1, gd, c0, wmax, wlow)
     v[m] = f[m]
@@ -327,9 +327,9 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg,
     """_window for a lap from rest (positions 0..m, no wrap-around); needs 1 <= h and
     h + 2 <= m - 1 so that no changed vertex is position 0 or m. Returns (delta, flen, vlen)."""
     n = k.shape[0]
-    gd, c0, wmax, wlow = gs[0, h - 1], gs[1, h - 1], gs[2, h - 1], gs[3, h - 1]
+    gd, c0, wmax, wlow = get_state(gs, h - 1)
     cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], G, kdf, kd, pm,
-                       vtop2, env, charge(env, c0, wmax, f[h - 1]))
+                       vtop2, env, c0, wmax)
     gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
     fw[0] = cur
     put_state(gw, 0, gd, c0, wmax, wlow)
@@ -338,7 +338,7 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg,
         q = h + s
         pq = q - 1
         cur = forward_step(cur, vlim2[q if q < n else 0], k[pq], mu[pq], d[pq], G, kdf, kd, pm,
-                           vtop2, env, charge(env, c0, wmax, cur))
+                           vtop2, env, c0, wmax)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
         if s >= 3 and cur == f[q] and same_state(gs, q, gd, c0, wmax, wlow):
             flen = s
@@ -426,8 +426,7 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
                                                       env)
                 for s in range(flen):
                     f[h + s] = fw[s]
-                    for row in range(4):
-                        gs[row, h + s] = gw[row, s]
+                    copy_state(gs, h + s, gw, s)
                 e = h + flen - 1
                 for u in range(vlen):
                     v[e - u] = vw[u]

@@ -46,8 +46,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..kernels import charge, flat_load, geometry, speed_profile
 from ..kernels import envelope as layout
+from ..kernels import flat_load, geometry, speed_profile
 from ..vehicle import G
 
 #: CasADi's interpolants the car model's tables may be read with (nlp.run's envelope_interp)
@@ -148,10 +148,10 @@ def _net(ca: Any, tab: Tables, sg: Any, fx: Any, w: Any, kd: float) -> Any:
 
 
 def shift_charges(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, kd: float,
-                pm: float, mode: int, env: np.ndarray) -> np.ndarray:
+                  pm: float, mode: int, env: np.ndarray) -> np.ndarray:
     """The share of its shift band's cost the passes charge each vertex's segment on this line
-    (`kernels.charge`: 1 after an up-shift into the band, 0 where the gearbox has not shifted,
-    a ramp between), from the forward pass's speeds and gearbox states."""
+    (`kernels.envelope.shift_charge`: 1 after an up-shift into the band, 0 where the gearbox
+    has not shifted, a ramp between), from the forward pass's speeds and gearbox states."""
     p = np.ascontiguousarray(points, dtype=np.float64)
     n = p.shape[0]
     k, d, v2, vlim2, fwd = (np.empty(n) for _ in range(5))
@@ -159,7 +159,7 @@ def shift_charges(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, 
     geometry(p, closed, k, d)
     g_n, k_n, cap2 = flat_load(n, kdf)
     speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env)
-    return np.array([charge(env, gs[1, i], gs[2, i], fwd[i]) for i in range(n)])
+    return np.array([layout.shift_charge(env, gs[1, i], gs[2, i], fwd[i])[0] for i in range(n)])
 
 
 def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert: np.ndarray,

@@ -45,8 +45,6 @@ from .model import (
     BRAKE,
     BRAKE_F,
     CVT,
-    DOWN,
-    DOWN_MARGIN,
     DRIVE,
     FINAL,
     IZ,
@@ -67,6 +65,7 @@ from .model import (
     M,
     _interp,
     axle_loads,
+    down_shift_due,
     engine_rpm,
 )
 
@@ -241,9 +240,7 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t, cd):
                 if held > gear:
                     gear = held
                     shift_left = v * p[SHIFT_T]
-                elif gear > 0 and (engine_rpm(v, gear, p, gears) < p[DOWN] or (
-                        p[DOWN_MARGIN] > 0.0 and engine_rpm(v + p[DOWN_MARGIN], gear - 1, p,
-                                                            gears) < p[UP])):
+                elif gear > 0 and down_shift_due(v, gear, p, gears):
                     gear = max(held, gear - 1)
             v2[j] = nxt
             cur = nxt

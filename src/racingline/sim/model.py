@@ -133,6 +133,16 @@ def engine_rpm(vx, gear, p, gears):
     return max(vx, 0.0) / p[RW] * gears[gear] * p[FINAL] * 30.0 / math.pi
 
 
+@njit(cache=True)
+def down_shift_due(vx, gear, p, gears):
+    """Does the automatic want a lower gear than `gear` (> 0) at speed vx: its rpm under
+    `shift_down_rpm`, or (`shift_down_margin_mps`) the lower gear under `shift_up_rpm` even
+    that much faster?"""
+    if engine_rpm(vx, gear, p, gears) < p[DOWN]:
+        return True
+    return p[DOWN_MARGIN] > 0.0 and engine_rpm(vx + p[DOWN_MARGIN], gear - 1, p, gears) < p[UP]
+
+
 def start_gear(v: float, p: np.ndarray, gears: np.ndarray) -> int:
     """The lowest gear whose rpm at speed v is below the up-shift point (the top gear if
     none is)."""
@@ -267,9 +277,8 @@ def step(state, p, gears, rpm_t, torque_t, throttle, steer, mu, aids, dt, k1, k2
             if rpm > p[UP] and g < ng - 1 and engine_rpm(vx, g + 1, p, gears) > p[DOWN]:
                 state[GEAR] = g + 1
                 state[SHIFT_LEFT] = p[SHIFT_T]
-            elif g > 0 and engine_rpm(vx, g - 1, p, gears) < p[UP] and (
-                    rpm < p[DOWN] or (p[DOWN_MARGIN] > 0.0 and engine_rpm(
-                        vx + p[DOWN_MARGIN], g - 1, p, gears) < p[UP])):
+            elif g > 0 and engine_rpm(vx, g - 1, p, gears) < p[UP] and down_shift_due(
+                    vx, g, p, gears):
                 state[GEAR] = g - 1
                 state[SHIFT_LEFT] = p[SHIFT_T]
         state[RPM] = engine_rpm(vx, int(state[GEAR]), p, gears)
