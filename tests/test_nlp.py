@@ -128,8 +128,10 @@ def test_downforce_car_converges_on_a_real_track() -> None:
 
     problem = LineProblem(tum_track("Norisring"), _car("formula"))
     start = optimize(problem.track, problem.vehicle)
-    res = nlp.run(problem, start.offsets)
-    assert res.status == SUCCESS and res.message == "Solve_Succeeded"
+    res = nlp.run_isolated(problem, start.offsets)
+    # from this line IPOPT (SPRAL) crashes in a restoration phase; the retry from 0.99 of the
+    # start's speeds converges
+    assert res.status == SUCCESS and res.message.endswith("Solve_Succeeded")
     assert abs(res.value / start.time_s - 1.0) < 5e-3
     lo, hi = problem.bounds
     assert (res.offsets >= lo).all() and (res.offsets <= hi).all()
@@ -308,3 +310,26 @@ def test_car_model_falls_back_to_the_other_interpolant(monkeypatch) -> None:
     calls.clear()
     nlp.run(LineProblem(track, car), optimize(track, car).offsets)
     assert calls == ["smooth"]  # the point mass has no tables
+
+
+def test_a_crashed_solve_is_tried_again_inside_the_speed_constraints(monkeypatch, oval) -> None:
+    """IPOPT's crash (a segfault of the child) is retried once from CRASH_SPEED_SCALE of the
+    start's speeds, and the message says so; two crashes give the start line, FAILED."""
+    problem, start = oval
+    calls: list[dict] = []
+    done = MethodResult(start.offsets, start.value, 7, 7, SUCCESS, "Solve_Succeeded")
+
+    def child(prob, init, callback, options):
+        calls.append(dict(options))
+        return (None, -11) if len(calls) == 1 else (done, 0)
+
+    monkeypatch.setattr(nlp, "_in_child", child)
+    res = nlp.run_isolated(problem, start.offsets, speed_scale=0.5)
+    assert [c.get("speed_scale") for c in calls] == [0.5, 0.5 * nlp.CRASH_SPEED_SCALE]
+    assert res.status == SUCCESS
+    assert res.message == "Crashed (exit status -11); from 0.99 of the start's speeds: " \
+        "Solve_Succeeded"
+    monkeypatch.setattr(nlp, "_in_child", lambda *a: (None, -11))
+    res = nlp.run_isolated(problem, start.offsets)
+    assert res.status == FAILED and res.message == "Crashed (exit status -11, then -11)"
+    assert np.array_equal(res.offsets, problem.clip(start.offsets))

@@ -473,24 +473,25 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work):
 
 @njit(cache=True)
 def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_iter, memory,
-                  ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix, gst):
+                  ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix, gst, S, Y, rho,
+                  mem):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
 
     Variables at a bound whose gradient pushes outwards are held; the two-loop recursion gives
     the quasi-Newton direction on the others; a backtracking (Armijo) search along the
-    projected path. `pre` is the preconditioner's factor (`preconditioner`; an empty array
-    for none): the recursion's starting Hessian is gamma M instead of gamma I. Stops after
-    max_iter iterations or when the time fell by less than ftol (relative) over the last 10
-    iterations. Returns (value, iterations, evaluations)."""
+    projected path, each cut to the minimum of the quadratic through the two values and the
+    slope (within 0.1-0.5 of the step), ending where a step would move no offset by 0.1 nm.
+    `pre` is the preconditioner's factor (`preconditioner`; an empty array for none): the
+    recursion's starting Hessian is gamma M instead of gamma I. The memory (S, Y, rho: the
+    pairs; mem: how many are stored and the next slot) is read and left for the next call.
+    Stops after max_iter iterations or when the time fell by less than ftol (relative) over
+    the last 10 iterations. Returns (value, iterations, evaluations)."""
     n = x.shape[0]
     g = np.empty(n)
     gn = np.empty(n)
     xn = np.empty(n)
     dirn = np.empty(n)
     mask = np.empty(n)  # 1.0 for a free variable, 0.0 for one held at its bound
-    S = np.zeros((memory, n))
-    Y = np.zeros((memory, n))
-    rho = np.zeros(memory)
     alpha = np.zeros(memory)
     work = np.empty(n)
     for i in range(n):
@@ -498,8 +499,8 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
     fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
                            scratch_gp, k, d, u, vx, f, v, tape, ix, gst, g)
     evals = 1
-    stored = 0
-    head = 0
+    stored = mem[0]
+    head = mem[1]
     hist = np.full(10, np.inf)
     it = 0
     while it < max_iter:
@@ -525,7 +526,12 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
         # projected backtracking search
         step = 1.0
         accepted = False
+        big = 0.0
+        for i in range(n):
+            big = max(big, abs(dirn[i]))
         for _ in range(30):
+            if step * big < 1e-10:
+                break
             lin = 0.0
             for i in range(n):
                 xi = x[i] + step * dirn[i]
@@ -538,7 +544,8 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
             if fn <= fx + 1e-4 * lin:
                 accepted = True
                 break
-            step *= 0.5
+            den = 2.0 * (fn - fx - lin)
+            step *= min(0.5, max(0.1, -lin / den if den > 0.0 else 0.5))
         if not accepted:
             if stored == 0:
                 break
@@ -565,6 +572,8 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
         old = hist[it % 10]
         if it >= 10 and old - fx <= ftol * abs(fx):
             break
+    mem[0] = stored
+    mem[1] = head
     return fx, it, evals
 
 
@@ -598,7 +607,10 @@ def preconditioner(n: int, c: float) -> np.ndarray:
 
 
 class TimeMinimizer:
-    """`minimize_time` for one LineProblem, with its scratch arrays."""
+    """`minimize_time` for one LineProblem, with its scratch arrays and its L-BFGS memory,
+    which each call leaves to the next: mintime's stages on one level differ only in the
+    smoothing, so a stage starts from the curvature pairs of the last one instead of a
+    scaled identity."""
 
     def __init__(self, problem, memory: int = 10, precondition: float = 0.0) -> None:
         """precondition: c of the preconditioner I + c D2^T D2 (`preconditioner`), 0 for none."""
@@ -610,13 +622,15 @@ class TimeMinimizer:
         self.memory = memory
         self.iterations = 0
         self.evaluations = 0
+        self.pairs = (np.zeros((memory, problem.n)), np.zeros((memory, problem.n)),
+                      np.zeros(memory), np.zeros(2, dtype=np.int64))
 
     def __call__(self, o: np.ndarray, eps: float, max_iter: int, ftol: float = 1e-9
                  ) -> tuple[np.ndarray, float]:
         x = np.array(o, dtype=np.float64)
         fx, it, ev = minimize_time(x, self.lo, self.hi, *self.grad.args, float(eps),
                                    int(max_iter), int(self.memory), float(ftol),
-                                   self.pre, *self.grad.scratch)
+                                   self.pre, *self.grad.scratch, *self.pairs)
         self.iterations += int(it)
         self.evaluations += int(ev)
         return x, float(fx)

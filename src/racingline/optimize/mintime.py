@@ -34,7 +34,13 @@ offsets, for any lap mode (flying, standing, open). What it does and why:
   minimize_time`, numba): scipy's L-BFGS-B spends about as long per iteration in its Python
   wrapper as the gradient itself takes (0.4 ms against 0.3 ms on Spa), and the 1 s target
   needs several thousand iterations. A long memory (40 pairs) pays: against 10 it took the gap
-  to the NLP reference from 0.11 % to 0.07 % on Austin/road.
+  to the NLP reference from 0.11 % to 0.07 % on Austin/road. The memory is kept from one
+  stage of a level to the next, and a rejected step is cut to the minimum of the quadratic
+  through its end rather than halved. Under the car model on the 13 x 3 shared cases (its
+  old schedule), the kept memory made 31 lines faster (by up to 0.045 %) and 2 slower (by at
+  most 0.003 %), and took the slowest run from 1.23 s to 1.02 s (Monza/road); the cut took
+  Monza/road from 5455 evaluations to 4658. Under the point mass both made 35 of the 39
+  lines faster (by up to 0.012 %) and one 3 ms slower, in about the same time.
 - **A curvature preconditioner.** L-BFGS's starting Hessian is gamma M, M = I + c D2^T D2
   (D2 the second difference of the offsets, c = `precondition`), rather than gamma I: a step is
   the gradient smoothed along the line, as the lap time's Hessian is mostly that of the
@@ -65,20 +71,26 @@ from .result import MethodResult
 #: (eps, iterations) per stage on the coarse levels and on the full-resolution level
 COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.3, 400), (0.1, 400))
 FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 300), (0.0, 300))
-#: the car model's (its default): one coarse stage, not two, and a stage at 0.003 before the
-#: estimate itself, shorter. Its tables' interpolation is only piecewise linear: at eps = 0.3
-#: the smoothed engine-or-tyre minimum lies so far below both (the lap 15 % slow, against the
-#: point mass's 6 %) that the stage optimizes a line for the smoothing, and at eps = 0 a step
-#: costs 3.5 evaluations (the tables' kinks). Measured on 6 tracks x 3 cars against the point
-#: mass's schedule: 0.82 of the evaluations (vertex-weighted), lap times -0.019 to +0.001 %
+#: the car model's (its default): one coarse stage, not two, a short first stage on the full
+#: level and a stage at 0.003 before the estimate itself. Its tables' interpolation is only
+#: piecewise linear: at eps = 0.3 the smoothed engine-or-tyre minimum lies so far below both
+#: (the lap 15 % slow, against the point mass's 6 %) that the stage optimizes a line for the
+#: smoothing. On the full level the coarse line is already settled at eps = 0.1 (IMS/gt:
+#: 870 iterations gained 0.04 %) and the car's lines still gain at eps <= 0.01, so those
+#: iterations went there (with the L-BFGS memory kept from stage to stage): on the 13 x 3
+#: shared cases the worst gap to the NLP reference went from +0.124 % to +0.087 % (IMS/gt),
+#: the slowest run from 1.23 s to 0.90 s (Monza/road)
 CAR_COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 400),)
-CAR_FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 300),
-                                                    (0.003, 150), (0.0, 100))
+CAR_FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 150), (0.03, 500), (0.01, 500),
+                                                    (0.003, 300), (0.0, 300))
 #: the full level's iterations are for this many vertices (Spa, the largest shared track); a
 #: smaller track gets proportionally more (at most twice as many) in about the same time
 BUDGET_VERTICES = 1400
-#: c of the preconditioner M = I + c D2^T D2 (D2: second differences of the offsets)
+#: c of the preconditioner M = I + c D2^T D2 (D2: second differences of the offsets); the
+#: car model's is stiffer (with its schedule, 20 against 10 took IMS/gt from +0.096 % to
+#: +0.077 % of the NLP and the mean gap of the 39 cases from 0.023 % to 0.022 %)
 PRECONDITION = 10.0
+CAR_PRECONDITION = 20.0
 #: levels whose vertices are at most this far apart (m, on average) run the full-level stages;
 #: the shared tracks' 5 m full level is the only one, a 2 m resampling's 2 m and 4 m levels both
 FINE_SPACING_M = 7.0
@@ -181,7 +193,7 @@ def _dent_inside(problem: LineProblem, o: np.ndarray) -> np.ndarray:
 
 
 def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | None = None,
-        min_points: int = 50, memory: int = 40, precondition: float = PRECONDITION,
+        min_points: int = 50, memory: int = 40, precondition: float | None = None,
         schedule: Sequence[tuple[float, int]] | None = None,
         coarse_schedule: Sequence[tuple[float, int]] | None = None,
         callback: Callable[[dict], Any] | None = None) -> MethodResult:
@@ -193,14 +205,17 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     FINE_SPACING_M apart, its iterations scaled by BUDGET_VERTICES / n between 1 and 2; None:
     the model's, FINE_SCHEDULE and COARSE_SCHEDULE or the car's CAR_*), each
     finer level from the coarser line by `prolong`, preconditioned with c = `precondition`
-    (0: none). With `init` (offsets): the full-level stages from it. Returns offsets, value
-    (the estimate of that line), iterations, evaluations and levels; never worse than the
-    start. `callback(info)` after each stage."""
+    (0: none; None: PRECONDITION, the car's CAR_PRECONDITION), one L-BFGS memory per level.
+    With `init` (offsets): the full-level stages from it. Returns offsets, value (the
+    estimate of that line), iterations, evaluations and levels; never worse than the start.
+    `callback(info)` after each stage."""
     if problem.objective != "time":
         raise InputError(f"method 'mintime' minimises lap time, not '{problem.objective}'")
+    car = problem.model == "car"
+    if precondition is None:
+        precondition = CAR_PRECONDITION if car else PRECONDITION
     if min_points < 3 or memory < 1 or not precondition >= 0.0:
         raise InputError("mintime: min_points must be >= 3, memory >= 1 and precondition >= 0")
-    car = problem.model == "car"
     fine = _schedule((CAR_FINE_SCHEDULE if car else FINE_SCHEDULE) if schedule is None
                      else schedule, "schedule")
     coarse_stages = _schedule((CAR_COARSE_SCHEDULE if car else COARSE_SCHEDULE)

@@ -79,6 +79,8 @@ MU_INIT = 1e-5
 #: edge by centimetres, which breaks the start's feasibility at every apex: measured, Austin/gt
 #: then ended "Infeasible_Problem_Detected", with 1e-6 it converged in 257 iterations)
 BOUND_PUSH = 1e-6
+#: where IPOPT crashed (`run_isolated`), it is tried again from the start's speeds times this
+CRASH_SPEED_SCALE = 0.99
 #: delta of the friction circles' norm form, in mu g (see the module's docstring)
 FRICTION_DELTA = 1.0
 #: the cost of alpha and beta, relative to the lap time (per segment, per g)
@@ -412,20 +414,43 @@ def run_isolated(problem: LineProblem, init: np.ndarray | None = None, *,
                  callback: ProgressCallback | None = None, **options: Any) -> MethodResult:
     """`run` in a child process, so that a crash inside IPOPT cannot take the caller down.
 
-    IPOPT 3.14.19 (as bundled with CasADi 3.8) was seen to die of a segmentation fault deep in
-    a long restoration phase (BrandsHatch, formula car, after 2181 iterations). Then this
-    returns the start line with status FAILED and the message "Crashed (exit status N)"
-    instead of killing the program.
+    IPOPT 3.14.19 (as bundled with CasADi 3.8, with SPRAL) was seen to die of a segmentation
+    fault in a restoration phase (BrandsHatch, formula car, after 2181 iterations; Norisring,
+    formula, point mass, from mintime's line, at iteration 74). Then the solve is tried once
+    more from the same line with its speeds scaled by CRASH_SPEED_SCALE (inside the speed
+    constraints: on Norisring Solve_Succeeded in 259 iterations), the message saying so; if
+    that crashes too, this returns the start line with status FAILED and the message
+    "Crashed (exit status N)" instead of killing the program.
     The child is a fresh interpreter (`python -c`, the job and its answer pickled through a
     temporary folder), which costs a second or two. With a `callback`, the child sends each
     IPOPT iteration's progress back through a pipe, and `callback` gets it here as it comes."""
+    t0 = time.perf_counter()
+    res, code = _in_child(problem, init, callback, options)
+    if res is not None:
+        return res
+    again = dict(options, speed_scale=CRASH_SPEED_SCALE * options.get("speed_scale", 1.0))
+    res, code2 = _in_child(problem, init, callback, again)
+    if res is not None:
+        return res.replace(message=f"Crashed (exit status {code}); from "
+                           f"{CRASH_SPEED_SCALE:g} of the start's speeds: {res.message}")
+    o0 = problem.track.centerline_offsets(problem.vehicle.width_m) if init is None else init
+    o0 = problem.clip(np.asarray(o0, dtype=np.float64))
+    return MethodResult(o0, problem.evaluate(o0), 0, 0, FAILED,
+                        f"Crashed (exit status {code}, then {code2})",
+                        info={"nlp_time_s": float("nan"), "solve_s": time.perf_counter() - t0,
+                              "v_mps": _speed_init(problem, o0)[:problem.n]})
+
+
+def _in_child(problem: LineProblem, init: np.ndarray | None,
+              callback: ProgressCallback | None, options: dict
+              ) -> tuple[MethodResult | None, int]:
+    """`run_isolated`'s one child: its result, or None and its exit status if it crashed."""
     import os
     import pickle
     import subprocess
     import sys
     import tempfile
 
-    t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="racingline-nlp-") as tmp:
         path = str(Path(tmp) / "job.pickle")
         with open(path, "wb") as fh:
@@ -455,12 +480,7 @@ def run_isolated(problem: LineProblem, init: np.ndarray | None = None, *,
         except (OSError, EOFError, pickle.UnpicklingError):
             kind, payload = "crash", None
     if kind == "ok":
-        return payload
+        return payload, 0
     if kind == "error":
         raise payload
-    o0 = problem.track.centerline_offsets(problem.vehicle.width_m) if init is None else init
-    o0 = problem.clip(np.asarray(o0, dtype=np.float64))
-    return MethodResult(o0, problem.evaluate(o0), 0, 0, FAILED,
-                        f"Crashed (exit status {proc.returncode})",
-                        info={"nlp_time_s": float("nan"), "solve_s": time.perf_counter() - t0,
-                              "v_mps": _speed_init(problem, o0)[:problem.n]})
+    return None, proc.returncode
