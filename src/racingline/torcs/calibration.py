@@ -17,7 +17,9 @@ corner of the car inside the edges. Its figures are one `CalibrationSettings`
 
 The car's wings are chosen by the lap-time model (`choose_wings`) and raced against the car's
 own (`test_wings`); its power and drag can be fitted to a test race (`identify`). The fastest
-clean test is racingline's race (the races are deterministic). `calibrate_car` makes the vehicle
+clean test is racingline's race (the races are deterministic); with the car model's settings,
+the fastest of those the car follows, its best lap within 2 % of its plan's estimate
+(`preference`), where one does. `calibrate_car` makes the vehicle
 file of `racingline torcs car --calibrate`.
 
 The settings name the lap-time model of every plan (`CalibrationSettings.model`).
@@ -108,6 +110,10 @@ class CalibrationSettings:
     # at these grips
     profiles: tuple[str, ...] = PROFILES  # the scan's speed profiles (with the heights; the
     # flat one without them), each only where it changes the plan
+    # the race kept (`preference`): of the clean tests, the fastest whose best lap is within
+    # this share of its plan's estimate (a plan the car follows: its prediction is what the
+    # car does), else the fastest; None: the fastest clean test, followed or not
+    follow_tolerance: float | None = None
 
 
 DEFAULT_SETTINGS = CalibrationSettings()
@@ -124,8 +130,21 @@ CAR_SETTINGS = CalibrationSettings(
     model="car", grip_scan=(0.90, 0.96, 1.02), lower_times=2, setups=(SPRING_FACTOR,),
     margins_m=(MARGIN_M,), learn_rounds=5, learn_above=(1.03,), learn_high=(),
     wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",), knock_lateral_m=1.2,
-    knock_start=True)
+    knock_start=True, follow_tolerance=0.02)
 Progress = Callable[[Test], None]  # told each test race as it is judged
+
+
+def preference(plan: Plan, result: RaceResult,
+               settings: CalibrationSettings = DEFAULT_SETTINGS) -> tuple[bool, float]:
+    """The sort key of a clean test race of `plan` (lower is better): whether the car did not
+    follow the plan (its best lap further than the settings' `follow_tolerance` from the
+    plan's estimate; never with None), then the best lap. A plan above what the car can do
+    races faster than one it follows (the robot at its limit; bench/bench_torcs_gap.py): the
+    car model's calibration keeps the plan whose prediction the car makes good."""
+    best = result.best_lap_s if result.best_lap_s is not None else 1e9
+    tol = settings.follow_tolerance
+    off = tol is not None and not abs(best / plan.estimate_s - 1.0) <= tol
+    return off, best
 
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
@@ -190,7 +209,7 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
     if not clean:
         plan, res, _ = done[-1]
         return plan, res, tests
-    plan, res = min(clean, key=lambda pr: pr[1].best_lap_s or 1e9)
+    plan, res = min(clean, key=lambda pr: preference(pr[0], pr[1], settings))
     return plan, res, tests
 
 
@@ -262,7 +281,8 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     knocked on its line, the speed is capped to `knock_step` of the knock's over
     `knock_around_m` either side (a lower grip would not slow it on a straight); a run with no
     such spot raises the global grip by `learn_raise`; each round plans the line again. The
-    fastest clean run wins. `seed`: a test race already run of this plan (the scan's), learnt
+    preferred clean run wins (`preference`: the fastest, of those the car follows if the
+    settings say so). `seed`: a test race already run of this plan (the scan's), learnt
     from before the first round instead of racing it again."""
     rounds = settings.learn_rounds if rounds is None else rounds
     local = np.ones(track.n)
@@ -302,7 +322,8 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         tests.append(test)
         if callback is not None:
             callback(tests[-1])
-        if ok and (best is None or (res.best_lap_s or 1e9) < (best[1].best_lap_s or 1e9)):
+        if ok and (best is None or preference(plan, res, settings)
+                   < preference(best[0], best[1], settings)):
             best = (plan, res)
         grip = learn(res, grip)
     if best is None:
@@ -349,8 +370,8 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
     for plan2, result2, tests2 in chains:
         tests += tests2
         clean1, clean2 = judge(result, laps)[0], judge(result2, laps)[0]
-        faster = (result2.best_lap_s or 1e9) < (result.best_lap_s or 1e9)
-        if clean2 and (faster or not clean1):
+        if clean2 and (not clean1 or preference(plan2, result2, settings)
+                       < preference(plan, result, settings)):
             plan, result = plan2, result2
     return plan, result, tests
 

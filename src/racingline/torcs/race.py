@@ -12,7 +12,8 @@ dips; the calibration tries each). The car's wings are set to `calibration.choos
 or the car's own (None); its power and drag are the XML's (`calibration.identify` fits them to
 a test race). Without a given grip factor, the calibration's scan (`calibration.calibrate`)
 and learning chains (`calibration.learn_chains`) choose the plan: the fastest clean test is
-racingline's race (the races are deterministic).
+racingline's race (the races are deterministic; with the car model, the fastest of those the
+car follows, `calibration.preference`).
 """
 
 from __future__ import annotations
@@ -126,6 +127,7 @@ class RaceTable:
                                  "margin_m": t.margin_m, "profile": t.profile,
                                  "wings_deg": None if t.wings_deg is None
                                  else list(t.wings_deg),
+                                 "estimate_s": t.estimate_s,
                                  "best_lap_s": t.result.best_lap_s, "clean": t.clean,
                                  "why": t.why} for t in self.tests]}
 

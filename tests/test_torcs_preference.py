@@ -1,0 +1,67 @@
+"""The race the calibration keeps (`calibration.preference`): with the car model's settings the
+fastest clean test whose best lap is within `follow_tolerance` of its plan's estimate (a plan
+the car follows), before faster ones it does not follow; with the point mass's the fastest
+clean test, as before."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from racingline.torcs import calibration as C
+from racingline.torcs import plan as P
+from racingline.torcs.run import RaceResult
+
+
+def _race(best_lap_s: float | None) -> RaceResult:
+    return RaceResult("racingline", "car", "ring", 3, best_lap_s, None, 0.0, 40.0)
+
+
+def _plan(grip: float, estimate_s: float) -> P.Plan:
+    return P.Plan(grip, np.zeros((3, 2)), np.zeros(3), estimate_s, profile="caps", model="car")
+
+
+def test_a_followed_plan_before_a_faster_one_it_does_not_follow() -> None:
+    car, pm = C.CAR_SETTINGS, C.DEFAULT_SETTINGS
+    assert car.follow_tolerance == 0.02 and pm.follow_tolerance is None
+    followed = (_plan(0.90, 60.0), _race(61.1))  # +1.83 %
+    faster = (_plan(1.05, 57.0), _race(60.5))  # +6.1 %: above what the car follows
+    assert C.preference(*followed, car) < C.preference(*faster, car)
+    assert C.preference(*faster, pm) < C.preference(*followed, pm)
+    # of two it follows (or two it does not), the faster; a lap under the plan counts too
+    under = (_plan(0.96, 60.0), _race(59.2))  # -1.33 %
+    assert C.preference(*under, car) < C.preference(*followed, car)
+    slow = (_plan(0.80, 55.0), _race(62.0))
+    assert C.preference(*faster, car) < C.preference(*slow, car)
+    # just outside the tolerance is not followed
+    assert C.preference(_plan(1.0, 100.0), _race(102.01), car)[0]
+    assert not C.preference(_plan(1.0, 100.0), _race(101.99), car)[0]
+    # a race with no lap sorts last
+    assert C.preference(*slow, car) < C.preference(_plan(0.9, 60.0), _race(None), car)
+
+
+def test_calibrate_keeps_the_followed_race(monkeypatch) -> None:
+    """The scan races grips 0.90, 0.96, 1.02 (all clean); 1.02 laps fastest but 4 % over its
+    plan: the car model's calibration keeps 0.96, the point mass's 1.02."""
+    laps = {0.90: (60.0, 61.0), 0.96: (59.0, 60.1), 1.02: (57.5, 59.8)}
+
+    def plan_line(track, vehicle, grip, margin, **k):
+        return _plan(grip, laps[round(grip, 2)][0])
+
+    def run_test(torcs, name, car, plan, n, springs=2.0, note=""):
+        res = _race(laps[round(plan.grip, 2)][1])
+        return P.Test(plan.grip, res, True, "clean", springs, plan.margin_m, None,
+                      plan.profile, plan.estimate_s)
+
+    monkeypatch.setattr(C, "plan_line", plan_line)
+    monkeypatch.setattr(C, "run_test", run_test)
+
+    class Car:
+        name = "car"
+
+    for settings, grip in ((C.CAR_SETTINGS, 0.96),
+                           (dataclasses.replace(C.CAR_SETTINGS, follow_tolerance=None), 1.02)):
+        plan, res, tests = C.calibrate(None, "ring", None, Car(), 3, settings=settings)
+        assert plan.grip == grip and res.best_lap_s == laps[grip][1]
+        assert [t.estimate_s for t in tests] == [laps[g][0] for g in (0.90, 0.96, 1.02)]
