@@ -609,7 +609,8 @@ def test_race_picks_the_models_calibration(monkeypatch):
             P.Test(0.9, res, True, "clean", 2.0, P.MARGIN_M, None, "caps")]
 
     monkeypatch.setattr(R, "calibrate", calibrate)
-    monkeypatch.setattr(C, "learn_grip", lambda *a, **k: (None, res, []))
+    monkeypatch.setattr(C, "learn_grip", lambda *a, **k: (
+        P.Plan(0.93, None, None, 59.0, profile="caps"), res, []))
     for kwargs, want in (({}, car), ({"model": "point-mass"}, C.DEFAULT_SETTINGS),
                          ({"settings": C.DEFAULT_SETTINGS, "model": "car"},
                           dataclasses.replace(C.DEFAULT_SETTINGS, model="car"))):
