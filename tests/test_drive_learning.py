@@ -126,6 +126,23 @@ def test_learned_grip_holds_where_the_rear_nears_its_peak():
     assert start[120] == prm["plan_grip"] and start[20] > prm["plan_grip"]
 
 
+def test_learned_grip_holds_where_a_close_first_lap_gets_closer():
+    """Where the first lap passed 4 cm from an edge, a lap 2 cm nearer (not yet 5 cm, the
+    trouble) holds the grip: rising further took Norisring/gt 5 mm beyond the hairpin's edge;
+    nearer by as much where the first lap had room lets it rise."""
+    prm = dict(TRACKING_PARAMS)
+    sl, v, first = _line()
+    n = v.shape[0]
+    first[60, STAT_ROOM] = 0.04
+    lap = first.copy()
+    lap[60, STAT_ROOM] = 0.02
+    lap[150, STAT_ROOM] = 0.48
+    grip, cap = learned_grip(np.full(n, 0.97), np.full(n, prm["learn_max"]), lap, first, sl,
+                             v, prm)
+    assert grip[60] == 0.97 and cap[60] == 0.97
+    assert grip[150] == pytest.approx(0.98)
+
+
 @pytest.mark.parametrize(("params", "what"), [
     ({"learn_step": -0.01}, "learn_step"), ({"learn_step": 0.2}, "learn_step"),
     ({"learn_max": 0.9}, "learn_max"), ({"learn_window_s": 0.0}, "learn_window_s"),

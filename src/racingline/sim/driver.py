@@ -459,8 +459,10 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
     - a warning within half that window: the rear tyres past `learn_slip` of their peak force
       and more than on the first lap, or within 0.5 % of it already on the first lap (a car
       that the safe margin takes to its limit there: examples/hatch.toml on club), the error
-      or the edge `learn_hold_m` worse than on the first lap: its grip stays where it is, for
-      good;
+      or the edge `learn_hold_m` worse than on the first lap, or the footprint nearer an edge
+      than on the first lap and within `learn_hold_m` of it (where the first lap passed
+      close, 5 cm worse is beyond the edge: Norisring/gt's hairpin, 5 mm on lap 5): its grip
+      stays where it is, for good;
     - elsewhere it rises by `learn_step`, up to `learn_max`.
 
     The ceilings change by at most `learn_ramp` per metre along the line (a step in the grip
@@ -478,7 +480,8 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
     # a warning: the rear near its peak, the error or the room a little worse than on the
     # first lap; grip stays where it is
     warn = _ahead(((rear > prm["learn_slip"]) & ((rear > rear0 + 0.01) | (rear0 > REAR_AT_PEAK)))
-                  | (err > err0 + prm["learn_hold_m"]) | (room < room0 - prm["learn_hold_m"]),
+                  | (err > err0 + prm["learn_hold_m"]) | (room < room0 - prm["learn_hold_m"])
+                  | ((room < room0) & (room < prm["learn_hold_m"])),
                   sl, 0.5 * window)
     # trouble sends the grip below the first lap's at once (the first lap was clean there)
     low = np.minimum(grip, prm["plan_grip"]) - step
