@@ -65,3 +65,32 @@ def test_calibrate_keeps_the_followed_race(monkeypatch) -> None:
         plan, res, tests = C.calibrate(None, "ring", None, Car(), 3, settings=settings)
         assert plan.grip == grip and res.best_lap_s == laps[grip][1]
         assert [t.estimate_s for t in tests] == [laps[g][0] for g in (0.90, 0.96, 1.02)]
+
+
+def test_with_no_clean_test_the_race_is_the_one_that_went_furthest(monkeypatch) -> None:
+    """ole-road-1: no test of the scan or of its chain is clean; the race kept is the one
+    with the most laps, then the least damage, then the fastest lap (it was the scan's last,
+    which raced no lap)."""
+    from racingline.track import Track
+
+    def damaged(grip: float, laps: int, damage: float, best: float | None) -> P.Test:
+        res = RaceResult("racingline", "car", "ring", laps, best, None, damage, 40.0)
+        plan = _plan(grip, 60.0)
+        return P.Test(grip, res, False, f"damage {damage:.0f}", 2.0, P.MARGIN_M, None,
+                      "caps", 60.0, plan)
+
+    scan = [damaged(0.90, 1, 500.0, None), damaged(0.81, 3, 284.0, 75.9),
+            damaged(0.73, 0, 0.0, None)]
+    chain = [damaged(0.75, 3, 3255.0, 77.6), damaged(0.75, 3, 137.0, 60.6),
+             damaged(0.75, 3, 298.0, 60.1)]
+    monkeypatch.setattr(C, "learn_grip", lambda *a, **k: (chain[-1].plan, chain[-1].result,
+                                                          chain))
+    a = np.linspace(0.0, 2.0 * np.pi, 200, endpoint=False)
+    track = Track("ring", np.column_stack([300.0 * np.cos(a), 300.0 * np.sin(a)]),
+                  np.full(200, 6.0), np.full(200, 6.0))
+    plan, res, tests = C.learn_chains(None, "ring", track, None, scan[-1].plan,
+                                      scan[-1].result, scan, 3, settings=C.CAR_SETTINGS)
+    assert res is chain[1].result and plan is chain[1].plan and len(tests) == 6
+    # an undamaged race off the edges, all laps done, comes first
+    assert C.unclean_preference(RaceResult("r", "c", "t", 3, 70.0, None, 0.0, 40.0)) < \
+        C.unclean_preference(chain[1].result)

@@ -147,6 +147,16 @@ def preference(plan: Plan, result: RaceResult,
     return off, best
 
 
+def unclean_preference(result: RaceResult) -> tuple[int, float, float]:
+    """The sort key of a test race where none is clean (lower is better): the most laps
+    completed, then the least damage, then the best lap (a race that ends off the edges but
+    undamaged comes first). On ole-road-1 (car1-trb1) the calibration had raced no lap (the
+    last test of its scan) where a chain's round had done all three with 137 points of
+    damage."""
+    best = result.best_lap_s if result.best_lap_s is not None else 1e9
+    return -result.laps, result.damage, best
+
+
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
               z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None,
               settings: CalibrationSettings = DEFAULT_SETTINGS, callback: Progress | None = None
@@ -340,8 +350,11 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
     (`learn_grip`) from the settings' `learn_above` times its best clean grip in the chosen
     setup, margin and profile, and where that grip is below `learn_high`, also from those
     grips over the road's heights ("road", with `z_m`) for `learn_high_rounds`: two chains side
-    by side. A clean chain replaces the scan's choice where it laps faster (or that was not
-    clean); the plan, result and all the tests, the scan's first, are returned."""
+    by side. A clean chain replaces the scan's choice where it is preferred (`preference`:
+    faster, of those the car follows if the settings say so) or that was not clean; where no
+    test is clean, the race is the one that went furthest with the least damage
+    (`unclean_preference`). The plan, result and all the tests, the scan's first, are
+    returned."""
     tests = list(tests)
     springs, margin = chosen_springs(tests, result), plan.margin_m
     clean = [t.grip for t in tests if t.clean and t.springs == springs
@@ -373,6 +386,12 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
         if clean2 and (not clean1 or preference(plan2, result2, settings)
                        < preference(plan, result, settings)):
             plan, result = plan2, result2
+    if not judge(result, laps)[0]:  # none clean: the race that went furthest, least damaged
+        raced = [t for t in tests if t.plan is not None]
+        if raced:
+            best = min(raced, key=lambda t: unclean_preference(t.result))
+            if unclean_preference(best.result) < unclean_preference(result):
+                plan, result = best.plan, best.result
     return plan, result, tests
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +68,7 @@ class Test:
     wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
     profile: str = "flat"  # the plan's speed profile, of PROFILES
     estimate_s: float | None = None  # the plan's estimate of the lap
+    plan: Plan | None = field(default=None, repr=False, compare=False)  # the plan raced
 
 
 def check_model(model: str) -> str:
@@ -184,7 +185,7 @@ def run_test(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
             raise
         res = RaceResult("racingline", car, name, 0, None, None, 0.0, None)
         return Test(plan.grip, res, False, f"TORCS crashed ({err})" + note, springs,
-                    plan.margin_m, plan.wings_deg, plan.profile, plan.estimate_s)
+                    plan.margin_m, plan.wings_deg, plan.profile, plan.estimate_s, plan)
     ok, why = judge(res, laps)
     return Test(plan.grip, res, ok, why + note, springs, plan.margin_m, plan.wings_deg,
-                plan.profile, plan.estimate_s)
+                plan.profile, plan.estimate_s, plan)
