@@ -78,8 +78,8 @@ FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 500), (0.03, 500), (0.01, 
 #: smoothing. On the full level the coarse line is already settled at eps = 0.1 (IMS/gt:
 #: 870 iterations gained 0.04 %) and the car's lines still gain at eps <= 0.01, so those
 #: iterations went there (with the L-BFGS memory kept from stage to stage): on the 13 x 3
-#: shared cases the worst gap to the NLP reference went from +0.124 % to +0.087 % (IMS/gt),
-#: the slowest run from 1.23 s to 0.90 s (Monza/road)
+#: shared cases the worst gap to the NLP reference went from +0.124 % to +0.088 % (IMS/gt),
+#: the slowest run from 1.22 s (Monza/road) to 0.89 s (Austin/road; bench/bench_mintime.py)
 CAR_COARSE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 400),)
 CAR_FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 150), (0.03, 500), (0.01, 500),
                                                     (0.003, 300), (0.0, 300))
