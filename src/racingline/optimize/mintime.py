@@ -29,7 +29,7 @@ offsets, for any lap mode (flying, standing, open). What it does and why:
   level at most FINE_SPACING_M apart (the shared tracks' full level only) runs the full stages,
   so a finer resampling first converges at about the native spacing; with both, 2 m and 3 m
   resamplings of the 13 x 3 shared cases are within +0.05 % of their native lap times or faster
-  (bench/bench_spacing.py; Spa / formula 101.443 s at 2 m).
+  (bench/bench_spacing.py; Spa / formula 101.434 s at 2 m).
 - **A compiled quasi-Newton solver.** Each stage is a projected L-BFGS (`gradient.
   minimize_time`, numba): scipy's L-BFGS-B spends about as long per iteration in its Python
   wrapper as the gradient itself takes (0.4 ms against 0.3 ms on Spa), and the 1 s target
