@@ -60,6 +60,16 @@ def test_calibrate_keeps_the_followed_race(monkeypatch) -> None:
     class Car:
         name = "car"
 
+    # none of the scan followed: the car model's calibration races the lower grips (0.81
+    # is followed, so it stops there) and keeps 0.81; the point mass's does not lower
+    laps.update({0.90: (60.0, 62.0), 0.96: (59.0, 61.5), 0.81: (61.5, 62.3)})
+    plan, res, tests = C.calibrate(None, "ring", None, Car(), 3, settings=C.CAR_SETTINGS)
+    assert [round(t.grip, 2) for t in tests] == [0.90, 0.96, 1.02, 0.81]
+    assert round(plan.grip, 2) == 0.81 and res.best_lap_s == 62.3
+    tol = dataclasses.replace(C.CAR_SETTINGS, follow_tolerance=None)
+    plan, res, tests = C.calibrate(None, "ring", None, Car(), 3, settings=tol)
+    assert len(tests) == 3 and plan.grip == 1.02
+    laps.update({0.90: (60.0, 61.0), 0.96: (59.0, 60.1)})
     for settings, grip in ((C.CAR_SETTINGS, 0.96),
                            (dataclasses.replace(C.CAR_SETTINGS, follow_tolerance=None), 1.02)):
         plan, res, tests = C.calibrate(None, "ring", None, Car(), 3, settings=settings)

@@ -69,7 +69,8 @@ class CalibrationSettings:
     model: str = "point-mass"  # the lap-time model of every plan (`laptime.MODELS`)
     # the scan (`calibrate`)
     grip_scan: tuple[float, ...] = (0.76, 0.82, 0.88, 0.94, 1.00, 1.06)
-    grip_lower: float = 0.9  # while no test of the scan is clean: the next grip below,
+    grip_lower: float = 0.9  # while no test of the scan is clean (or, with follow_tolerance,
+    # none clean is followed): the next grip below,
     lower_times: int = 4  # this many times at most
     setups: tuple[float, ...] = (1.0, SPRING_FACTOR)  # the car's springs, and stiffer
     margins_m: tuple[float, ...] = (1.0, MARGIN_M)  # the line's margins on each side
@@ -164,7 +165,8 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
     """The grip factor, line margin, car setup (spring factor, `car.race_setup`) and speed
     profile whose line laps fastest and clean, of the settings' `grip_scan` x `margins_m` x
     `setups` x (with the track's heights `z_m`) the PROFILES where each changes the plan (and
-    below the lowest grip, by `grip_lower`, while none is clean, four times at most); every
+    below the lowest grip, by `grip_lower`, while none is clean or, with the settings'
+    `follow_tolerance`, none clean is followed, `lower_times` at most); every
     test is a race of `laps` laps from a standing start, two side by side.
     `chosen_springs(tests, result)` tells the setup of the returned result, the plan its
     profile."""
@@ -208,10 +210,12 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
     done = run(list(grips))
     low = min(grips)
     for _ in range(settings.lower_times):
-        if any(t.clean for _, _, t in done):
+        clean = [(p, r) for p, r, t in done if t.clean]
+        if clean and (settings.follow_tolerance is None
+                      or any(not preference(p, r, settings)[0] for p, r in clean)):
             break
-        if settings.knock_start and any(knocked_only(t, laps, settings)
-                                        for _, _, t in done):
+        if not clean and settings.knock_start and any(knocked_only(t, laps, settings)
+                                                      for _, _, t in done):
             break
         low *= settings.grip_lower
         done += run([low])
