@@ -219,9 +219,10 @@ def test_a_real_race_against_a_robot(torcs, capsys):
     assert chosen and res["grip"] in [c["grip"] for c in chosen]
     assert res["best_lap_s"]["racingline"] == ours["best_lap_s"]
     # planned with the car's own model (the default), calibrated in at most 12 test races;
-    # the raced lap within 6 % of the plan's estimate (measured +4.65 %, 8 test races:
-    # TORCS's car leaves the corners slower than the car model, see docs/torcs.md; the point
-    # mass's plan was 7.8 % under it after 72 test races)
+    # the raced lap within 6 % of the plan's estimate (measured +0.93 % at grip 0.729 in 10
+    # test races, the fastest clean test the car follows: at 0.90 TORCS's car leaves the
+    # corners slower than the car model, +3.57 %, see docs/torcs.md; the point mass's plan
+    # was 7.8 % under it after 72 test races)
     assert res["model"] == "car" and res["test_races"] == len(res["calibration"]) <= 12
     assert res["estimate_s"] < ours["best_lap_s"] < 1.06 * res["estimate_s"]
 
