@@ -52,7 +52,7 @@ def test_calibrate_keeps_the_followed_race(monkeypatch) -> None:
     def run_test(torcs, name, car, plan, n, springs=2.0, note=""):
         res = _race(laps[round(plan.grip, 2)][1])
         return P.Test(plan.grip, res, True, "clean", springs, plan.margin_m, None,
-                      plan.profile, plan.estimate_s)
+                      plan.profile, plan)
 
     monkeypatch.setattr(C, "plan_line", plan_line)
     monkeypatch.setattr(C, "run_test", run_test)
@@ -87,7 +87,7 @@ def test_with_no_clean_test_the_race_is_the_one_that_went_furthest(monkeypatch) 
         res = RaceResult("racingline", "car", "ring", laps, best, None, damage, 40.0)
         plan = _plan(grip, 60.0)
         return P.Test(grip, res, False, f"damage {damage:.0f}", 2.0, P.MARGIN_M, None,
-                      "caps", 60.0, plan)
+                      "caps", plan)
 
     scan = [damaged(0.90, 1, 500.0, None), damaged(0.81, 3, 284.0, 75.9),
             damaged(0.73, 0, 0.0, None)]

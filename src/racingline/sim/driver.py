@@ -110,8 +110,8 @@ THESIS_MARGIN_BY_CAR = {"formula": 1.5, "gt": 2.5, "road": 2.5}
 #: examples/hatch.toml (front drive, 0.5 m centre of gravity) on club, 0.98 on the demo's track
 #: made from GPS, 0.99 went 0.5 m off the track on Budapest/gt. From there it learns, lap by
 #: lap, where it may plan with more (learned_grip; learn_step 0: never): on the 13 shared
-#: tracks x 3 cars its best of 8 laps is -0.01 to +1.24 % from the car model's prediction, its
-#: first lap (a uniform 0.95) +0.06 to +3.50 % (bench/bench_car_model.py --all)
+#: tracks x 3 cars its best of 8 laps is -0.01 to +1.28 % from the car model's prediction, its
+#: first lap (a uniform 0.95) +0.05 to +3.49 % (bench/bench_car_model.py --all)
 TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, "x_la": 23.5,
                    "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0, "learn_step": 0.01,
                    "learn_max": 1.0, "learn_err_m": 0.25, "learn_clear_m": 0.25,

@@ -170,14 +170,9 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
     test is a race of `laps` laps from a standing start, two side by side.
     `chosen_springs(tests, result)` tells the setup of the returned result, the plan its
     profile."""
-    tests: list[Test] = []
+    tests: list[Test] = []  # each with its plan (`run_test`), in the order raced
 
-    def trial(job: tuple[Plan, float]) -> tuple[Plan, RaceResult, Test]:
-        plan, springs = job
-        test = run_test(torcs, name, vehicle.name, plan, laps, springs)
-        return plan, test.result, test
-
-    def run(batch: list[float]) -> list[tuple[Plan, RaceResult, Test]]:
+    def run(batch: list[float]) -> None:
         plans = []  # planned first, then raced
         for grip in batch:
             for margin in settings.margins_m:
@@ -199,32 +194,30 @@ def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int
                     plans.append(capped)
         jobs = [(plan, springs) for plan in plans for springs in settings.setups]
         with ThreadPoolExecutor(max_workers=2) as pool:
-            out = list(pool.map(trial, jobs))
-        for _, _, test in out:
+            raced = list(pool.map(lambda job: run_test(torcs, name, vehicle.name, job[0], laps,
+                                                       job[1]), jobs))
+        for test in raced:
             tests.append(test)
             if callback is not None:
                 callback(test)
-        return out
 
-    grips = settings.grip_scan
-    done = run(list(grips))
-    low = min(grips)
+    def kept() -> Test | None:
+        clean = [t for t in tests if t.clean]
+        return min(clean, key=lambda t: preference(t.plan, t.result, settings), default=None)
+
+    run(list(settings.grip_scan))
+    low = min(settings.grip_scan)
     for _ in range(settings.lower_times):
-        clean = [(p, r) for p, r, t in done if t.clean]
-        if clean and (settings.follow_tolerance is None
-                      or any(not preference(p, r, settings)[0] for p, r in clean)):
-            break
-        if not clean and settings.knock_start and any(knocked_only(t, laps, settings)
-                                                      for _, _, t in done):
+        best = kept()
+        if best is not None and not preference(best.plan, best.result, settings)[0]:
+            break  # a clean test the car follows (any clean one without follow_tolerance)
+        if best is None and settings.knock_start and any(knocked_only(t, laps, settings)
+                                                         for t in tests):
             break
         low *= settings.grip_lower
-        done += run([low])
-    clean = [(p, r) for p, r, t in done if t.clean]
-    if not clean:
-        plan, res, _ = done[-1]
-        return plan, res, tests
-    plan, res = min(clean, key=lambda pr: preference(pr[0], pr[1], settings))
-    return plan, res, tests
+        run([low])
+    best = kept() or tests[-1]
+    return best.plan, best.result, tests
 
 
 def knocked_only(test: Test, laps: int,

@@ -67,8 +67,12 @@ class Test:
     margin_m: float = MARGIN_M  # the line's margin on each side of the car
     wings_deg: tuple[float, float] | None = None  # the setup's wing angles (None: the car's)
     profile: str = "flat"  # the plan's speed profile, of PROFILES
-    estimate_s: float | None = None  # the plan's estimate of the lap
     plan: Plan | None = field(default=None, repr=False, compare=False)  # the plan raced
+
+    @property
+    def estimate_s(self) -> float | None:
+        """The plan's estimate of the lap (None without the plan)."""
+        return None if self.plan is None else self.plan.estimate_s
 
 
 def check_model(model: str) -> str:
@@ -185,7 +189,7 @@ def run_test(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
             raise
         res = RaceResult("racingline", car, name, 0, None, None, 0.0, None)
         return Test(plan.grip, res, False, f"TORCS crashed ({err})" + note, springs,
-                    plan.margin_m, plan.wings_deg, plan.profile, plan.estimate_s, plan)
+                    plan.margin_m, plan.wings_deg, plan.profile, plan)
     ok, why = judge(res, laps)
     return Test(plan.grip, res, ok, why + note, springs, plan.margin_m, plan.wings_deg,
-                plan.profile, plan.estimate_s, plan)
+                plan.profile, plan)
