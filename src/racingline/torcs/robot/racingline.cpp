@@ -16,7 +16,8 @@
  *     speed, capped: without it a fast sweeper holds the car 1-2 m wide of its line), feedback on
  *     the lateral error projected ahead along the course error (Kapania & Gerdes' lookahead
  *     scheme), saturating, and yaw-rate feedback against the path's (it catches oversteer
- *     before the error grows); running wide of the line in a curve lifts the throttle;
+ *     before the error grows), the front tyres' slip angle kept near their peak's (past it
+ *     more steering loses side force); running wide of the line in a curve lifts the throttle;
  *   - gears: up near the rev limit, down when the lower gear is below it with a margin; the
  *     clutch slips only at the start.
  * RACINGLINE_LOG names a CSV the robot writes its telemetry to (every 0.1 s and at every lap);
@@ -56,6 +57,7 @@ Line line;
 int near_idx = 0;
 bool have_line = false;
 double wheelbase = 2.6;
+double front_arm = 1.3;  // m: the centre of gravity to the front axle
 double ride0 = -1.0;  // the centre of gravity's height over the ground at rest
 double air = 0.0;
 double landed_at = -1e9;
@@ -74,6 +76,7 @@ double edge_win = 1e9;  // the same since the last log row
 double eng_brake = 0.33, tickover = 94.0, revs_max = 1047.0;  // simuv2's engine braking
 bool driven[4] = {false, false, true, true};
 double slip_peak = 0.2;  // the combined slip at the peak of the tyres' magic formula
+double front_slip_peak = 0.2;  // and of the front tyres'
 double tc_sx = 0.0, tc_sy = 0.0;  // the driven wheels' worst longitudinal and side slip (log)
 double v_ref_log = 0.0;
 
@@ -105,6 +108,12 @@ double SLIP_CAP = 0.08;         // rad: that feed-forward at most (at high speed
 // grip map) 12 clean instead of 8, and 0.04-0.78 s faster on the 8 clean both ways: the car
 // ran wide of the line out of the corners and the lift for it cut the throttle below the
 // plan's speed; the cap keeps car1-ow1 on its line in e-track-4's sweepers (tests/test_torcs)
+double FRONT_SLIP = 1.15;       // the front tyres' slip angle at most this many times their
+                                // peak's (0: no cap), above FRONT_SLIP_V; at grips 0.95 and
+                                // 1.0 on 7 tracks x 2 classes (bench_torcs_gap) the robot
+                                // without it wound the steering to full lock in an
+                                // understeer (forza in car1-trb1 crashed at both)
+double FRONT_SLIP_V = 10.0;     // m/s
 double speed_int = 0.0;         // the speed integral's state
 
 double wrap(double a) {
@@ -279,6 +288,8 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
                 else if (k == "LAP1_SCALE") LAP1_SCALE = val; else if (k == "OUT0") OUT0 = val;
                 else if (k == "OUT_RANGE") OUT_RANGE = val;
                 else if (k == "K_AY") K_AY = val; else if (k == "SLIP_CAP") SLIP_CAP = val;
+                else if (k == "FRONT_SLIP") FRONT_SLIP = val;
+                else if (k == "FRONT_SLIP_V") FRONT_SLIP_V = val;
                 else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
             }
             pos = end + 1;
@@ -290,10 +301,28 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
     if (mt) max_time = atof(mt);
 }
 
+// simuv2's magic formula (wheel.cpp) for the tyre of section `sect`: its peak in the combined
+// slip s
+double peak_slip(tCarElt *car, const char *sect) {
+    double ca = GfParmGetNum(car->_carHandle, sect, PRM_CA, nullptr, 30.0f);
+    double rf = std::max(0.1, std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect,
+                                                                 PRM_RFACTOR, nullptr, 0.8f)));
+    double ef = std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect, PRM_EFACTOR,
+                                                   nullptr, 0.7f));
+    double mfc = 2.0 - asin(rf) * 2.0 / M_PI, mfb = ca / mfc, best = -1.0, peak = 0.2;
+    for (double sl = 0.005; sl < 1.5; sl += 0.001) {
+        double bx = mfb * sl, fm = sin(mfc * atan(bx * (1.0 - ef) + ef * atan(bx)));
+        if (fm > best) { best = fm; peak = sl; }
+    }
+    return peak;
+}
+
 void newRace(int index, tCarElt *car, tSituation *s) {
     double xf = GfParmGetNum(car->_carHandle, SECT_FRNTAXLE, PRM_XPOS, nullptr, 1.3f);
     double xr = GfParmGetNum(car->_carHandle, SECT_REARAXLE, PRM_XPOS, nullptr, -1.3f);
     wheelbase = xf - xr;
+    front_arm = wheelbase * (1.0 - GfParmGetNum(car->_carHandle, SECT_CAR, PRM_FRWEIGHTREP,
+                                                nullptr, 0.5f));
     // GfParmGetNum gives SI units: rad/s for the rpm figures
     eng_brake = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_ENGBRKCOEFF, nullptr, 0.33f);
     tickover = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_TICKOVER, nullptr, 94.0f);
@@ -301,18 +330,8 @@ void newRace(int index, tCarElt *car, tSituation *s) {
     const char *dt = GfParmGetStr(car->_carHandle, SECT_DRIVETRAIN, PRM_TYPE, VAL_TRANS_RWD);
     bool fwd = strcmp(dt, VAL_TRANS_FWD) == 0, awd = strcmp(dt, VAL_TRANS_4WD) == 0;
     for (int i = 0; i < 4; i++) driven[i] = awd || (i < 2 ? fwd : !fwd);
-    // simuv2's magic formula (wheel.cpp): its peak in the combined slip s
-    const char *sect = SECT_REARRGTWHEEL;
-    double ca = GfParmGetNum(car->_carHandle, sect, PRM_CA, nullptr, 30.0f);
-    double rf = std::max(0.1, std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect,
-                                                                 PRM_RFACTOR, nullptr, 0.8f)));
-    double ef = std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect, PRM_EFACTOR,
-                                                   nullptr, 0.7f));
-    double mfc = 2.0 - asin(rf) * 2.0 / M_PI, mfb = ca / mfc, best = -1.0;
-    for (double sl = 0.005; sl < 1.5; sl += 0.001) {
-        double bx = mfb * sl, fm = sin(mfc * atan(bx * (1.0 - ef) + ef * atan(bx)));
-        if (fm > best) { best = fm; slip_peak = sl; }
-    }
+    slip_peak = peak_slip(car, SECT_REARRGTWHEEL);
+    front_slip_peak = peak_slip(car, SECT_FRNTRGTWHEEL);
     const char *lg = getenv("RACINGLINE_LOG");
     if (lg && *lg) {
         logf = fopen(lg, "w");
@@ -409,6 +428,14 @@ void drive(int index, tCarElt *car, tSituation *s) {
     double yaw_err = car->_yaw_rate - v * ks;
     double slip_ff = std::max(-SLIP_CAP, std::min(SLIP_CAP, K_AY * v * v * ks));
     double delta = atan(wheelbase * ks) + slip_ff - fb - K_R * yaw_err;
+    // the front tyres' slip angle (the steering against the direction the front axle moves)
+    // kept within FRONT_SLIP of their peak's: beyond the peak of simuv2's magic formula more
+    // steering takes side force away and scrubs speed (the feedback would wind it to full lock)
+    if (FRONT_SLIP > 0.0 && car->_speed_x > FRONT_SLIP_V) {
+        double beta_f = atan2(car->_speed_y + front_arm * car->_yaw_rate, car->_speed_x);
+        double a_max = FRONT_SLIP * asin(std::min(front_slip_peak, 1.0));
+        delta = std::max(beta_f - a_max, std::min(beta_f + a_max, delta));
+    }
     // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
     // it lands straight
     double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
