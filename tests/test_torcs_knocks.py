@@ -5,6 +5,8 @@ grips' races as more rounds; a test with a hit off its line does not."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from racingline.torcs import calibration as C
@@ -55,14 +57,37 @@ def test_chain_starts_at_the_knocked_grip(monkeypatch):
 
     monkeypatch.setattr(C, "learn_grip", learn_grip)
     plan = P.Plan(1.02, None, None, 59.0, profile="caps", model="car")
-    C.learn_chains(None, "ring", track, None, plan, scan[-1].result, scan, 3,
-                   settings=C.CAR_SETTINGS)
     s = C.CAR_SETTINGS
+    # after the two wing tests, the knocked chain takes the lower grips' races: the budget
+    C.learn_chains(None, "ring", track, None, plan, scan[-1].result, scan, 3,
+                   settings=s, spent=2)
     assert seen == [(0.9, s.learn_rounds + s.lower_times, knocked.result, "caps")]
-    # the worst case stays within 12 test races: the knocked chain takes the lower grips'
-    assert 2 + len(s.grip_scan) + s.lower_times + s.learn_rounds <= 12
-    # without a knocked test (or in the point mass's settings) the chain is as before
+    assert 2 + len(s.grip_scan) + s.lower_times + s.learn_rounds == s.test_budget == 12
+    # without wing tests the chain has the budget's rounds the scan left
+    seen.clear()
+    C.learn_chains(None, "ring", track, None, plan, scan[-1].result, scan, 3, settings=s)
+    assert seen == [(0.9, 12 - len(scan), knocked.result, "caps")]
+    # without a knocked test the chain starts above the scan's best clean grip, with the
+    # rounds the budget leaves
     seen.clear()
     C.learn_chains(None, "ring", track, None, plan, scan[-1].result, scan[1:], 3,
-                   settings=C.CAR_SETTINGS)
+                   settings=s, spent=2)
+    assert seen == [(1.02 * s.learn_above[0], 12 - 2 - 2, None, "caps")]
+    # without a budget (the point mass's settings) its own rounds
+    seen.clear()
+    C.learn_chains(None, "ring", track, None, plan, scan[-1].result, scan[1:], 3,
+                   settings=dataclasses.replace(s, test_budget=None), spent=2)
     assert seen == [(1.02 * s.learn_above[0], s.learn_rounds, None, "caps")]
+
+
+def test_budgeted_rounds():
+    assert C.budgeted([5], 9) == [9]
+    assert C.budgeted([5], 5) == [5]
+    assert C.budgeted([5], 3) == [3]
+    assert C.budgeted([5], -1) == [0]
+    assert C.budgeted([12, 18, 18], 50) == [13, 19, 18]  # in turn
+    assert C.budgeted([12, 18, 18], 40) == [10, 15, 15]  # in turn, the last first
+    assert C.budgeted([], 7) == []
+    for left in range(0, 30):
+        out = C.budgeted([4, 6], left)
+        assert sum(out) == left and min(out) >= 0

@@ -115,6 +115,10 @@ class CalibrationSettings:
     # this share of its plan's estimate (a plan the car follows: its prediction is what the
     # car does), else the fastest; None: the fastest clean test, followed or not
     follow_tolerance: float | None = None
+    # the test races a calibration takes at most, the wing tests included: the learning chains
+    # get the rounds the scan left (in turn, each at least one; `learn_chains`); None: the
+    # chains' own rounds
+    test_budget: int | None = None
 
 
 DEFAULT_SETTINGS = CalibrationSettings()
@@ -122,7 +126,9 @@ DEFAULT_SETTINGS = CalibrationSettings()
 #: the factor at which its cornering speeds are TORCS's (0.90 on g-track-1 in car1-trb1:
 #: the apexes within 1 %) to 1.02, in racingline's setup with the plan's margin over the
 #: road's heights with its caps, the wings tested at one grip, one learning chain of a few
-#: rounds: at most 2 + 3 + 2 lower grips (where none of the scan is clean) + 5 = 12 races;
+#: rounds: at most 2 + 3 + 2 lower grips (where none of the scan is clean) + 5 = 12 races,
+#: and the chain gets the rounds the scan left of those 12 (`test_budget`: where the wings
+#: were not tested or no lower grip was raced, up to 9 rounds);
 #: where the scan was only knocked on its line, its lower grips' two races are rounds of a
 #: chain from the highest knocked grip instead (g-track-3's landing, ole-road-1's dips), and
 #: a knock is the road's wherever the car was within lateral_limit_m of its line (on
@@ -131,7 +137,7 @@ CAR_SETTINGS = CalibrationSettings(
     model="car", grip_scan=(0.90, 0.96, 1.02), lower_times=2, setups=(SPRING_FACTOR,),
     margins_m=(MARGIN_M,), learn_rounds=5, learn_above=(1.03,), learn_high=(),
     wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",), knock_lateral_m=1.2,
-    knock_start=True, follow_tolerance=0.02)
+    knock_start=True, follow_tolerance=0.02, test_budget=12)
 Progress = Callable[[Test], None]  # told each test race as it is judged
 
 
@@ -341,17 +347,19 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
 def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: Plan,
                  result: RaceResult, tests: list[Test], laps: int = 3,
                  z_m: np.ndarray | None = None, wings_deg: tuple[float, float] | None = None,
-                 settings: CalibrationSettings = DEFAULT_SETTINGS, callback: Progress | None = None
-                 ) -> tuple[Plan, RaceResult, list[Test]]:
-    """After the scan (`calibrate`: its `plan`, `result` and `tests`), grip maps learnt
+                 settings: CalibrationSettings = DEFAULT_SETTINGS, callback: Progress | None = None,
+                 spent: int = 0) -> tuple[Plan, RaceResult, list[Test]]:
+    """After the scan (`calibrate`: its `plan`, `result` and `tests`; `spent` test races
+    before it, the wing tests, `test_wings`), grip maps learnt
     (`learn_grip`) from the settings' `learn_above` times its best clean grip in the chosen
     setup, margin and profile, and where that grip is below `learn_high`, also from those
     grips over the road's heights ("road", with `z_m`) for `learn_high_rounds`: two chains side
     by side. A clean chain replaces the scan's choice where it is preferred (`preference`:
     faster, of those the car follows if the settings say so) or that was not clean; where no
     test is clean, the race is the one that went furthest with the least damage
-    (`unclean_preference`). The plan, result and all the tests, the scan's first, are
-    returned."""
+    (`unclean_preference`). With the settings' `test_budget`, the chains' rounds are what
+    the wing tests and the scan left of it (`budgeted`). The plan, result and all the tests,
+    the scan's first, are returned."""
     tests = list(tests)
     springs, margin = chosen_springs(tests, result), plan.margin_m
     clean = [t.grip for t in tests if t.clean and t.springs == springs
@@ -370,6 +378,9 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
     if settings.learn_high and top < min(settings.learn_high):
         high = "road" if z_m is not None else plan.profile
         jobs += [(g, high, settings.learn_high_rounds) for g in settings.learn_high]
+    if settings.test_budget is not None:
+        rounds = budgeted([job[2] for job in jobs], settings.test_budget - spent - len(tests))
+        jobs = [(g, prof, r) for (g, prof, _), r in zip(jobs, rounds, strict=True) if r > 0]
     with ThreadPoolExecutor(max_workers=2) as learners:
         chains = list(learners.map(
             lambda job: learn_grip(torcs, name, track, vehicle, job[0], laps, rounds=job[2],
@@ -390,6 +401,26 @@ def learn_chains(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, plan: 
             if unclean_preference(best.result) < unclean_preference(result):
                 plan, result = best.plan, best.result
     return plan, result, tests
+
+
+def budgeted(rounds: list[int], left: int) -> list[int]:
+    """The chains' `rounds` fitted to the `left` test races of a budget: the chains in turn
+    get one more round each while some are left, or one fewer (the last first) while they
+    take more than that; none below zero. The chains' first rounds are the same either way
+    (the races are deterministic), so a larger budget only adds test races."""
+    out = list(rounds)
+    if not out:
+        return out
+    k = 0
+    while sum(out) < left:
+        out[k % len(out)] += 1
+        k += 1
+    k = len(out) - 1
+    while sum(out) > max(left, 0):
+        if out[k] > 0:
+            out[k] -= 1
+        k = k - 1 if k > 0 else len(out) - 1
+    return out
 
 
 def identify(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,

@@ -202,7 +202,8 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
                                          callback=callback)
             # learn grip maps from above the best clean global grip: two chains side by side
             plan, own, tests = learn_chains(torcs, name, track, vehicle, plan, own, tests,
-                                            laps, z_m, wings_deg, settings, callback)
+                                            laps, z_m, wings_deg, settings, callback,
+                                            spent=len(wing_tests))
             tests = wing_tests + tests
         else:
             springs = SPRING_FACTOR
