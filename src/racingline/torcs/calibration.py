@@ -91,6 +91,13 @@ class CalibrationSettings:
     learn_after_m: float = 30.0  # and after it
     knock_step: float = 0.93  # the speed at a knock on the line is capped to this share
     knock_around_m: float = 9.0  # over this much before and after the spot
+    # where a round's car left the edges at a spot whose grip an earlier round had lowered
+    # (the slower car still went off: a bumpy corner), the line's margin there grows by this
+    # on each side, over learn_margin_around_m before and after the spot, to at most
+    # learn_margin_max_m more; 0: never
+    learn_margin_m: float = 0.0
+    learn_margin_around_m: float = 30.0
+    learn_margin_max_m: float = 2.0
     # the learning chains (`learn_chains`)
     learn_above: tuple[float, ...] = (1.04, 1.12)  # two chains start this much above the
     # best clean grip of the scan
@@ -137,7 +144,7 @@ CAR_SETTINGS = CalibrationSettings(
     model="car", grip_scan=(0.90, 0.96, 1.02), lower_times=2, setups=(SPRING_FACTOR,),
     margins_m=(MARGIN_M,), learn_rounds=5, learn_above=(1.03,), learn_high=(),
     wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",), knock_lateral_m=1.2,
-    knock_start=True, follow_tolerance=0.02, test_budget=12)
+    knock_start=True, follow_tolerance=0.02, test_budget=12, learn_margin_m=0.5)
 Progress = Callable[[Test], None]  # told each test race as it is judged
 
 
@@ -280,6 +287,22 @@ def trouble_spots(result: RaceResult, track: Track,
     return np.unique(stations(starts)), stations(knocks), tele["v_mps"][knocks]
 
 
+def off_edges(result: RaceResult, track: Track) -> np.ndarray:
+    """The track stations where the car left the edges (a corner of it beyond one; the first
+    sample of each episode) after the grid, from the telemetry."""
+    tele = result.telemetry
+    if tele is None:
+        return np.zeros(0, dtype=int)
+    from scipy.spatial import cKDTree
+
+    off = (tele["edge_m"] < 0.0) & (tele["t_s"] > 3.0)
+    k = np.flatnonzero(off & ~np.concatenate([[False], off[:-1]]))
+    if len(k) == 0:
+        return np.zeros(0, dtype=int)
+    return np.unique(cKDTree(track.xy).query(np.column_stack([tele["x_m"][k],
+                                                              tele["y_m"][k]]))[1])
+
+
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
                laps: int = 3, rounds: int | None = None, springs: float = SPRING_FACTOR,
                margin_m: float = MARGIN_M, z_m: np.ndarray | None = None,
@@ -293,13 +316,16 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     spot (the braking and turn-in that led there) to `learn_after_m` after it; where it was
     knocked on its line, the speed is capped to `knock_step` of the knock's over
     `knock_around_m` either side (a lower grip would not slow it on a straight); a run with no
-    such spot raises the global grip by `learn_raise`; each round plans the line again. The
+    such spot raises the global grip by `learn_raise`; where the car left the edges at a
+    spot whose grip an earlier round lowered, the line's margin grows there
+    (`learn_margin_m`); each round plans the line again. The
     preferred clean run wins (`preference`: the fastest, of those the car follows if the
     settings say so). `seed`: a test race already run of this plan (the scan's), learnt
     from before the first round instead of racing it again."""
     rounds = settings.learn_rounds if rounds is None else rounds
     local = np.ones(track.n)
     cap = np.full(track.n, np.inf)
+    narrow = np.zeros(track.n)  # more margin on each side (m), learnt
     s = track.s_m
     length = track.length_m
     tests: list[Test] = []
@@ -310,6 +336,14 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         spots, knocks, v_knock = trouble_spots(res, track, settings)
         if len(spots) == 0 and len(knocks) == 0:  # clean with room: ask for more everywhere
             return grip * settings.learn_raise
+        if settings.learn_margin_m > 0.0:
+            for k in off_edges(res, track):
+                if local[k] < 1.0:  # lowered before, and still off: more margin around it
+                    ahead = (s - s[k]) % length
+                    near = (ahead <= settings.learn_margin_around_m) | \
+                        (ahead >= length - settings.learn_margin_around_m)
+                    narrow[near] = np.minimum(narrow[near] + settings.learn_margin_m,
+                                              settings.learn_margin_max_m)
         window = np.zeros(track.n, dtype=bool)
         for k in spots:
             ahead = (s - s[k]) % length
@@ -328,9 +362,12 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     for _ in range(rounds):
         plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
                          wings_deg=wings_deg, profile=profile,
-                         cap_mps=cap if np.isfinite(cap).any() else None, model=settings.model)
+                         cap_mps=cap if np.isfinite(cap).any() else None, model=settings.model,
+                         narrow_m=narrow if narrow.any() else None)
+        wider = f", {narrow.max():.1f} m more margin" if narrow.any() else ""
         test = run_test(torcs, name, vehicle.name, plan, laps, springs,
-                        f" (grip map, min {local.min():.2f}, {np.isfinite(cap).sum()} capped)")
+                        f" (grip map, min {local.min():.2f}, {np.isfinite(cap).sum()} capped"
+                        f"{wider})")
         res, ok = test.result, test.clean
         tests.append(test)
         if callback is not None:

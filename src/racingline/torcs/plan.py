@@ -99,9 +99,12 @@ def at_grip(vehicle: Vehicle, grip: float) -> Vehicle:
 def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | None = None,
               local: np.ndarray | None = None, z_m: np.ndarray | None = None,
               wings_deg: tuple[float, float] | None = None, profile: str = "caps",
-              cap_mps: np.ndarray | None = None, model: str = "point-mass") -> Plan:
+              cap_mps: np.ndarray | None = None, model: str = "point-mass",
+              narrow_m: np.ndarray | None = None) -> Plan:
     """mintime's line for the car at grip factor `grip` (`at_grip`), scaled by `local` at
-    each vertex (the grip map learnt from test laps; None: 1 everywhere), under the lap-time
+    each vertex (the grip map learnt from test laps; None: 1 everywhere), with `narrow_m`
+    more margin on each side at each vertex (learnt where the car left the edges; kept to
+    what leaves the car a metre of the track), under the lap-time
     `model` (its fastest line, its speeds); with the track's heights `z_m` at its vertices,
     the speeds follow `profile` (of PROFILES, `road_plan`); `cap_mps` caps them further at
     the track's vertices (learnt). `wings_deg` names the setup's wings `vehicle` was made
@@ -111,7 +114,14 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     if local is not None:
         base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
         track = track.with_mu_scale(base * local)
-    res = optimize(track, car.widened(margin_m), model=check_model(model))
+    shape = track
+    if narrow_m is not None and np.any(narrow_m > 0.0):
+        spare = 0.5 * (track.width_m - car.width_m - 2.0 * margin_m) - 0.5
+        room = np.minimum(spare, np.minimum(track.width_right_m, track.width_left_m))
+        cut = np.clip(np.asarray(narrow_m, dtype=np.float64), 0.0, np.maximum(room, 0.0))
+        shape = dataclasses.replace(track, width_right_m=track.width_right_m - cut,
+                                    width_left_m=track.width_left_m - cut, _cache={})
+    res = optimize(shape, car.widened(margin_m), model=check_model(model))
     est = lap_time(res.points, car, mu_scale=track.mu_scale, model=model)
     plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
                 margin_m, wings_deg, model=model)
