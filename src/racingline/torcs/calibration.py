@@ -12,8 +12,10 @@ corner of the car inside the edges. Its figures are one `CalibrationSettings`
 2. a grip map learnt from above the best clean factor (`learn_grip`, `learn_chains`): where a
    test came near an edge or off its line, the grip of the stretch before the spot is lowered;
    where it was knocked on its line (a dip, a bump, a landing), its speed there is capped; the
-   line is planned again; a clean round raises the global factor. Where the best clean factor
-   is low (a bumpy track), also from `learn_high` over the road's heights.
+   line is planned again; a clean round raises the global factor; where the car leaves the
+   edges again at a lowered spot, the line's margin grows there (the car model's settings).
+   Where the best clean factor is low (a bumpy track), also from `learn_high` over the road's
+   heights.
 
 The car's wings are chosen by the lap-time model (`choose_wings`) and raced against the car's
 own (`test_wings`); its power and drag can be fitted to a test race (`identify`). The fastest
