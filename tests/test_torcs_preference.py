@@ -104,3 +104,6 @@ def test_with_no_clean_test_the_race_is_the_one_that_went_furthest(monkeypatch) 
     # an undamaged race off the edges, all laps done, comes first
     assert C.unclean_preference(RaceResult("r", "c", "t", 3, 70.0, None, 0.0, 40.0)) < \
         C.unclean_preference(chain[1].result)
+    # a race with no timed lap comes after any with one, whatever its laps and damage
+    assert C.unclean_preference(chain[1].result) < \
+        C.unclean_preference(RaceResult("r", "c", "t", 3, None, None, 53.0, 40.0))

@@ -163,14 +163,14 @@ def preference(plan: Plan, result: RaceResult,
     return off, best
 
 
-def unclean_preference(result: RaceResult) -> tuple[int, float, float]:
-    """The sort key of a test race where none is clean (lower is better): the most laps
-    completed, then the least damage, then the best lap (a race that ends off the edges but
-    undamaged comes first). On ole-road-1 (car1-trb1) the calibration had raced no lap (the
-    last test of its scan) where a chain's round had done all three with 137 points of
-    damage."""
+def unclean_preference(result: RaceResult) -> tuple[bool, int, float, float]:
+    """The sort key of a test race where none is clean (lower is better): one with a timed
+    lap, then the most laps completed, then the least damage, then the best lap (a race
+    that ends off the edges but undamaged comes first). On ole-road-1 (car1-trb1) the
+    calibration had raced no lap (the last test of its scan) where a chain's round had done
+    all three with 137 points of damage."""
     best = result.best_lap_s if result.best_lap_s is not None else 1e9
-    return -result.laps, result.damage, best
+    return result.best_lap_s is None, -result.laps, result.damage, best
 
 
 def calibrate(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
