@@ -125,8 +125,8 @@ class CalibrationSettings:
     # car does), else the fastest; None: the fastest clean test, followed or not
     follow_tolerance: float | None = None
     # the test races a calibration takes at most, the wing tests included: the learning chains
-    # get the rounds the scan left (in turn, each at least one; `learn_chains`); None: the
-    # chains' own rounds
+    # get the rounds the scan left (in turn, `budgeted`; a chain left none is not run); None:
+    # the chains' own rounds
     test_budget: int | None = None
 
 
