@@ -99,9 +99,7 @@ def test_plan_line_keeps_the_extra_margin() -> None:
     wide = P.plan_line(track, car, 1.0, 0.5, model="point-mass")
     normals = track.normals
     offset0 = np.einsum("ij,ij->i", wide.points - track.xy, normals)
-    narrow = np.zeros(n)
-    narrow[:] = 1.5
-    tight = P.plan_line(track, car, 1.0, 0.5, model="point-mass", narrow_m=narrow)
+    tight = P.plan_line(track, car, 1.0, 0.5, model="point-mass", narrow_m=np.full(n, 1.5))
     offset1 = np.einsum("ij,ij->i", tight.points - track.xy, normals)
     half = 6.0 - car.width_m / 2.0 - 0.5
     assert np.abs(offset0).max() > half - 0.2  # the line used the width

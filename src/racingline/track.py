@@ -145,6 +145,11 @@ class Track:
         return Track(self.name, self.xy, self.width_right_m, self.width_left_m, mu_scale,
                      self.closed, self.source, self.source_lines)
 
+    def with_widths(self, width_right_m: np.ndarray, width_left_m: np.ndarray) -> Track:
+        """The same centre line with other widths to the right and left of each vertex."""
+        return Track(self.name, self.xy, width_right_m, width_left_m, self.mu_scale,
+                     self.closed, self.source, self.source_lines)
+
     def mu_scale_at(self, points: np.ndarray) -> np.ndarray | None:
         """The grip multiplier at each of a line's points: its nearest vertex's (None where the
         track has none)."""

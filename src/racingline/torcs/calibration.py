@@ -256,6 +256,33 @@ def chosen_springs(tests: list[Test], result: RaceResult) -> float:
     return next((t.springs for t in tests if t.result is result), SPRING_FACTOR)
 
 
+_NONE = np.zeros(0, dtype=int)
+
+
+def _episode_starts(mask: np.ndarray) -> np.ndarray:
+    """The samples where `mask` turns true (the first of each episode)."""
+    return np.flatnonzero(mask & ~np.concatenate([[False], mask[:-1]]))
+
+
+def _stations(tele: dict[str, np.ndarray], track: Track, *samples: np.ndarray
+              ) -> tuple[np.ndarray, ...]:
+    """For each array of telemetry samples, the nearest of `track`'s vertices to each."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(track.xy)
+    return tuple(_NONE if len(k) == 0 else
+                 tree.query(np.column_stack([tele["x_m"][k], tele["y_m"][k]]))[1]
+                 for k in samples)
+
+
+def _around(s_m: np.ndarray, k: int, length_m: float, before_m: float, after_m: float
+            ) -> np.ndarray:
+    """Which of the loop's stations (at distances `s_m` around `length_m`) lie from
+    `before_m` before station k to `after_m` after it."""
+    ahead = (s_m - s_m[k]) % length_m
+    return (ahead <= after_m) | (ahead >= length_m - before_m)
+
+
 def trouble_spots(result: RaceResult, track: Track,
                   settings: CalibrationSettings = DEFAULT_SETTINGS
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -264,12 +291,9 @@ def trouble_spots(result: RaceResult, track: Track,
     from it (the first such sample of each episode); and those where it was knocked on its
     line (within `knock_lateral_m`, inside the edges: the road's doing, a dip, a bump or a
     landing), with its speed there (m/s)."""
-    none = np.zeros(0, dtype=int)
     tele = result.telemetry
     if tele is None:
-        return none, none, np.zeros(0)
-    from scipy.spatial import cKDTree
-
+        return _NONE, _NONE, np.zeros(0)
     late = tele["t_s"] > 3.0  # not the grid and the first metres from it
     hit = np.concatenate([[False], np.diff(tele["damage"]) > 0]) & late
     on_line = (np.abs(tele["lateral_error_m"]) < settings.knock_lateral_m) & \
@@ -278,15 +302,8 @@ def trouble_spots(result: RaceResult, track: Track,
     bad = (tele["edge_m"] < settings.edge_spare_m) | \
         (np.abs(tele["lateral_error_m"]) > settings.lateral_limit_m) | hit
     bad &= late & ~(hit & on_line)
-    starts = np.flatnonzero(bad & ~np.concatenate([[False], bad[:-1]]))
-    tree = cKDTree(track.xy)
-
-    def stations(k: np.ndarray) -> np.ndarray:
-        if len(k) == 0:
-            return none
-        return tree.query(np.column_stack([tele["x_m"][k], tele["y_m"][k]]))[1]
-
-    return np.unique(stations(starts)), stations(knocks), tele["v_mps"][knocks]
+    starts, knocked = _stations(tele, track, _episode_starts(bad), knocks)
+    return np.unique(starts), knocked, tele["v_mps"][knocks]
 
 
 def off_edges(result: RaceResult, track: Track) -> np.ndarray:
@@ -294,15 +311,9 @@ def off_edges(result: RaceResult, track: Track) -> np.ndarray:
     sample of each episode) after the grid, from the telemetry."""
     tele = result.telemetry
     if tele is None:
-        return np.zeros(0, dtype=int)
-    from scipy.spatial import cKDTree
-
+        return _NONE
     off = (tele["edge_m"] < 0.0) & (tele["t_s"] > 3.0)
-    k = np.flatnonzero(off & ~np.concatenate([[False], off[:-1]]))
-    if len(k) == 0:
-        return np.zeros(0, dtype=int)
-    return np.unique(cKDTree(track.xy).query(np.column_stack([tele["x_m"][k],
-                                                              tele["y_m"][k]]))[1])
+    return np.unique(_stations(tele, track, _episode_starts(off))[0])
 
 
 def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: float,
@@ -341,21 +352,16 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         if settings.learn_margin_m > 0.0:
             for k in off_edges(res, track):
                 if local[k] < 1.0:  # lowered before, and still off: more margin around it
-                    ahead = (s - s[k]) % length
-                    near = (ahead <= settings.learn_margin_around_m) | \
-                        (ahead >= length - settings.learn_margin_around_m)
+                    around = settings.learn_margin_around_m
+                    near = _around(s, k, length, around, around)
                     narrow[near] = np.minimum(narrow[near] + settings.learn_margin_m,
                                               settings.learn_margin_max_m)
         window = np.zeros(track.n, dtype=bool)
         for k in spots:
-            ahead = (s - s[k]) % length
-            window |= (ahead <= settings.learn_after_m) | \
-                (ahead >= length - settings.learn_before_m)
+            window |= _around(s, k, length, settings.learn_before_m, settings.learn_after_m)
         local[window] *= settings.learn_step
         for k, v in zip(knocks, v_knock, strict=True):
-            ahead = (s - s[k]) % length
-            near = (ahead <= settings.knock_around_m) | \
-                (ahead >= length - settings.knock_around_m)
+            near = _around(s, k, length, settings.knock_around_m, settings.knock_around_m)
             cap[near] = np.minimum(cap[near], settings.knock_step * v)
         return grip
 
@@ -492,9 +498,7 @@ def fit_power_drag(result: RaceResult, track: Track, vehicle: Vehicle,
         return None
     slope = None
     if z_m is not None:
-        from scipy.spatial import cKDTree
-
-        at = cKDTree(track.xy).query(np.column_stack([tele["x_m"], tele["y_m"]]))[1]
+        at = _stations(tele, track, np.arange(len(tele["x_m"])))[0]
         slope = road_slope(track.s_m, z_m, track.length_m)[at]
     ident = identify_power_drag(tele, vehicle, slope=slope)
     lo, hi = settings.identify_range

@@ -119,8 +119,7 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
         spare = 0.5 * (track.width_m - car.width_m - 2.0 * margin_m) - 0.5
         room = np.minimum(spare, np.minimum(track.width_right_m, track.width_left_m))
         cut = np.clip(np.asarray(narrow_m, dtype=np.float64), 0.0, np.maximum(room, 0.0))
-        shape = dataclasses.replace(track, width_right_m=track.width_right_m - cut,
-                                    width_left_m=track.width_left_m - cut, _cache={})
+        shape = track.with_widths(track.width_right_m - cut, track.width_left_m - cut)
     res = optimize(shape, car.widened(margin_m), model=check_model(model))
     est = lap_time(res.points, car, mu_scale=track.mu_scale, model=model)
     plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
