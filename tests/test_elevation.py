@@ -9,11 +9,14 @@ import pytest
 from racingline.laptime import lap_time
 from racingline.torcs.elevation import (
     GRIP_SMOOTH_M,
+    centre_heights,
     crest_caps,
+    line_heights,
     road_profile,
     road_slope,
     vertical_curvature,
 )
+from racingline.track import Track
 from racingline.vehicle import G, Vehicle
 
 CAR = Vehicle("test", 1.9, 1200.0, 1.5, 300.0, 2.0, 0.8, 1.5)
@@ -33,6 +36,27 @@ def test_vertical_curvature_of_a_sine_road():
     kz = vertical_curvature(s, z, length, smooth_m=0.5)
     exact = -amp * w * w * np.sin(w * s) / (1.0 + (amp * w * np.cos(w * s)) ** 2) ** 1.5
     assert np.max(np.abs(kz - exact)) < 0.02 * np.max(np.abs(exact))
+
+
+def test_line_heights_across_a_cambered_road():
+    """TORCS's road is flat across between its edges: a line's height is the edges' heights
+    interpolated at its offset (right edge at -width_right, left at +width_left), whatever
+    the widths on either side; one height per vertex is the road level across."""
+    n = 400
+    centre = _loop(n, 200.0)
+    right, left = np.full(n, 4.0), np.linspace(6.0, 3.0, n)
+    track = Track("ring", centre, right, left)
+    s = track.s_m
+    edges = np.column_stack([np.sin(s / 90.0), 2.0 + np.cos(s / 70.0)])  # z_right, z_left
+    offsets = np.linspace(-4.0, 3.0, n) * np.sin(s / 50.0) ** 2
+    got = line_heights(track, track.points(offsets), edges)
+    share = (offsets + right) / (right + left)
+    assert np.allclose(got, edges[:, 0] + share * (edges[:, 1] - edges[:, 0]), atol=1e-9)
+    assert np.allclose(line_heights(track, track.points(-right), edges), edges[:, 0])
+    assert np.allclose(line_heights(track, track.points(left), edges), edges[:, 1])
+    assert np.allclose(centre_heights(edges), edges.mean(axis=1))
+    level = edges[:, 1]
+    assert np.array_equal(line_heights(track, track.points(offsets), level), level)
 
 
 def test_caps_on_crest_and_dip():
@@ -97,13 +121,14 @@ def test_a_corner_on_a_crest_is_slower_and_in_a_dip_faster():
     flat = lap_time(pts, CAR)
     v, t = road_profile(pts, z, CAR, caps=False)
     k = 1.0 / radius
-    kz = -amp * w * w
+    # the load's curvature is the heights' after the Gaussian smoothing, which scales a wave
+    # of wavenumber w by exp(-(sigma w)^2 / 2)
+    kz = -amp * w * w * math.exp(-0.5 * (GRIP_SMOOTH_M * w) ** 2)
     assert v[0] == pytest.approx(math.sqrt(CAR.mu * G / (k - CAR.mu * (CAR.k_downforce + kz))),
                                  rel=2e-3)
     assert v[0] < flat.v_mps[0] - 2.0
     assert v[n // 4] > flat.v_mps[n // 4] + 1.0
     assert t > flat.time_s
-    assert GRIP_SMOOTH_M * w < 0.1  # the smoothing leaves these long waves alone
 
 
 def test_road_slope_of_a_sine_hill():

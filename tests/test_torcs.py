@@ -173,15 +173,17 @@ def test_export_heights_find_g_track_3s_jump(torcs):
     from racingline.torcs.tracks import export_track, track_heights
 
     track = export_track(torcs, "g-track-3")
-    z = track_heights(torcs, "g-track-3")
-    assert len(z) == track.n and 10.0 < np.ptp(z) < 40.0
+    edges = track_heights(torcs, "g-track-3")
+    assert edges.shape == (track.n, 2) and 10.0 < np.ptp(edges) < 40.0
+    z = edges.mean(axis=1)
     kz = vertical_curvature(track.s_m, z, track.length_m)
     crest = (track.s_m > 740) & (track.s_m < 770)
     v_air = math.sqrt(9.81 / -kz[crest].min())
     assert 25.0 < v_air < 40.0
     car = torcs_car(torcs.datadir, "car1-trb1").vehicle
     res = track.resample(SPACING_M)
-    zr = resample_heights(track, z, res)
+    zr = resample_heights(track, edges, res)
+    assert zr.shape == (res.n, 2)
     flat, capped = plan_line(res, car, 0.9), plan_line(res, car, 0.9, z_m=zr)
     top = int(np.argmin(np.abs(res.s_m - track.s_m[crest][np.argmin(kz[crest])])))
     # its downforce holds the car down a little longer

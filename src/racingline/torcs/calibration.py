@@ -44,7 +44,7 @@ from ..laptime import lap_time
 from ..track import Track
 from ..vehicle import RHO, Vehicle
 from .car import SPRING_FACTOR, Identified, identify_power_drag, torcs_car, wing_ranges
-from .elevation import road_profile, road_slope
+from .elevation import centre_heights, line_heights, road_profile, road_slope
 from .install import Torcs
 from .plan import (
     MARGIN_M,
@@ -499,7 +499,7 @@ def fit_power_drag(result: RaceResult, track: Track, vehicle: Vehicle,
     slope = None
     if z_m is not None:
         at = _stations(tele, track, np.arange(len(tele["x_m"])))[0]
-        slope = road_slope(track.s_m, z_m, track.length_m)[at]
+        slope = road_slope(track.s_m, centre_heights(z_m), track.length_m)[at]
     ident = identify_power_drag(tele, vehicle, slope=slope)
     lo, hi = settings.identify_range
     if ident is None or not (lo <= ident.power_kw / vehicle.power_kw <= hi):
@@ -528,7 +528,8 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float | None = None
         v = at_grip(torcs_car(torcs.datadir, car, wings).vehicle, grip)
         if z_m is None:
             return lap_time(line, v, mu_scale=track.mu_scale, model=model).time_s
-        return road_profile(line, z_m, v, track.mu_scale, model=model)[1]
+        return road_profile(line, line_heights(track, line, z_m), v, track.mu_scale,
+                            model=model)[1]
 
     own = estimate(None)
     grid = []

@@ -5,7 +5,16 @@ on a crest) a car at speed v presses on the road with g + kappa_z v^2 per unit m
 its downforce: the load of 2.15-2.17 becomes g + (k_df + kappa_z) v^2 (`road_profile`), so a
 corner on a crest is slower and one in a dip faster, and on a straight crest the speed stays
 below take-off, v^2 < g / -(k_df + kappa_z). The heights are smoothed over GRIP_SMOOTH_M for
-this (the suspension filters shorter bumps). On top of it, the caps (`crest_caps`): on
+this: a car does not corner on each instant's load (its suspension filters short bumps, and
+a grip short for a few tenths of a second drifts it a little wide instead of off its
+corner), and TORCS's road bends up and down at its segments' joints (its
+heights are linear along a segment), so the curvature of the heights at a point is not the
+load the car corners with; on e-track-4's crest at 1.7 km (-1.5/km over 5 m) the car in
+car1-ow1 held 76.5 m/s where, at grip 1.0, 5 m of smoothing has the plan slow to 66 and 30
+m to 74 (bench/bench_torcs_corners.py). 20 m, measured against 5, 10, 15 and 30 on the
+car model's calibration of e-track-4 in car1-ow1 (85.10 s with 5 m, 84.67 with 20) and of
+ole-road-1 in car1-trb1 (clean with 5 and 20, not with 10, 15 or 30: its bumps make that
+race chaotic; both before the robot's full pedal on straights), bench/README. On top of it, the caps (`crest_caps`): on
 g-track-3's jump a car that takes off lands with its suspension fully compressed, which
 simuv2 counts as damage, and a dip's load can bottom a suspension out too, so the speed is
 capped where a crest would take most of the car's weight or a dip add too much load, from
@@ -14,8 +23,9 @@ points, so a short sharp crest launches the car too). The profile is the lap-tim
 own flying lap (`racingline.kernels.speed_profile`, 2.15-2.17) with the road's load per unit
 mass and the caps as each vertex's speed cap: one discretisation with `laptime`.
 
-The heights come from TORCS's track (RtTrackHeightL on the centre line, `tracks.export_track`);
-the curvature is taken along the line's own arc length.
+The heights come from TORCS's track (RtTrackHeightL at the road's right and left edges,
+`tracks.export_track`; the road is flat across between them, so a line's heights follow from
+its offset, `line_heights`); the curvature is taken along the line's own arc length.
 """
 
 from __future__ import annotations
@@ -25,12 +35,36 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..kernels import geometry, segment_times, speed_profile
 from ..laptime import MODE_ID, model_table, mu_array, vehicle_args
+from ..track import Track
 from ..vehicle import G, Vehicle
 
 CREST_SHARE = 0.8  # of g, the most of the car's weight a crest may take away
 DIP_SHARE = 0.8  # of g, the most load a dip may add (beyond it the suspension bottoms out)
 SMOOTH_M = 2.0  # m: the heights' Gaussian smoothing (standard deviation) for the caps
-GRIP_SMOOTH_M = 5.0  # m: and for the load the road's curvature adds (the suspension's filter)
+GRIP_SMOOTH_M = 20.0  # m: and for the load the road's curvature adds (what the car corners on)
+SLOPE_SMOOTH_M = 5.0  # m: and for the road's slope (`road_slope`)
+
+
+def line_heights(track: Track, points: np.ndarray, z_m: np.ndarray) -> np.ndarray:
+    """The road's height (m) at each point of a line whose point i is on vertex i's normal,
+    from the heights `z_m` at `track`'s vertices: one per vertex (the road level across), as
+    given; or the right and left edges' (an (n, 2) array, `tracks.track_heights`), linear
+    across between them (TORCS's road surface), at the point's offset. On a cambered road a
+    line at one edge climbs and crests unlike the centre: e-track-4's crest at 1.7 km is
+    -2.0/km at the right edge and -1.5/km at the left."""
+    z = np.asarray(z_m, dtype=np.float64)
+    if z.ndim == 1:
+        return z
+    offset = np.einsum("ij,ij->i", np.asarray(points, dtype=np.float64) - track.xy,
+                       track.normals)
+    share = np.clip((offset + track.width_right_m) / track.width_m, 0.0, 1.0)
+    return z[:, 0] + share * (z[:, 1] - z[:, 0])
+
+
+def centre_heights(z_m: np.ndarray) -> np.ndarray:
+    """The heights on the centre line from `line_heights`'s `z_m` (either form)."""
+    z = np.asarray(z_m, dtype=np.float64)
+    return z if z.ndim == 1 else z.mean(axis=1)
 
 
 def _smoothed(s_m: np.ndarray, z_m: np.ndarray, length_m: float, smooth_m: float
@@ -59,7 +93,7 @@ def vertical_curvature(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
 
 
 def road_slope(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
-               smooth_m: float = GRIP_SMOOTH_M) -> np.ndarray:
+               smooth_m: float = SLOPE_SMOOTH_M) -> np.ndarray:
     """The slope dz/ds (uphill positive) at each point of a closed loop at distances `s_m`
     (of `length_m` around) with heights `z_m`, after a Gaussian smoothing over `smooth_m`."""
     sp, zp = _smoothed(s_m, z_m, length_m, smooth_m)

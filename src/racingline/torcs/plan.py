@@ -29,7 +29,7 @@ from ..optimize import optimize
 from ..track import Track
 from ..vehicle import Vehicle
 from .car import SPRING_FACTOR, race_setup
-from .elevation import road_profile
+from .elevation import line_heights, road_profile
 from .install import Torcs
 from .run import RaceResult, run_race
 
@@ -134,20 +134,25 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
 def road_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray,
               profile: str = "caps", cap_mps: np.ndarray | None = None) -> Plan:
     """`plan`'s line (on `track` for `vehicle`) with the speed profile over the heights `z_m`
-    at the track's vertices (the line's point i is the offset of vertex i): the road's
+    at the track's vertices (either form of `elevation.line_heights`; the line's point i is
+    the offset of vertex i, so its heights are the road's there): the road's
     vertical curvature in the grip and, for the profile "caps", the crests' and dips' caps
     (`elevation.road_profile`); `cap_mps` caps the speeds further."""
-    v, time_s = road_profile(plan.points, z_m, at_grip(vehicle, plan.grip), track.mu_scale,
+    z_line = line_heights(track, plan.points, z_m)
+    v, time_s = road_profile(plan.points, z_line, at_grip(vehicle, plan.grip), track.mu_scale,
                              profile == "caps", cap_mps=cap_mps, model=plan.model)
     return dataclasses.replace(plan, v_mps=v, estimate_s=time_s, profile=profile,
                                cap_mps=cap_mps)
 
 
 def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndarray:
-    """The heights `z_m` at `track`'s vertices carried to `resampled`'s (`Track.resample`
-    keeps the loop's start and spaces its vertices evenly along it)."""
+    """The heights `z_m` at `track`'s vertices (one per vertex, or each edge's: a column each)
+    carried to `resampled`'s (`Track.resample` keeps the loop's start and spaces its vertices
+    evenly along it)."""
     s = resampled.s_m / resampled.length_m * track.length_m
-    return np.interp(s, track.s_m, np.asarray(z_m, dtype=np.float64), period=track.length_m)
+    z = np.asarray(z_m, dtype=np.float64)
+    cols = [np.interp(s, track.s_m, c, period=track.length_m) for c in z.reshape(len(z), -1).T]
+    return cols[0] if z.ndim == 1 else np.column_stack(cols)
 
 
 def write_plan(path: Path, plan: Plan) -> None:

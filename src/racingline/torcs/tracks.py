@@ -2,8 +2,9 @@
 started with RACINGLINE_EXPORT, walks them in rbNewTrack (RtTrackLocal2Global at every metre of
 the centre line, the main surface's width, friction and height) and writes them out. The
 result is a track CSV with `mu_scale` = the surface's friction coefficient (TORCS multiplies
-each tyre's mu by it), so the vehicle's mu is the tyre's, and beside it the centre line's
-heights (`track_heights`, for the crests' speed caps, `elevation`).
+each tyre's mu by it), so the vehicle's mu is the tyre's, and beside it the road's heights at
+its right and left edges (`track_heights`, for the crests' speed caps, `elevation`: TORCS's
+road is flat across between them, so a line's heights follow from its offset).
 """
 
 from __future__ import annotations
@@ -35,14 +36,16 @@ def export_track(torcs: Torcs, name: str, refresh: bool = False) -> Track:
         if not raw.exists():
             raise InputError(f"TORCS track '{name}': the robot wrote no export")
         cols = read_table(raw, required=("x_m", "y_m", "w_tr_right_m", "w_tr_left_m",
-                                         "friction", "z_m"), what="TORCS export")
+                                         "friction", "z_m", "z_right_m", "z_left_m"),
+                          what="TORCS export")
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
     track = Track(name, xy, cols["w_tr_right_m"], cols["w_tr_left_m"], cols["friction"], True,
                   f"TORCS track {name}")
     tmp_out = out.with_suffix(".part")
     write_track(tmp_out, track)
     tmp_z = heights.with_suffix(".part")
-    write_table(tmp_z, {"z_m": cols["z_m"]}, fmt="%.4f")
+    write_table(tmp_z, {"z_right_m": cols["z_right_m"], "z_left_m": cols["z_left_m"]},
+                fmt="%.4f")
     tmp_z.replace(heights)
     tmp_out.replace(out)
     return load_track(out, name=name)
@@ -53,11 +56,17 @@ def _heights_path(track_csv: Path) -> Path:
 
 
 def track_heights(torcs: Torcs, name: str) -> np.ndarray:
-    """The height (m) of each centre point of `export_track(torcs, name)`."""
+    """The heights (m) of the road's right and left edges at each centre point of
+    `export_track(torcs, name)`, an (n, 2) array (`elevation.line_heights` takes a line's
+    from them); a cache from before the edges were exported is exported again."""
     for refresh in (False, True):  # the cache's two files out of step: export again
         track = export_track(torcs, name, refresh=refresh)
-        z = read_table(_heights_path(torcs.cache / "tracks" / f"{name}.csv"),
-                       required=("z_m",), what="TORCS track heights")["z_m"]
-        if len(z) == track.n:
-            return z
-    raise InputError(f"TORCS track '{name}': {len(z)} heights for {track.n} points")
+        path = _heights_path(torcs.cache / "tracks" / f"{name}.csv")
+        head = path.read_text(encoding="utf-8").split("\n", 1)[0]
+        if "z_left_m" not in head:
+            continue
+        cols = read_table(path, required=("z_right_m", "z_left_m"),
+                          what="TORCS track heights")
+        if len(cols["z_left_m"]) == track.n:
+            return np.column_stack([cols["z_right_m"], cols["z_left_m"]])
+    raise InputError(f"TORCS track '{name}': its heights do not match its {track.n} points")

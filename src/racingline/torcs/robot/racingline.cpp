@@ -6,7 +6,8 @@
  * carried over to TORCS's car):
  *   - speed: the plan's speed a short preview ahead, with feed-forward of the plan's
  *     acceleration, proportional feedback and an integral (drag and cornering take pedal the
- *     feed-forward does not give); the first lap, from the grid, at LAP1_SCALE of the plan;
+ *     feed-forward does not give), the full pedal below the plan's speed where it is neither
+ *     cornering nor braking (FULL_AY); the first lap, from the grid, at LAP1_SCALE of the plan;
  *   - ABS (brake eased when a wheel locks); traction control in slip space: simuv2 shares a
  *     tyre's force between its longitudinal and side slip, so a driven wheel's longitudinal
  *     slip is kept inside the friction circle its side slip leaves (the peak of the car's
@@ -27,7 +28,8 @@
  * with status 7 (a car stuck off the track: TORCS would run until the laps are done).
  *
  * With RACINGLINE_EXPORT set, rbNewTrack instead writes the track (centre line every metre with
- * the main surface's width to the right and left, the surface friction and the height) to that
+ * the main surface's width to the right and left, the surface friction and the heights at the
+ * centre and at the right and left edges) to that
  * file and ends the process: racingline reads TORCS's own track geometry that way.
  */
 
@@ -114,6 +116,12 @@ double FRONT_SLIP = 1.15;       // the front tyres' slip angle at most this many
                                 // without it wound the steering to full lock in an
                                 // understeer (forza in car1-trb1 crashed at both)
 double FRONT_SLIP_V = 10.0;     // m/s
+double FULL_AY = 8.0;           // m/s^2: where the plan takes less lateral acceleration than
+                                // this and is not braking, the pedal is full while the car
+                                // is below the plan's speed (0: never): on a straight the
+                                // feedback alone held car1-ow1 0.7 m/s under its plan at
+                                // 0.92 of the pedal on forza (the plan's top speed is the
+                                // car's terminal speed, where the feed-forward is nil)
 double speed_int = 0.0;         // the speed integral's state
 
 double wrap(double a) {
@@ -215,7 +223,7 @@ void global_nearest(double qx, double qy) {
 void export_track(tTrack *track, const char *path) {
     FILE *f = fopen(path, "w");
     if (!f) _exit(3);
-    fprintf(f, "x_m,y_m,w_tr_right_m,w_tr_left_m,friction,z_m\n");
+    fprintf(f, "x_m,y_m,w_tr_right_m,w_tr_left_m,friction,z_m,z_right_m,z_left_m\n");
     tTrackSeg *first = track->seg->next, *seg = first;
     do {
         int steps = (int)ceil(seg->length / 1.0);
@@ -230,8 +238,15 @@ void export_track(tTrack *track, const char *path) {
             tdble X, Y;
             RtTrackLocal2Global(&p, &X, &Y, TR_TOMIDDLE);
             double w = RtTrackGetWidth(seg, p.toStart);
-            fprintf(f, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", X, Y, 0.5 * w, 0.5 * w,
-                    seg->surface->kFriction, RtTrackHeightL(&p));
+            // RtTrackHeightL reads toRight (the distance from the right edge), not toMiddle
+            p.toRight = (tdble)(0.5 * w);
+            double zc = RtTrackHeightL(&p);
+            p.toRight = 0.0;
+            double zr = RtTrackHeightL(&p);
+            p.toRight = (tdble)w;
+            double zl = RtTrackHeightL(&p);
+            fprintf(f, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", X, Y, 0.5 * w, 0.5 * w,
+                    seg->surface->kFriction, zc, zr, zl);
         }
         seg = seg->next;
     } while (seg != first);
@@ -290,6 +305,7 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
                 else if (k == "K_AY") K_AY = val; else if (k == "SLIP_CAP") SLIP_CAP = val;
                 else if (k == "FRONT_SLIP") FRONT_SLIP = val;
                 else if (k == "FRONT_SLIP_V") FRONT_SLIP_V = val;
+                else if (k == "FULL_AY") FULL_AY = val;
                 else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
             }
             pos = end + 1;
@@ -380,6 +396,8 @@ void drive(int index, tCarElt *car, tSituation *s) {
     // the brakes, with their front/rear balance, do all the slowing
     double kb = eng_brake * (car->_enginerpm - tickover) / std::max(1.0, revs_max - tickover);
     double neutral = kb > 0 ? kb / (1.0 + kb) : 0.0;
+    double ay_plan = v_ref * v_ref * fabs(at(line.kappa, sp));
+    if (FULL_AY > 0.0 && v < v_ref && a_ff >= 0.0 && ay_plan < FULL_AY) u = 1.0;
     double throttle = neutral, brake = 0.0;
     if (u >= 0) throttle = std::max(neutral, std::min(1.0, u)); else brake = std::min(1.0, -u);
     // ABS: ease the brake when a wheel turns much slower than the car moves
