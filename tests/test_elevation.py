@@ -8,6 +8,7 @@ import pytest
 
 from racingline.laptime import lap_time
 from racingline.torcs.elevation import (
+    CAP_HOLD_M,
     GRIP_SMOOTH_M,
     centre_heights,
     crest_caps,
@@ -57,6 +58,31 @@ def test_line_heights_across_a_cambered_road():
     assert np.allclose(centre_heights(edges), edges.mean(axis=1))
     level = edges[:, 1]
     assert np.array_equal(line_heights(track, track.points(offsets), level), level)
+
+
+def test_a_sharp_crests_cap_is_held_around_it(monkeypatch):
+    """A crest's cap holds the speed over CAP_HOLD_M before and after it (a car hopping from
+    one of a row of kinks to the next should not brake and accelerate between them), and a
+    profile without the hold is only capped at the crest itself."""
+    import racingline.torcs.elevation as E
+
+    pts = _loop(2400, 600.0)  # 1.57 m apart
+    d = np.hypot(*np.diff(np.vstack([pts, pts[:1]]), axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(d[:-1])])
+    s0 = s[-1] / 2.0
+    z = 0.3 * np.exp(-0.5 * ((s - s0) / 3.0) ** 2)  # a short sharp hump
+    top = int(np.argmin(np.abs(s - s0)))
+    assert CAP_HOLD_M > 0.0
+    held, _ = road_profile(pts, z, CAR)
+    near = np.abs(s - s0) <= CAP_HOLD_M - d.max()
+    assert np.all(held[near] <= held[top] + 1e-9)
+    far = np.abs(s - s0) > CAP_HOLD_M + 20.0
+    assert held[far].max() > held[top] + 5.0
+    monkeypatch.setattr(E, "CAP_HOLD_M", 0.0)
+    point, _ = road_profile(pts, z, CAR)
+    assert point[top] == pytest.approx(held[top], rel=1e-6)  # the same cap at the crest
+    assert point[top - 5] > held[top - 5] + 0.5  # ahead of it the car still runs faster
+    assert np.all(point >= held - 1e-9)
 
 
 def test_caps_on_crest_and_dip():

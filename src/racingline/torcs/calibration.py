@@ -13,7 +13,9 @@ corner of the car inside the edges. Its figures are one `CalibrationSettings`
    test came near an edge or off its line, the grip of the stretch before the spot is lowered;
    where it was knocked on its line (a dip, a bump, a landing), its speed there is capped; the
    line is planned again; a clean round raises the global factor; where the car leaves the
-   edges again at a lowered spot, the line's margin grows there (the car model's settings).
+   edges again at a lowered spot, the line's margin grows there, and where the plan's speed
+   before a spot was the crests' and dips' caps', not the grip's, the speed is capped there
+   instead (the car model's settings).
    Where the best clean factor is low (a bumpy track), also from `learn_high` over the road's
    heights.
 
@@ -93,6 +95,10 @@ class CalibrationSettings:
     learn_after_m: float = 30.0  # and after it
     knock_step: float = 0.93  # the speed at a knock on the line is capped to this share
     knock_around_m: float = 9.0  # over this much before and after the spot
+    # where the plan's speed in a trouble spot's stretch is held down by the crests' and
+    # dips' caps (a bumpy stretch: a lower grip would not slow it), it is capped there to
+    # this share of the plan's instead; 1: never
+    bump_step: float = 1.0
     # where a round's car left the edges at a spot whose grip an earlier round had lowered
     # (the slower car still went off: a bumpy corner), the line's margin there grows by this
     # on each side, over learn_margin_around_m before and after the spot, to at most
@@ -141,13 +147,18 @@ DEFAULT_SETTINGS = CalibrationSettings()
 #: where the scan was only knocked on its line, its lower grips' two races are rounds of a
 #: chain from the highest knocked grip instead (g-track-3's landing, ole-road-1's dips), and
 #: a knock is the road's wherever the car was within lateral_limit_m of its line (on
-#: g-track-3 it landed 0.63 m off it)
+#: g-track-3 it landed 0.63 m off it); a spot after a bumpy stretch caps the speed there
+#: (`bump_step`: on ole-road-1's climbing S the grip map went down to 0.6 and car1-ow1 still
+#: left the road, its plan's speed there being the bumps' caps)
 CAR_SETTINGS = CalibrationSettings(
     model="car", grip_scan=(0.90, 0.96, 1.02), lower_times=2, setups=(SPRING_FACTOR,),
     margins_m=(MARGIN_M,), learn_rounds=5, learn_above=(1.03,), learn_high=(),
     wing_grip=0.9, wing_test_grips=(0.9,), profiles=("caps",), knock_lateral_m=1.2,
-    knock_start=True, follow_tolerance=0.02, test_budget=12, learn_margin_m=0.5)
+    knock_start=True, follow_tolerance=0.02, test_budget=12, learn_margin_m=0.5,
+    bump_step=0.93)
 Progress = Callable[[Test], None]  # told each test race as it is judged
+BOUND_SHARE = 0.99  # a plan's speed below this share of its profile's without caps is the
+# caps' (`learn_grip`'s bump_step)
 
 
 def preference(plan: Plan, result: RaceResult,
@@ -344,11 +355,18 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
     tests: list[Test] = []
     best: tuple[Plan, RaceResult] | None = None
 
-    def learn(res: RaceResult, grip: float) -> float:
-        """The grip map and caps updated from `res` (in place); the global grip after it."""
+    def learn(res: RaceResult, grip: float, plan: Plan) -> float:
+        """The grip map and caps updated from `res`, a race of `plan` (in place); the global
+        grip after it."""
         spots, knocks, v_knock = trouble_spots(res, track, settings)
         if len(spots) == 0 and len(knocks) == 0:  # clean with room: ask for more everywhere
             return grip * settings.learn_raise
+        bound = np.zeros(track.n, dtype=bool)  # where speed caps hold the plan down
+        if settings.bump_step < 1.0 and z_m is not None and plan.profile == "caps":
+            base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
+            free = road_plan(plan, track.with_mu_scale(base * local), vehicle, z_m,
+                             "road").v_mps  # the same grip map, no caps
+            bound = plan.v_mps < BOUND_SHARE * free
         if settings.learn_margin_m > 0.0:
             for k in off_edges(res, track):
                 if local[k] < 1.0:  # lowered before, and still off: more margin around it
@@ -360,18 +378,24 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         for k in spots:
             window |= _around(s, k, length, settings.learn_before_m, settings.learn_after_m)
         local[window] *= settings.learn_step
+        bumpy = window & bound
+        cap[bumpy] = np.minimum(cap[bumpy], settings.bump_step * plan.v_mps[bumpy])
         for k, v in zip(knocks, v_knock, strict=True):
             near = _around(s, k, length, settings.knock_around_m, settings.knock_around_m)
             cap[near] = np.minimum(cap[near], settings.knock_step * v)
         return grip
 
-    if seed is not None:
-        grip = learn(seed, grip)
-    for _ in range(rounds):
-        plan = plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
+    def planned(grip: float) -> Plan:
+        return plan_line(track, vehicle, grip, margin_m, local=local, z_m=z_m,
                          wings_deg=wings_deg, profile=profile,
-                         cap_mps=cap if np.isfinite(cap).any() else None, model=settings.model,
+                         cap_mps=cap.copy() if np.isfinite(cap).any() else None,
+                         model=settings.model,
                          narrow_m=narrow if narrow.any() else None)
+
+    if seed is not None:
+        grip = learn(seed, grip, planned(grip))
+    for _ in range(rounds):
+        plan = planned(grip)
         wider = f", {narrow.max():.1f} m more margin" if narrow.any() else ""
         test = run_test(torcs, name, vehicle.name, plan, laps, springs,
                         f" (grip map, min {local.min():.2f}, {np.isfinite(cap).sum()} capped"
@@ -383,7 +407,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         if ok and (best is None or preference(plan, res, settings)
                    < preference(best[0], best[1], settings)):
             best = (plan, res)
-        grip = learn(res, grip)
+        grip = learn(res, grip, plan)
     if best is None:
         return plan, res, tests
     return best[0], best[1], tests

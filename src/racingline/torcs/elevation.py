@@ -14,12 +14,19 @@ car1-ow1 held 76.5 m/s where, at grip 1.0, 5 m of smoothing has the plan slow to
 m to 74 (bench/bench_torcs_corners.py). 20 m, measured against 5, 10, 15 and 30 on the
 car model's calibration of e-track-4 in car1-ow1 (85.10 s with 5 m, 84.67 with 20) and of
 ole-road-1 in car1-trb1 (clean with 5 and 20, not with 10, 15 or 30: its bumps make that
-race chaotic; both before the robot's full pedal on straights), bench/README. On top of it, the caps (`crest_caps`): on
-g-track-3's jump a car that takes off lands with its suspension fully compressed, which
-simuv2 counts as damage, and a dip's load can bottom a suspension out too, so the speed is
-capped where a crest would take most of the car's weight or a dip add too much load, from
-the heights smoothed over only SMOOTH_M (TORCS's wheels follow the road at their contact
-points, so a short sharp crest launches the car too). The profile is the lap-time kernels'
+race chaotic; both before the robot's full pedal on straights), bench/README.
+
+On top of it, the caps (`crest_caps`): on g-track-3's jump a car that takes off lands with
+its suspension fully compressed, which simuv2 counts as damage, and a dip's load can bottom
+a suspension out too, so the speed is capped where a crest would take most of the car's
+weight or a dip add too much load, from the heights smoothed over only SMOOTH_M (TORCS's
+wheels follow the road at their contact points, so a short sharp crest launches the car
+too). Each cap holds over CAP_HOLD_M before and after its point: over a row of kinks (the
+climbing S of ole-road-1 at 3.4-3.55 km, one every 10-20 m) the speed would otherwise saw
+between the caps, braking and driving on a road that keeps the car light, and car1-ow1
+left the road there at every grip of its calibration; with the hold (and the calibration's
+`bump_step`) it races ole-road-1 clean at grip 1.02, 93.220 s against inferno's 98.764.
+The profile is the lap-time kernels'
 own flying lap (`racingline.kernels.speed_profile`, 2.15-2.17) with the road's load per unit
 mass and the caps as each vertex's speed cap: one discretisation with `laptime`.
 
@@ -31,7 +38,7 @@ its offset, `line_heights`); the curvature is taken along the line's own arc len
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import gaussian_filter1d, minimum_filter1d
 
 from ..kernels import geometry, segment_times, speed_profile
 from ..laptime import MODE_ID, model_table, mu_array, vehicle_args
@@ -43,6 +50,7 @@ DIP_SHARE = 0.8  # of g, the most load a dip may add (beyond it the suspension b
 SMOOTH_M = 2.0  # m: the heights' Gaussian smoothing (standard deviation) for the caps
 GRIP_SMOOTH_M = 20.0  # m: and for the load the road's curvature adds (what the car corners on)
 SLOPE_SMOOTH_M = 5.0  # m: and for the road's slope (`road_slope`)
+CAP_HOLD_M = 10.0  # m: each cap held this far before and after its point
 
 
 def line_heights(track: Track, points: np.ndarray, z_m: np.ndarray) -> np.ndarray:
@@ -140,8 +148,11 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
     load = kdf + vertical_curvature(s, z_m, length, GRIP_SMOOTH_M)
     cap2 = np.full(n, np.inf)
     if caps:
-        cap2 = np.minimum(cap2, crest_caps(vertical_curvature(s, z_m, length), kdf, share,
-                                           dip_share) ** 2)
+        bumps = crest_caps(vertical_curvature(s, z_m, length), kdf, share, dip_share) ** 2
+        if CAP_HOLD_M > 0.0:
+            reach = max(int(round(CAP_HOLD_M / (length / n))), 0)
+            bumps = minimum_filter1d(bumps, 2 * reach + 1, mode="wrap")
+        cap2 = np.minimum(cap2, bumps)
     if cap_mps is not None:
         cap2 = np.minimum(cap2, np.asarray(cap_mps, dtype=np.float64) ** 2)
     v2, vlim2, t = np.empty(n), np.empty(n), np.empty(n)
