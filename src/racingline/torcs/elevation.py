@@ -25,7 +25,9 @@ too). Each cap holds over CAP_HOLD_M before and after its point: over a row of k
 climbing S of ole-road-1 at 3.4-3.55 km, one every 10-20 m) the speed would otherwise saw
 between the caps, braking and driving on a road that keeps the car light, and car1-ow1
 left the road there at every grip of its calibration; with the hold (and the calibration's
-`bump_step`) it races ole-road-1 clean at grip 1.02, 93.220 s against inferno's 98.764.
+`bump_step`) it races ole-road-1 clean at grip 1.061, 92.968 s against inferno's 98.764.
+15 m, measured against 5 and 10 on ole-road-1 in car1-trb1 (the whole calibration: 116.744,
+116.942 and 116.300 s with 5, 10 and 15 m; inferno 116.580), bench/README.
 The profile is the lap-time kernels'
 own flying lap (`racingline.kernels.speed_profile`, 2.15-2.17) with the road's load per unit
 mass and the caps as each vertex's speed cap: one discretisation with `laptime`.
@@ -50,7 +52,7 @@ DIP_SHARE = 0.8  # of g, the most load a dip may add (beyond it the suspension b
 SMOOTH_M = 2.0  # m: the heights' Gaussian smoothing (standard deviation) for the caps
 GRIP_SMOOTH_M = 20.0  # m: and for the load the road's curvature adds (what the car corners on)
 SLOPE_SMOOTH_M = 5.0  # m: and for the road's slope (`road_slope`)
-CAP_HOLD_M = 10.0  # m: each cap held this far before and after its point
+CAP_HOLD_M = 15.0  # m: each cap held this far before and after its point
 
 
 def line_heights(track: Track, points: np.ndarray, z_m: np.ndarray) -> np.ndarray:
