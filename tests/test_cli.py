@@ -140,7 +140,34 @@ def _unknown_track_name(tmp):
     return "ovl", "gt", ["ovl", "not a built-in"]
 
 
+def _steep_banking(tmp):
+    rows = [r + ",0.1" for r in ring_rows()]
+    rows[4] = rows[4].rsplit(",", 1)[0] + ",1.2"  # 69 degrees, line 6
+    return write_track(tmp / "bank.csv", rows, TUM_HEADER + ",banking_rad"), "gt", [
+        "bank.csv:6", "banking_rad", "beyond +-60 deg"]
+
+
+def _height_jump(tmp):
+    rows = [r + ",0.0" for r in ring_rows()]  # about 10.5 m apart
+    rows[7] = rows[7].rsplit(",", 1)[0] + ",12.0"
+    return write_track(tmp / "jump.csv", rows, TUM_HEADER + ",z_m"), "gt", [
+        "jump.csv:9", "the height jumps by 12.00 m"]
+
+
+def _crossing_bounds(tmp):
+    inner, outer = circle(95.0, 60).tolist(), circle(105.0, 60).tolist()  # left: inside
+    rows = [f"{o[0]!r},{o[1]!r},0.0,{i[0]!r},{i[1]!r},1.0"
+            for i, o in zip(inner, outer, strict=True)]
+    x, y, z, lx, ly, lz = rows[10].split(",")
+    rows[10] = ",".join([lx, ly, lz, x, y, z])  # row 11 (line 12): left and right swapped
+    header = ("right_bound_x,right_bound_y,right_bound_z,left_bound_x,left_bound_y,"
+              "left_bound_z")
+    return write_track(tmp / "bounds.csv", rows, header), "gt", [
+        "bounds.csv:12", "boundaries cross"]
+
+
 BAD_INPUTS = {f.__name__[1:]: f for f in (
+    _steep_banking, _height_jump, _crossing_bounds,
     _short_row, _non_numeric, _nan_cell, _missing_track, _open_polyline, _narrow, _unknown_key,
     _zero_mass, _negative_mass, _missing_key, _string_value, _bad_toml, _missing_car,
     _unknown_preset, _unknown_track_name)}

@@ -215,7 +215,11 @@ def _resolve_track(args: argparse.Namespace, closed: bool = True):
     from .circuits import resolve_track
 
     _positive(args.spacing_m, "--spacing-m")
-    return resolve_track(args.track, spacing_m=args.spacing_m, closed=closed)
+    track = resolve_track(args.track, spacing_m=args.spacing_m, closed=closed)
+    if track.is_3d:
+        print(f"racingline: note: {track.name} has heights or banking; the lap-time models "
+              "are flat so far and leave them out", file=sys.stderr)
+    return track
 
 
 #: the command line's method options (each is one method's or a few methods')

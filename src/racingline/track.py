@@ -4,6 +4,12 @@ The line is one offset per vertex along the normal of the thesis's tangent t_i =
 (5.1), normalised here so that an offset is a distance in metres; positive offsets are to the
 left of the direction of travel (5.2). Bounds (5.3) keep the whole car on the track; left and
 right widths may differ (the TUM racetrack database's form).
+
+A track may be 3-D: a height `z_m` of the centre line and a banking `banking_rad` (the road's
+roll about the direction of travel, positive with the left edge higher) at each vertex, read
+from the TUM 3-D forms (`x_m,y_m,w_tr_right_m,w_tr_left_m,banking_rad`, or the boundary pairs
+`right_bound_x,...,left_bound_z`). The centre line, widths and offsets stay those of the
+projection on the ground plane; without heights and banking a track is flat, as before.
 """
 
 from __future__ import annotations
@@ -21,6 +27,9 @@ from .errors import InputError
 #: a track is taken as a closed loop if its last point is at most this many median spacings
 #: from its first
 CLOSE_FACTOR = 2.5
+#: the steepest banking a track may have (rad): beyond it a file is taken to be in error (the
+#: steepest ovals are banked about 36 degrees)
+MAX_BANKING_RAD = np.pi / 3.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,6 +44,8 @@ class Track:
     closed: bool = True
     source: str | None = None  # the file it was read from, for error messages
     source_lines: np.ndarray | None = None  # that file's line number of each vertex
+    z_m: np.ndarray | None = None  # the centre line's height at each vertex (None: flat)
+    banking_rad: np.ndarray | None = None  # the road's roll, left edge up positive (None: 0)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -42,7 +53,7 @@ class Track:
         n = len(xy)
         if xy.ndim != 2 or xy.shape[1] != 2 or n < 4:
             raise InputError(f"track '{self.name}': needs an (n >= 4, 2) array of centre points")
-        for attr in ("width_right_m", "width_left_m", "mu_scale"):
+        for attr in ("width_right_m", "width_left_m", "mu_scale", "z_m", "banking_rad"):
             value = getattr(self, attr)
             if value is None:
                 continue
@@ -59,6 +70,15 @@ class Track:
         if self.mu_scale is not None and not (self.mu_scale > 0).all():
             i = int(np.flatnonzero(~(self.mu_scale > 0))[0])
             raise InputError(f"track '{self.name}': mu_scale must be > 0 (point {i})")
+        for attr in ("z_m", "banking_rad"):
+            value = getattr(self, attr)
+            if value is not None and not np.isfinite(value).all():
+                i = int(np.flatnonzero(~np.isfinite(value))[0])
+                raise InputError(f"track '{self.name}': {attr} is not finite at point {i}")
+        if self.banking_rad is not None and (np.abs(self.banking_rad) > MAX_BANKING_RAD).any():
+            i = int(np.argmax(np.abs(self.banking_rad)))
+            raise InputError(f"track '{self.name}': banking {np.degrees(self.banking_rad[i]):.1f}"
+                             f" deg at point {i}, beyond +-{np.degrees(MAX_BANKING_RAD):.0f}")
         seg = np.diff(np.vstack([xy, xy[:1]]) if self.closed else xy, axis=0)
         dup = np.flatnonzero(np.hypot(seg[:, 0], seg[:, 1]) == 0.0)
         if len(dup):
@@ -68,6 +88,11 @@ class Track:
     @property
     def n(self) -> int:
         return len(self.xy)
+
+    @property
+    def is_3d(self) -> bool:
+        """Whether the track has heights or banking (else it is flat)."""
+        return self.z_m is not None or self.banking_rad is not None
 
     @property
     def width_m(self) -> np.ndarray:
@@ -143,12 +168,12 @@ class Track:
     def with_mu_scale(self, mu_scale: np.ndarray | None) -> Track:
         """The same track with another grip multiplier at each vertex (None: 1 everywhere)."""
         return Track(self.name, self.xy, self.width_right_m, self.width_left_m, mu_scale,
-                     self.closed, self.source, self.source_lines)
+                     self.closed, self.source, self.source_lines, self.z_m, self.banking_rad)
 
     def with_widths(self, width_right_m: np.ndarray, width_left_m: np.ndarray) -> Track:
         """The same centre line with other widths to the right and left of each vertex."""
         return Track(self.name, self.xy, width_right_m, width_left_m, self.mu_scale,
-                     self.closed, self.source, self.source_lines)
+                     self.closed, self.source, self.source_lines, self.z_m, self.banking_rad)
 
     def mu_scale_at(self, points: np.ndarray) -> np.ndarray | None:
         """The grip multiplier at each of a line's points: its nearest vertex's (None where the
@@ -160,13 +185,18 @@ class Track:
     def take(self, index: np.ndarray) -> Track:
         """The track through a subset of its vertices (the resolution scheme's simplification)."""
         idx = np.asarray(index)
+
+        def pick(values: np.ndarray | None) -> np.ndarray | None:
+            return None if values is None else values[idx]
+
         return Track(self.name, self.xy[idx], self.width_right_m[idx], self.width_left_m[idx],
-                     None if self.mu_scale is None else self.mu_scale[idx], self.closed,
-                     self.source, None if self.source_lines is None else self.source_lines[idx])
+                     pick(self.mu_scale), self.closed, self.source, pick(self.source_lines),
+                     pick(self.z_m), pick(self.banking_rad))
 
     def resample(self, spacing_m: float) -> Track:
         """Evenly spaced vertices about `spacing_m` apart, on a cubic spline through the centre
-        points (periodic on a loop); widths and grip interpolated linearly."""
+        points (periodic on a loop); widths, grip, heights and banking interpolated
+        linearly."""
         if not spacing_m > 0:
             raise InputError(f"spacing_m must be positive, got {spacing_m}")
         xy = self.xy
@@ -194,7 +224,8 @@ class Track:
             return np.interp(u, s, vals)
 
         return Track(self.name, new_xy, lin(self.width_right_m), lin(self.width_left_m),
-                     lin(self.mu_scale), closed, self.source)
+                     lin(self.mu_scale), closed, self.source, None, lin(self.z_m),
+                     lin(self.banking_rad))
 
 
 def place_stations(track: Track, stations_m: np.ndarray) -> tuple[Track, np.ndarray]:
@@ -206,7 +237,8 @@ def place_stations(track: Track, stations_m: np.ndarray) -> tuple[Track, np.ndar
     length = track.length_m
     xy = track.xy.copy()
     right, left = track.width_right_m.copy(), track.width_left_m.copy()
-    mu = None if track.mu_scale is None else track.mu_scale.copy()
+    extra = {k: None if getattr(track, k) is None else getattr(track, k).copy()
+             for k in ("mu_scale", "z_m", "banking_rad")}
     loop = (lambda a: np.concatenate([a, a[:1]])) if track.closed else (lambda a: a)
     sx = np.concatenate([s, [length]]) if track.closed else s
     idx = []
@@ -226,22 +258,43 @@ def place_stations(track: Track, stations_m: np.ndarray) -> tuple[Track, np.ndar
         xy[i] = (np.interp(st, sx, loop(track.xy[:, 0])), np.interp(st, sx, loop(track.xy[:, 1])))
         right[i] = np.interp(st, sx, loop(track.width_right_m))
         left[i] = np.interp(st, sx, loop(track.width_left_m))
-        if mu is not None:
-            mu[i] = np.interp(st, sx, loop(track.mu_scale))
+        for k, values in extra.items():
+            if values is not None:
+                values[i] = np.interp(st, sx, loop(getattr(track, k)))
         idx.append(i)
-    moved = Track(track.name, xy, right, left, mu, track.closed, track.source,
-                  track.source_lines)
+    moved = Track(track.name, xy, right, left, extra["mu_scale"], track.closed, track.source,
+                  track.source_lines, extra["z_m"], extra["banking_rad"])
     return moved, np.asarray(idx, dtype=np.int64)
 
 
 TRACK_COLUMNS = ("x_m", "y_m")
-_OPTIONAL = ("w_tr_right_m", "w_tr_left_m", "width_m", "mu_scale")
+_OPTIONAL = ("w_tr_right_m", "w_tr_left_m", "width_m", "mu_scale", "z_m", "banking_rad")
+BOUND_COLUMNS = ("right_bound_x", "right_bound_y", "right_bound_z", "left_bound_x",
+                 "left_bound_y", "left_bound_z")
+
+
+def _first_line(path: Path) -> str:
+    """The first non-blank line of a text file ('' where it cannot be read: read_table then
+    says why)."""
+    try:
+        with path.open(encoding="utf-8") as f:
+            for line in f:
+                if line.strip():
+                    return line.strip()
+    except (OSError, UnicodeDecodeError):
+        pass
+    return ""
 
 
 def load_track(path: str | Path, *, closed: bool = True, name: str | None = None) -> Track:
     """Read a track CSV: the TUM form `x_m,y_m,w_tr_right_m,w_tr_left_m` ('#' header allowed)
-    or the thesis's `x_m,y_m,width_m`; an optional `mu_scale` column scales the grip."""
+    or the thesis's `x_m,y_m,width_m`; an optional `mu_scale` column scales the grip, and
+    optional `z_m` (the centre's height) and `banking_rad` (the TUM 3-D form's roll, left edge
+    up positive) make it 3-D. A file of boundary pairs `right_bound_x,...,left_bound_z` (the
+    TUM 3-D form of Mount Panorama) is read by `load_bounds`."""
     path = Path(path)
+    if "right_bound_x" in _first_line(path):
+        return load_bounds(path, closed=closed, name=name)
     lines: list[int] = []
     cols = read_table(path, required=TRACK_COLUMNS, optional=_OPTIONAL, what="track file",
                       headerless={4: ("x_m", "y_m", "w_tr_right_m", "w_tr_left_m"),
@@ -263,22 +316,83 @@ def load_track(path: str | Path, *, closed: bool = True, name: str | None = None
     mu = cols.get("mu_scale")
     if mu is not None and not (mu > 0).all():
         raise InputError(f"{path}:{rows[int(np.argmax(mu <= 0))]}: mu_scale must be > 0")
+    return _closed_track(path, name, closed, xy, right, left, rows,
+                         {"mu_scale": mu, "z_m": cols.get("z_m"),
+                          "banking_rad": cols.get("banking_rad")})
+
+
+def load_bounds(path: str | Path, *, closed: bool = True, name: str | None = None) -> Track:
+    """Read a track of boundary pairs `right_bound_x,right_bound_y,right_bound_z,left_bound_x,
+    left_bound_y,left_bound_z` (m; TUM's 3-D form): the centre line midway between each pair,
+    each width half the pair's distance on the road surface, the centre's height the pair's
+    mean and the banking the roll between them, atan2(z_left - z_right, their distance in the
+    ground plane). A pair whose left point is not to the left of the direction of travel is an
+    error (the boundaries cross there)."""
+    path = Path(path)
+    lines: list[int] = []
+    cols = read_table(path, required=BOUND_COLUMNS, what="track boundary file",
+                      line_numbers=lines)
+    rows = np.asarray(lines)
+    right = np.column_stack([cols["right_bound_x"], cols["right_bound_y"]])
+    left = np.column_stack([cols["left_bound_x"], cols["left_bound_y"]])
+    dz = cols["left_bound_z"] - cols["right_bound_z"]
+    across = left - right
+    ground = np.hypot(*across.T)
+    if len(ground) < 4:
+        raise InputError(f"{path}: a track needs at least 4 points, got {len(ground)}")
+    xy = 0.5 * (right + left)
+    # the direction of travel at each row, from its neighbours (a loop wraps round)
+    ahead = (np.roll(xy, -1, axis=0) - np.roll(xy, 1, axis=0)) if closed else np.gradient(
+        xy, axis=0)
+    side = ahead[:, 0] * across[:, 1] - ahead[:, 1] * across[:, 0]
+    bad = np.flatnonzero(~(side > 0.0) | (ground == 0.0))
+    if len(bad):
+        raise InputError(f"{path}:{rows[bad[0]]}: the left and right boundaries cross (the "
+                         "left point is not to the left of the direction of travel)")
+    half = 0.5 * np.hypot(ground, dz)
+    return _closed_track(path, name, closed, xy, half, half.copy(), rows,
+                         {"mu_scale": None,
+                          "z_m": 0.5 * (cols["right_bound_z"] + cols["left_bound_z"]),
+                          "banking_rad": np.arctan2(dz, ground)})
+
+
+def _closed_track(path: Path, name: str | None, closed: bool, xy: np.ndarray,
+                  right: np.ndarray, left: np.ndarray, rows: np.ndarray,
+                  extra: dict[str, np.ndarray | None]) -> Track:
+    """The checks every track file gets (enough points, no repeated point, a closed loop
+    where one is needed, heights that do not jump by more than a step, banking within
+    +-MAX_BANKING_RAD: each a one-line error naming the line), then the Track."""
     if len(xy) < 4:
         raise InputError(f"{path}: a track needs at least 4 points, got {len(xy)}")
     step = np.hypot(*np.diff(xy, axis=0).T)
     zero = np.flatnonzero(step == 0.0)
     if len(zero):
         raise InputError(f"{path}:{rows[zero[0] + 1]}: the same point as the line before")
+    bank = extra.get("banking_rad")
+    if bank is not None and (np.abs(bank) > MAX_BANKING_RAD).any():
+        i = int(np.argmax(np.abs(bank) > MAX_BANKING_RAD))
+        raise InputError(f"{path}:{rows[i]}: banking_rad {bank[i]:.3f} "
+                         f"({np.degrees(bank[i]):.0f} deg) is beyond "
+                         f"+-{np.degrees(MAX_BANKING_RAD):.0f} deg")
+    z = extra.get("z_m")
+    if z is not None:
+        jump = np.flatnonzero(np.abs(np.diff(z)) > step)
+        if len(jump):
+            i = int(jump[0])
+            raise InputError(f"{path}:{rows[i + 1]}: the height jumps by "
+                             f"{abs(z[i + 1] - z[i]):.2f} m from the line before, more than "
+                             f"the {step[i]:.2f} m between them")
     if closed:
         gap = float(np.hypot(*(xy[-1] - xy[0])))
         if gap == 0.0:  # the loop was closed by repeating the first point: drop the copy
             xy, right, left, rows = xy[:-1], right[:-1], left[:-1], rows[:-1]
-            mu = None if mu is None else mu[:-1]
+            extra = {k: None if v is None else v[:-1] for k, v in extra.items()}
         elif gap > CLOSE_FACTOR * float(np.median(step)):
             raise InputError(f"{path}: not a closed loop: the last point is {gap:.1f} m from "
                              f"the first (points are ~{np.median(step):.1f} m apart; --open for "
                              "a point-to-point stage)")
-    return Track(name or path.stem, xy, right, left, mu, closed, str(path), rows)
+    return Track(name or path.stem, xy, right, left, extra.get("mu_scale"), closed, str(path),
+                 rows, extra.get("z_m"), extra.get("banking_rad"))
 
 
 def loop_curvature(points: np.ndarray) -> np.ndarray:
@@ -298,6 +412,10 @@ def write_track(path: str | Path, track: Track) -> None:
             "w_tr_left_m": track.width_left_m}
     if track.mu_scale is not None:
         cols["mu_scale"] = track.mu_scale
+    if track.z_m is not None:
+        cols["z_m"] = track.z_m
+    if track.banking_rad is not None:
+        cols["banking_rad"] = track.banking_rad
     write_table(path, cols, fmt="%.17g")
 
 
