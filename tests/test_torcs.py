@@ -176,6 +176,11 @@ def test_export_heights_find_g_track_3s_jump(torcs):
     edges = track_heights(torcs, "g-track-3")
     assert edges.shape == (track.n, 2) and 10.0 < np.ptp(edges) < 40.0
     z = edges.mean(axis=1)
+    # the track itself is 3-D: the centre's height and the banking, the rise across its width
+    assert np.allclose(track.z_m, z, atol=0.01)  # TORCS adds a few mm of roughness
+    assert np.allclose(np.tan(track.banking_rad) * track.width_m, edges[:, 1] - edges[:, 0],
+                       atol=1e-3)
+    assert np.abs(track.banking_rad).max() > 0.01
     kz = vertical_curvature(track.s_m, z, track.length_m)
     crest = (track.s_m > 740) & (track.s_m < 770)
     v_air = math.sqrt(9.81 / -kz[crest].min())

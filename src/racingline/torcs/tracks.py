@@ -2,7 +2,8 @@
 started with RACINGLINE_EXPORT, walks them in rbNewTrack (RtTrackLocal2Global at every metre of
 the centre line, the main surface's width, friction and height) and writes them out. The
 result is a track CSV with `mu_scale` = the surface's friction coefficient (TORCS multiplies
-each tyre's mu by it), so the vehicle's mu is the tyre's, and beside it the road's heights at
+each tyre's mu by it), so the vehicle's mu is the tyre's, the centre's height `z_m` and the
+banking `banking_rad` (a 3-D track, `track.Track`), and beside it the road's heights at
 its right and left edges (`track_heights`, for the crests' speed caps, `elevation`: TORCS's
 road is flat across between them, so a line's heights follow from its offset).
 """
@@ -27,7 +28,9 @@ def export_track(torcs: Torcs, name: str, refresh: bool = False) -> Track:
     out = torcs.cache / "tracks" / f"{name}.csv"
     heights = _heights_path(out)
     if out.exists() and heights.exists() and not refresh:
-        return load_track(out, name=name)
+        cached = load_track(out, name=name)
+        if cached.banking_rad is not None:  # else a cache from before the heights: again
+            return cached
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="racingline-export-") as tmp:
         raw = Path(tmp) / "raw.csv"
@@ -39,8 +42,12 @@ def export_track(torcs: Torcs, name: str, refresh: bool = False) -> Track:
                                          "friction", "z_m", "z_right_m", "z_left_m"),
                           what="TORCS export")
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
+    width = cols["w_tr_right_m"] + cols["w_tr_left_m"]
+    # TORCS's road rises linearly across (RtTrackHeightL: z_right + toRight tan(angle)), so its
+    # banking is the rise over the width
     track = Track(name, xy, cols["w_tr_right_m"], cols["w_tr_left_m"], cols["friction"], True,
-                  f"TORCS track {name}")
+                  f"TORCS track {name}", None, cols["z_m"],
+                  np.arctan2(cols["z_left_m"] - cols["z_right_m"], width))
     tmp_out = out.with_suffix(".part")
     write_track(tmp_out, track)
     tmp_z = heights.with_suffix(".part")
