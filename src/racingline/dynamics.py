@@ -16,6 +16,10 @@ keys. Where the default figures come from:
 - road (a mid-size front-engined saloon): wheelbase 2.75 m, 6 gears, 6500 rpm, CG 0.55 m,
   58 % front, front-wheel drive, yaw inertia 2600 kg m^2 (Milliken & Milliken, table 5.2 and
   ch. 18; Gillespie, *Fundamentals of Vehicle Dynamics* (1992), ch. 6).
+- av21 (the Dallara AV21 of the Indy Autonomous Challenge): TUM's params_dallaraAV21.yml
+  (online_3D_racing_line_planning, LGPL-3.0), each figure traced in cars/av21.toml; a CVT
+  (that model's constant power), the same tyre on both axles, the gt car's yaw inertia scaled
+  to the mass and its steering rate where the file has none.
 - Brake balance (60 / 70 / 78 % front): a little ahead of the ideal split at each car's
   braking limit, m g L_r / L + m a h / L on the front (0.59 / 0.70 / 0.78), so the front
   axle, not the rear, reaches its limit first.
@@ -52,7 +56,7 @@ from importlib import resources
 from .errors import InputError
 
 #: the built-in cars, each with its [dynamics] table in racingline/cars/
-PRESET_NAMES = ("formula", "gt", "road")
+PRESET_NAMES = ("formula", "gt", "road", "av21")  # av21: TUM's Dallara AV21 (issue 18)
 DRIVES = ("rear", "front", "all")
 DIFFERENTIALS = ("locked", "open", "limited-slip")
 CORNERING_DRAGS = ("none", "slip-angle")

@@ -150,7 +150,8 @@ class Vehicle:
 
     @classmethod
     def preset(cls, name: str) -> Vehicle:
-        """One of the built-in cars: 'formula', 'gt', 'road' (the benchmark vehicles)."""
+        """One of the built-in cars: 'formula', 'gt', 'road' (the benchmark vehicles) or 'av21'
+        (the Dallara AV21 of TUM's 3-D racing-line planning, its figures traced in its TOML)."""
         if name not in PRESETS:
             raise InputError(f"unknown vehicle preset '{name}' (presets: {', '.join(PRESETS)})")
         text = resources.files("racingline").joinpath("cars", f"{name}.toml").read_text()
