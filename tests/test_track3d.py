@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from helpers import circle
 
+from racingline.errors import InputError
 from racingline.track import Track, load_track, write_track
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "tracks" / "tum-3d"
@@ -81,11 +82,11 @@ def test_a_flat_file_stays_flat(tmp_path):
 
 def test_a_track_object_refuses_steep_banking_and_nan_heights():
     xy = circle(100.0, 20)
-    with pytest.raises(Exception, match="beyond"):
+    with pytest.raises(InputError, match="beyond"):
         Track("t", xy, np.full(20, 5.0), np.full(20, 5.0), banking_rad=np.full(20, 1.1))
     z = np.zeros(20)
     z[3] = np.nan
-    with pytest.raises(Exception, match="z_m is not finite at point 3"):
+    with pytest.raises(InputError, match="z_m is not finite at point 3"):
         Track("t", xy, np.full(20, 5.0), np.full(20, 5.0), z_m=z)
 
 

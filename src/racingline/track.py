@@ -8,8 +8,10 @@ right widths may differ (the TUM racetrack database's form).
 A track may be 3-D: a height `z_m` of the centre line and a banking `banking_rad` (the road's
 roll about the direction of travel, positive with the left edge higher) at each vertex, read
 from the TUM 3-D forms (`x_m,y_m,w_tr_right_m,w_tr_left_m,banking_rad`, or the boundary pairs
-`right_bound_x,...,left_bound_z`). The centre line, widths and offsets stay those of the
-projection on the ground plane; without heights and banking a track is flat, as before.
+`right_bound_x,...,left_bound_z`). The centre line is its projection on the ground plane and
+the widths are along the road surface, as those files give them; the lap-time models, flat so
+far, take the widths as the ground plane's. Without heights and banking a track is flat, as
+before.
 """
 
 from __future__ import annotations

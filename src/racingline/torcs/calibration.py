@@ -57,6 +57,7 @@ from .plan import (
     at_grip,
     drive_plan,
     judge,
+    local_grip,
     plan_line,
     road_plan,
     run_test,
@@ -363,8 +364,7 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
             return grip * settings.learn_raise
         bound = np.zeros(track.n, dtype=bool)  # where speed caps hold the plan down
         if settings.bump_step < 1.0 and z_m is not None and plan.profile == "caps":
-            base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
-            free = road_plan(plan, track.with_mu_scale(base * local), vehicle, z_m,
+            free = road_plan(plan, local_grip(track, local), vehicle, z_m,
                              "road").v_mps  # the same grip map, no caps
             bound = plan.v_mps < BOUND_SHARE * free
         if settings.learn_margin_m > 0.0:

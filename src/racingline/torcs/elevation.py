@@ -7,14 +7,10 @@ corner on a crest is slower and one in a dip faster, and on a straight crest the
 below take-off, v^2 < g / -(k_df + kappa_z). The heights are smoothed over GRIP_SMOOTH_M for
 this: a car does not corner on each instant's load (its suspension filters short bumps, and
 a grip short for a few tenths of a second drifts it a little wide instead of off its
-corner), and TORCS's road bends up and down at its segments' joints (its
-heights are linear along a segment), so the curvature of the heights at a point is not the
-load the car corners with; on e-track-4's crest at 1.7 km (-1.5/km over 5 m) the car in
-car1-ow1 held 76.5 m/s where, at grip 1.0, 5 m of smoothing has the plan slow to 66 and 30
-m to 74 (bench/bench_torcs_corners.py). 20 m, measured against 5, 10, 15 and 30 on the
-car model's calibration of e-track-4 in car1-ow1 (85.10 s with 5 m, 84.67 with 20) and of
-ole-road-1 in car1-trb1 (clean with 5 and 20, not with 10, 15 or 30: its bumps make that
-race chaotic; both before the robot's full pedal on straights), bench/README.
+corner), and TORCS's road bends up and down at its segments' joints (its heights are linear
+along a segment), so the curvature of the heights at a point is not the load the car
+corners with (on e-track-4's crest at 1.7 km car1-ow1 holds 76.5 m/s where 5 m of smoothing
+had the plan slow to 66; the lengths tried are in bench/README).
 
 On top of it, the caps (`crest_caps`): on g-track-3's jump a car that takes off lands with
 its suspension fully compressed, which simuv2 counts as damage, and a dip's load can bottom
@@ -24,13 +20,10 @@ wheels follow the road at their contact points, so a short sharp crest launches 
 too). Each cap holds over CAP_HOLD_M before and after its point: over a row of kinks (the
 climbing S of ole-road-1 at 3.4-3.55 km, one every 10-20 m) the speed would otherwise saw
 between the caps, braking and driving on a road that keeps the car light, and car1-ow1
-left the road there at every grip of its calibration; with the hold (and the calibration's
-`bump_step`) it races ole-road-1 clean at grip 1.061, 92.968 s against inferno's 98.764.
-15 m, measured against 5 and 10 on ole-road-1 in car1-trb1 (the whole calibration: 116.744,
-116.942 and 116.300 s with 5, 10 and 15 m; inferno 116.580), bench/README.
-The profile is the lap-time kernels'
-own flying lap (`racingline.kernels.speed_profile`, 2.15-2.17) with the road's load per unit
-mass and the caps as each vertex's speed cap: one discretisation with `laptime`.
+left the road there at every grip of its calibration (the hold lengths tried are in
+bench/README). The profile is the lap-time kernels' own flying lap
+(`racingline.kernels.speed_profile`, 2.15-2.17) with the road's load per unit mass and the
+caps as each vertex's speed cap: one discretisation with `laptime`.
 
 The heights come from TORCS's track (RtTrackHeightL at the road's right and left edges,
 `tracks.export_track`; the road is flat across between them, so a line's heights follow from
@@ -152,7 +145,7 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
     if caps:
         bumps = crest_caps(vertical_curvature(s, z_m, length), kdf, share, dip_share) ** 2
         if CAP_HOLD_M > 0.0:
-            reach = max(int(round(CAP_HOLD_M / (length / n))), 0)
+            reach = int(round(CAP_HOLD_M / (length / n)))
             bumps = minimum_filter1d(bumps, 2 * reach + 1, mode="wrap")
         cap2 = np.minimum(cap2, bumps)
     if cap_mps is not None:

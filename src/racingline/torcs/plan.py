@@ -112,8 +112,7 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     car = at_grip(vehicle, grip)
     margin_m = MARGIN_M if margin_m is None else margin_m
     if local is not None:
-        base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
-        track = track.with_mu_scale(base * local)
+        track = local_grip(track, local)
     shape = track
     if narrow_m is not None and np.any(narrow_m > 0.0):
         spare = 0.5 * (track.width_m - car.width_m - 2.0 * margin_m) - 0.5
@@ -129,6 +128,13 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
             return plan
         z_m, profile = np.zeros(track.n), "flat"  # the flat profile, capped
     return road_plan(plan, track, vehicle, z_m, profile, cap_mps)
+
+
+def local_grip(track: Track, local: np.ndarray) -> Track:
+    """`track` with its grip multiplier (1 where it has none) scaled by the grip map `local`
+    at each vertex."""
+    base = track.mu_scale if track.mu_scale is not None else np.ones(track.n)
+    return track.with_mu_scale(base * local)
 
 
 def road_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray,

@@ -65,15 +65,11 @@ def _heights_path(track_csv: Path) -> Path:
 def track_heights(torcs: Torcs, name: str) -> np.ndarray:
     """The heights (m) of the road's right and left edges at each centre point of
     `export_track(torcs, name)`, an (n, 2) array (`elevation.line_heights` takes a line's
-    from them); a cache from before the edges were exported is exported again."""
+    from them; a cache from before the edges were exported, `export_track` exports again)."""
     for refresh in (False, True):  # the cache's two files out of step: export again
         track = export_track(torcs, name, refresh=refresh)
-        path = _heights_path(torcs.cache / "tracks" / f"{name}.csv")
-        head = path.read_text(encoding="utf-8").split("\n", 1)[0]
-        if "z_left_m" not in head:
-            continue
-        cols = read_table(path, required=("z_right_m", "z_left_m"),
-                          what="TORCS track heights")
+        cols = read_table(_heights_path(torcs.cache / "tracks" / f"{name}.csv"),
+                          required=("z_right_m", "z_left_m"), what="TORCS track heights")
         if len(cols["z_left_m"]) == track.n:
             return np.column_stack([cols["z_right_m"], cols["z_left_m"]])
     raise InputError(f"TORCS track '{name}': its heights do not match its {track.n} points")
