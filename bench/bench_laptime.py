@@ -3,7 +3,7 @@ line) on every shared track for the three benchmark cars.
 
 Three figures per track and car, side by side in one run:
 
-- kernel_us: the compiled kernel `lap_time_kernel(p, mu, kdf, kd, pm, mode, env)` (what the
+- kernel_us: the compiled kernel `lap_time_kernel(p, mu, kdf, kd, pm, mode, env, road)` (what the
   optimizers call), called from Python after a warm-up, median over rounds of N calls (N chosen
   so that a round lasts about --round-s); best_us is the fastest round;
 - api_us: the full Python API `racingline.lap_time(points, vehicle)` (validation, the profile
@@ -46,7 +46,7 @@ from _common import (
 )
 
 import racingline
-from racingline.kernels import lap_time_kernel
+from racingline.kernels import FLAT_ROAD, lap_time_kernel
 from racingline.laptime import MODES, POINT_MASS, vehicle_args
 
 TARGET_TRACK = "Spa"
@@ -75,7 +75,7 @@ def kernel_case(name: str, car_name: str, rounds: int, round_s: float) -> dict:
     kdf, kd, pm = vehicle_args(v)
 
     def kernel() -> float:
-        return lap_time_kernel(p, mu, kdf, kd, pm, FLYING, POINT_MASS)
+        return lap_time_kernel(p, mu, kdf, kd, pm, FLYING, POINT_MASS, FLAT_ROAD)
 
     def api() -> racingline.LapResult:
         return racingline.lap_time(p, v)

@@ -12,6 +12,7 @@ from helpers import circle, tum_track
 
 from racingline import InputError, Vehicle, lap_time
 from racingline.kernels import (
+    FLAT_ROAD,
     KernelArgs,
     flat_load,
     geometry,
@@ -35,7 +36,8 @@ def _profile(points, car, g_n=None, k_n=None, cap2=None, mode="flying"):
     cap2 = fc if cap2 is None else np.asarray(cap2, dtype=np.float64)
     mid = MODE_ID[mode]
     end2 = speed_profile(k, d, np.full(n, car.mu), g_n, k_n, cap2, car.k_drag,
-                         car.power_per_mass, mid, v2, vlim2, t, np.empty((4, n)), POINT_MASS)
+                         car.power_per_mass, mid, v2, vlim2, t, np.empty((4, n)), POINT_MASS,
+                         FLAT_ROAD)
     return np.sqrt(v2), segment_times(v2, d, mid, end2, t), k, d
 
 
@@ -92,7 +94,7 @@ def test_kernel_args_are_named():
     assert isinstance(a, KernelArgs)
     p = np.ascontiguousarray(problem.track.xy)
     lap = lap_time(p, problem.vehicle)
-    assert lap_time_kernel(p, a.mu, a.kdf, a.kd, a.pm, a.mode, a.env) == lap.time_s
+    assert lap_time_kernel(p, a.mu, a.kdf, a.kd, a.pm, a.mode, a.env, a.road) == lap.time_s
     np.testing.assert_array_equal(a.mu, mu_array(problem.vehicle, problem.n))
 
 

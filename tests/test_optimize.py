@@ -246,7 +246,7 @@ def test_genetic_operators(club, gt):
     # fitness of a population = the objective of each line
     ka = problem.kernel_args
     fit = genetic.evaluate_population(club.xy, np.ascontiguousarray(club.normals), pop, ka.obj,
-                                      ka.mu, ka.kdf, ka.kd, ka.pm, ka.mode, ka.env)
+                                      ka.mu, ka.kdf, ka.kd, ka.pm, ka.mode, ka.env, ka.road)
     for row, f in zip(pop, fit, strict=True):
         assert f == pytest.approx(lap_time(club.points(row), gt).time_s, rel=1e-12)
     # children: round(0.35 N) crossover pairs plus mutated copies, all inside the bounds

@@ -109,17 +109,20 @@ def test_the_tum_3d_tracks():
     assert np.abs(np.degrees(mp.banking_rad)).max() < 10.0
 
 
-def test_the_cli_says_a_3d_track_is_timed_flat(tmp_path, capsys):
+def test_the_cli_times_a_banked_track_on_its_banking(tmp_path, capsys):
+    """The banked oval (outer edge up) laps faster than the same file without its banking
+    column, which laps as a flat track."""
     from racingline.cli import main
 
     path = _banked_oval(tmp_path / "oval.csv")
     assert main(["laptime", str(path), "--car", "gt"]) == 0
     out, err = capsys.readouterr()
-    assert "oval / gt / centre line" in out
-    assert "has heights or banking" in err and err.count("\n") == 1
+    assert "oval / gt / centre line" in out and err == ""
     flat = tmp_path / "flat.csv"
     flat.write_text("\n".join(line.rsplit(",", 1)[0] for line in path.read_text().splitlines())
                     + "\n")
     assert main(["laptime", str(flat), "--car", "gt"]) == 0
-    out2, err2 = capsys.readouterr()
-    assert err2 == "" and out2.split(":")[1] == out.split(":")[1]  # the same lap time
+    out2, _ = capsys.readouterr()
+    banked_s = float(out.split(":")[1].split()[0])
+    flat_s = float(out2.split(":")[1].split()[0])
+    assert banked_s < 0.95 * flat_s

@@ -216,9 +216,6 @@ def _resolve_track(args: argparse.Namespace, closed: bool = True):
 
     _positive(args.spacing_m, "--spacing-m")
     track = resolve_track(args.track, spacing_m=args.spacing_m, closed=closed)
-    if track.is_3d:
-        print(f"racingline: note: {track.name} has heights or banking; the lap-time models "
-              "are flat so far and leave them out", file=sys.stderr)
     return track
 
 
@@ -252,6 +249,7 @@ def _mode(args: argparse.Namespace) -> str:
 def _laptime(args: argparse.Namespace) -> None:
     from .laptime import lap_time
     from .linefile import load_line
+    from .road import road_at
     from .vehicle import resolve_vehicle
 
     vehicle = resolve_vehicle(args.car)
@@ -266,7 +264,8 @@ def _laptime(args: argparse.Namespace) -> None:
         points = track.xy
         mu_scale = track.mu_scale
         what = "centre line"
-    lap = lap_time(points, vehicle, mode=mode, mu_scale=mu_scale, model=args.model)
+    lap = lap_time(points, vehicle, mode=mode, mu_scale=mu_scale, model=args.model,
+                   road=road_at(track, points))
     if args.json:
         print(json.dumps({"track": track.name, "vehicle": vehicle.name, "line": what,
                           "mode": lap.mode, "model": lap.model, "lap_time_s": lap.time_s,
@@ -286,6 +285,7 @@ def _optimize(args: argparse.Namespace) -> None:
     from .linefile import load_line
     from .optimize import optimize
     from .report.plot import plot_line
+    from .road import road_of
     from .runfolder import RunFolder, check_folder, write_line_run
     from .vehicle import resolve_vehicle
 
@@ -305,7 +305,8 @@ def _optimize(args: argparse.Namespace) -> None:
                       pins=pins, model=args.model, **options)
     lined = result.track  # with the pinned vertices in place; track.csv is the track as given
     centre = lap_time(lined.points(lined.centerline_offsets(vehicle.width_m)), vehicle,
-                      mode=mode, mu_scale=lined.mu_scale, model=args.model)
+                      mode=mode, mu_scale=lined.mu_scale, model=args.model,
+                      road=road_of(lined))
     summary = {**result.summary(), "centerline_lap_time_s": centre.time_s,
                "init": args.init or "default", "seed": args.seed}
     with RunFolder(args.out, "optimize", force=args.force) as run:

@@ -24,7 +24,8 @@ from numba import njit, prange
 
 from .envelope import car_envelope
 from .errors import InputError
-from .kernels import flat_load, geometry, speed_profile
+from .kernels import FLAT_ROAD, geometry, road_lengths, road_load, speed_profile
+from .road import Road
 from .vehicle import Vehicle
 
 MODES = ("flying", "standing", "open")
@@ -40,10 +41,11 @@ NOT_FINITE, COINCIDE, UNLIMITED = 1, 2, 3
 
 
 @njit(cache=True, nogil=True)
-def profile_kernel(p, mu, kdf, kd, pm, mode, env, out):
-    """The whole estimate of one flat line in one compiled call: checks the points, fills the
-    rows of out (5, n) with the speed, curvature, segment, distance and time at each point,
-    and returns (status, the index it concerns, the lap time)."""
+def profile_kernel(p, mu, kdf, kd, pm, mode, env, road, out):
+    """The whole estimate of one line in one compiled call, on a flat road or a 3-D one
+    (`road`, `kernels.road`): checks the points, fills the rows of out (5, n) with the speed,
+    curvature, segment (along the road), distance and time at each point, and returns
+    (status, the index it concerns, the lap time)."""
     n = p.shape[0]
     v, k, d, s, ts = out[0], out[1], out[2], out[3], out[4]
     for i in range(n):
@@ -55,7 +57,7 @@ def profile_kernel(p, mu, kdf, kd, pm, mode, env, out):
     for i in range(m):
         if d[i] == 0.0:
             return COINCIDE, i, 0.0
-    if kd == 0.0 and mode == 0 and env.shape[0] == 0:
+    if kd == 0.0 and mode == 0 and env.shape[0] == 0 and road.shape[0] == 0:
         limited = False
         for i in range(n):
             if abs(k[i]) - mu[i] * kdf > 1e-12:
@@ -63,10 +65,12 @@ def profile_kernel(p, mu, kdf, kd, pm, mode, env, out):
                 break
         if not limited:
             return UNLIMITED, 0, 0.0
-    g_n, k_n, cap2 = flat_load(n, kdf)
+    if road.shape[0] > 0:
+        d[:] = road_lengths(d, road)
+    g_n, k_n, cap2 = road_load(n, kdf, road)
     vlim2 = np.empty(n)
     end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v, vlim2, ts,
-                         np.empty((4, n)), env)
+                         np.empty((4, n)), env, road)
     # segment_times (5.5, 5.6) fused with the speeds' square roots and the running sums
     total = 0.0
     vi = math.sqrt(v[0])
@@ -91,9 +95,10 @@ def profile_kernel(p, mu, kdf, kd, pm, mode, env, out):
 
 
 @njit(cache=True, parallel=True)
-def _batch(p, mu, kdf, kd, pm, mode, env, out, status, where, total):
+def _batch(p, mu, kdf, kd, pm, mode, env, road, out, status, where, total):
     for b in prange(p.shape[0]):
-        status[b], where[b], total[b] = profile_kernel(p[b], mu, kdf, kd, pm, mode, env, out[b])
+        status[b], where[b], total[b] = profile_kernel(p[b], mu, kdf, kd, pm, mode, env, road,
+                                                       out[b])
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,12 +180,15 @@ def model_table(vehicle: Vehicle, model: str) -> np.ndarray:
 
 def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
              standing_start: bool = False, mu_scale: np.ndarray | None = None,
-             model: str = "point-mass") -> LapResult | list[LapResult]:
+             model: str = "point-mass", road: Road | None = None
+             ) -> LapResult | list[LapResult]:
     """Estimate the lap time of the line through `points` (n, 2) for `vehicle`.
 
     A closed line by default ("flying" lap); `standing_start=True` (or mode="standing") starts
     at rest at point 0; mode="open" drives an open stage from its first point to its last.
     `model`: "point-mass" (the thesis's) or "car" (the car's own envelope, `MODELS`).
+    `road`: a 3-D road's orientation at each point (`road.road_of(track)` for a line on
+    `track`'s normals): banking, slope and crests in both models; None: flat.
     A batch of lines of one length, (k, n, 2), is evaluated in parallel across the cores and
     gives a list of k results.
     """
@@ -195,11 +203,12 @@ def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
     if n < 3:
         raise InputError(f"line: needs at least 3 points, got {n}")
     mu = mu_array(vehicle, n, mu_scale)
+    rows = road_array(road, n)
     kdf, kd, pm = vehicle_args(vehicle)
     m = n - 1 if mid == 2 else n  # segments driven
     if not batch:
         out = np.empty((5, n))
-        status, where, total = profile_kernel(p, mu, kdf, kd, pm, mid, env, out)
+        status, where, total = profile_kernel(p, mu, kdf, kd, pm, mid, env, rows, out)
         if status:
             _raise_status(status, where, n, "line", vehicle)
         return LapResult(total, out[0], out[1], out[3], out[4], float(out[2, :m].sum()), mode,
@@ -207,7 +216,7 @@ def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
     b = p.shape[0]
     out = np.empty((b, 5, n))
     status, where, total = np.empty(b, np.int64), np.empty(b, np.int64), np.empty(b)
-    _batch(p, mu, kdf, kd, pm, mid, env, out, status, where, total)
+    _batch(p, mu, kdf, kd, pm, mid, env, rows, out, status, where, total)
     bad = np.flatnonzero(status)
     if len(bad):  # the first bad line
         i = int(bad[0])
@@ -215,6 +224,16 @@ def lap_time(points: np.ndarray, vehicle: Vehicle, *, mode: str = "flying",
     return [LapResult(float(total[i]), out[i, 0], out[i, 1], out[i, 3], out[i, 4],
                       float(out[i, 2, :m].sum()), mode, model)
             for i in range(b)]
+
+
+def road_array(road: Road | None, n: int) -> np.ndarray:
+    """The kernels' road argument: `FLAT_ROAD` for None, else the road's rows, checked to have
+    one column per point."""
+    if road is None:
+        return FLAT_ROAD
+    if road.n != n:
+        raise InputError(f"road: has {road.n} points, the line {n}")
+    return road.rows()
 
 
 def vehicle_args(vehicle: Vehicle) -> tuple[float, float, float]:

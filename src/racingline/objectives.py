@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 
 from .errors import InputError
-from .kernels import flat_load, geometry, segment_times, speed_profile
+from .kernels import FLAT_ROAD, geometry, road_lengths, road_load, segment_times, speed_profile
 from .laptime import MODE_ID, as_points, model_table, mu_array
 from .vehicle import Vehicle
 
@@ -51,15 +51,18 @@ def local_term(p, k, d, i, obj, closed):
 
 
 @njit(cache=True)
-def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, env, v2, vlim2, t):
-    """The objective of a line whose curvature k and segments d are already filled (the
-    lap time under the point mass, env empty, or the car's envelope env)."""
+def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, env, v2, vlim2, t,
+                            road):
+    """The objective of a line whose curvature k and ground segments d are already filled (the
+    lap time under the point mass, env empty, or the car's envelope env, on a flat road or a
+    3-D one, `road`)."""
     n = p.shape[0]
     if obj == TIME:
-        g_n, k_n, cap2 = flat_load(n, kdf)
-        end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t,
-                             np.empty((4, n)), env)
-        return segment_times(v2, d, mode, end2, t)
+        dr = road_lengths(d, road)
+        g_n, k_n, cap2 = road_load(n, kdf, road)
+        end2 = speed_profile(k, dr, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t,
+                             np.empty((4, n)), env, road)
+        return segment_times(v2, dr, mode, end2, t)
     total = 0.0
     if obj == LENGTH:
         m = n if closed else n - 1
@@ -78,7 +81,7 @@ def objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, env, v2
 
 
 @njit(cache=True)
-def objective_kernel(p, obj, mu, kdf, kd, pm, mode, env):
+def objective_kernel(p, obj, mu, kdf, kd, pm, mode, env, road):
     """One objective value of the line through p: geometry, then objective_from_geometry."""
     n = p.shape[0]
     k = np.empty(n)
@@ -89,7 +92,7 @@ def objective_kernel(p, obj, mu, kdf, kd, pm, mode, env):
     closed = mode != 2
     geometry(p, closed, k, d)
     return objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode, env, v2, vlim2,
-                                   t)
+                                   t, road)
 
 
 def objective_id(name: str) -> int:
@@ -110,4 +113,4 @@ def objective(points: np.ndarray, vehicle: Vehicle, name: str = "time", *,
     mu = mu_array(vehicle, len(p), mu_scale)
     return float(objective_kernel(p, obj, mu, vehicle.k_downforce, vehicle.k_drag,
                                   vehicle.power_per_mass, MODE_ID[mode],
-                                  model_table(vehicle, model)))
+                                  model_table(vehicle, model), FLAT_ROAD))

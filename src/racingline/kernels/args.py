@@ -11,7 +11,8 @@ class KernelArgs(NamedTuple):
     """What a line's objective needs besides its points: the objective's id
     (`objectives.OBJECTIVES`), whether the line is closed, the friction coefficient at each
     vertex, the vehicle's k_df, k_d (1/m) and P/m (W/kg), the lap mode's id
-    (`laptime.MODES`) and the model's envelope (`kernels.envelope`; empty: the point mass)."""
+    (`laptime.MODES`), the model's envelope (`kernels.envelope`; empty: the point mass) and
+    the road's terms (`kernels.road`; empty: flat)."""
 
     obj: int
     closed: bool
@@ -21,3 +22,4 @@ class KernelArgs(NamedTuple):
     pm: float
     mode: int
     env: np.ndarray
+    road: np.ndarray

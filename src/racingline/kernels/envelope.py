@@ -27,6 +27,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .road import RD_C, RD_E, RD_GY, RD_S
+
 # header fields of the flat array
 E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, E_A2, E_B2, \
     E_FE, E_GI, E_KC, E_TS, E_TB, E_SB, E_IDV2, E_IDVE, E_NGB, E_GUP, E_GDN, E_GRD, E_GRN, \
@@ -144,12 +146,27 @@ def load_at(env, gn, kn, w):
     return gn + (kn - env[E_KDF]) * w
 
 
+@njit(cache=True, inline="always")
+def _newton_step(w, phi, slope, lo, hi, tol):
+    """One step of Newton's method on a decreasing phi kept in the bracket [lo, hi] (phi >= 0
+    at lo): the next w (a bisection where the step leaves the bracket), the new bracket, and
+    whether it has converged to tol."""
+    if phi >= 0.0:
+        lo = w
+    else:
+        hi = w
+    nxt = w - phi / slope if slope < 0.0 else 0.5 * (lo + hi)
+    if not (lo < nxt < hi):
+        nxt = 0.5 * (lo + hi)
+    return nxt, lo, hi, abs(nxt - w) <= tol or hi - lo <= tol
+
+
 @njit(cache=True)
 def car_corner_limit2(k, s, gn, kn, env):
     """(v^2, d v^2 / d|k|) at which |k| v^2 = s ay_max. On a flat road by a bisection over
     the nodes' limiting curvatures (E_KC), then the cell's linear piece; else by Newton's
-    method on phi(w) = s ay_max(w) - |k| w kept inside a bracket (bisection where a step leaves
-    it). (inf, 0) where the grip outgrows the curvature over the whole grid."""
+    method on phi(w) = s ay_max(w) - |k| w kept inside a bracket (bisection where a step
+    leaves it). (inf, 0) where the grip outgrows the curvature over the whole grid."""
     ak = abs(k)
     nv = int(env[E_NV])
     dv2 = env[E_DV2]
@@ -188,19 +205,9 @@ def car_corner_limit2(k, s, gn, kn, env):
     tol = 1e-12 * wtop
     for _ in range(60):
         a, da = ay_max(env, load_at(env, gn, kn, w), w)
-        phi = s * a - w * ak
-        if phi >= 0.0:
-            lo = w
-        else:
-            hi = w
-        slope = s * da - ak
-        nxt = w - phi / slope if slope < 0.0 else 0.5 * (lo + hi)
-        if not (lo < nxt < hi):
-            nxt = 0.5 * (lo + hi)
-        if abs(nxt - w) <= tol or hi - lo <= tol:
-            w = nxt
+        w, lo, hi, done = _newton_step(w, s * a - w * ak, s * da - ak, lo, hi, tol)
+        if done:
             break
-        w = nxt
     a, da = ay_max(env, load_at(env, gn, kn, w), w)
     den = ak - s * da
     return w, (-w / den if den > 0.0 else 0.0)
@@ -386,10 +393,9 @@ def shift_charge(env, c0, wmax, w):
 
 
 @njit(cache=True, inline="always")
-def car_accel(w, k, s, gn, kn, kd, env, c):
-    """The car's largest forward acceleration: min(engine, tyres) minus drag, less the share c
-    of its up-shift band's cost (`shift_loss`, `shift_charge`)."""
-    at, _, _ = car_tyre(w, k, s, gn, kn, env, int(env[E_A2]), 0.0)
+def _net_drive(env, w, at, kd, c):
+    """min(engine, the tyres' at) minus drag at speed^2 w, less the share c of the up-shift
+    band's cost (`shift_loss`)."""
     fe, _ = engine(env, w)
     fx = fe if fe < at else at
     a, _, _, _, _ = shift_loss(env, w, fx - kd * w, fx, c)
@@ -397,7 +403,132 @@ def car_accel(w, k, s, gn, kn, kd, env, c):
 
 
 @njit(cache=True, inline="always")
+def car_accel(w, k, s, gn, kn, kd, env, c):
+    """The car's largest forward acceleration: min(engine, tyres) minus drag, less the share c
+    of its up-shift band's cost (`shift_loss`, `shift_charge`)."""
+    at, _, _ = car_tyre(w, k, s, gn, kn, env, int(env[E_A2]), 0.0)
+    return _net_drive(env, w, at, kd, c)
+
+
+@njit(cache=True, inline="always")
 def car_brake(w, k, s, gn, kn, kd, env):
     """The car's largest deceleration: the tyres' (and brakes') force plus drag."""
     bt, _, _ = car_tyre(w, k, s, gn, kn, env, int(env[E_B2]), 0.0)
     return bt + kd * w
+
+
+@njit(cache=True, inline="always")
+def _load_slopes(env, gn, w, base, f2):
+    """The partial by the load gn of ay_max and, base > 0, of the squared tyre table `base`
+    (at speed^2 w and share f^2), where the load's cell has a slope (0 at the grid's ends)."""
+    n = int(env[E_NG])
+    t = (gn - env[E_GN0]) / env[E_DGN] + env[E_GI]
+    if t <= 0.0 or t >= n - 1:
+        return 0.0, 0.0
+    g = int(t)
+    j, tw, inw = _loc(w, env[E_IDV2], int(env[E_NV]))
+    lo, _ = _ay_at(env, g, 0.0, j, tw, inw)
+    hi, _ = _ay_at(env, g + 1, 0.0, j, tw, inw)
+    da = (hi - lo) / env[E_DGN]
+    if base <= 0:
+        return da, 0.0
+    tlo, _, _ = _tyre_at(env, base, g, 0.0, j, tw, inw, f2)
+    thi, _, _ = _tyre_at(env, base, g + 1, 0.0, j, tw, inw, f2)
+    return da, (thi - tlo) / env[E_DGN]
+
+
+@njit(cache=True, inline="always")
+def car_tyre3(w, ay, s, gn, kn, env, base, delta):
+    """`car_tyre` on a 3-D road: the tyres' largest force per unit mass of table `base` at
+    speed^2 w while they give the lateral force ay (signed; the banking's gravity included),
+    under the load gn + (kn - k_df) v^2 the tables are read at (kn with the banking's share).
+    Returns (a, da/dw, da/day, da/dload): w at fixed ay and load, for the adjoint to chain."""
+    gl = load_at(env, gn, kn, w)
+    g, tg, j, tw, inw = _cells(env, gl, w)
+    a, da = _ay_at(env, g, tg, j, tw, inw)
+    am = s * a
+    f2 = 1.0
+    dfw = 0.0
+    dfy = 0.0
+    dfa = 0.0  # d f^2 / d ay_max
+    if am > 0.0:
+        inv = 1.0 / am
+        r = ay * inv
+        if r * r < 1.0:
+            f2 = r * r
+            dfw = -2.0 * f2 * da * s * inv
+            dfy = 2.0 * r * inv
+            dfa = -2.0 * f2 / a if a > 0.0 else 0.0
+    t, dtw, dtf = _tyre_at(env, base, g, tg, j, tw, inw, f2)
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    root = math.sqrt(t + delta * delta)
+    c = 0.5 * s / root
+    dal, dtl = _load_slopes(env, gl, w, base, f2)
+    return (s * (root - delta), c * (dtw + dtf * dfw), c * dtf * dfy,
+            c * (dtl + dtf * dfa * dal))
+
+
+@njit(cache=True, inline="always")
+def car_accel3(w, ay, s, gn, kn, kd, env, c):
+    """`car_accel` on a 3-D road (lateral force ay, `car_tyre3`); gravity along the path is
+    the caller's."""
+    at, _, _, _ = car_tyre3(w, ay, s, gn, kn, env, int(env[E_A2]), 0.0)
+    return _net_drive(env, w, at, kd, c)
+
+
+@njit(cache=True, inline="always")
+def car_brake3(w, ay, s, gn, kn, kd, env):
+    """`car_brake` on a 3-D road (lateral force ay, `car_tyre3`)."""
+    bt, _, _, _ = car_tyre3(w, ay, s, gn, kn, env, int(env[E_B2]), 0.0)
+    return bt + kd * w
+
+
+@njit(cache=True, inline="always")
+def _phi3(env, w, a, b, s, gn, kl, cc, ss):
+    """The grip left at speed^2 w on a 3-D road, s ay_max(load) - |w a + b|, and its
+    partials by w (the table's slope and the load's) and by the curvature (through the
+    demand, a = k cc + E, and the load, kl = kn - k ss)."""
+    y = w * a + b
+    gl = load_at(env, gn, kl, w)
+    am, dam = ay_max(env, gl, w)
+    dl, _ = _load_slopes(env, gl, w, 0, 0.0)
+    sg = 1.0 if y >= 0.0 else -1.0
+    return (s * am - sg * y, s * (dam + dl * (kl - env[E_KDF])) - sg * a,
+            -sg * w * cc - s * dl * ss * w)
+
+
+@njit(cache=True)
+def car_corner_limit3(k, s, gn, kn, env, road, i):
+    """(w, dw/dk): the car's cornering limit's speed^2 on a 3-D road, vertex i of `road`
+    (`kernels.road`): the largest w with |w a + b| = s ay_max(load(w), w), a = k C
+    + E and b = GY the lateral force's terms, the load gn + (kn - k S - k_df) w; by Newton's
+    method in a bracket (as `car_corner_limit2` off a flat road). (inf, 0) where the grip
+    outgrows the demand over the whole grid; 0 where even at rest it does not hold the car
+    (a banking steeper than the grip)."""
+    cc = road[RD_C, i]
+    ss = road[RD_S, i]
+    a = k * cc + road[RD_E, i]
+    b = road[RD_GY, i]
+    kl = kn - k * ss
+    nv = int(env[E_NV])
+    wtop = (nv - 1) * env[E_DV2]
+    top, _, _ = _phi3(env, wtop, a, b, s, gn, kl, cc, ss)
+    if top >= 0.0:
+        return np.inf, 0.0
+    p0, _, _ = _phi3(env, 0.0, a, b, s, gn, kl, cc, ss)
+    if p0 < 0.0:
+        return 0.0, 0.0
+    lo = 0.0
+    hi = wtop
+    w = 0.5 * wtop
+    # to rounding (Newton converges quadratically: a looser stop leaves the limit's last
+    # digits to the iteration count, noise that the gradient's differences would see)
+    tol = 1e-15 * wtop
+    for _ in range(100):
+        f, df, _ = _phi3(env, w, a, b, s, gn, kl, cc, ss)
+        w, lo, hi, done = _newton_step(w, f, df, lo, hi, tol)
+        if done:
+            break
+    f, df, dk = _phi3(env, w, a, b, s, gn, kl, cc, ss)
+    return w, (-dk / df if df < 0.0 else 0.0)

@@ -32,14 +32,18 @@ from .envelope import (
     E_MU,
     E_VTOP2,
     car_accel,
+    car_accel3,
     car_brake,
+    car_brake3,
     car_corner_limit2,
+    car_corner_limit3,
     gearbox_arrive,
     gearbox_start,
     gearbox_step,
     shift_charge,
 )
 from .geometry import geometry
+from .road import RD_C, RD_E, RD_GN, RD_GT, RD_GY, RD_KV, RD_S, RD_SEC
 
 
 @njit(cache=True, inline="always")
@@ -183,6 +187,115 @@ def model_top_speed2(kd, pm, env):
     return env[E_VTOP2] if env.shape[0] > 0 else top_speed2(kd, pm)
 
 
+@njit(cache=True, inline="always")
+def demand3(w, k, road, i):
+    """The lateral force per unit mass (signed, to the left) the tyres give on a 3-D road at
+    speed^2 w and ground curvature k (signed): w (k C + E) + GY."""
+    return w * (k * road[RD_C, i] + road[RD_E, i]) + road[RD_GY, i]
+
+
+@njit(cache=True, inline="always")
+def load3(kl, k, road, i):
+    """The load's term per v^2 on a 3-D road at ground curvature k (signed): k_n less the
+    share of the curvature's acceleration that pushes off the road's normal, k S (a turn
+    towards the low side of the banking loads the car)."""
+    return kl - k * road[RD_S, i]
+
+
+@njit(cache=True, inline="always")
+def grip_t3(v2, ay, mu, g, kl):
+    """Tangential grip left at speed^2 v2 with lateral force ay under the load g + kl v2
+    (2.15 on a 3-D road)."""
+    ag = mu * (g + kl * v2)
+    x = ag * ag - ay * ay
+    return math.sqrt(x) if x > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def corner_limit3(k, mu, g, kl, road, i):
+    """The point mass's cornering limit's speed^2 on a 3-D road: the largest w with
+    |w (k C + E) + GY| <= mu (g + (kl - k S) w), each side of the absolute value a linear
+    bound (3.2 with banking); inf where neither bounds it."""
+    a = k * road[RD_C, i] + road[RD_E, i]
+    b = road[RD_GY, i]
+    kn = load3(kl, k, road, i)
+    ub = np.inf
+    for sg in (1.0, -1.0):
+        c = sg * a - mu * kn
+        r = mu * g - sg * b
+        if c > 1e-12:
+            x = r / c if r > 0.0 else 0.0
+            if x < ub:
+                ub = x
+    return ub
+
+
+@njit(cache=True, inline="always")
+def vertex_limit3(k, mu, g, kl, env, road, i):
+    """`vertex_limit2` on a 3-D road (vertex i of `road`)."""
+    if env.shape[0] > 0:
+        u, _ = car_corner_limit3(k, mu / env[E_MU], g, kl, env, road, i)
+        return u
+    return corner_limit3(k, mu, g, kl, road, i)
+
+
+@njit(cache=True, inline="always")
+def forward_step3(cur, lim, k, mu, di, g, kl, kd, pm, env, c0, wmax, road, i):
+    """`forward_step` on a 3-D road (the segment from vertex i, di its 3-D length): the
+    lateral force and the load of the banking (`demand3`, `load3`), and gravity along the
+    path taken from the acceleration; computed always, as a climb may slow the car."""
+    ay = demand3(cur, k, road, i)
+    kn = load3(kl, k, road, i)
+    if env.shape[0] > 0:
+        c, _, _, _ = shift_charge(env, c0, wmax, cur)
+        a = car_accel3(cur, ay, mu / env[E_MU], g, kn, kd, env, c)
+    else:
+        a = grip_t3(cur, ay, mu, g, kn)
+        if cur > 0.0:
+            drive = pm / math.sqrt(cur) - kd * cur
+            a = drive if drive < a else a
+    nxt = cur + 2.0 * di * (a - road[RD_GT, i])
+    if nxt < 0.0:
+        nxt = 0.0
+    return lim if lim < nxt else nxt
+
+
+@njit(cache=True, inline="always")
+def backward_step3(cur, cap, k, mu, di, g, kl, kd, env, road, j):
+    """`backward_step` on a 3-D road (at vertex j, the segment's end): braking plus drag plus
+    gravity along the path (a climb helps the brakes)."""
+    if cur >= cap:
+        return cap
+    ay = demand3(cur, k, road, j)
+    kn = load3(kl, k, road, j)
+    if env.shape[0] > 0:
+        b = car_brake3(cur, ay, mu / env[E_MU], g, kn, kd, env)
+    else:
+        b = grip_t3(cur, ay, mu, g, kn) + kd * cur
+    prv = cur + 2.0 * di * (b + road[RD_GT, j])
+    if prv < 0.0:
+        prv = 0.0
+    return cap if cap < prv else prv
+
+
+@njit(cache=True)
+def road_load(n, kdf, road):
+    """The load terms and no speed cap: the flat road's (`flat_load`) or, road not empty, its
+    normal gravity g_n = GN and k_n = k_df + KV at each vertex."""
+    if road.shape[0] == 0:
+        return flat_load(n, kdf)
+    return road[RD_GN].copy(), kdf + road[RD_KV], np.full(n, np.inf)
+
+
+@njit(cache=True)
+def road_lengths(d, road):
+    """The segments' lengths along the road: d itself on a flat road, else d times SEC (the
+    passes and the time sum take a 3-D road's path lengths)."""
+    if road.shape[0] == 0:
+        return d
+    return d * road[RD_SEC]
+
+
 @njit(cache=True)
 def flat_load(n, kdf):
     """The flat road's load terms and no speed cap: g_n = g, k_n = k_df, cap2 = inf."""
@@ -190,7 +303,7 @@ def flat_load(n, kdf):
 
 
 @njit(cache=True)
-def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env):
+def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env, road):
     """Fill v2 (speed^2 at each point) for curvature k, segments d, grip mu, the load
     g_n + k_n v^2 per unit mass and the speed^2 cap cap2 at each point (arrays), under the
     point mass (env empty) or the car's envelope `env` (`kernels.envelope`).
@@ -198,12 +311,18 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, en
     mode 0 flying, 1 standing, 2 open; vlim2 and fwd are scratch (fwd ends as the forward
     pass's profile); gs (4, n) receives the car's gearbox state at each point after the
     forward pass (`forward_state`), which a window of the forward pass restarts from.
+    `road` (`RD_ROWS`, n) is a 3-D road's orientation terms (empty: flat; then d are its
+    path lengths, `road_lengths`, and g_n, k_n its loads, `road_load`).
     Returns the end speed^2 (the point after the last segment: point 0 again for standing,
     unused otherwise)."""
     n = k.shape[0]
+    road3 = road.shape[0] > 0
     start = 0
     for i in range(n):
-        lim = vertex_limit2(k[i], mu[i], g_n[i], k_n[i], env)
+        if road3:
+            lim = vertex_limit3(k[i], mu[i], g_n[i], k_n[i], env, road, i)
+        else:
+            lim = vertex_limit2(k[i], mu[i], g_n[i], k_n[i], env)
         vlim2[i] = lim if lim < cap2[i] else cap2[i]
         if vlim2[i] < vlim2[start]:
             start = i
@@ -219,8 +338,12 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, en
                 if i >= n:
                     i -= n
                 j = i + 1 if i + 1 < n else 0
-                nxt = forward_step(cur, vlim2[j], k[i], mu[i], d[i], g_n[i], k_n[i], kd, pm,
-                                   vtop2, env, c0, wmax)
+                if road3:
+                    nxt = forward_step3(cur, vlim2[j], k[i], mu[i], d[i], g_n[i], k_n[i], kd,
+                                        pm, env, c0, wmax, road, i)
+                else:
+                    nxt = forward_step(cur, vlim2[j], k[i], mu[i], d[i], g_n[i], k_n[i], kd,
+                                       pm, vtop2, env, c0, wmax)
                 gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, nxt)
                 if lap == 1 and nxt == v2[j] and same_state(gs, j, gd, c0, wmax, wlow):
                     break
@@ -237,7 +360,12 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, en
                 if j < 0:
                     j += n
                 i = j - 1 if j > 0 else n - 1
-                prv = backward_step(cur, fwd[i], k[j], mu[j], d[i], g_n[j], k_n[j], kd, env)
+                if road3:
+                    prv = backward_step3(cur, fwd[i], k[j], mu[j], d[i], g_n[j], k_n[j], kd,
+                                         env, road, j)
+                else:
+                    prv = backward_step(cur, fwd[i], k[j], mu[j], d[i], g_n[j], k_n[j], kd,
+                                        env)
                 if lap == 1 and prv == v2[i]:
                     break
                 v2[i] = prv
@@ -252,8 +380,12 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, en
     put_state(gs, 0, gd, c0, wmax, wlow)
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
-        cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2, env,
-                           c0, wmax)
+        if road3:
+            cur = forward_step3(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, env,
+                                c0, wmax, road, q)
+        else:
+            cur = forward_step(cur, vlim2[j], k[q], mu[q], d[q], g_n[q], k_n[q], kd, pm, vtop2,
+                               env, c0, wmax)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
         if q + 1 < n:
             v2[q + 1] = cur
@@ -264,7 +396,11 @@ def speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, en
     cur = end
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
-        cur = backward_step(cur, v2[q], k[j], mu[j], d[q], g_n[j], k_n[j], kd, env)
+        if road3:
+            cur = backward_step3(cur, v2[q], k[j], mu[j], d[q], g_n[j], k_n[j], kd, env, road,
+                                 j)
+        else:
+            cur = backward_step(cur, v2[q], k[j], mu[j], d[q], g_n[j], k_n[j], kd, env)
         v2[q] = cur
     return end
 
@@ -289,9 +425,9 @@ def segment_times(v2, d, mode, end2, t):
 
 
 @njit(cache=True)
-def lap_time_kernel(p, mu, kdf, kd, pm, mode, env):
-    """The flat road's lap time only (the optimizers' fitness), point mass (env empty) or car:
-    one call, no Python overhead."""
+def lap_time_kernel(p, mu, kdf, kd, pm, mode, env, road):
+    """The lap time only (the optimizers' fitness), point mass (env empty) or car, on a flat
+    road or a 3-D one (`road`): one call, no Python overhead."""
     n = p.shape[0]
     k = np.empty(n)
     d = np.empty(n)
@@ -300,6 +436,7 @@ def lap_time_kernel(p, mu, kdf, kd, pm, mode, env):
     t = np.empty(n)
     gs = np.empty((4, n))
     geometry(p, mode != 2, k, d)
-    g_n, k_n, cap2 = flat_load(n, kdf)
-    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t, gs, env)
+    d = road_lengths(d, road)
+    g_n, k_n, cap2 = road_load(n, kdf, road)
+    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t, gs, env, road)
     return segment_times(v2, d, mode, end2, t)

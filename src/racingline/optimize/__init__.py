@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..laptime import LapResult, lap_time
+from ..road import road_of
 from ..track import Track, offsets_from_line, place_stations
 from ..vehicle import Vehicle
 from . import curvature, genetic, linear, mintime, nlp, registry, spring
@@ -30,6 +31,9 @@ from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCall
 
 #: the methods' names, in the registry's order
 METHODS = registry.names()
+#: the methods whose lap-time passes are still the flat road's (issue 18): on a 3-D track they
+#: would optimize another estimate than the one their line is timed with
+FLAT_ONLY = ("linear", "nlp")
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,6 +160,10 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     last one with done=True (racingline.console shows them as a progress bar)."""
     spec = registry.get(method)
     spec.check(options)
+    if track.is_3d and objective == "time" and method in FLAT_ONLY:
+        raise InputError(f"method '{method}': times a line on a flat road only so far, and "
+                         f"track '{track.name}' has heights or banking (mintime and ga model "
+                         "the 3-D road)")
     pin_list = tuple(pins)
     if pin_list:
         stations = np.array([float(st) for st, _ in pin_list])
@@ -178,7 +186,8 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     runtime = time.perf_counter() - t0
     offsets = res.offsets
     points = track.points(offsets)
-    lap = lap_time(points, vehicle, mode=mode, mu_scale=track.mu_scale, model=model)
+    lap = lap_time(points, vehicle, mode=mode, mu_scale=track.mu_scale, model=model,
+                   road=road_of(track))
     return OptimizeResult(track, vehicle, method, objective, offsets, points, lap,
                           problem.evaluate(offsets), runtime, int(res.evaluations),
                           int(res.iterations), tuple(res.history), int(res.status),

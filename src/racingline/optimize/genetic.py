@@ -35,7 +35,7 @@ ORIGINAL_RATE = 0.90
 
 
 @njit(cache=True, parallel=True)
-def evaluate_population(r, nrm, genes, obj, mu, kdf, kd, pm, mode, env):
+def evaluate_population(r, nrm, genes, obj, mu, kdf, kd, pm, mode, env, road):
     """Objective of each row of genes (pop, n) as offsets on the track (r, nrm)."""
     pop, n = genes.shape
     out = np.empty(pop)
@@ -44,7 +44,7 @@ def evaluate_population(r, nrm, genes, obj, mu, kdf, kd, pm, mode, env):
         for i in range(n):
             p[i, 0] = r[i, 0] + genes[c, i] * nrm[i, 0]
             p[i, 1] = r[i, 1] + genes[c, i] * nrm[i, 1]
-        out[c] = objective_kernel(p, obj, mu, kdf, kd, pm, mode, env)
+        out[c] = objective_kernel(p, obj, mu, kdf, kd, pm, mode, env, road)
     return out
 
 
@@ -106,10 +106,11 @@ def run(problem, init: np.ndarray | None = None, *, population: int = 50,
     nrm = np.ascontiguousarray(problem.track.normals)
     ka = problem.kernel_args
     obj, mu, kdf, kd, pm, mode, env = ka.obj, ka.mu, ka.kdf, ka.kd, ka.pm, ka.mode, ka.env
+    road = ka.road
 
     def fitness_of(genes: np.ndarray) -> np.ndarray:
         return evaluate_population(r, nrm, np.ascontiguousarray(genes), obj, mu, kdf, kd, pm,
-                                   mode, env)
+                                   mode, env, road)
 
     fit = fitness_of(pop)
     history = [float(fit.min())]

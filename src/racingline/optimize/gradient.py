@@ -38,18 +38,30 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernels import arrive_state, geometry, model_top_speed2, put_state, same_state, start_state
+from ..kernels import (
+    arrive_state,
+    corner_limit3,
+    geometry,
+    model_top_speed2,
+    put_state,
+    same_state,
+    start_state,
+)
 from ..kernels.envelope import (
     E_A2,
     E_B2,
+    E_KDF,
     E_MU,
     car_corner_limit2,
+    car_corner_limit3,
     car_tyre,
+    car_tyre3,
     engine,
     gearbox_step,
     shift_charge,
     shift_loss,
 )
+from ..kernels.road import RD_C, RD_E, RD_GN, RD_GT, RD_GY, RD_KV, RD_S, RD_SEC
 from ..vehicle import G
 
 
@@ -81,12 +93,66 @@ def _grip_t(w, kap, mu, kdf, delta):
     return root - delta, c * (2.0 * ag * mu * kdf - 2.0 * w * kap * kap), c * (-2.0 * w * w * kap)
 
 
+@njit(cache=True, inline="always")
+def _grip_t3(w, kap, mu, road, i, kdf, delta):
+    """a_grip,t (2.15) on a 3-D road (`kernels.road`, vertex i) at speed^2 w and signed
+    ground curvature kap: sqrt((mu N)^2 - F_y^2), N = GN + (k_df + KV - kap S) w and F_y =
+    w (kap C + E) + GY, smoothed by delta; partials by w and kap."""
+    kn = kdf + road[RD_KV, i] - kap * road[RD_S, i]
+    ag = mu * (road[RD_GN, i] + kn * w)
+    a = kap * road[RD_C, i] + road[RD_E, i]
+    ay = w * a + road[RD_GY, i]
+    x = ag * ag - ay * ay
+    if x <= 0.0:
+        return 0.0, 0.0, 0.0
+    root = math.sqrt(x + delta * delta)
+    c = 1.0 / root
+    return (root - delta, c * (ag * mu * kn - ay * a),
+            c * (-ag * mu * road[RD_S, i] * w - ay * road[RD_C, i] * w))
+
+
+@njit(cache=True, inline="always")
+def _car_tyre3(w, kap, s, road, i, kdf, env, base, delta):
+    """The car's tyre force of table `base` on a 3-D road (`kernels.envelope.car_tyre3`) at
+    speed^2 w and signed ground curvature kap, with its partials by w and kap through the
+    lateral force and the load."""
+    kn = kdf + road[RD_KV, i] - kap * road[RD_S, i]
+    a = kap * road[RD_C, i] + road[RD_E, i]
+    ay = w * a + road[RD_GY, i]
+    t, tw, ty, tl = car_tyre3(w, ay, s, road[RD_GN, i], kn, env, base, delta)
+    return (t, tw + ty * a + tl * (kn - env[E_KDF]),
+            ty * road[RD_C, i] * w - tl * road[RD_S, i] * w)
+
+
+@njit(cache=True, inline="always")
+def _limit3_slope(kap, mu, kdf, road, i, u):
+    """d u / d kappa of the point mass's cornering limit on a 3-D road, u = r / c at its
+    active bound (`kernels.corner_limit3`: c = +-(kappa C + E) - mu (k_n - kappa S)): -u/c
+    dc/dkappa; 0 where no bound or the limit is 0."""
+    if math.isinf(u) or u <= 0.0:
+        return 0.0
+    a = kap * road[RD_C, i] + road[RD_E, i]
+    kn = kdf + road[RD_KV, i] - kap * road[RD_S, i]
+    best = 0.0
+    slope = 0.0
+    for sg in (1.0, -1.0):
+        c = sg * a - mu * kn
+        if c > 1e-12:
+            x = (mu * road[RD_GN, i] - sg * road[RD_GY, i]) / c
+            if slope == 0.0 or x < best:
+                best = x
+                slope = -x / c * (sg * road[RD_C, i] + mu * road[RD_S, i])
+    return slope
+
+
 @njit(cache=True)
-def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k, d, u, vx, f,
-                      v, tape, ix, gst, grad):
+def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p, gp, k, d, u,
+                      vx, f, v, tape, ix, gst, grad):
     """Lap time (mode 0 flying, 1 standing, 2 open) of the line with offsets o and its gradient
     (written into grad), under the point mass (env empty) or the car's envelope env (the
-    tables' interpolation differentiated as it is: piecewise linear); smoothed for eps > 0
+    tables' interpolation differentiated as it is: piecewise linear), on a flat road or a 3-D
+    one (`road`, `kernels.road`: its terms are the vertices', constant in the offsets, and
+    d the path's lengths, SEC times the ground's); smoothed for eps > 0
     (see the module), the soft minima's widths scaled by the fixed segment lengths dref (the
     centre line's). Scratch: p, gp (n, 2); k, d, u (n,: v_lim^2); vx (int, 2n + 1); f, v
     (2n + 1,); tape (10, 2n + 1); ix (int, 2, 2n + 1); gst (4, 2n + 1: the gearbox's state
@@ -101,10 +167,24 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         p[i, 0] = r[i, 0] + o[i] * nrm[i, 0]
         p[i, 1] = r[i, 1] + o[i] * nrm[i, 1]
     geometry(p, mode != 2, k, d)
-    # u = v_lim^2 = mu g / (|kappa| - mu k_df) (3.2), inf where there is no limit
+    road3 = road.shape[0] > 0
+    dg = d.copy() if road3 else d  # the ground's segments (the geometry's adjoint)
+    if road3:
+        for i in range(n):
+            d[i] *= road[RD_SEC, i]
+    # u = v_lim^2 = mu g / (|kappa| - mu k_df) (3.2), inf where there is no limit; on a 3-D
+    # road du is d u / d kappa (signed), else d u / d|kappa| for the car
     start = 0
     for i in range(n):
-        if car:
+        if road3:
+            if car:
+                u[i], du[i] = car_corner_limit3(k[i], mu[i] / mu_ref, road[RD_GN, i],
+                                                kdf + road[RD_KV, i], env, road, i)
+            else:
+                u[i] = corner_limit3(k[i], mu[i], road[RD_GN, i], kdf + road[RD_KV, i],
+                                     road, i)
+                du[i] = _limit3_slope(k[i], mu[i], kdf, road, i, u[i])
+        elif car:
             u[i], du[i] = car_corner_limit2(k[i], mu[i] / mu_ref, G, kdf, env)
         else:
             den = abs(k[i]) - mu[i] * kdf
@@ -158,7 +238,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         # minimum at most tau log 2 below): where even that leaves the speed above the next
         # limit by more than the soft minimum's reach, the step is the limit exactly (its
         # partials 1 by it, 0 else) and the drive and grip need no lookup
-        if u[j] > 1e-9 and w * (1.0 - 2.0 * d[h] * kd) - u[j] > (
+        climb = 2.0 * d[h] * road[RD_GT, h] if road3 and road[RD_GT, h] > 0.0 else 0.0
+        if u[j] > 1e-9 and w * (1.0 - 2.0 * d[h] * kd) - climb - u[j] > (
                 25.0 * tau + 2.0 * d[h] * eps * mu[h] * G + 1e-12 * w):
             f[q + 1] = u[j]
             tape[0, q] = 1.0
@@ -171,8 +252,12 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
             dmax = 0.0  # d a_a / d wmax, d a_a / d wlow (through the shift charge)
             dlow = 0.0
             if car:  # min(engine, tyres) - drag
-                at, dat_w, dat_k = car_tyre(w, k[h], mu[h] / mu_ref, G, kdf, env, a2,
-                                            0.1 * eps * mu[h] * G)
+                if road3:
+                    at, dat_w, dat_k = _car_tyre3(w, k[h], mu[h] / mu_ref, road, h, kdf, env,
+                                                  a2, 0.1 * eps * mu[h] * G)
+                else:
+                    at, dat_w, dat_k = car_tyre(w, k[h], mu[h] / mu_ref, G, kdf, env, a2,
+                                                0.1 * eps * mu[h] * G)
                 fe, dfe = engine(env, w)
                 fx, sd, st = _smin(fe, at, eps * mu[h] * G)
                 dfx_w = sd * dfe + st * dat_w
@@ -183,7 +268,11 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
                 dlow = hc * dc0 * rr
                 kfac = (hq + hf) * st
             else:
-                at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
+                if road3:
+                    at, dat_w, dat_k = _grip_t3(w, k[h], mu[h], road, h, kdf,
+                                                0.1 * eps * mu[h] * G)
+                else:
+                    at, dat_w, dat_k = _grip_t(w, k[h], mu[h], kdf, 0.1 * eps * mu[h] * G)
                 if w > 0.0:
                     drive = pm / math.sqrt(w) - kd * w
                     aa, sd, st = _smin(drive, at, eps * mu[h] * G)
@@ -191,6 +280,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
                 else:
                     aa, st, daa_w = at, 1.0, dat_w
                 kfac = st
+            if road3:  # gravity along the path
+                aa -= road[RD_GT, h]
             prop = w + 2.0 * d[h] * aa
             if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
                 prop, kfac, daa_w, aa, dmax, dlow = 1e-9, 0.0, -0.5 / d[h], 0.0, 0.0, 0.0
@@ -243,7 +334,15 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
             tape[6, q] = 0.0
             tape[7, q] = 0.0
         else:
-            if car:  # the tyres' and brakes' force
+            if road3:
+                if car:
+                    at, dat_w, dat_k = _car_tyre3(w, k[j], mu[j] / mu_ref, road, j, kdf, env,
+                                                  b2, 0.1 * eps * mu[j] * G)
+                else:
+                    at, dat_w, dat_k = _grip_t3(w, k[j], mu[j], road, j, kdf,
+                                                0.1 * eps * mu[j] * G)
+                at += road[RD_GT, j]  # a climb helps the brakes (no partial: a constant)
+            elif car:  # the tyres' and brakes' force
                 at, dat_w, dat_k = car_tyre(w, k[j], mu[j] / mu_ref, G, kdf, env, b2,
                                             0.1 * eps * mu[j] * G)
             else:
@@ -314,8 +413,15 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
     # v_lim^2 by |kappa|: -v_lim^4 / (mu g) (the car's: its own), with the sign of kappa
     for i in range(n):
         if gu[i] != 0.0 and not math.isinf(u[i]):
+            if road3:
+                gk[i] += gu[i] * du[i]
+                continue
             dk = du[i] if car else -u[i] * u[i] / (mu[i] * G)
             gk[i] += gu[i] * dk * (1.0 if k[i] >= 0.0 else -1.0)
+    # a 3-D road's path lengths are SEC times the ground's
+    if road3:
+        for i in range(n):
+            gd[i] *= road[RD_SEC, i]
     # geometry: kappa_i (signed) from P_h, P_i, P_j; d_i from P_i, P_j
     for i in range(n):
         gp[i, 0] = 0.0
@@ -324,8 +430,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
     for i in range(n):
         j = i + 1 if i + 1 < n else 0
         if closed or i + 1 < n:
-            ux = (p[j, 0] - p[i, 0]) / d[i]
-            uy = (p[j, 1] - p[i, 1]) / d[i]
+            ux = (p[j, 0] - p[i, 0]) / dg[i]
+            uy = (p[j, 1] - p[i, 1]) / dg[i]
             gp[j, 0] += gd[i] * ux
             gp[j, 1] += gd[i] * uy
             gp[i, 0] -= gd[i] * ux
@@ -340,8 +446,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, p, gp, k
         by = p[j, 1] - p[i, 1]
         cx = p[j, 0] - p[h, 0]
         cy = p[j, 1] - p[h, 1]
-        la = d[h]
-        lb = d[i]
+        la = dg[h]
+        lb = dg[i]
         lc = math.sqrt(cx * cx + cy * cy)
         prod = la * lb * lc
         if prod == 0.0:
@@ -365,13 +471,14 @@ class TimeGradient:
     arrays."""
 
     def __init__(self, problem) -> None:
-        _obj, _closed, mu, kdf, kd, pm, mode, env = problem.kernel_args
+        _obj, _closed, mu, kdf, kd, pm, mode, env, road = problem.kernel_args
         n = problem.n
         xy = np.ascontiguousarray(problem.track.xy, dtype=np.float64)
         dref = np.hypot(*(np.roll(xy, -1, axis=0) - xy).T)
         self.args = (xy, np.ascontiguousarray(problem.track.normals, dtype=np.float64), dref,
                      np.ascontiguousarray(mu, dtype=np.float64), float(kdf), float(kd),
-                     float(pm), int(mode), np.ascontiguousarray(env, dtype=np.float64))
+                     float(pm), int(mode), np.ascontiguousarray(env, dtype=np.float64),
+                     np.ascontiguousarray(road, dtype=np.float64))
         m = 2 * n + 1
         self.scratch = (np.empty((n, 2)), np.empty((n, 2)), np.empty(n), np.empty(n),
                         np.empty(n), np.empty(m, dtype=np.int64), np.empty(m), np.empty(m),
@@ -472,7 +579,8 @@ def _two_loop(dirn, S, Y, rho, alpha, mask, stored, head, memory, pre, work):
 
 
 @njit(cache=True)
-def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_iter, memory,
+def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, max_iter,
+                  memory,
                   ftol, pre, scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix, gst, S, Y, rho,
                   mem):
     """Projected L-BFGS on the (smoothed) lap time inside the box lo <= x <= hi, in place.
@@ -496,7 +604,7 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
     work = np.empty(n)
     for i in range(n):
         x[i] = min(max(x[i], lo[i]), hi[i])
-    fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
+    fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, scratch_p,
                            scratch_gp, k, d, u, vx, f, v, tape, ix, gst, g)
     evals = 1
     stored = mem[0]
@@ -538,8 +646,8 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, max_
                 xi = lo[i] if xi < lo[i] else (hi[i] if xi > hi[i] else xi)
                 xn[i] = xi
                 lin += g[i] * (xi - x[i])
-            fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, env, eps, scratch_p,
-                                   scratch_gp, k, d, u, vx, f, v, tape, ix, gst, gn)
+            fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps,
+                                   scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix, gst, gn)
             evals += 1
             if fn <= fx + 1e-4 * lin:
                 accepted = True

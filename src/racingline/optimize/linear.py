@@ -26,6 +26,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..kernels import (
+    FLAT_ROAD,
     backward_step,
     copy_state,
     flat_load,
@@ -111,7 +112,7 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
             trials += 1
             if obj == TIME:
                 val = objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode,
-                                              env, v2, vlim2, t)
+                                              env, v2, vlim2, t, FLAT_ROAD)
             else:
                 val = cur - base_local + local_term(p, k, d, i, obj, closed)
             if val < best - REL_TOL * abs(best):
@@ -270,7 +271,7 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
                                         tseg, fw, gw, vw, tw, env)
             if flen < 0:
                 fulls += 1
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts, gws, env)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts, gws, env, FLAT_ROAD)
                 val = segment_times(v2s, d, 0, 0.0, ts)
             else:
                 val = total + delta
@@ -284,7 +285,7 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
             delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v,
                                         tseg, fw, gw, vw, tw, env)
             if flen < 0:
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f, gs, env)
+                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f, gs, env, FLAT_ROAD)
                 total = segment_times(v, d, 0, 0.0, tseg)
             else:
                 _commit(h, flen, vlen, f, gs, v, tseg, fw, gw, vw, tw)
@@ -521,7 +522,8 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
                 if windowed and mode == 0:  # the incremental state, exact each sweep
-                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f, gs, env)
+                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f, gs, env,
+                                  FLAT_ROAD)
                     value = segment_times(v2, d, 0, 0.0, t)
                     before = value
                     value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,

@@ -46,8 +46,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..kernels import FLAT_ROAD, flat_load, geometry, speed_profile
 from ..kernels import envelope as layout
-from ..kernels import flat_load, geometry, speed_profile
 from ..vehicle import G
 
 #: CasADi's interpolants the car model's tables may be read with (nlp.run's envelope_interp)
@@ -158,7 +158,7 @@ def shift_charges(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, 
     gs = np.empty((4, n))
     geometry(p, closed, k, d)
     g_n, k_n, cap2 = flat_load(n, kdf)
-    speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env)
+    speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env, FLAT_ROAD)
     return np.array([layout.shift_charge(env, gs[1, i], gs[2, i], fwd[i])[0] for i in range(n)])
 
 

@@ -11,6 +11,7 @@ from ..errors import InputError
 from ..kernels import KernelArgs
 from ..laptime import MODE_ID, MODELS, MODES, model_table, mu_array
 from ..objectives import objective_id, objective_kernel
+from ..road import road_rows
 from ..track import Track
 from ..vehicle import Vehicle
 
@@ -66,7 +67,8 @@ class LineProblem:
             self._cache["k"] = KernelArgs(objective_id(self.objective), self.track.closed,
                                           mu_array(v, self.n, self.track.mu_scale),
                                           v.k_downforce, v.k_drag, v.power_per_mass,
-                                          MODE_ID[self.mode], model_table(v, self.model))
+                                          MODE_ID[self.mode], model_table(v, self.model),
+                                          road_rows(self.track))
         return self._cache["k"]
 
     def clip(self, offsets: np.ndarray) -> np.ndarray:
@@ -80,7 +82,7 @@ class LineProblem:
         """The objective of the line with these offsets."""
         a = self.kernel_args
         return float(objective_kernel(np.ascontiguousarray(self.points(offsets)), a.obj, a.mu,
-                                      a.kdf, a.kd, a.pm, a.mode, a.env))
+                                      a.kdf, a.kd, a.pm, a.mode, a.env, a.road))
 
     def coarsen(self) -> tuple[LineProblem, np.ndarray]:
         """The problem on every other vertex (the resolution scheme, 5.10) and their indices."""

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, minimum_filter1d
 
-from ..kernels import geometry, segment_times, speed_profile
+from ..kernels import FLAT_ROAD, geometry, segment_times, speed_profile
 from ..laptime import MODE_ID, model_table, mu_array, vehicle_args
 from ..track import Track
 from ..vehicle import G, Vehicle
@@ -153,6 +153,5 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
     v2, vlim2, t = np.empty(n), np.empty(n), np.empty(n)
     mode = MODE_ID["flying"]
     end2 = speed_profile(k, d, mu, np.full(n, G), load, cap2, kd, pm, mode, v2, vlim2, t,
-                         np.empty((4, n)),
-                         model_table(vehicle, model))
+                         np.empty((4, n)), model_table(vehicle, model), FLAT_ROAD)
     return np.sqrt(v2), float(segment_times(v2, d, mode, end2, t))

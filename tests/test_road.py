@@ -1,0 +1,154 @@
+"""The lap-time model on a 3-D road (road.py, kernels.road): banking's share of the cornering
+force and its load, gravity along the path, the vertical curvature's load; a flat road stays
+the flat kernels' figure; mintime's exact gradient on a 3-D road."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from helpers import circle
+
+from racingline.errors import InputError
+from racingline.laptime import lap_time
+from racingline.optimize import optimize
+from racingline.optimize.gradient import TimeGradient
+from racingline.optimize.problem import LineProblem
+from racingline.road import Road, road_of, vertical_curvature
+from racingline.track import Track
+from racingline.vehicle import G, Vehicle
+
+GT = Vehicle.preset("gt")
+#: a point mass with no drag, no downforce and a great deal of power: every limit is grip's
+GRIPPY = GT.replace(name="grippy", mu=1.0, downforce_coefficient=0.0, drag_coefficient=0.0,
+                    power_kw=1e6)
+
+
+def _road(n: int, slope: float = 0.0, bank: float = 0.0, kv: float = 0.0) -> Road:
+    return Road(np.full(n, slope), np.full(n, bank), np.full(n, kv))
+
+
+def _kernel_curvature(xy: np.ndarray) -> float:
+    return lap_time(xy, GRIPPY).curvature_1pm.mean()
+
+
+@pytest.mark.parametrize("model", ["point-mass", "car"])
+def test_a_level_road_times_as_the_flat_kernels(model):
+    """The 3-D passes on a road with no slope, banking or crest give the flat passes' lap
+    time (to rounding: the same arithmetic less a few terms that are 0)."""
+    track = Track("oval", circle(150.0, 120) * [1.0, 0.6], np.full(120, 6.0), np.full(120, 6.0))
+    flat = lap_time(track.xy, GT, model=model)
+    level = lap_time(track.xy, GT, model=model, road=_road(track.n))
+    assert level.time_s == pytest.approx(flat.time_s, rel=1e-12)
+    assert np.allclose(level.v_mps, flat.v_mps, rtol=1e-10)
+
+
+@pytest.mark.parametrize("bank_deg", [10.0, 25.0])
+def test_a_banked_circle_corners_at_the_textbook_speed(bank_deg):
+    """A left-hand circle banked with its outer edge up (negative) by phi: the steady speed
+    with friction mu is v^2 = g (sin phi + mu cos phi) / (kappa (cos phi - mu sin phi))."""
+    xy = circle(100.0, 200)
+    k = _kernel_curvature(xy)
+    phi = math.radians(bank_deg)
+    v2 = G * (math.sin(phi) + math.cos(phi)) / (k * (math.cos(phi) - math.sin(phi)))
+    lap = lap_time(xy, GRIPPY, road=_road(200, bank=-phi))
+    assert lap.v_mps == pytest.approx(np.full(200, math.sqrt(v2)), rel=1e-12)
+    assert lap.time_s == pytest.approx(lap.length_m / math.sqrt(v2), rel=1e-12)
+    # banked the wrong way (outer edge down) the same circle is slower than flat
+    flat = lap_time(xy, GRIPPY)
+    off = lap_time(xy, GRIPPY, road=_road(200, bank=phi))
+    assert off.time_s > flat.time_s > lap.time_s
+
+
+def test_a_crest_unloads_and_a_dip_loads_the_car():
+    """Vertical curvature kappa_v adds kappa_v v^2 to the load: on a circle of ground
+    curvature kappa, v^2 = mu g / (kappa - mu kappa_v)."""
+    xy = circle(100.0, 200)
+    k = _kernel_curvature(xy)
+    for kv in (-0.002, 0.003):
+        lap = lap_time(xy, GRIPPY, road=_road(200, kv=kv))
+        assert lap.v_mps == pytest.approx(np.full(200, math.sqrt(G / (k - kv))), rel=1e-12)
+
+
+@pytest.mark.parametrize("slope_deg", [-6.0, 4.0])
+def test_gravity_along_a_straight_ramp(slope_deg):
+    """From rest up or down a straight ramp of slope theta under grip alone: the speed^2
+    gains 2 (mu g cos theta - g sin theta) per metre of the path (1 / cos theta per metre on
+    the ground)."""
+    n = 101
+    xy = np.column_stack([np.linspace(0.0, 200.0, n), np.zeros(n)])
+    th = math.radians(slope_deg)
+    lap = lap_time(xy, GRIPPY, mode="open", road=_road(n, slope=th))
+    path = 200.0 / math.cos(th)
+    assert lap.length_m == pytest.approx(path, rel=1e-12)
+    a = G * math.cos(th) - G * math.sin(th)
+    assert lap.v_mps[-1] == pytest.approx(math.sqrt(2.0 * a * path), rel=1e-12)
+    assert lap.time_s == pytest.approx(math.sqrt(2.0 * path / a), rel=1e-12)
+
+
+def test_the_road_of_a_rolling_loop():
+    """Heights z = A sin(2 pi s / L) round a loop: the slope and the vertical curvature are
+    the derivatives', attenuated by the Gaussian smoothing (exp(-sigma^2 w^2 / 2)); the
+    banking is carried; a flat track has no road."""
+    n = 400
+    xy = circle(200.0, n)
+    flat = Track("loop", xy, np.full(n, 6.0), np.full(n, 6.0))
+    assert road_of(flat) is None
+    s = flat.s_m
+    w = 2.0 * math.pi / flat.length_m * 3.0
+    z = 4.0 * np.sin(w * s)
+    track = Track("loop", xy, np.full(n, 6.0), np.full(n, 6.0), z_m=z,
+                  banking_rad=np.full(n, -0.1))
+    sigma = 10.0
+    damp = math.exp(-0.5 * (sigma * w) ** 2)
+    road = road_of(track, sigma)
+    dz = 4.0 * w * np.cos(w * s) * damp
+    assert np.allclose(np.tan(road.slope_rad), dz, atol=2e-3 * 4.0 * w)
+    ddz = -4.0 * w * w * np.sin(w * s) * damp
+    assert np.allclose(road.vertical_curvature_1pm, ddz / (1 + dz ** 2) ** 1.5,
+                       atol=2e-3 * 4.0 * w * w)
+    assert np.allclose(road.banking_rad, -0.1)
+    assert np.allclose(vertical_curvature(s, z, flat.length_m, sigma),
+                       road.vertical_curvature_1pm)
+
+
+def _hilly_oval(n: int = 160) -> Track:
+    xy = circle(180.0, n) * [1.0, 0.55]
+    th = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    return Track("hilly", xy, np.full(n, 7.0), np.full(n, 7.0), z_m=6.0 * np.sin(2.0 * th),
+                 banking_rad=-0.15 - 0.1 * np.cos(2.0 * th))
+
+
+@pytest.mark.parametrize("model", ["point-mass", "car"])
+def test_mintimes_gradient_on_a_3d_road(model):
+    """The adjoint on a 3-D road: its value is the lap time's, and its gradient the
+    central differences' (smoothed passes, where the estimate is differentiable)."""
+    track = _hilly_oval()
+    problem = LineProblem(track, GT, model=model)
+    rng = np.random.default_rng(3)
+    lo, hi = problem.bounds
+    o = np.clip(rng.normal(0.0, 1.5, track.n), lo, hi)
+    grad_of = TimeGradient(problem)
+    value, _ = grad_of(o)
+    ref = lap_time(track.points(o), GT, model=model, road=road_of(track))
+    assert value == pytest.approx(ref.time_s, rel=1e-12)
+    _, grad = grad_of(o, 0.05)
+    for i in rng.choice(track.n, 8, replace=False):
+        e = np.zeros(track.n)
+        e[i] = 1e-6
+        fd = (grad_of(o + e, 0.05)[0] - grad_of(o - e, 0.05)[0]) / 2e-6
+        assert grad[i] == pytest.approx(fd, rel=1e-4, abs=1e-7)
+
+
+def test_mintime_on_a_banked_oval_uses_the_banking():
+    """mintime's line on a 3-D track is timed on its road, and the banking (outer edge up)
+    makes it faster than the same oval flat; methods still flat refuse a 3-D track."""
+    track = _hilly_oval()
+    res = optimize(track, GT)
+    assert res.time_s == pytest.approx(
+        lap_time(res.points, GT, road=road_of(track)).time_s, rel=1e-12)
+    flat = optimize(Track("flat", track.xy, track.width_right_m, track.width_left_m), GT)
+    assert res.time_s < 0.97 * flat.time_s
+    with pytest.raises(InputError, match="method 'linear'"):
+        optimize(track, GT, method="linear")
