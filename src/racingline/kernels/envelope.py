@@ -418,23 +418,68 @@ def car_brake(w, k, s, gn, kn, kd, env):
 
 
 @njit(cache=True, inline="always")
-def _load_slopes(env, gn, w, base, f2):
-    """The partial by the load gn of ay_max and, base > 0, of the squared tyre table `base`
-    (at speed^2 w and share f^2), where the load's cell has a slope (0 at the grid's ends)."""
+def _cells3(env, gn, w):
+    """`_cells` with the load's cell always spanning two layers (no snap to E_GN0: the value
+    is the same) and a sixth value: 1.0 where gn is inside the load grid (the tables have a
+    load slope there), else 0.0."""
     n = int(env[E_NG])
     t = (gn - env[E_GN0]) / env[E_DGN] + env[E_GI]
-    if t <= 0.0 or t >= n - 1:
-        return 0.0, 0.0
-    g = int(t)
+    inl = 1.0
+    if t <= 0.0:
+        g, tg, inl = 0, 0.0, 0.0
+    elif t >= n - 1:
+        g, tg, inl = n - 2, 1.0, 0.0
+    else:
+        g = int(t)
+        tg = t - g
     j, tw, inw = _loc(w, env[E_IDV2], int(env[E_NV]))
-    lo, _ = _ay_at(env, g, 0.0, j, tw, inw)
-    hi, _ = _ay_at(env, g + 1, 0.0, j, tw, inw)
-    da = (hi - lo) / env[E_DGN]
-    if base <= 0:
-        return da, 0.0
-    tlo, _, _ = _tyre_at(env, base, g, 0.0, j, tw, inw, f2)
-    thi, _, _ = _tyre_at(env, base, g + 1, 0.0, j, tw, inw, f2)
-    return da, (thi - tlo) / env[E_DGN]
+    return g, tg, j, tw, inw, inl
+
+
+@njit(cache=True, inline="always")
+def _ay3(env, g, tg, j, tw, inw, inl):
+    """(ay_max, its partial by v^2, its partial by the load) in the cells of `_cells3`."""
+    nv = int(env[E_NV])
+    r0 = int(env[E_AY]) + g * nv + j
+    r1 = r0 + nv
+    s0 = env[r0 + 1] - env[r0]
+    s1 = env[r1 + 1] - env[r1]
+    lo = env[r0] + tw * s0
+    hi = env[r1] + tw * s1
+    return (lo + tg * (hi - lo), inw * (s0 + tg * (s1 - s0)) * env[E_IDV2],
+            inl * (hi - lo) / env[E_DGN])
+
+
+@njit(cache=True, inline="always")
+def _tyre3(env, base, g, tg, j, tw, inw, inl, f2):
+    """(T, dT/dv^2, dT/df^2, dT/dload) of the squared tyre table `base` in the cells of
+    `_cells3` (both load layers read)."""
+    nv = int(env[E_NV])
+    nf = int(env[E_NF])
+    t = f2 * (nf - 1)
+    i = int(t)
+    if i > nf - 2:
+        i = nf - 2
+    tf = t - i
+    val = 0.0
+    dw = 0.0
+    df = 0.0
+    lay = 0.0
+    for a in range(2):
+        ga = tg if a == 1 else 1.0 - tg
+        r = base + ((g + a) * nv + j) * nf + i
+        c00 = env[r]
+        c01 = env[r + 1]
+        c10 = env[r + nf]
+        c11 = env[r + nf + 1]
+        lo = c00 + tf * (c01 - c00)
+        hi = c10 + tf * (c11 - c10)
+        x = lo + tw * (hi - lo)
+        val += ga * x
+        lay += x if a == 1 else -x
+        dw += ga * (hi - lo)
+        df += ga * ((c01 - c00) + tw * ((c11 - c10) - (c01 - c00)))
+    return val, inw * dw * env[E_IDV2], df * (nf - 1), inl * lay / env[E_DGN]
 
 
 @njit(cache=True, inline="always")
@@ -443,9 +488,8 @@ def car_tyre3(w, ay, s, gn, kn, env, base, delta):
     speed^2 w while they give the lateral force ay (signed; the banking's gravity included),
     under the load gn + (kn - k_df) v^2 the tables are read at (kn with the banking's share).
     Returns (a, da/dw, da/day, da/dload): w at fixed ay and load, for the adjoint to chain."""
-    gl = load_at(env, gn, kn, w)
-    g, tg, j, tw, inw = _cells(env, gl, w)
-    a, da = _ay_at(env, g, tg, j, tw, inw)
+    g, tg, j, tw, inw, inl = _cells3(env, load_at(env, gn, kn, w), w)
+    a, da, dal = _ay3(env, g, tg, j, tw, inw, inl)
     am = s * a
     f2 = 1.0
     dfw = 0.0
@@ -459,12 +503,11 @@ def car_tyre3(w, ay, s, gn, kn, env, base, delta):
             dfw = -2.0 * f2 * da * s * inv
             dfy = 2.0 * r * inv
             dfa = -2.0 * f2 / a if a > 0.0 else 0.0
-    t, dtw, dtf = _tyre_at(env, base, g, tg, j, tw, inw, f2)
+    t, dtw, dtf, dtl = _tyre3(env, base, g, tg, j, tw, inw, inl, f2)
     if t <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     root = math.sqrt(t + delta * delta)
     c = 0.5 * s / root
-    dal, dtl = _load_slopes(env, gl, w, base, f2)
     return (s * (root - delta), c * (dtw + dtf * dfw), c * dtf * dfy,
             c * (dtl + dtf * dfa * dal))
 
@@ -490,9 +533,8 @@ def _phi3(env, w, a, b, s, gn, kl, cc, ss):
     partials by w (the table's slope and the load's) and by the curvature (through the
     demand, a = k cc + E, and the load, kl = kn - k ss)."""
     y = w * a + b
-    gl = load_at(env, gn, kl, w)
-    am, dam = ay_max(env, gl, w)
-    dl, _ = _load_slopes(env, gl, w, 0, 0.0)
+    g, tg, j, tw, inw, inl = _cells3(env, load_at(env, gn, kl, w), w)
+    am, dam, dl = _ay3(env, g, tg, j, tw, inw, inl)
     sg = 1.0 if y >= 0.0 else -1.0
     return (s * am - sg * y, s * (dam + dl * (kl - env[E_KDF])) - sg * a,
             -sg * w * cc - s * dl * ss * w)
@@ -521,14 +563,20 @@ def car_corner_limit3(k, s, gn, kn, env, road, i):
         return 0.0, 0.0
     lo = 0.0
     hi = wtop
-    w = 0.5 * wtop
-    # to rounding (Newton converges quadratically: a looser stop leaves the limit's last
-    # digits to the iteration count, noise that the gradient's differences would see)
-    tol = 1e-15 * wtop
+    w = wtop * p0 / (p0 - top)  # the secant through the bracket's ends starts Newton
+    tol = 1e-12 * wtop
     for _ in range(100):
         f, df, _ = _phi3(env, w, a, b, s, gn, kl, cc, ss)
         w, lo, hi, done = _newton_step(w, f, df, lo, hi, tol)
         if done:
             break
+    # two more steps, each from the last: phi is smooth within a table cell (quadratic in w),
+    # so the limit is then exact to rounding even where the loop stopped across a cell's
+    # edge (else its last digits follow the iteration, noise the gradient would see)
+    for _ in range(2):
+        f, df, _ = _phi3(env, w, a, b, s, gn, kl, cc, ss)
+        nxt = w - f / df if df < 0.0 else w
+        if lo - tol <= nxt <= hi + tol:
+            w = nxt
     f, df, dk = _phi3(env, w, a, b, s, gn, kl, cc, ss)
     return w, (-dk / df if df < 0.0 else 0.0)
