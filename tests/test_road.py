@@ -152,3 +152,35 @@ def test_mintime_on_a_banked_oval_uses_the_banking():
     assert res.time_s < 0.97 * flat.time_s
     with pytest.raises(InputError, match="method 'linear'"):
         optimize(track, GT, method="linear")
+
+
+def test_the_run_and_report_of_a_banked_track_show_its_road(tmp_path, capsys):
+    """optimize on a 3-D track writes its heights and banking into the run's track.csv, the
+    plot gets the road's panel and the HTML report the road's chart data (the banking as the
+    model reads it); a flat track's report has none."""
+    import json
+    import re
+
+    from racingline.cli import main
+    from racingline.track import write_track
+
+    path = tmp_path / "hilly.csv"
+    write_track(path, _hilly_oval())
+    run = tmp_path / "run"
+    assert main(["optimize", str(path), "--out", str(run), "--no-progress"]) == 0
+    assert (run / "plot.png").stat().st_size > 0
+    html = tmp_path / "r.html"
+    assert main(["report", str(run), "-o", str(html)]) == 0
+    data = json.loads(re.search(r"const REPORT = (.*?);</script>", html.read_text(),
+                                re.S).group(1))
+    bank = np.array(data["road"]["banking_deg"])
+    assert len(bank) == len(data["track"]["s_m"])
+    assert -25.0 < bank.min() < -14.0 and -6.0 < bank.max() < -2.0
+    assert max(data["road"]["z_m"]) == pytest.approx(12.0, abs=0.1)
+    flat = tmp_path / "flat"
+    assert main(["optimize", "oval", "--out", str(flat), "--no-progress"]) == 0
+    assert main(["report", str(flat), "-o", str(tmp_path / "f.html")]) == 0
+    text = (tmp_path / "f.html").read_text()
+    assert json.loads(re.search(r"const REPORT = (.*?);</script>", text, re.S).group(1))[
+        "road"] is None
+    capsys.readouterr()

@@ -95,6 +95,19 @@ def ay_max(env, gn, w):
 
 
 @njit(cache=True, inline="always")
+def _tyre_layer(env, r, nf, tf, tw):
+    """One load layer of a squared tyre table, from its cell's corner r: the value bilinear
+    in (v^2, f^2) and its slopes along v^2 and f^2 (per cell)."""
+    c00 = env[r]
+    c01 = env[r + 1]
+    c10 = env[r + nf]
+    c11 = env[r + nf + 1]
+    lo = c00 + tf * (c01 - c00)
+    hi = c10 + tf * (c11 - c10)
+    return lo + tw * (hi - lo), hi - lo, (c01 - c00) + tw * ((c11 - c10) - (c01 - c00))
+
+
+@njit(cache=True, inline="always")
 def _tyre_at(env, base, g, tg, j, tw, inw, f2):
     nv = int(env[E_NV])
     nf = int(env[E_NF])
@@ -110,16 +123,10 @@ def _tyre_at(env, base, g, tg, j, tw, inw, f2):
     df = 0.0
     for a in range(1 if tg == 0.0 else 2):
         ga = tg if a == 1 else 1.0 - tg
-        r = base + ((g + a) * nv + j) * nf + i
-        c00 = env[r]
-        c01 = env[r + 1]
-        c10 = env[r + nf]
-        c11 = env[r + nf + 1]
-        lo = c00 + tf * (c01 - c00)
-        hi = c10 + tf * (c11 - c10)
-        val += ga * (lo + tw * (hi - lo))
-        dw += ga * (hi - lo)
-        df += ga * ((c01 - c00) + tw * ((c11 - c10) - (c01 - c00)))
+        x, xw, xf = _tyre_layer(env, base + ((g + a) * nv + j) * nf + i, nf, tf, tw)
+        val += ga * x
+        dw += ga * xw
+        df += ga * xf
     return val, inw * dw * env[E_IDV2], inf_ * df * (nf - 1)
 
 
@@ -467,18 +474,11 @@ def _tyre3(env, base, g, tg, j, tw, inw, inl, f2):
     lay = 0.0
     for a in range(2):
         ga = tg if a == 1 else 1.0 - tg
-        r = base + ((g + a) * nv + j) * nf + i
-        c00 = env[r]
-        c01 = env[r + 1]
-        c10 = env[r + nf]
-        c11 = env[r + nf + 1]
-        lo = c00 + tf * (c01 - c00)
-        hi = c10 + tf * (c11 - c10)
-        x = lo + tw * (hi - lo)
+        x, xw, xf = _tyre_layer(env, base + ((g + a) * nv + j) * nf + i, nf, tf, tw)
         val += ga * x
         lay += x if a == 1 else -x
-        dw += ga * (hi - lo)
-        df += ga * ((c01 - c00) + tw * ((c11 - c10) - (c01 - c00)))
+        dw += ga * xw
+        df += ga * xf
     return val, inw * dw * env[E_IDV2], df * (nf - 1), inl * lay / env[E_DGN]
 
 

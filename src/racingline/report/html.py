@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..laptime import lap_time
+from ..road import road_of
 from ..runfolder import atomic_path
 from ..track import Track
 from ..vehicle import Vehicle
@@ -33,7 +34,7 @@ def centre_lap(track: Track, vehicle: Vehicle) -> Lap:
     from .runs import path_lap
 
     pts = track.points(track.centerline_offsets(vehicle.width_m))
-    est = lap_time(pts, vehicle, mu_scale=track.mu_scale)
+    est = lap_time(pts, vehicle, mu_scale=track.mu_scale, road=road_of(track))
     return path_lap(track, "centre line", "line", "estimate", pts,
                     np.append(est.t_s[:len(pts)], est.time_s), v=est.v_mps[:len(pts)],
                     closed=True)
@@ -85,7 +86,19 @@ def report_data(track: Track, laps: list[Lap], title: str = "",
                      "y": round(float(apex[c.name][1]), 2)} for c in cs],
         "laps": out_laps,
         "pair": list(pair) if pair is not None else None,
+        "road": _road_data(track),
     }
+
+
+def _road_data(track: Track) -> dict | None:
+    """A 3-D track's height and banking (deg, smoothed as the model reads it) at its
+    stations, for the report's road chart; None on a flat track."""
+    road = road_of(track)
+    if road is None:
+        return None
+    z = np.zeros(track.n) if track.z_m is None else track.z_m - track.z_m.min()
+    return {"z_m": _r(z, 2), "banking_deg": _r(np.degrees(road.banking_rad), 2),
+            "slope_pct": _r(100.0 * np.tan(road.slope_rad), 2)}
 
 
 def _station_xy(track: Track, lap: Lap) -> np.ndarray:

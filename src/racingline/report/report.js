@@ -217,6 +217,23 @@
   selR.addEventListener("change", () => chooseLap(Number(selR.value)));
   if (withReplay.length) chooseLap(withReplay[0]);
 
+  // ---- a 3-D track's road: height and banking against distance --------------------------
+  if (R.road) {
+    document.getElementById("road-section").hidden = false;
+    Plotly.newPlot("road", [
+      { x: S, y: R.road.z_m, name: "height (m)", mode: "lines", line: { color: "#2ca02c" },
+        customdata: R.road.slope_pct, hovertemplate: "%{y:.1f} m, slope %{customdata:.1f} %" },
+      { x: S, y: R.road.banking_deg, name: "banking (deg, left edge up +)", mode: "lines",
+        yaxis: "y2", line: { color: "#9467bd" }, hovertemplate: "%{y:.1f} deg" },
+    ], {
+      hovermode: "x unified", margin: { l: 60, r: 60, t: 10, b: 40 },
+      legend: { orientation: "h", y: -0.25 },
+      xaxis: { title: { text: "distance along the track (m)" }, range: [0, L] },
+      yaxis: { title: { text: "height above the lowest point (m)" } },
+      yaxis2: { title: { text: "banking (deg)" }, overlaying: "y", side: "right" },
+    }, config);
+  }
+
   // for tests and the console
   window.racingline = { setFrame: setFrame, state: state, carTrace: CAR, data: R };
 })();
