@@ -15,7 +15,11 @@ lap-time model:
 - `flat_on_3d_s`: that flat line driven on the 3-D road (what the flat plan is really worth);
 - `bank_s`, `hills_s`: the 3-D line on the road with only its banking, or only its heights
   (slope and vertical curvature), to show which of them sets the lap;
-- `3d/flat`: 3d_s / flat_s - 1.
+- `3d/flat`: 3d_s / flat_s - 1;
+- under the car model, the simulator (`sim.drive`, the tracking driver, 3 laps on the 3-D road,
+  its default line: mintime's with a margin): `pred_s` its line's estimate, `drive_s` the best
+  lap, `drive/pred` their ratio - 1 (the issue-18 target: within 1.5 %), `off_m` how far the
+  car's footprint left the track (0: clean).
 
 The issue-18 target for mintime: at most 1 s on each track. TUM's own global line for the
 AV21 is not among the shared files, so it is not re-timed here.
@@ -34,6 +38,7 @@ from racingline import Vehicle
 from racingline.laptime import lap_time
 from racingline.optimize import optimize
 from racingline.road import road_of
+from racingline.sim import drive
 from racingline.track import Track, load_bounds, load_track
 
 TARGET_S = 1.0
@@ -75,12 +80,14 @@ def main() -> None:
             bench.Col("n", "d", 5), bench.Col("3d_s", ".3f", 8), bench.Col("3d_rt", ".2f"),
             bench.Col("flat_s", ".3f", 8), bench.Col("flat_on_3d_s", ".3f", 8),
             bench.Col("bank_s", ".3f", 8), bench.Col("hills_s", ".3f", 8),
-            bench.Col("3d/flat", "+.2%", 8)]
+            bench.Col("3d/flat", "+.2%", 8), bench.Col("pred_s", ".3f", 8),
+            bench.Col("drive_s", ".3f", 8), bench.Col("drive/pred", "+.2%", 8),
+            bench.Col("off_m", ".2f")]
     table = bench.Table(cols, out, f"AV21, mintime at {args.spacing_m:g} m: the 3-D road "
                         "against the flat assumption (lap times s, wall time rt s)")
     for tname, (fname, loader) in TRACKS.items():
         track = loader(TUM3D / fname).resample(args.spacing_m)
-        flat = dataclasses.replace(track, z_m=None, banking_rad=None)
+        flat = track.flattened()
         road = road_of(track)
         bank_only = road_of(dataclasses.replace(track, z_m=None))
         hills = road_of(dataclasses.replace(track, banking_rad=None)) if track.z_m is not None \
@@ -92,7 +99,14 @@ def main() -> None:
             def on(pts, rd, model=model):
                 return lap_time(pts, car, model=model, road=rd).time_s
 
-            table.row(track=tname, model=model, n=track.n, **{
+            sim = {}
+            if model == "car":
+                run = drive(track, car, laps=3)
+                best = min(run.lap_times_s) if run.lap_times_s else float("nan")
+                sim = {"pred_s": run.predicted_lap_s, "drive_s": best,
+                       "drive/pred": best / run.predicted_lap_s - 1.0,
+                       "off_m": run.max_off_track_m}
+            table.row(track=tname, model=model, n=track.n, **sim, **{
                 "3d_s": res.time_s, "3d_rt": rt, "flat_s": fl.time_s,
                 "flat_on_3d_s": on(fl.points, road), "bank_s": on(res.points, bank_only),
                 "hills_s": on(res.points, hills), "3d/flat": res.time_s / fl.time_s - 1.0})

@@ -85,7 +85,7 @@ def cornering_drag(vehicle: Vehicle, v: float, frac: float = 0.97) -> tuple[floa
         st[sim.GEAR] = sim.start_gear(v, p, gears) if p[sim.CVT] < 0.5 else 0.0
         before = st.copy()
         sim.step(st, p, gears, rpm_t, torque_t, 0.0, delta / (p[sim.SMAX] *
-                 sim.steer_reach(v, p)), vehicle.mu, True, dt, k1, k2)
+                 sim.steer_reach(v, p)), vehicle.mu, True, dt, k1, k2, np.empty(0))
         return (st[[sim.VX, sim.VY, sim.R]] - before[[sim.VX, sim.VY, sim.R]]) / dt
 
     # from the kinematic steering angle: the other root is a drift, the rear past its peak

@@ -19,6 +19,8 @@ from racingline.sim import COLUMNS, drive, dynamics_for, model
 from racingline.sim.driver import THESIS_PARAMS, line_plan, thesis_driver
 from racingline.vehicle import G
 
+FLAT = np.empty(0)  # the simulator's flat road
+
 
 def _car(name: str = "gt", **dyn) -> Vehicle:
     v = Vehicle.preset(name)
@@ -43,7 +45,7 @@ def test_peak_tyre_force_is_mu_times_load(name):
         vy = -vx * math.tan(a_r)  # rear slip angle -a_r: the rear pushes left at its peak
     delta = math.atan2(vy, vx) + a_f  # front slip angle -a_f
     out = np.empty(6)
-    model._derivs(vx, vy, 0.0, 0.0, delta, 0.0, 0.0, 0.0, car.mu, True, p, out)
+    model._derivs(vx, vy, 0.0, 0.0, delta, 0.0, 0.0, 0.0, car.mu, True, p, FLAT, out)
     fy = (out[4] + vx * 0.0) * p[model.M] + p[model.KDRAG] * math.sqrt(v2) * vy
     expected = car.mu * (fzf * math.cos(delta) + fzr)
     assert fy == pytest.approx(expected, rel=1e-9)
@@ -70,11 +72,11 @@ def test_cvt_gives_the_estimates_power_and_top_speed(name):
     st[model.VX] = v
     out = np.empty(6)
     f = model.drive_force(v, st, p, g, rpm, torque, 1.0)
-    model._derivs(v, 0.0, 0.0, 0.0, 0.0, f, 0.0, 0.0, car.mu, True, p, out)
+    model._derivs(v, 0.0, 0.0, 0.0, 0.0, f, 0.0, 0.0, car.mu, True, p, FLAT, out)
     assert out[3] == pytest.approx(car.power_per_mass / v - car.k_drag * v * v, rel=1e-12)
     k1, k2 = np.empty(6), np.empty(6)
     for _ in range(150_000):  # 150 s at 1 ms
-        model.step(st, p, g, rpm, torque, 1.0, 0.0, car.mu, True, 0.001, k1, k2)
+        model.step(st, p, g, rpm, torque, 1.0, 0.0, car.mu, True, 0.001, k1, k2, FLAT)
     vtop = math.sqrt(top_speed2(car.k_drag, car.power_per_mass))
     assert st[model.VX] == pytest.approx(vtop, rel=2e-3)
     assert abs(st[model.VY]) < 1e-9 and abs(st[model.PSI]) < 1e-9

@@ -9,9 +9,9 @@ A track may be 3-D: a height `z_m` of the centre line and a banking `banking_rad
 roll about the direction of travel, positive with the left edge higher) at each vertex, read
 from the TUM 3-D forms (`x_m,y_m,w_tr_right_m,w_tr_left_m,banking_rad`, or the boundary pairs
 `right_bound_x,...,left_bound_z`). The centre line is its projection on the ground plane and
-the widths are along the road surface, as those files give them; the lap-time models, flat so
-far, take the widths as the ground plane's. Without heights and banking a track is flat, as
-before.
+the widths are along the road surface, as those files give them (`bounds` projects them on
+the ground plane); `racingline.road` gives the lap-time models the road's orientation. Without
+heights and banking a track is flat, as before.
 """
 
 from __future__ import annotations
@@ -149,9 +149,14 @@ class Track:
         return self.xy + o[:, None] * self.normals
 
     def bounds(self, car_width_m: float) -> tuple[np.ndarray, np.ndarray]:
-        """Lowest and highest offset at each vertex that keep the car on the track (5.3)."""
+        """Lowest and highest offset at each vertex that keep the car on the track (5.3); on
+        a banked track the widths (and the car's) are along the surface and the offsets in the
+        ground plane, cos(banking) of them."""
         lo = -(self.width_right_m - car_width_m / 2.0)
         hi = self.width_left_m - car_width_m / 2.0
+        if self.banking_rad is not None:
+            across = np.cos(self.banking_rad)
+            lo, hi = lo * across, hi * across
         bad = np.flatnonzero(lo > hi)
         if len(bad):
             i = int(bad[0])
@@ -166,6 +171,11 @@ class Track:
         """The centre line (offset 0), moved onto the track where the car would not fit there."""
         lo, hi = self.bounds(car_width_m)
         return np.clip(np.zeros(self.n), lo, hi)
+
+    def flattened(self) -> Track:
+        """The same track without its heights and banking (the flat assumption)."""
+        return Track(self.name, self.xy, self.width_right_m, self.width_left_m, self.mu_scale,
+                     self.closed, self.source, self.source_lines)
 
     def with_mu_scale(self, mu_scale: np.ndarray | None) -> Track:
         """The same track with another grip multiplier at each vertex (None: 1 everywhere)."""

@@ -24,6 +24,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..laptime import lap_time, model_table
+from ..road import road_at
 from ..track import Track
 from ..vehicle import Vehicle
 from . import model as single_track
@@ -62,14 +63,16 @@ STATUS = {0: "running", DONE: "completed", LOST: "lost the line", STUCK: "stuck"
 @njit(cache=True)
 def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, kind, dprm,
           p, gears, rpm_t, torque_t, pts, sl, v_plan, a_plan, k_plan, hd_plan, length,
-          tpts, tsl, twl, twr, tmu, half_width, aids, vstat, lap_stop):
+          tpts, tsl, twl, twr, tmu, half_width, aids, vstat, lap_stop, troad):
     """Run up to n_steps steps (or until aux[A_STATUS] is set; with lap_stop, until a lap is
     completed). Everything persists in the arrays, so the caller can run it in chunks.
     vstat[i] collects, over the steps on the line's segment i: the largest lateral error, the
     smallest room between the footprint and the edges, the largest front and rear slip as a
-    fraction of the peak's (the learning driver's evidence, collected only with lap_stop)."""
+    fraction of the peak's (the learning driver's evidence, collected only with lap_stop).
+    troad (`model.road_arrays`): a 3-D track's road at its vertices (empty: flat)."""
     k1 = np.empty(6)
     k2 = np.empty(6)
+    rd = np.empty(troad.shape[0])
     n_log = log.shape[0]
     for _ in range(n_steps):
         if aux[A_STATUS] != 0.0:
@@ -85,6 +88,8 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         wl = twl[tseg] + tf * (twl[tj] - twl[tseg])
         wr = twr[tseg] + tf * (twr[tj] - twr[tseg])
         room = min(wl - tlat - half_width, wr + tlat - half_width)
+        if troad.shape[0] > 0:
+            single_track.road_under(troad, tseg, tj, tf, rd)
         off = max(0.0, -room)
         # lap counting: progress passes the start
         t = aux[A_T]
@@ -107,7 +112,8 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
             thr, steer = thesis_driver(state, tstate, pts, sl, v_plan, length, dprm)
         else:
             thr, steer = tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan,
-                                         hd_plan, length, dprm, p, gears, rpm_t, torque_t, mu)
+                                         hd_plan, length, dprm, p, gears, rpm_t, torque_t, mu,
+                                         rd)
         thr = min(max(thr, -1.0), 1.0)
         steer = min(max(steer, -1.0), 1.0)
         v = math.sqrt(state[VX] ** 2 + state[VY] ** 2)
@@ -155,7 +161,8 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
         if t > t_max:
             aux[A_STATUS] = TIMEOUT
             break
-        single_track.step(state, p, gears, rpm_t, torque_t, thr, steer, mu, aids, dt, k1, k2)
+        single_track.step(state, p, gears, rpm_t, torque_t, thr, steer, mu, aids, dt, k1, k2,
+                          rd)
         aux[A_T] = t + dt
         aux[A_STEP] = step_i + 1
 
@@ -285,12 +292,13 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
         raise InputError("line: needs an (n >= 4, 2) array of finite points")
     mu_line = track.mu_scale_at(line)  # the plan's grip: the nearest track vertex's
     planner = vehicle if plan_vehicle is None else plan_vehicle
-    plan = lap_time(line, planner, mu_scale=mu_line, model=model)
+    road = road_at(track, line)  # the road under the line's points: the drivers plan on it
+    plan = lap_time(line, planner, mu_scale=mu_line, model=model, road=road)
     p, gears, rpm_t, torque_t = single_track.car_arrays(vehicle)
     # both drivers follow the model's speed profile on the line with plan_grip of the grip;
     # the tracking driver then learns, lap by lap, how much of it each vertex allows
     aiming = vehicle.replace(mu=planner.mu * params["plan_grip"])
-    v_ref = lap_time(line, aiming, mu_scale=mu_line, model=model)
+    v_ref = lap_time(line, aiming, mu_scale=mu_line, model=model, road=road)
     lap_plans = [float(v_ref.time_s)]
     lap_grips = [params["plan_grip"]]
     pts, sl, v_plan, a_plan, k_plan, hd_plan = line_plan(line, v_ref.v_mps)
@@ -307,6 +315,7 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
            else np.ascontiguousarray(track.mu_scale, dtype=np.float64))
     twl = np.ascontiguousarray(track.width_left_m, dtype=np.float64)
     twr = np.ascontiguousarray(track.width_right_m, dtype=np.float64)
+    troad = single_track.road_arrays(track)
 
     state = np.zeros(single_track.N_STATE)
     state[X], state[Y] = pts[0]
@@ -333,14 +342,14 @@ def drive(track: Track, vehicle: Vehicle, line: np.ndarray | None = None, *, lap
     while aux[A_STATUS] == 0.0:
         _loop(state, aux, tstate, laps_t, log, chunk, laps, dt, log_every, t_max, kind, prm,
               p, gears, rpm_t, torque_t, pts, sl, v_plan, a_plan, k_plan, hd_plan, length,
-              tpts, tsl, twl, twr, tmu, half_width, aids, stats, learning)
+              tpts, tsl, twl, twr, tmu, half_width, aids, stats, learning, troad)
         if learning and aux[A_STATUS] == 0.0 and int(aux[A_LAP]) > lap_seen:
             # a lap is done: re-plan the next one with what it showed, from where the car is
             lap_seen = int(aux[A_LAP])
             first = stats.copy() if first is None else first
             grip, ceiling = learned_grip(grip, ceiling, stats, first, sl, v_plan, params)
             scale = grip / params["plan_grip"]
-            v_ref = lap_time(line, aiming, model=model,
+            v_ref = lap_time(line, aiming, model=model, road=road,
                              mu_scale=scale if mu_line is None else mu_line * scale)
             lap_plans.append(float(v_ref.time_s))
             lap_grips.append(float(grip.mean()))

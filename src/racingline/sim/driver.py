@@ -69,6 +69,9 @@ from .model import (
     LR,
     PSI,
     QLS,
+    RD_BANK,
+    RD_KV,
+    RD_SLOPE,
     SMAX,
     STEER,
     TB,
@@ -85,6 +88,7 @@ from .model import (
     axle_loads,
     drive_force,
     steer_reach,
+    weighed_axle_loads,
 )
 
 THESIS, TRACKING = 0, 1
@@ -286,12 +290,26 @@ def _axles_left(state, fzf, fzr, mu, p):
     return math.sqrt(max(cf * cf - yf * yf, 0.0)), math.sqrt(max(cr * cr - yr * yr, 0.0))
 
 
+@njit(cache=True, inline="always")
+def _side_force(m, v, kap, rd):
+    """The side force (N, magnitude) a curvature kap asks of the tyres at speed v: m v^2
+    |kap| on a flat road (rd empty); on the 3-D road rd (`model.road_under`) the lap-time
+    model's, m |v^2 kap cos^2(slope) cos(bank) + g cos(slope) sin(bank)| (the banking
+    carries part of it, or adds to it)."""
+    if rd.shape[0] == 0:
+        return m * v * v * abs(kap)
+    ct = math.cos(rd[RD_SLOPE])
+    return m * abs(v * v * kap * ct * ct * math.cos(rd[RD_BANK])
+                   + G * ct * math.sin(rd[RD_BANK]))
+
+
 @njit(cache=True)
 def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd_plan, length, prm,
-                    p, gears, rpm_t, torque_t, mu):
+                    p, gears, rpm_t, torque_t, mu, rd):
     """The tracking driver on segment seg (fraction frac along it) at progress s_now (arc
-    length) and lateral offset lat (left of the line positive). Returns (throttle, steer
-    input)."""
+    length) and lateral offset lat (left of the line positive), on a flat road (rd empty) or
+    the 3-D road rd under the car (`model.road_under`: it knows the weight and side force
+    the road gives, and gravity along it). Returns (throttle, steer input)."""
     t_prev, k_v, t_steer, k_p, x_la, k_r, margin = prm[0], prm[1], prm[2], prm[3], prm[4], \
         prm[5], prm[7]
     vx, vy = state[VX], state[VY]
@@ -303,18 +321,26 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     a_cmd = a_ff + k_v * (v_ref - v)
     force = p[M] * a_cmd + p[KDRAG] * v * v
     kap = _plan_at(s_now, sl, k_plan, length)
-    fzf, fzr = axle_loads(v * v, state[AX], p)
+    gw = G  # the weight per unit mass normal to the road
+    if rd.shape[0] > 0:
+        cb = math.cos(rd[RD_BANK])
+        gw = G * math.cos(rd[RD_SLOPE]) * cb + rd[RD_KV] * cb * v * v \
+            - vx * state[R] * math.tan(rd[RD_BANK])
+        force += p[M] * G * math.sin(rd[RD_SLOPE])  # a climb asks for more drive
+        fzf, fzr = weighed_axle_loads(v * v, state[AX], p, gw)
+    else:
+        fzf, fzr = axle_loads(v * v, state[AX], p)
     L = p[LF] + p[LR]
     # load transfer: accelerating unloads the front axle, braking the rear; keep each axle's
     # load above what its share of the cornering force needs (else the car runs wide on
     # power or spins under braking)
     m = p[M]
-    fy = m * v * v * abs(kap)
+    fy = _side_force(m, v, kap, rd)
     need_f = fy * p[LR] / L / (mu * margin)
     need_r = fy * p[LF] / L / (mu * margin)
     dff = p[KDF] * v * v
-    ax_max = (m * G * p[LR] / L + dff * p[AEROF] - need_f) * L / (m * p[H])
-    ax_min = -(m * G * p[LF] / L + dff * (1.0 - p[AEROF]) - need_r) * L / (m * p[H])
+    ax_max = (m * gw * p[LR] / L + dff * p[AEROF] - need_f) * L / (m * p[H])
+    ax_min = -(m * gw * p[LF] / L + dff * (1.0 - p[AEROF]) - need_r) * L / (m * p[H])
     # the drag: the air's, and the tyres' while cornering (each axle's side force, across a
     # wheel that runs at a slip angle to its path, resists the motion by |F_y| sin a, as the
     # car model charges it): the drive gives both, and the cap on accelerating is on the net
@@ -336,7 +362,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     # taken against the steady-state sideslip beta_ss of the plan (not the measured one, whose
     # fast response to the steering would close a loop that chatters), plus yaw-rate damping
     ks = _plan_at(s_now + v * t_steer, sl, k_plan, length)
-    fy_need = p[M] * v * v * abs(ks)
+    fy_need = _side_force(p[M], v, ks, rd)
     slip_f = _slip(fy_need * p[LR] / L, mu * fzf, fzf, p[TB], p[M] * G * p[LR] / L, p)
     slip_r = _slip(fy_need * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L, p)
     n = hd_plan.shape[0]

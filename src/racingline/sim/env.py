@@ -80,6 +80,8 @@ class RaceEnv(gym.Env):
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.state = np.zeros(model.N_STATE)
         self._k1, self._k2 = np.empty(6), np.empty(6)
+        self.road = model.road_arrays(self.track)  # a 3-D track's road (empty: flat)
+        self._rd = np.empty(self.road.shape[0])
         self._idx = 0
         self._s = 0.0
         self._slow = 0.0
@@ -145,8 +147,10 @@ class RaceEnv(gym.Env):
         for _ in range(self.substeps):
             j = (seg + 1) % self.track.n
             mu = self.p[model.MU] * (self.mu[seg] + frac * (self.mu[j] - self.mu[seg]))
+            if self.road.shape[0] > 0:
+                model.road_under(self.road, seg, j, frac, self._rd)
             model.step(self.state, self.p, self.gears, self.rpm_t, self.torque_t, throttle,
-                       steer, mu, self.aids, self.sim_dt, self._k1, self._k2)
+                       steer, mu, self.aids, self.sim_dt, self._k1, self._k2, self._rd)
             seg, frac, lat, s = self._where()
         ds = (s - self._s + 0.5 * self.length) % self.length - 0.5 * self.length
         self._s = s

@@ -25,6 +25,15 @@ velocities vx and vy, the yaw rate r, the road-wheel steering angle, the gear. P
   during `shift_time_s`, a rev limiter; the clutch slips below the curve's lowest rpm. The CVT
   mode gives drive force P / v at full throttle, the optimizer's constant power (5.4).
 - **Brakes**: the pedal times `brake_force_n`, split by `brake_front_fraction`.
+- **A 3-D road** (`step`'s `road`: the slope, banking, vertical curvature and heading of the
+  track under the car, `racingline.road`): the body frame lies in the road plane and the yaw
+  rate r is about the road's normal; gravity's share in that plane (g sin(slope) along the
+  track, g cos(slope) sin(bank) across it) acts on the car; the weight on the axles is
+  g cos(slope) cos(bank) per unit mass, plus kappa_v cos(bank) v^2 and the share of the turn's
+  acceleration that the banking turns into load (v_x r tan(bank)), as the lap-time model's
+  normal load (`racingline.road`); the ground-plane motion is the road-plane velocity along
+  and across the track scaled by cos(slope) and cos(bank). A flat road (an empty array)
+  runs the flat equations bit for bit.
 - **Integrator**: Heun's method (second order) at a fixed step (default 1 ms); below 1 m/s the
   slip angles use vx = 1 m/s and the lateral forces fade out, so the car can start from rest.
 
@@ -44,6 +53,8 @@ from numba import njit
 
 from ..dynamics import DRIVES, dynamics_for
 from ..errors import InputError
+from ..road import road_of
+from ..track import Track
 from ..vehicle import RHO, G
 
 # car parameter vector
@@ -172,12 +183,52 @@ def drive_force(vx, state, p, gears, rpm_t, torque_t, throttle):
 @njit(cache=True)
 def axle_loads(v2, ax, p):
     """(front, rear) normal loads, N, at speed^2 v2 and longitudinal acceleration ax."""
+    return weighed_axle_loads(v2, ax, p, G)
+
+
+@njit(cache=True, inline="always")
+def weighed_axle_loads(v2, ax, p, gn):
+    """`axle_loads` under the weight gn per unit mass normal to the road (g on a flat one)."""
     L = p[LF] + p[LR]
     m = p[M]
     fdf = p[KDF] * v2
-    fzf = m * G * p[LR] / L - m * ax * p[H] / L + fdf * p[AEROF]
-    fzr = m * G * p[LF] / L + m * ax * p[H] / L + fdf * (1.0 - p[AEROF])
+    fzf = m * gn * p[LR] / L - m * ax * p[H] / L + fdf * p[AEROF]
+    fzr = m * gn * p[LF] / L + m * ax * p[H] / L + fdf * (1.0 - p[AEROF])
     return max(fzf, 0.0), max(fzr, 0.0)
+
+
+#: the road under the car (`step`'s `road`): slope, banking (rad), vertical curvature (1/m),
+#: the track's heading (rad)
+RD_SLOPE, RD_BANK, RD_KV, RD_HEADING = range(4)
+N_ROAD = 4
+
+
+def road_arrays(track: Track) -> np.ndarray:
+    """The simulator's road at each of `track`'s vertices (`model.N_ROAD` rows: slope,
+    banking, vertical curvature as `road.road_of` gives them, and the track's heading); an
+    empty array for a flat track."""
+    road = road_of(track)
+    if road is None:
+        return np.zeros((0, track.n))
+    t = track.tangents
+    out = np.empty((N_ROAD, track.n))
+    out[RD_SLOPE] = road.slope_rad
+    out[RD_BANK] = road.banking_rad
+    out[RD_KV] = road.vertical_curvature_1pm
+    out[RD_HEADING] = np.arctan2(t[:, 1], t[:, 0])
+    return out
+
+
+@njit(cache=True, inline="always")
+def road_under(troad, i, j, f, out):
+    """The road at fraction f from vertex i to j of `road_arrays` into out (the heading's
+    difference taken the short way round)."""
+    for k in range(troad.shape[0]):
+        a = troad[k, i]
+        b = troad[k, j]
+        if k == RD_HEADING:
+            b = a + math.atan2(math.sin(b - a), math.cos(b - a))
+        out[k] = a + f * (b - a)
 
 
 @njit(cache=True)
@@ -199,11 +250,20 @@ def _ellipse(fx, fy0, fmax, aids):
 
 
 @njit(cache=True)
-def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, out):
-    """d/dt of (x, y, psi, vx, vy, r) into out[0:6]; returns the longitudinal acceleration."""
+def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, road, out):
+    """d/dt of (x, y, psi, vx, vy, r) into out[0:6] on a flat road (road empty) or on the
+    3-D road `road` (N_ROAD values under the car); returns the longitudinal acceleration the
+    tyres and the air give (what transfers load)."""
     v2 = vx * vx + vy * vy
     v = math.sqrt(v2)
-    fzf, fzr = axle_loads(v2, ax, p)
+    road3 = road.shape[0] > 0
+    if road3:
+        cb = math.cos(road[RD_BANK])
+        ct = math.cos(road[RD_SLOPE])
+        gn = G * ct * cb + road[RD_KV] * cb * v2 - vx * r * math.tan(road[RD_BANK])
+        fzf, fzr = weighed_axle_loads(v2, ax, p, gn)
+    else:
+        fzf, fzr = axle_loads(v2, ax, p)
     vxe = max(vx, VX_MIN)
     af = math.atan2(vy + p[LF] * r, vxe) - delta
     ar = math.atan2(vy - p[LR] * r, vxe)
@@ -243,21 +303,37 @@ def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, out):
     fy = fxf * sd + fyf * cd + fyr - fd * vy
     mz = p[LF] * (fxf * sd + fyf * cd) - p[LR] * fyr
     m = p[M]
+    out[5] = mz / p[IZ]
+    if road3:
+        # gravity in the road plane, along and across the track, into the body frame (at the
+        # car's heading to the track); the ground-plane velocity from the road plane's
+        rel = psi - road[RD_HEADING]
+        cr, sr = math.cos(rel), math.sin(rel)
+        g_t = -G * math.sin(road[RD_SLOPE])
+        g_n = -G * ct * math.sin(road[RD_BANK])
+        u_t = (vx * cr - vy * sr) * ct
+        u_n = (vx * sr + vy * cr) * cb
+        ch, sh = math.cos(road[RD_HEADING]), math.sin(road[RD_HEADING])
+        out[0] = u_t * ch - u_n * sh
+        out[1] = u_t * sh + u_n * ch
+        out[2] = r / (ct * cb)
+        out[3] = fx / m + vy * r + g_t * cr + g_n * sr
+        out[4] = fy / m - vx * r - g_t * sr + g_n * cr
+        return fx / m
     c, s = math.cos(psi), math.sin(psi)
     out[0] = vx * c - vy * s
     out[1] = vx * s + vy * c
     out[2] = r
     out[3] = fx / m + vy * r
     out[4] = fy / m - vx * r
-    out[5] = mz / p[IZ]
     return fx / m
 
 
 @njit(cache=True)
-def step(state, p, gears, rpm_t, torque_t, throttle, steer, mu, aids, dt, k1, k2):
+def step(state, p, gears, rpm_t, torque_t, throttle, steer, mu, aids, dt, k1, k2, road):
     """Advance `state` by dt in place under the inputs throttle, steer in [-1, 1] and the
     local friction coefficient mu; aids: ABS and traction control on. k1, k2: scratch
-    arrays of 6."""
+    arrays of 6. `road`: the 3-D road under the car (N_ROAD values; empty: flat)."""
     throttle = min(max(throttle, -1.0), 1.0)
     steer = min(max(steer, -1.0), 1.0)
     # steering actuator: towards the command at most steer_rate_radps
@@ -286,12 +362,12 @@ def step(state, p, gears, rpm_t, torque_t, throttle, steer, mu, aids, dt, k1, k2
     fbrake = max(-throttle, 0.0) * p[BRAKE]
     ax = state[AX]
     x0, y0, psi0, vy0, r0 = state[X], state[Y], state[PSI], state[VY], state[R]
-    _derivs(vx, vy0, r0, psi0, delta, fdrive, fbrake, ax, mu, aids, p, k1)
+    _derivs(vx, vy0, r0, psi0, delta, fdrive, fbrake, ax, mu, aids, p, road, k1)
     vx1 = vx + dt * k1[3]
     if vx1 < 0.0 and fbrake > 0.0:
         vx1 = 0.0  # the brakes hold the car, they do not drive it backwards
     a1 = _derivs(vx1, vy0 + dt * k1[4], r0 + dt * k1[5], psi0 + dt * k1[2], delta, fdrive,
-                 fbrake, ax, mu, aids, p, k2)
+                 fbrake, ax, mu, aids, p, road, k2)
     state[X] = x0 + 0.5 * dt * (k1[0] + k2[0])
     state[Y] = y0 + 0.5 * dt * (k1[1] + k2[1])
     state[PSI] = psi0 + 0.5 * dt * (k1[2] + k2[2])

@@ -113,12 +113,14 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     margin_m = MARGIN_M if margin_m is None else margin_m
     if local is not None:
         track = local_grip(track, local)
-    shape = track
+    # the line of the flat road, its speeds over TORCS's heights (`road_plan`): the races of
+    # bench_torcs were run so (the core's 3-D road for TORCS is issue 18's next step)
+    shape = track.flattened()
     if narrow_m is not None and np.any(narrow_m > 0.0):
         spare = 0.5 * (track.width_m - car.width_m - 2.0 * margin_m) - 0.5
         room = np.minimum(spare, np.minimum(track.width_right_m, track.width_left_m))
         cut = np.clip(np.asarray(narrow_m, dtype=np.float64), 0.0, np.maximum(room, 0.0))
-        shape = track.with_widths(track.width_right_m - cut, track.width_left_m - cut)
+        shape = shape.with_widths(track.width_right_m - cut, track.width_left_m - cut)
     res = optimize(shape, car.widened(margin_m), model=check_model(model))
     est = lap_time(res.points, car, mu_scale=track.mu_scale, model=model)
     plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
