@@ -16,10 +16,10 @@ lap-time model:
 - `bank_s`, `hills_s`: the 3-D line on the road with only its banking, or only its heights
   (slope and vertical curvature), to show which of them sets the lap;
 - `3d/flat`: 3d_s / flat_s - 1;
-- under the car model, the simulator (`sim.drive`, the tracking driver, 3 laps on the 3-D road,
-  its default line: mintime's with a margin): `pred_s` its line's estimate, `drive_s` the best
-  lap, `drive/pred` their ratio - 1 (the issue-18 target: within 1.5 %), `off_m` how far the
-  car's footprint left the track (0: clean).
+- under the car model, the simulator (`sim.drive`, the tracking driver, 8 learned laps on
+  the 3-D road, its default line: mintime's with a margin): `pred_s` its line's estimate,
+  `drive_s` the best lap, `drive/pred` their ratio - 1 (the issue-18 target: within 1.5 %),
+  `off_m` how far the car's footprint left the track (0: clean).
 
 The issue-18 target for mintime: at most 1 s on each track. TUM's own global line for the
 AV21 is not among the shared files, so it is not re-timed here.
@@ -101,7 +101,7 @@ def main() -> None:
 
             sim = {}
             if model == "car":
-                run = drive(track, car, laps=3)
+                run = drive(track, car, laps=8)
                 best = min(run.lap_times_s) if run.lap_times_s else float("nan")
                 sim = {"pred_s": run.predicted_lap_s, "drive_s": best,
                        "drive/pred": best / run.predicted_lap_s - 1.0,

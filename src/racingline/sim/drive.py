@@ -123,7 +123,7 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
             st = vstat[seg]
             st[0] = max(st[0], abs(lat))
             st[1] = min(st[1], room)
-            uf, ur = tyre_usage(state, p)
+            uf, ur = tyre_usage(state, p, rd)
             st[2] = max(st[2], uf)
             st[3] = max(st[3], ur)
         step_i = int(aux[A_STEP])

@@ -70,7 +70,6 @@ from .model import (
     PSI,
     QLS,
     RD_BANK,
-    RD_KV,
     RD_SLOPE,
     SMAX,
     STEER,
@@ -85,8 +84,8 @@ from .model import (
     R,
     X,
     Y,
-    axle_loads,
     drive_force,
+    road_weight,
     steer_reach,
     weighed_axle_loads,
 )
@@ -321,15 +320,10 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     a_cmd = a_ff + k_v * (v_ref - v)
     force = p[M] * a_cmd + p[KDRAG] * v * v
     kap = _plan_at(s_now, sl, k_plan, length)
-    gw = G  # the weight per unit mass normal to the road
+    gw = road_weight(v * v, vx, state[R], rd)  # the weight per unit mass normal to the road
     if rd.shape[0] > 0:
-        cb = math.cos(rd[RD_BANK])
-        gw = G * math.cos(rd[RD_SLOPE]) * cb + rd[RD_KV] * cb * v * v \
-            - vx * state[R] * math.tan(rd[RD_BANK])
         force += p[M] * G * math.sin(rd[RD_SLOPE])  # a climb asks for more drive
-        fzf, fzr = weighed_axle_loads(v * v, state[AX], p, gw)
-    else:
-        fzf, fzr = axle_loads(v * v, state[AX], p)
+    fzf, fzr = weighed_axle_loads(v * v, state[AX], p, gw)
     L = p[LF] + p[LR]
     # load transfer: accelerating unloads the front axle, braking the rear; keep each axle's
     # load above what its share of the cornering force needs (else the car runs wide on
@@ -370,16 +364,33 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     dh = (hd_plan[(seg + 1) % n] - h0 + math.pi) % (2.0 * math.pi) - math.pi
     hd = h0 + frac * dh  # the vertex headings interpolated: no jump from segment to segment
     dpsi = (state[PSI] - hd + math.pi) % (2.0 * math.pi) - math.pi
-    beta_ss = p[LR] * kap - math.copysign(_slip(p[M] * v * v * abs(kap) * p[LF] / L, mu * fzr,
-                                                fzr, p[TBR], p[M] * G * p[LF] / L, p), kap)
+    if rd.shape[0] > 0:  # the rear's slip for its share of the side force the road asks
+        ct = math.cos(rd[RD_SLOPE])
+        side = v * v * kap * ct * ct * math.cos(rd[RD_BANK]) + G * ct * math.sin(rd[RD_BANK])
+        beta_ss = p[LR] * kap * ct * ct * math.cos(rd[RD_BANK]) - math.copysign(
+            _slip(p[M] * abs(side) * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L,
+                  p), side)
+    else:
+        beta_ss = p[LR] * kap - math.copysign(_slip(p[M] * v * v * abs(kap) * p[LF] / L,
+                                                    mu * fzr, fzr, p[TBR],
+                                                    p[M] * G * p[LF] / L, p), kap)
     # the lateral error from the smooth curve through the vertices that the curvature
     # describes, not from the chord: a chord of length d cuts inside the arc by
     # kappa d^2 f (1 - f) / 2 at the fraction f along it (0.17 m on Norisring's hairpin, where
     # following the chords put the car half a metre inside the line at the apex)
     d = sl[seg + 1] - sl[seg]
     e = lat + 0.5 * kap * d * d * frac * (1.0 - frac)
-    delta = math.atan(L * ks) + math.copysign(slip_f - slip_r, ks) \
-        - k_p * (e + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap)
+    if rd.shape[0] > 0:
+        # on a 3-D road the yaw rate is about the road's normal, cos^2(slope) cos(bank) of the
+        # ground's, and the tyres' side force may point up the banking in a slow turn
+        ct = math.cos(rd[RD_SLOPE])
+        cs = ct * ct * math.cos(rd[RD_BANK])
+        side = v * v * ks * cs + G * ct * math.sin(rd[RD_BANK])
+        delta = math.atan(L * ks * cs) + math.copysign(slip_f - slip_r, side) \
+            - k_p * (e + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap * cs)
+    else:
+        delta = math.atan(L * ks) + math.copysign(slip_f - slip_r, ks) \
+            - k_p * (e + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap)
     # never past the front tyres' peak: more lock there only loses cornering force
     beta_f = math.atan2(vy + p[LF] * state[R], max(vx, 1.0))
     peak = math.tan(0.5 * math.pi / p[TC]) / (p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0))
@@ -398,14 +409,15 @@ def _usage(alpha, b, p):
 
 
 @njit(cache=True)
-def tyre_usage(state, p):
+def tyre_usage(state, p, rd):
     """(front, rear) axle's cornering force as a fraction of its peak at its load (1: the
     peak; past it, more, though the force falls: the front pushes, the rear lets go), from the
-    axles' slip angles and the Magic Formula (E = 0 for the peak's slip angle). The learning
-    driver watches the rear's (drive.py)."""
+    axles' slip angles and the Magic Formula (E = 0 for the peak's slip angle), on the road rd
+    under the car (`model.road_under`; empty: flat). The learning driver watches the rear's
+    (drive.py)."""
     vx = max(state[VX], 1.0)
     v2 = state[VX] ** 2 + state[VY] ** 2
-    fzf, fzr = axle_loads(v2, state[AX], p)
+    fzf, fzr = weighed_axle_loads(v2, state[AX], p, road_weight(v2, state[VX], state[R], rd))
     L = p[LF] + p[LR]
     af = math.atan2(state[VY] + p[LF] * state[R], vx) - state[STEER]
     ar = math.atan2(state[VY] - p[LR] * state[R], vx)

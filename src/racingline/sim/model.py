@@ -203,6 +203,18 @@ RD_SLOPE, RD_BANK, RD_KV, RD_HEADING = range(4)
 N_ROAD = 4
 
 
+@njit(cache=True, inline="always")
+def road_weight(v2, vx, r, road):
+    """The weight per unit mass normal to the road at speed^2 v2, forward speed vx and yaw
+    rate r: g on a flat road (road empty); on a 3-D one g cos(slope) cos(bank) + kappa_v
+    cos(bank) v^2 - v_x r tan(bank) (the turn's share the banking makes load)."""
+    if road.shape[0] == 0:
+        return G
+    cb = math.cos(road[RD_BANK])
+    return G * math.cos(road[RD_SLOPE]) * cb + road[RD_KV] * cb * v2 \
+        - vx * r * math.tan(road[RD_BANK])
+
+
 def road_arrays(track: Track) -> np.ndarray:
     """The simulator's road at each of `track`'s vertices (`model.N_ROAD` rows: slope,
     banking, vertical curvature as `road.road_of` gives them, and the track's heading); an
@@ -257,13 +269,7 @@ def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, road, out):
     v2 = vx * vx + vy * vy
     v = math.sqrt(v2)
     road3 = road.shape[0] > 0
-    if road3:
-        cb = math.cos(road[RD_BANK])
-        ct = math.cos(road[RD_SLOPE])
-        gn = G * ct * cb + road[RD_KV] * cb * v2 - vx * r * math.tan(road[RD_BANK])
-        fzf, fzr = weighed_axle_loads(v2, ax, p, gn)
-    else:
-        fzf, fzr = axle_loads(v2, ax, p)
+    fzf, fzr = weighed_axle_loads(v2, ax, p, road_weight(v2, vx, r, road))
     vxe = max(vx, VX_MIN)
     af = math.atan2(vy + p[LF] * r, vxe) - delta
     ar = math.atan2(vy - p[LR] * r, vxe)
@@ -307,6 +313,8 @@ def _derivs(vx, vy, r, psi, delta, fdrive, fbrake, ax, mu, aids, p, road, out):
     if road3:
         # gravity in the road plane, along and across the track, into the body frame (at the
         # car's heading to the track); the ground-plane velocity from the road plane's
+        cb = math.cos(road[RD_BANK])
+        ct = math.cos(road[RD_SLOPE])
         rel = psi - road[RD_HEADING]
         cr, sr = math.cos(rel), math.sin(rel)
         g_t = -G * math.sin(road[RD_SLOPE])
