@@ -16,6 +16,9 @@ lap-time model:
 - `bank_s`, `hills_s`: the 3-D line on the road with only its banking, or only its heights
   (slope and vertical curvature), to show which of them sets the lap;
 - `3d/flat`: 3d_s / flat_s - 1;
+- under the car model, `limit/3d`: the simulated car's own limit on mintime's 3-D line
+  (`sim.limit.limit_lap_time_s`, its force laws with the road's terms, no driver) against the
+  line's estimate (the issue-18 target: within 0.5 %);
 - under the car model, the simulator (`sim.drive`, the tracking driver, 8 learned laps on
   the 3-D road, its default line: mintime's with a margin): `pred_s` its line's estimate,
   `drive_s` the best lap, `drive/pred` their ratio - 1 (the issue-18 target: within 1.5 %),
@@ -39,6 +42,7 @@ from racingline.laptime import lap_time
 from racingline.optimize import optimize
 from racingline.road import road_of
 from racingline.sim import drive
+from racingline.sim.limit import limit_lap_time_s
 from racingline.track import Track, load_bounds, load_track
 
 TARGET_S = 1.0
@@ -80,7 +84,8 @@ def main() -> None:
             bench.Col("n", "d", 5), bench.Col("3d_s", ".3f", 8), bench.Col("3d_rt", ".2f"),
             bench.Col("flat_s", ".3f", 8), bench.Col("flat_on_3d_s", ".3f", 8),
             bench.Col("bank_s", ".3f", 8), bench.Col("hills_s", ".3f", 8),
-            bench.Col("3d/flat", "+.2%", 8), bench.Col("pred_s", ".3f", 8),
+            bench.Col("3d/flat", "+.2%", 8), bench.Col("limit/3d", "+.2%", 8),
+            bench.Col("pred_s", ".3f", 8),
             bench.Col("drive_s", ".3f", 8), bench.Col("drive/pred", "+.2%", 8),
             bench.Col("off_m", ".2f")]
     table = bench.Table(cols, out, f"AV21, mintime at {args.spacing_m:g} m: the 3-D road "
@@ -103,7 +108,9 @@ def main() -> None:
             if model == "car":
                 run = drive(track, car, laps=8)
                 best = min(run.lap_times_s) if run.lap_times_s else float("nan")
-                sim = {"pred_s": run.predicted_lap_s, "drive_s": best,
+                limit = limit_lap_time_s(res.points, car, road=road)
+                sim = {"limit/3d": limit / res.time_s - 1.0,
+                       "pred_s": run.predicted_lap_s, "drive_s": best,
                        "drive/pred": best / run.predicted_lap_s - 1.0,
                        "off_m": run.max_off_track_m}
             table.row(track=tname, model=model, n=track.n, **sim, **{

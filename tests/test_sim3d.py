@@ -71,3 +71,25 @@ def test_the_tracking_driver_on_a_banked_oval():
     assert best == pytest.approx(run.predicted_lap_s, rel=0.02)
     flat = drive(banked.flattened(), GT, laps=3)
     assert best < 0.85 * min(flat.lap_times_s)
+
+
+def test_the_cars_own_limit_on_a_3d_road_is_the_car_models():
+    """The simulated car's quasi-steady limit from its force laws (sim.limit) on a hilly,
+    banked oval's mintime line is within 0.5 % of the car model's estimate on the same road,
+    as on a flat one; the banking and the hills move both the same way."""
+    from test_road import _hilly_oval
+
+    from racingline.laptime import lap_time
+    from racingline.optimize import optimize
+    from racingline.road import road_of
+    from racingline.sim.limit import limit_lap_time_s
+
+    track = _hilly_oval()
+    line = optimize(track, GT, model="car").points
+    road = road_of(track)
+    est = lap_time(line, GT, model="car", road=road).time_s
+    limit = limit_lap_time_s(line, GT, road=road)
+    assert limit == pytest.approx(est, rel=0.005)
+    flat_limit = limit_lap_time_s(line, GT)
+    assert flat_limit == pytest.approx(lap_time(line, GT, model="car").time_s, rel=0.005)
+    assert limit < 0.97 * flat_limit
