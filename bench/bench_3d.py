@@ -16,6 +16,9 @@ lap-time model:
 - `bank_s`, `hills_s`: the 3-D line on the road with only its banking, or only its heights
   (slope and vertical curvature), to show which of them sets the lap;
 - `3d/flat`: 3d_s / flat_s - 1;
+- under the point mass, `3d/nlp`: mintime's lap against the IPOPT reference on the same 3-D
+  model (`method="nlp"` from mintime's line, both timed by the passes; the issue-18 target:
+  within 0.1 %; the car model's NLP is flat so far);
 - under the car model, `limit/3d`: the simulated car's own limit on mintime's 3-D line
   (`sim.limit.limit_lap_time_s`, its force laws with the road's terms, no driver) against the
   line's estimate (the issue-18 target: within 0.5 %);
@@ -84,7 +87,8 @@ def main() -> None:
             bench.Col("n", "d", 5), bench.Col("3d_s", ".3f", 8), bench.Col("3d_rt", ".2f"),
             bench.Col("flat_s", ".3f", 8), bench.Col("flat_on_3d_s", ".3f", 8),
             bench.Col("bank_s", ".3f", 8), bench.Col("hills_s", ".3f", 8),
-            bench.Col("3d/flat", "+.2%", 8), bench.Col("limit/3d", "+.2%", 8),
+            bench.Col("3d/flat", "+.2%", 8), bench.Col("3d/nlp", "+.3%", 8),
+            bench.Col("limit/3d", "+.2%", 8),
             bench.Col("pred_s", ".3f", 8),
             bench.Col("drive_s", ".3f", 8), bench.Col("drive/pred", "+.2%", 8),
             bench.Col("off_m", ".2f")]
@@ -105,6 +109,9 @@ def main() -> None:
                 return lap_time(pts, car, model=model, road=rd).time_s
 
             sim = {}
+            if model == "point-mass":
+                ref = optimize(track, car, method="nlp", init=res.offsets)
+                sim = {"3d/nlp": res.time_s / ref.time_s - 1.0}
             if model == "car":
                 run = drive(track, car, laps=8)
                 best = min(run.lap_times_s) if run.lap_times_s else float("nan")

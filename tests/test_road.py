@@ -184,3 +184,19 @@ def test_the_run_and_report_of_a_banked_track_show_its_road(tmp_path, capsys):
     assert json.loads(re.search(r"const REPORT = (.*?);</script>", text, re.S).group(1))[
         "road"] is None
     capsys.readouterr()
+
+
+def test_the_nlp_reference_on_a_3d_road():
+    """The point mass's NLP on the hilly, banked oval (the road's terms as constraints)
+    converges, and mintime's line is within 0.1 % of its line, both timed by the passes on
+    the road; the car model's NLP refuses a 3-D track for now."""
+    pytest.importorskip("casadi")
+    track = _hilly_oval()
+    mint = optimize(track, GT)
+    ref = optimize(track, GT, method="nlp", init=mint.offsets)
+    assert ref.status == 0 and ref.message.startswith("Solve_Succeeded")
+    assert mint.time_s == pytest.approx(ref.time_s, rel=1e-3)
+    flat_start = optimize(track, GT, method="nlp")
+    assert flat_start.time_s == pytest.approx(ref.time_s, rel=1e-3)
+    with pytest.raises(InputError, match="car model's NLP is flat"):
+        optimize(track, GT, method="nlp", model="car")

@@ -32,8 +32,8 @@ from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCall
 #: the methods' names, in the registry's order
 METHODS = registry.names()
 #: the methods whose lap-time passes are still the flat road's (issue 18): on a 3-D track they
-#: would optimize another estimate than the one their line is timed with
-FLAT_ONLY = ("linear", "nlp")
+#: would optimize another estimate than the one their line is timed with (nlp: its car model)
+FLAT_ONLY = ("linear",)
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,7 +163,7 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     if track.is_3d and objective == "time" and method in FLAT_ONLY:
         raise InputError(f"method '{method}': times a line on a flat road only so far, and "
                          f"track '{track.name}' has heights or banking (mintime and ga model "
-                         "the 3-D road)")
+                         "the 3-D road, nlp under the point mass)")
     pin_list = tuple(pins)
     if pin_list:
         stations = np.array([float(st) for st, _ in pin_list])

@@ -64,7 +64,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..kernels.road import RD_C, RD_E, RD_GN, RD_GT, RD_GY, RD_KV, RD_S, RD_SEC
 from ..laptime import lap_time
+from ..road import road_of
 from ..vehicle import G
 from .nlp_car import CAR_TOL, INTERPOLANTS, car_constraints, shift_charges, traction_start
 from .problem import LineProblem
@@ -92,7 +94,7 @@ def _speed_init(problem: LineProblem, offsets: np.ndarray) -> np.ndarray:
     them: for a standing lap one more, the end speed back at vertex 0)."""
     track, car = problem.track, problem.vehicle
     lap = lap_time(problem.points(offsets), car, mode=problem.mode, mu_scale=track.mu_scale,
-                   model=problem.model)
+                   model=problem.model, road=road_of(track))
     v = np.asarray(lap.v_mps, dtype=np.float64)
     if problem.mode == "standing":
         # the end speed at vertex 0: the last vertex's speed is a fair guess
@@ -190,6 +192,11 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     closed, mu_v, kdf, kd, pm = ka.closed, ka.mu, ka.kdf, ka.kd, ka.pm
     env = np.asarray(ka.env, dtype=np.float64)
     car_model = env.shape[0] > 0  # the car's envelope (kernels.envelope); empty: point mass
+    road = np.asarray(ka.road, dtype=np.float64)  # a 3-D road's terms (kernels.road)
+    road3 = road.shape[0] > 0
+    if road3 and car_model:
+        raise InputError(f"method 'nlp': the car model's NLP is flat so far, and track "
+                         f"'{track.name}' has heights or banking (the point mass's is 3-D)")
     mu_v = np.asarray(mu_v, dtype=np.float64)
     r = np.asarray(track.xy, dtype=np.float64)
     nrm = np.asarray(track.normals, dtype=np.float64)
@@ -230,11 +237,15 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     c2 = cx * cx + cy * cy
     cross = ax * by - ay * bx
     k2 = 4.0 * cross * cross / (a2 * b2 * c2)  # kappa_i^2
+    ksg = 2.0 * cross / ca.sqrt(a2 * b2 * c2)  # kappa_i, signed (the 3-D road's terms)
     if not closed:
         ends = np.ones(n)
         ends[[0, n - 1]] = 0.0
         k2 = k2 * ca.DM(ends)
+        ksg = ksg * ca.DM(ends)
     d = ca.sqrt(b2)  # d_i, segment i -> i+1
+    if road3:
+        d = d * ca.DM(road[RD_SEC])  # the path's length
 
     w = ca.vertcat(ca.DM.zeros(1), v_ref**2 * xv) if at_rest else v_ref**2 * xv
     wa, wb = w[list(sa)], w[list(sb)]
@@ -250,6 +261,32 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
         charges = shift_charges(track.points(o0), closed, mu_v, kdf, kd, pm, int(ka.mode), env)
         g = car_constraints(ca, env, envelope_interp, w, k2, vert, sa, sb, at_rest, mu_v, kd,
                             alpha, beta, dw, FRICTION_DELTA, charges)
+    elif road3:  # the point mass on a 3-D road: racingline.road's terms at each vertex
+        ia, ib = list(vert[sa]), list(vert[sb])
+
+        def rows(k):
+            return ca.DM(road[k][vert[sa]]), ca.DM(road[k][vert[sb]])
+
+        (gna, gnb), (kva, kvb), (gya, gyb), (gta, gtb), (cca, ccb), (ssa, ssb), (eea, eeb) = (
+            rows(k) for k in (RD_GN, RD_KV, RD_GY, RD_GT, RD_C, RD_S, RD_E))
+        kpa, kpb = ksg[ia], ksg[ib]
+        aga = mua * (gna + (kdf + kva - kpa * ssa) * wa)
+        agb = mub * (gnb + (kdf + kvb - kpb * ssb) * wb)
+        fya = wa * (kpa * cca + eea) + gya
+        fyb = wb * (kpb * ccb + eeb) + gyb
+        g_pow = va * (dw + gta + kd * wa) / pm - 1.0
+        if at_rest:
+            g_pow = g_pow[1:]
+        g_acc = (dw + gta - alpha) / G
+        g_brk = (-dw - kd * wb - gtb - beta) / G
+        dl2 = ca.DM((FRICTION_DELTA * mu_v * G) ** 2)
+        dla, dlb = dl2[ia], dl2[ib]
+        mug = ca.DM(mu_v * G)
+        g_acc_c = (ca.sqrt(alpha * alpha + fya * fya + dla) - ca.sqrt(aga * aga + dla)) \
+            / mug[ia]
+        g_brk_c = (ca.sqrt(beta * beta + fyb * fyb + dlb) - ca.sqrt(agb * agb + dlb)) \
+            / mug[ib]
+        g = ca.vertcat(g_pow, g_acc, g_acc_c, g_brk, g_brk_c)
     else:  # the point mass (the thesis's model)
         aga = mua * (G + kdf * wa)
         agb = mub * (G + kdf * wb)
@@ -299,12 +336,19 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     w0 = (speed_scale * v_init)**2
     da = track.points(o0)
     seg = np.hypot(*(np.roll(da, -1, axis=0) - da).T)[sa]
+    if road3:
+        seg = seg * road[RD_SEC][sa]
     acc0 = (w0[sb] - w0[sa]) / (2.0 * seg)
     if car_model:  # the car's traction holds the drag too (and the up-shifts' cost)
         a_init = traction_start(env, w0[sa], acc0, kd, charges[vert[sa]]) / G
+    elif road3:
+        a_init = np.maximum(acc0 + road[RD_GT][vert[sa]], 0.0) / G
     else:
         a_init = np.maximum(acc0, 0.0) / G
-    b_init = np.maximum(-acc0 - kd * w0[sb], 0.0) / G
+    if road3:
+        b_init = np.maximum(-acc0 - kd * w0[sb] - road[RD_GT][vert[sb]], 0.0) / G
+    else:
+        b_init = np.maximum(-acc0 - kd * w0[sb], 0.0) / G
     xv0 = (w0[1:] if at_rest else w0) / v_ref**2
     x0 = np.concatenate([o0, np.maximum(xv0, (V_MIN / v_ref)**2), a_init, b_init])
     inf = np.inf
