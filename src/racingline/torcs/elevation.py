@@ -1,16 +1,19 @@
-"""The road's heights in the speed profile: crests and dips, from TORCS's track.
+"""The road's heights in the TORCS plans' speed profile: crests and dips, from TORCS's track.
 
-racingline's lap-time model is flat. Over a road of vertical curvature kappa_z (1/m, negative
-on a crest) a car at speed v presses on the road with g + kappa_z v^2 per unit mass, besides
-its downforce: the load of 2.15-2.17 becomes g + (k_df + kappa_z) v^2 (`road_profile`), so a
-corner on a crest is slower and one in a dip faster, and on a straight crest the speed stays
-below take-off, v^2 < g / -(k_df + kappa_z). The heights are smoothed over GRIP_SMOOTH_M for
-this: a car does not corner on each instant's load (its suspension filters short bumps, and
-a grip short for a few tenths of a second drifts it a little wide instead of off its
-corner), and TORCS's road bends up and down at its segments' joints (its heights are linear
-along a segment), so the curvature of the heights at a point is not the load the car
-corners with (on e-track-4's crest at 1.7 km car1-ow1 holds 76.5 m/s where 5 m of smoothing
-had the plan slow to 66; the lengths tried are in bench/README).
+The core's 3-D road (`racingline.road`: its vertical curvature and slope, used here) times a
+line on a track's own heights and banking; the TORCS plans keep this profile of TORCS's heights
+under the line itself (TORCS's road is linear across between its edges) with the crest caps
+below, as their races were benched. Over a road of vertical curvature kappa_z (1/m, negative on
+a crest) a car at speed v presses on the road with g + kappa_z v^2 per unit mass, besides its
+downforce: the load of 2.15-2.17 becomes g + (k_df + kappa_z) v^2 (`road_profile`), so a corner
+on a crest is slower and one in a dip faster, and on a straight crest the speed stays below
+take-off, v^2 < g / -(k_df + kappa_z). The heights are smoothed over GRIP_SMOOTH_M for this: a
+car does not corner on each instant's load (its suspension filters short bumps, and a grip
+short for a few tenths of a second drifts it a little wide instead of off its corner), and
+TORCS's road bends up and down at its segments' joints (its heights are linear along a
+segment), so the curvature of the heights at a point is not the load the car corners with (on
+e-track-4's crest at 1.7 km car1-ow1 holds 76.5 m/s where 5 m of smoothing had the plan slow to
+66; the lengths tried are in bench/README).
 
 On top of it, the caps (`crest_caps`): on g-track-3's jump a car that takes off lands with
 its suspension fully compressed, which simuv2 counts as damage, and a dip's load can bottom
@@ -33,8 +36,9 @@ its offset, `line_heights`); the curvature is taken along the line's own arc len
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, minimum_filter1d
+from scipy.ndimage import minimum_filter1d
 
+from .. import road
 from ..kernels import FLAT_ROAD, geometry, segment_times, speed_profile
 from ..laptime import MODE_ID, model_table, mu_array, vehicle_args
 from ..track import Track
@@ -70,37 +74,18 @@ def centre_heights(z_m: np.ndarray) -> np.ndarray:
     return z if z.ndim == 1 else z.mean(axis=1)
 
 
-def _smoothed(s_m: np.ndarray, z_m: np.ndarray, length_m: float, smooth_m: float
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """The stations and the heights smoothed over `smooth_m` around the loop, each padded by
-    the loop's neighbour at both ends (for periodic differences)."""
-    s = np.asarray(s_m, dtype=np.float64)
-    step = length_m / len(s)
-    zs = gaussian_filter1d(np.asarray(z_m, dtype=np.float64), max(smooth_m / step, 1e-9),
-                           mode="wrap")
-    sp = np.concatenate([s[-1:] - length_m, s, s[:1] + length_m])
-    return sp, np.concatenate([zs[-1:], zs, zs[:1]])
-
-
 def vertical_curvature(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
                        smooth_m: float = SMOOTH_M) -> np.ndarray:
-    """The signed vertical curvature z'' / (1 + z'^2)^1.5 (1/m; negative on a crest) at each
-    point of a closed loop at distances `s_m` (of `length_m` around) with heights `z_m`."""
-    sp, zp = _smoothed(s_m, z_m, length_m, smooth_m)
-    # periodic central differences on the (nearly even) stations
-    h0 = sp[1:-1] - sp[:-2]
-    h1 = sp[2:] - sp[1:-1]
-    dz = (zp[2:] - zp[:-2]) / (h0 + h1)
-    ddz = 2.0 * (zp[2:] * h0 - zp[1:-1] * (h0 + h1) + zp[:-2] * h1) / (h0 * h1 * (h0 + h1))
-    return ddz / (1.0 + dz * dz) ** 1.5
+    """The core's vertical curvature (`racingline.road.vertical_curvature`, negative on a
+    crest) of a closed loop's heights, at TORCS's smoothing for the caps by default."""
+    return road.vertical_curvature(s_m, z_m, length_m, smooth_m)
 
 
 def road_slope(s_m: np.ndarray, z_m: np.ndarray, length_m: float,
                smooth_m: float = SLOPE_SMOOTH_M) -> np.ndarray:
-    """The slope dz/ds (uphill positive) at each point of a closed loop at distances `s_m`
-    (of `length_m` around) with heights `z_m`, after a Gaussian smoothing over `smooth_m`."""
-    sp, zp = _smoothed(s_m, z_m, length_m, smooth_m)
-    return (zp[2:] - zp[:-2]) / (sp[2:] - sp[:-2])
+    """The core's slope dz/ds (`racingline.road.road_slope`, uphill positive) of a closed
+    loop's heights, at TORCS's smoothing for the slope by default."""
+    return road.road_slope(s_m, z_m, length_m, smooth_m)
 
 
 def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CREST_SHARE,
