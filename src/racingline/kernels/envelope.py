@@ -570,13 +570,11 @@ def car_corner_limit3(k, s, gn, kn, env, road, i):
         w, lo, hi, done = _newton_step(w, f, df, lo, hi, tol)
         if done:
             break
-    # two more steps, each from the last: phi is smooth within a table cell (quadratic in w),
-    # so the limit is then exact to rounding even where the loop stopped across a cell's
-    # edge (else its last digits follow the iteration, noise the gradient would see)
-    for _ in range(2):
-        f, df, _ = _phi3(env, w, a, b, s, gn, kl, cc, ss)
-        nxt = w - f / df if df < 0.0 else w
-        if lo - tol <= nxt <= hi + tol:
-            w = nxt
+    # one more step from there: phi is smooth within a table cell (quadratic in w), so the
+    # limit is then exact to rounding (else its last digits follow the iteration, noise the
+    # gradient would see); its slopes give the limit's partial
     f, df, dk = _phi3(env, w, a, b, s, gn, kl, cc, ss)
+    nxt = w - f / df if df < 0.0 else w
+    if lo - tol <= nxt <= hi + tol:
+        w = nxt
     return w, (-dk / df if df < 0.0 else 0.0)
