@@ -150,8 +150,22 @@ def test_mintime_on_a_banked_oval_uses_the_banking():
         lap_time(res.points, GT, road=road_of(track)).time_s, rel=1e-12)
     flat = optimize(Track("flat", track.xy, track.width_right_m, track.width_left_m), GT)
     assert res.time_s < 0.97 * flat.time_s
-    with pytest.raises(InputError, match="method 'linear'"):
-        optimize(track, GT, method="linear")
+
+
+@pytest.mark.parametrize("model", ["point-mass", "car"])
+def test_the_thesis_linear_method_on_a_3d_road(model):
+    """The linear search's incremental windows on a 3-D road give the full passes' figures:
+    incremental and full evaluation find the same line, timed on the road, faster than the
+    centre line and within 2 % of mintime's (a coordinate search: 1.5 % here, 0.6 % flat)."""
+    track = _hilly_oval(80)
+    inc = optimize(track, GT, method="linear", model=model)
+    full = optimize(track, GT, method="linear", model=model, incremental=False)
+    assert np.array_equal(inc.offsets, full.offsets)
+    assert inc.time_s == pytest.approx(
+        lap_time(inc.points, GT, model=model, road=road_of(track)).time_s, rel=1e-12)
+    centre = lap_time(track.xy, GT, model=model, road=road_of(track)).time_s
+    assert inc.time_s < centre
+    assert inc.time_s == pytest.approx(optimize(track, GT, model=model).time_s, rel=0.02)
 
 
 def test_the_run_and_report_of_a_banked_track_show_its_road(tmp_path, capsys):

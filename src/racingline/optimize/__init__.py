@@ -31,9 +31,6 @@ from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCall
 
 #: the methods' names, in the registry's order
 METHODS = registry.names()
-#: the methods whose lap-time passes are still the flat road's (issue 18): on a 3-D track they
-#: would optimize another estimate than the one their line is timed with (nlp: its car model)
-FLAT_ONLY = ("linear",)
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,10 +157,6 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     last one with done=True (racingline.console shows them as a progress bar)."""
     spec = registry.get(method)
     spec.check(options)
-    if track.is_3d and objective == "time" and method in FLAT_ONLY:
-        raise InputError(f"method '{method}': times a line on a flat road only so far, and "
-                         f"track '{track.name}' has heights or banking (mintime and ga model "
-                         "the 3-D road, nlp under the point mass)")
     pin_list = tuple(pins)
     if pin_list:
         stations = np.array([float(st) for st, _ in pin_list])

@@ -26,24 +26,28 @@ from numba import njit
 
 from ..errors import InputError
 from ..kernels import (
-    FLAT_ROAD,
     backward_step,
+    backward_step3,
     copy_state,
-    flat_load,
     forward_state,
     forward_step,
+    forward_step3,
     geometry,
     get_state,
     kappa,
     model_top_speed2,
     put_state,
+    road_lengths,
+    road_load,
     same_state,
     segment,
     segment_times,
     speed_profile,
     start_state,
     vertex_limit2,
+    vertex_limit3,
 )
+from ..kernels.road import RD_GN, RD_KV, RD_SEC
 from ..objectives import TIME, local_term, objective_from_geometry
 from ..vehicle import G
 from .result import LIMIT, MethodResult, Progress, ProgressCallback
@@ -89,7 +93,7 @@ def _update_local(p, i, k, d, closed):
 
 @njit(cache=True)
 def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, v2, vlim2, t,
-          cur, env):
+          cur, env, road):
     """One pass of the linear algorithm over all vertices; returns (objective, moves, trials).
 
     p, k, d hold the current line's points, curvature and segments and are kept up to date."""
@@ -112,7 +116,7 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
             trials += 1
             if obj == TIME:
                 val = objective_from_geometry(p, k, d, obj, closed, mu, kdf, kd, pm, mode,
-                                              env, v2, vlim2, t, FLAT_ROAD)
+                                              env, v2, vlim2, t, road)
             else:
                 val = cur - base_local + local_term(p, k, d, i, obj, closed)
             if val < best - REL_TOL * abs(best):
@@ -127,8 +131,44 @@ def sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd, pm, mode, p, k, d, 
     return cur, moves, trials
 
 
+@njit(cache=True, inline="always")
+def _seg(d, q, road):
+    """Segment q's length along the road: the ground's d[q] on a flat road (road empty), else
+    times the road's SEC (`kernels.road_lengths`)."""
+    return d[q] if road.shape[0] == 0 else d[q] * road[RD_SEC, q]
+
+
+@njit(cache=True, inline="always")
+def _fwd(cur, lim, k, mu, d, q, kdf, kd, pm, vtop2, env, c0, wmax, road):
+    """The forward step over segment q (`kernels.forward_step`, or `forward_step3` on a 3-D
+    road with its load at vertex q)."""
+    if road.shape[0] == 0:
+        return forward_step(cur, lim, k[q], mu[q], d[q], G, kdf, kd, pm, vtop2, env, c0, wmax)
+    return forward_step3(cur, lim, k[q], mu[q], d[q] * road[RD_SEC, q], road[RD_GN, q],
+                         kdf + road[RD_KV, q], kd, pm, env, c0, wmax, road, q)
+
+
+@njit(cache=True, inline="always")
+def _bwd(cur, cap, k, mu, d, q, j, kdf, kd, env, road):
+    """The backward step over segment q to vertex j (`kernels.backward_step`, or
+    `backward_step3` on a 3-D road)."""
+    if road.shape[0] == 0:
+        return backward_step(cur, cap, k[j], mu[j], d[q], G, kdf, kd, env)
+    return backward_step3(cur, cap, k[j], mu[j], d[q] * road[RD_SEC, q], road[RD_GN, j],
+                          kdf + road[RD_KV, j], kd, env, road, j)
+
+
+@njit(cache=True, inline="always")
+def _vlim(k, mu, i, kdf, env, road):
+    """Vertex i's cornering limit (`kernels.vertex_limit2`, or `vertex_limit3` on a 3-D
+    road)."""
+    if road.shape[0] == 0:
+        return vertex_limit2(k[i], mu[i], G, kdf, env)
+    return vertex_limit3(k[i], mu[i], road[RD_GN, i], kdf + road[RD_KV, i], env, road, i)
+
+
 @njit(cache=True)
-def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, tw, env):
+def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, tw, env, road):
     """Flying-lap time change after P_{h+1} moved (k, d, vlim2 already updated at h..h+2).
 
     The forward profile is recomputed from h until it meets the old one again past h+2, in
@@ -140,8 +180,8 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, 
     n = k.shape[0]
     prev = h - 1 if h > 0 else n - 1
     gd, c0, wmax, wlow = get_state(gs, prev)
-    cur = forward_step(f[prev], vlim2[h], k[prev], mu[prev], d[prev], G, kdf, kd, pm, vtop2,
-                       env, c0, wmax)
+    cur = _fwd(f[prev], vlim2[h], k, mu, d, prev, kdf, kd, pm, vtop2, env,
+               c0, wmax, road)
     gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
     fw[0] = cur
     put_state(gw, 0, gd, c0, wmax, wlow)
@@ -151,8 +191,8 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, 
         if q >= n:
             q -= n
         pq = q - 1 if q > 0 else n - 1
-        cur = forward_step(cur, vlim2[q], k[pq], mu[pq], d[pq], G, kdf, kd, pm, vtop2, env,
-                           c0, wmax)
+        cur = _fwd(cur, vlim2[q], k, mu, d, pq, kdf, kd, pm, vtop2, env,
+                   c0, wmax, road)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
         if s >= 3 and cur == f[q] and same_state(gs, q, gd, c0, wmax, wlow):
             flen = s
@@ -165,7 +205,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, 
     if e >= n:
         e -= n
     nx = e + 1 if e + 1 < n else 0
-    cur = backward_step(v[nx], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd, env)
+    cur = _bwd(v[nx], fw[flen - 1], k, mu, d, e, nx, kdf, kd, env, road)
     vw[0] = cur
     vlen = -1
     for u in range(1, n):
@@ -174,7 +214,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, 
             q += n
         nq = q + 1 if q + 1 < n else 0
         cap = fw[flen - 1 - u] if u < flen else f[q]
-        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd, env)
+        cur = _bwd(cur, cap, k, mu, d, q, nq, kdf, kd, env, road)
         if u >= flen and cur == v[q]:
             vlen = u
             break
@@ -190,7 +230,7 @@ def _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw, 
     for w in range(vlen + 1):
         nq = q + 1 if q + 1 < n else 0
         vn = vw[e - nq if e >= nq else e - nq + n] if _in(nq, lo, vlen, n) else v[nq]
-        tt = 2.0 * d[q] / (np.sqrt(vq) + np.sqrt(vn))
+        tt = 2.0 * _seg(d, q, road) / (np.sqrt(vq) + np.sqrt(vn))
         tw[w] = tt
         delta += tt - tseg[q]
         q = nq
@@ -224,24 +264,24 @@ def _commit(h, flen, vlen, f, gs, v, tseg, fw, gw, vw, tw):
 
 
 @njit(cache=True)
-def _refresh_vlim(i, k, mu, kdf, vlim2, env):
+def _refresh_vlim(i, k, mu, kdf, vlim2, env, road):
     n = k.shape[0]
     for q in (i - 1, i, i + 1):
         qq = q % n
-        vlim2[qq] = vertex_limit2(k[qq], mu[qq], G, kdf, env)
+        vlim2[qq] = _vlim(k, mu, qq, kdf, env, road)
 
 
 @njit(cache=True, inline="always")
-def _move_vertex(p, r, nrm, i, o, k, d, closed, mu, kdf, vlim2, env):
+def _move_vertex(p, r, nrm, i, o, k, d, closed, mu, kdf, vlim2, env, road):
     """Put P_i at offset o and refresh what that changes: d, kappa and v_lim around it."""
     _place(p, r, nrm, i, o)
     _update_local(p, i, k, d, closed)
-    _refresh_vlim(i, k, mu, kdf, vlim2, env)
+    _refresh_vlim(i, k, mu, kdf, vlim2, env, road)
 
 
 @njit(cache=True)
 def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, f, gs, v,
-                      tseg, total, env):
+                      tseg, total, env, road):
     """One pass of the linear algorithm on the flying-lap time, each trial evaluated
     incrementally (see _window); returns (time, moves, trials, full_recomputes)."""
     n = o.shape[0]
@@ -254,7 +294,7 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
     gws = np.empty((4, n))
     fs = np.empty(n)
     ts = np.empty(n)
-    gn, kn, cap2 = flat_load(n, kdf)
+    gn, kn, cap2 = road_load(n, kdf, road)
     moves = trials = fulls = 0
     for i in range(n):
         h = i - 1 if i > 0 else n - 1
@@ -265,28 +305,30 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
             on = _trial_offset(o0, sgn, step, lo[i], hi[i])
             if on == o0:
                 continue
-            _move_vertex(p, r, nrm, i, on, k, d, True, mu, kdf, vlim2, env)
+            _move_vertex(p, r, nrm, i, on, k, d, True, mu, kdf, vlim2, env, road)
             trials += 1
             delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v,
-                                        tseg, fw, gw, vw, tw, env)
+                                        tseg, fw, gw, vw, tw, env, road)
             if flen < 0:
                 fulls += 1
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts, gws, env, FLAT_ROAD)
-                val = segment_times(v2s, d, 0, 0.0, ts)
+                dr = road_lengths(d, road)
+                speed_profile(k, dr, mu, gn, kn, cap2, kd, pm, 0, v2s, fs, ts, gws, env, road)
+                val = segment_times(v2s, dr, 0, 0.0, ts)
             else:
                 val = total + delta
             if val < best - REL_TOL * abs(best):
                 best = val
                 best_o = on
-        _move_vertex(p, r, nrm, i, best_o, k, d, True, mu, kdf, vlim2, env)
+        _move_vertex(p, r, nrm, i, best_o, k, d, True, mu, kdf, vlim2, env, road)
         if best_o != o0:
             o[i] = best_o
             moves += 1
             delta, flen, vlen = _window(h, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v,
-                                        tseg, fw, gw, vw, tw, env)
+                                        tseg, fw, gw, vw, tw, env, road)
             if flen < 0:
-                speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f, gs, env, FLAT_ROAD)
-                total = segment_times(v, d, 0, 0.0, tseg)
+                dr = road_lengths(d, road)
+                speed_profile(k, dr, mu, gn, kn, cap2, kd, pm, 0, v, vlim2, f, gs, env, road)
+                total = segment_times(v, dr, 0, 0.0, tseg)
             else:
                 _commit(h, flen, vlen, f, gs, v, tseg, fw, gw, vw, tw)
                 total += delta
@@ -294,43 +336,43 @@ def sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf, kd, pm, p, k, d, vlim2, 
 
 
 @njit(cache=True)
-def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v, tseg, env):
+def profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v, tseg, env, road):
     """The standing-start (m = n segments, position n is point 0 again) or open-stage
     (m = n - 1) profile on positions 0..m, as laptime.speed_profile computes it: forward f
     and its gearbox states gs, final v, segment times tseg; returns the time."""
     n = k.shape[0]
     vtop2 = model_top_speed2(kd, pm, env)
     for i in range(n):
-        vlim2[i] = vertex_limit2(k[i], mu[i], G, kdf, env)
+        vlim2[i] = _vlim(k, mu, i, kdf, env, road)
     f[0] = 0.0
     gd, c0, wmax, wlow = start_state(env, 0.0)
     put_state(gs, 0, gd, c0, wmax, wlow)
     for q in range(m):
         j = q + 1 if q + 1 < n else 0
-        f[q + 1] = forward_step(f[q], vlim2[j], k[q], mu[q], d[q], G, kdf, kd, pm, vtop2,
-                                env, c0, wmax)
+        f[q + 1] = _fwd(f[q], vlim2[j], k, mu, d, q, kdf, kd, pm, vtop2, env,
+                        c0, wmax, road)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, f[q + 1])
         put_state(gs, q + 1, gd, c0, wmax, wlow)
     v[m] = f[m]
     for q in range(m - 1, -1, -1):
         j = q + 1 if q + 1 < n else 0
-        v[q] = backward_step(v[q + 1], f[q], k[j], mu[j], d[q], G, kdf, kd, env)
+        v[q] = _bwd(v[q + 1], f[q], k, mu, d, q, j, kdf, kd, env, road)
     total = 0.0
     for q in range(m):
-        tseg[q] = 2.0 * d[q] / (np.sqrt(v[q]) + np.sqrt(v[q + 1]))
+        tseg[q] = 2.0 * _seg(d, q, road) / (np.sqrt(v[q]) + np.sqrt(v[q + 1]))
         total += tseg[q]
     return total
 
 
 @njit(cache=True)
 def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg, fw, gw, vw,
-                      tw, env):
+                      tw, env, road):
     """_window for a lap from rest (positions 0..m, no wrap-around); needs 1 <= h and
     h + 2 <= m - 1 so that no changed vertex is position 0 or m. Returns (delta, flen, vlen)."""
     n = k.shape[0]
     gd, c0, wmax, wlow = get_state(gs, h - 1)
-    cur = forward_step(f[h - 1], vlim2[h], k[h - 1], mu[h - 1], d[h - 1], G, kdf, kd, pm,
-                       vtop2, env, c0, wmax)
+    cur = _fwd(f[h - 1], vlim2[h], k, mu, d, h - 1, kdf, kd, pm, vtop2, env,
+               c0, wmax, road)
     gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
     fw[0] = cur
     put_state(gw, 0, gd, c0, wmax, wlow)
@@ -338,8 +380,8 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg,
     for s in range(1, m - h + 1):
         q = h + s
         pq = q - 1
-        cur = forward_step(cur, vlim2[q if q < n else 0], k[pq], mu[pq], d[pq], G, kdf, kd, pm,
-                           vtop2, env, c0, wmax)
+        cur = _fwd(cur, vlim2[q if q < n else 0], k, mu, d, pq, kdf, kd, pm, vtop2, env,
+                   c0, wmax, road)
         gd, c0, wmax, wlow = forward_state(env, gd, c0, wmax, wlow, cur)
         if s >= 3 and cur == f[q] and same_state(gs, q, gd, c0, wmax, wlow):
             flen = s
@@ -351,14 +393,14 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg,
         cur = fw[flen - 1]
     else:
         nx = e + 1 if e + 1 < n else 0
-        cur = backward_step(v[e + 1], fw[flen - 1], k[nx], mu[nx], d[e], G, kdf, kd, env)
+        cur = _bwd(v[e + 1], fw[flen - 1], k, mu, d, e, nx, kdf, kd, env, road)
     vw[0] = cur
     vlen = e + 1  # down to position 0 unless it merges
     for u in range(1, e + 1):
         q = e - u
         nq = q + 1 if q + 1 < n else 0
         cap = fw[flen - 1 - u] if u < flen else f[q]
-        cur = backward_step(cur, cap, k[nq], mu[nq], d[q], G, kdf, kd, env)
+        cur = _bwd(cur, cap, k, mu, d, q, nq, kdf, kd, env, road)
         if u >= flen and cur == v[q]:
             vlen = u
             break
@@ -370,7 +412,7 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg,
     for q in range(first, last + 1):
         vq = vw[e - q] if q >= lo else v[q]
         vn = vw[e - q - 1] if q + 1 >= lo and q + 1 <= e else v[q + 1]
-        tt = 2.0 * d[q] / (np.sqrt(vq) + np.sqrt(vn))
+        tt = 2.0 * _seg(d, q, road) / (np.sqrt(vq) + np.sqrt(vn))
         tw[q - first] = tt
         delta += tt - tseg[q]
     return delta, flen, vlen
@@ -378,7 +420,7 @@ def _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2, vlim2, f, gs, v, tseg,
 
 @njit(cache=True)
 def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k, d, vlim2, f,
-                         gs, v, tseg, total, env):
+                         gs, v, tseg, total, env, road):
     """sweep_time_flying for a standing start (closed) or an open stage: trials near the
     ends, where a vertex is also position 0 or m, are evaluated in full."""
     n = o.shape[0]
@@ -404,27 +446,27 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
             on = _trial_offset(o0, sgn, step, lo[i], hi[i])
             if on == o0:
                 continue
-            _move_vertex(p, r, nrm, i, on, k, d, closed, mu, kdf, vlim2, env)
+            _move_vertex(p, r, nrm, i, on, k, d, closed, mu, kdf, vlim2, env, road)
             trials += 1
             if local:
                 delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
                                                       vlim2, f, gs, v, tseg, fw, gw, vw, tw,
-                                                      env)
+                                                      env, road)
                 val = total + delta
             else:
                 fulls += 1
-                val = profile_from_rest(k, d, mu, kdf, kd, pm, m, vl, fs, gss, vs, ts, env)
+                val = profile_from_rest(k, d, mu, kdf, kd, pm, m, vl, fs, gss, vs, ts, env, road)
             if val < best - REL_TOL * abs(best):
                 best = val
                 best_o = on
-        _move_vertex(p, r, nrm, i, best_o, k, d, closed, mu, kdf, vlim2, env)
+        _move_vertex(p, r, nrm, i, best_o, k, d, closed, mu, kdf, vlim2, env, road)
         if best_o != o0:
             o[i] = best_o
             moves += 1
             if local:
                 delta, flen, vlen = _window_from_rest(h, m, k, d, mu, kdf, kd, pm, vtop2,
                                                       vlim2, f, gs, v, tseg, fw, gw, vw, tw,
-                                                      env)
+                                                      env, road)
                 for s in range(flen):
                     f[h + s] = fw[s]
                     copy_state(gs, h + s, gw, s)
@@ -438,7 +480,7 @@ def sweep_time_from_rest(r, nrm, lo, hi, o, step, closed, mu, kdf, kd, pm, p, k,
                 total += delta
             else:
                 total = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v, tseg,
-                                          env)
+                                          env, road)
     return total, moves, trials, fulls
 
 
@@ -504,11 +546,11 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
         nrm = np.ascontiguousarray(prob.track.normals)
         ka = prob.kernel_args
         obj, closed, mode = ka.obj, ka.closed, ka.mode
-        mu, kdf, kd, pm, env = ka.mu, ka.kdf, ka.kd, ka.pm, ka.env
+        mu, kdf, kd, pm, env, road = ka.mu, ka.kdf, ka.kd, ka.pm, ka.env, ka.road
         n = prob.n
         k, d, v2, vlim2, t, f = (np.empty(n) for _ in range(6))
         gs = np.empty((4, n))
-        gn, kn, cap2 = flat_load(n, kdf)
+        gn, kn, cap2 = road_load(n, kdf, road)
         windowed = incremental and obj == TIME
         if windowed and mode != 0:  # positions 0..m of a lap from rest
             m = n if mode == 1 else n - 1
@@ -522,25 +564,26 @@ def run(problem, init: np.ndarray, *, step_m: float = 1.0, min_step_m: float = 0
                 p = np.ascontiguousarray(prob.points(o))
                 geometry(p, closed, k, d)
                 if windowed and mode == 0:  # the incremental state, exact each sweep
-                    speed_profile(k, d, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f, gs, env,
-                                  FLAT_ROAD)
-                    value = segment_times(v2, d, 0, 0.0, t)
+                    dr = road_lengths(d, road)
+                    speed_profile(k, dr, mu, gn, kn, cap2, kd, pm, 0, v2, vlim2, f, gs, env,
+                                  road)
+                    value = segment_times(v2, dr, 0, 0.0, t)
                     before = value
                     value, moves, tr, _ = sweep_time_flying(r, nrm, lo, hi, o, step, mu, kdf,
                                                             kd, pm, p, k, d, vlim2, f, gs, v2,
-                                                            t, value, env)
+                                                            t, value, env, road)
                 elif windowed:
                     value = profile_from_rest(k, d, mu, kdf, kd, pm, m, vlim2, f, gs, v2, t,
-                                              env)
+                                              env, road)
                     before = value
                     value, moves, tr, _ = sweep_time_from_rest(r, nrm, lo, hi, o, step, closed,
                                                                mu, kdf, kd, pm, p, k, d, vlim2,
-                                                               f, gs, v2, t, value, env)
+                                                               f, gs, v2, t, value, env, road)
                 else:
                     value = prob.evaluate(o)  # exact each sweep: the deltas never drift
                     before = value
                     value, moves, tr = sweep(r, nrm, lo, hi, o, step, obj, closed, mu, kdf, kd,
-                                             pm, mode, p, k, d, v2, vlim2, t, value, env)
+                                             pm, mode, p, k, d, v2, vlim2, t, value, env, road)
                 gain = (before - value) / abs(before) if before != 0 else 0.0
                 sweeps += 1
                 trials += tr
