@@ -512,7 +512,7 @@ def car_tyre3(w, ay, s, gn, kn, env, base, delta):
             c * (dtl + dtf * dfa * dal))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def car_accel3(w, ay, s, gn, kn, kd, env, c):
     """`car_accel` on a 3-D road (lateral force ay, `car_tyre3`); gravity along the path is
     the caller's."""
@@ -520,14 +520,14 @@ def car_accel3(w, ay, s, gn, kn, kd, env, c):
     return _net_drive(env, w, at, kd, c)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def car_brake3(w, ay, s, gn, kn, kd, env):
     """`car_brake` on a 3-D road (lateral force ay, `car_tyre3`)."""
     bt, _, _, _ = car_tyre3(w, ay, s, gn, kn, env, int(env[E_B2]), 0.0)
     return bt + kd * w
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _phi3(env, w, a, b, s, gn, kl, cc, ss):
     """The grip left at speed^2 w on a 3-D road, s ay_max(load) - |w a + b|, and its
     partials by w (the table's slope and the load's) and by the curvature (through the

@@ -211,7 +211,7 @@ def grip_t3(v2, ay, mu, g, kl):
     return math.sqrt(x) if x > 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def corner_limit3(k, mu, g, kl, road, i):
     """The point mass's cornering limit's speed^2 on a 3-D road: the largest w with
     |w (k C + E) + GY| <= mu (g + (kl - k S) w), each side of the absolute value a linear
@@ -230,7 +230,7 @@ def corner_limit3(k, mu, g, kl, road, i):
     return ub
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def vertex_limit3(k, mu, g, kl, env, road, i):
     """`vertex_limit2` on a 3-D road (vertex i of `road`)."""
     if env.shape[0] > 0:
@@ -239,7 +239,7 @@ def vertex_limit3(k, mu, g, kl, env, road, i):
     return corner_limit3(k, mu, g, kl, road, i)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def forward_step3(cur, lim, k, mu, di, g, kl, kd, pm, env, c0, wmax, road, i):
     """`forward_step` on a 3-D road (the segment from vertex i, di its 3-D length): the
     lateral force and the load of the banking (`demand3`, `load3`), and gravity along the
@@ -260,7 +260,7 @@ def forward_step3(cur, lim, k, mu, di, g, kl, kd, pm, env, c0, wmax, road, i):
     return lim if lim < nxt else nxt
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def backward_step3(cur, cap, k, mu, di, g, kl, kd, env, road, j):
     """`backward_step` on a 3-D road (at vertex j, the segment's end): braking plus drag plus
     gravity along the path (a climb helps the brakes)."""

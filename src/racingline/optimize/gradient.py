@@ -111,7 +111,7 @@ def _grip_t3(w, kap, mu, road, i, kdf, delta):
             c * (-ag * mu * road[RD_S, i] * w - ay * road[RD_C, i] * w))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _car_tyre3(w, kap, s, road, i, kdf, env, base, delta):
     """The car's tyre force of table `base` on a 3-D road (`kernels.envelope.car_tyre3`) at
     speed^2 w and signed ground curvature kap, with its partials by w and kap through the
@@ -124,7 +124,7 @@ def _car_tyre3(w, kap, s, road, i, kdf, env, base, delta):
             ty * road[RD_C, i] * w - tl * road[RD_S, i] * w)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _limit3_slope(kap, mu, kdf, road, i, u):
     """d u / d kappa of the point mass's cornering limit on a 3-D road, u = r / c at its
     active bound (`kernels.corner_limit3`: c = +-(kappa C + E) - mu (k_n - kappa S)): -u/c
