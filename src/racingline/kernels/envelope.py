@@ -95,6 +95,18 @@ def ay_max(env, gn, w):
 
 
 @njit(cache=True, inline="always")
+def _f2_cell(env, f2):
+    """The tyre tables' f^2 grid (nf nodes i / (nf - 1) over [0, 1]): nf, the cell of f2 and
+    its fraction."""
+    nf = int(env[E_NF])
+    t = f2 * (nf - 1)
+    i = int(t)
+    if i > nf - 2:
+        i = nf - 2
+    return nf, i, t - i
+
+
+@njit(cache=True, inline="always")
 def _tyre_layer(env, r, nf, tf, tw):
     """One load layer of a squared tyre table, from its cell's corner r: the value bilinear
     in (v^2, f^2) and its slopes along v^2 and f^2 (per cell)."""
@@ -110,13 +122,7 @@ def _tyre_layer(env, r, nf, tf, tw):
 @njit(cache=True, inline="always")
 def _tyre_at(env, base, g, tg, j, tw, inw, f2):
     nv = int(env[E_NV])
-    nf = int(env[E_NF])
-    # f^2 on its grid i / (nf - 1), f^2 in [0, 1]
-    t = f2 * (nf - 1)
-    i = int(t)
-    if i > nf - 2:
-        i = nf - 2
-    tf = t - i
+    nf, i, tf = _f2_cell(env, f2)
     inf_ = 1.0
     val = 0.0
     dw = 0.0
@@ -462,12 +468,7 @@ def _tyre3(env, base, g, tg, j, tw, inw, inl, f2):
     """(T, dT/dv^2, dT/df^2, dT/dload) of the squared tyre table `base` in the cells of
     `_cells3` (both load layers read)."""
     nv = int(env[E_NV])
-    nf = int(env[E_NF])
-    t = f2 * (nf - 1)
-    i = int(t)
-    if i > nf - 2:
-        i = nf - 2
-    tf = t - i
+    nf, i, tf = _f2_cell(env, f2)
     val = 0.0
     dw = 0.0
     df = 0.0

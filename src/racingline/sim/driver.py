@@ -290,16 +290,22 @@ def _axles_left(state, fzf, fzr, mu, p):
 
 
 @njit(cache=True, inline="always")
+def _road_side(v, kap, rd):
+    """The side force per unit mass (signed, to the left) a ground curvature kap asks of the
+    tyres at speed v on the 3-D road rd (`model.road_under`), the lap-time model's
+    v^2 kap cos^2(slope) cos(bank) + g cos(slope) sin(bank) (the banking carries part of it,
+    or adds to it)."""
+    ct = math.cos(rd[RD_SLOPE])
+    return v * v * kap * ct * ct * math.cos(rd[RD_BANK]) + G * ct * math.sin(rd[RD_BANK])
+
+
+@njit(cache=True, inline="always")
 def _side_force(m, v, kap, rd):
     """The side force (N, magnitude) a curvature kap asks of the tyres at speed v: m v^2
-    |kap| on a flat road (rd empty); on the 3-D road rd (`model.road_under`) the lap-time
-    model's, m |v^2 kap cos^2(slope) cos(bank) + g cos(slope) sin(bank)| (the banking
-    carries part of it, or adds to it)."""
+    |kap| on a flat road (rd empty), m |`_road_side`| on a 3-D one."""
     if rd.shape[0] == 0:
         return m * v * v * abs(kap)
-    ct = math.cos(rd[RD_SLOPE])
-    return m * abs(v * v * kap * ct * ct * math.cos(rd[RD_BANK])
-                   + G * ct * math.sin(rd[RD_BANK]))
+    return m * abs(_road_side(v, kap, rd))
 
 
 @njit(cache=True)
@@ -366,7 +372,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     dpsi = (state[PSI] - hd + math.pi) % (2.0 * math.pi) - math.pi
     if rd.shape[0] > 0:  # the rear's slip for its share of the side force the road asks
         ct = math.cos(rd[RD_SLOPE])
-        side = v * v * kap * ct * ct * math.cos(rd[RD_BANK]) + G * ct * math.sin(rd[RD_BANK])
+        side = _road_side(v, kap, rd)
         beta_ss = p[LR] * kap * ct * ct * math.cos(rd[RD_BANK]) - math.copysign(
             _slip(p[M] * abs(side) * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L,
                   p), side)
@@ -385,8 +391,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
         # ground's, and the tyres' side force may point up the banking in a slow turn
         ct = math.cos(rd[RD_SLOPE])
         cs = ct * ct * math.cos(rd[RD_BANK])
-        side = v * v * ks * cs + G * ct * math.sin(rd[RD_BANK])
-        delta = math.atan(L * ks * cs) + math.copysign(slip_f - slip_r, side) \
+        delta = math.atan(L * ks * cs) + math.copysign(slip_f - slip_r, _road_side(v, ks, rd)) \
             - k_p * (e + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap * cs)
     else:
         delta = math.atan(L * ks) + math.copysign(slip_f - slip_r, ks) \

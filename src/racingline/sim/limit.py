@@ -271,7 +271,8 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t, cd, road):
     gts = np.zeros(n)  # gravity along the path
     if road3:
         d = d.copy()
-        for i in range(n):
+    for i in range(n):
+        if road3:
             ct = math.cos(road[0, i])
             cb = math.cos(road[1, i])
             sb = math.sin(road[1, i])
@@ -285,16 +286,10 @@ def reference_profile(kap, dkap, d, mu, p, gears, rpm_t, torque_t, cd, road):
             d[i] /= ct
             cf[i] = (p[M] * kap[i] * p[LR] + p[IZ] * dkap[i]) * c / L
             cr[i] = (p[M] * kap[i] * p[LF] - p[IZ] * dkap[i]) * c / L
-            vl[i] = _steady_vlim2(cf[i], cr[i], mu[i], p, vtop2, cd, rfs[i], rrs[i], rws[i],
-                                  gts[i])
-            if vl[i] < vl[start]:
-                start = i
-    for i in range(n):
-        if road3:
-            break
-        cf[i] = abs(p[M] * kap[i] * p[LR] + p[IZ] * dkap[i]) / L
-        cr[i] = abs(p[M] * kap[i] * p[LF] - p[IZ] * dkap[i]) / L
-        vl[i] = _steady_vlim2(cf[i], cr[i], mu[i], p, vtop2, cd, rfs[i], rrs[i], rws[i], 0.0)
+        else:
+            cf[i] = abs(p[M] * kap[i] * p[LR] + p[IZ] * dkap[i]) / L
+            cr[i] = abs(p[M] * kap[i] * p[LF] - p[IZ] * dkap[i]) / L
+        vl[i] = _steady_vlim2(cf[i], cr[i], mu[i], p, vtop2, cd, rfs[i], rrs[i], rws[i], gts[i])
         if vl[i] < vl[start]:
             start = i
     v2 = vl.copy()
