@@ -200,17 +200,42 @@ def test_the_run_and_report_of_a_banked_track_show_its_road(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_the_nlp_reference_on_a_3d_road():
-    """The point mass's NLP on the hilly, banked oval (the road's terms as constraints)
-    converges, and mintime's line is within 0.1 % of its line, both timed by the passes on
-    the road; the car model's NLP refuses a 3-D track for now."""
+@pytest.mark.parametrize("model", ["point-mass", "car"])
+def test_the_nlp_reference_on_a_3d_road(model):
+    """The NLP on the hilly, banked oval (the road's terms as constraints; the car model's
+    tables read over the load) converges, and mintime's line is within 0.1 % of its line,
+    both timed by the passes on the road, from mintime's line and from the centre. Under
+    the car model mintime is 0.25 % slower than the NLP's line here (and 0.33 % on the same
+    oval flat: this ellipse's long engine-limited corners, not the road; LVMS and Mount
+    Panorama are within 0.02 %, bench/bench_3d.py), so its tolerance is 0.5 %."""
     pytest.importorskip("casadi")
     track = _hilly_oval()
-    mint = optimize(track, GT)
-    ref = optimize(track, GT, method="nlp", init=mint.offsets)
+    rel = 1e-3 if model == "point-mass" else 5e-3
+    mint = optimize(track, GT, model=model)
+    ref = optimize(track, GT, method="nlp", init=mint.offsets, model=model)
     assert ref.status == 0 and ref.message.startswith("Solve_Succeeded")
-    assert mint.time_s == pytest.approx(ref.time_s, rel=1e-3)
-    flat_start = optimize(track, GT, method="nlp")
-    assert flat_start.time_s == pytest.approx(ref.time_s, rel=1e-3)
-    with pytest.raises(InputError, match="car model's NLP is flat"):
-        optimize(track, GT, method="nlp", model="car")
+    assert ref.time_s <= mint.time_s
+    assert mint.time_s == pytest.approx(ref.time_s, rel=rel)
+    flat_start = optimize(track, GT, method="nlp", model=model)
+    assert flat_start.time_s == pytest.approx(ref.time_s, rel=rel)
+
+
+def test_the_car_nlps_speeds_on_a_fixed_3d_line():
+    """Every offset pinned: the car model's NLP on the 3-D road has the passes' constraints
+    (the lateral force with the banking's share, the tables at the road's load, gravity
+    along the path), so its speeds are the passes' on the road and its time their lap's;
+    on the flat assumption's constraints they would be several per cent off."""
+    pytest.importorskip("casadi")
+    from racingline.optimize import nlp
+
+    track = _hilly_oval()
+    line = optimize(track, GT, model="car").offsets
+    problem = LineProblem(track, GT, model="car")
+    object.__setattr__(problem, "pins", tuple((i, float(line[i])) for i in range(problem.n)))
+    res = nlp.run(problem, line)
+    assert res.status == 0
+    on_road = lap_time(track.points(line), GT, model="car", road=road_of(track))
+    flat = lap_time(track.points(line), GT, model="car")
+    assert np.abs(res.info["v_mps"] - on_road.v_mps).max() < 0.05
+    assert res.info["nlp_time_s"] == pytest.approx(on_road.time_s, rel=1e-4)
+    assert abs(flat.time_s / on_road.time_s - 1.0) > 0.01

@@ -68,7 +68,14 @@ from ..kernels.road import RD_C, RD_E, RD_GN, RD_GT, RD_GY, RD_KV, RD_S, RD_SEC
 from ..laptime import lap_time
 from ..road import road_of
 from ..vehicle import G
-from .nlp_car import CAR_TOL, INTERPOLANTS, car_constraints, shift_charges, traction_start
+from .nlp_car import (
+    CAR_TOL,
+    INTERPOLANTS,
+    Road3,
+    car_constraints,
+    shift_charges,
+    traction_start,
+)
 from .problem import LineProblem
 from .result import FAILED, LIMIT, SUCCESS, MethodResult, Progress, ProgressCallback
 
@@ -194,9 +201,6 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     car_model = env.shape[0] > 0  # the car's envelope (kernels.envelope); empty: point mass
     road = np.asarray(ka.road, dtype=np.float64)  # a 3-D road's terms (kernels.road)
     road3 = road.shape[0] > 0
-    if road3 and car_model:
-        raise InputError(f"method 'nlp': the car model's NLP is flat so far, and track "
-                         f"'{track.name}' has heights or banking (the point mass's is 3-D)")
     mu_v = np.asarray(mu_v, dtype=np.float64)
     r = np.asarray(track.xy, dtype=np.float64)
     nrm = np.asarray(track.normals, dtype=np.float64)
@@ -258,9 +262,19 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     alpha, beta = G * xa, G * xb
     dw = (wb - wa) / (2.0 * ds)  # the segment's longitudinal acceleration
     if car_model:
-        charges = shift_charges(track.points(o0), closed, mu_v, kdf, kd, pm, int(ka.mode), env)
+        charges = shift_charges(track.points(o0), closed, mu_v, kdf, kd, pm, int(ka.mode), env,
+                                road)
+        terms = None
+        if road3:  # racingline.road's terms at each speed node and segment end
+            def node(k):
+                return ca.DM(road[k][vert[:nodes]])
+
+            kn = ksg[list(vert[:nodes])]
+            terms = Road3(w * (kn * node(RD_C) + node(RD_E)) + node(RD_GY),
+                          node(RD_GN) + (node(RD_KV) - kn * node(RD_S)) * w,
+                          ca.DM(road[RD_GT][vert[sa]]), ca.DM(road[RD_GT][vert[sb]]))
         g = car_constraints(ca, env, envelope_interp, w, k2, vert, sa, sb, at_rest, mu_v, kd,
-                            alpha, beta, dw, FRICTION_DELTA, charges)
+                            alpha, beta, dw, FRICTION_DELTA, charges, terms)
     elif road3:  # the point mass on a 3-D road: racingline.road's terms at each vertex
         ia, ib = list(vert[sa]), list(vert[sb])
 
@@ -340,7 +354,8 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
         seg = seg * road[RD_SEC][sa]
     acc0 = (w0[sb] - w0[sa]) / (2.0 * seg)
     if car_model:  # the car's traction holds the drag too (and the up-shifts' cost)
-        a_init = traction_start(env, w0[sa], acc0, kd, charges[vert[sa]]) / G
+        climb = road[RD_GT][vert[sa]] if road3 else 0.0
+        a_init = traction_start(env, w0[sa], acc0 + climb, kd, charges[vert[sa]]) / G
     elif road3:
         a_init = np.maximum(acc0 + road[RD_GT][vert[sa]], 0.0) / G
     else:

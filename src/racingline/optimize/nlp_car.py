@@ -46,7 +46,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..kernels import FLAT_ROAD, flat_load, geometry, speed_profile
+from ..kernels import FLAT_ROAD, geometry, road_lengths, road_load, speed_profile
 from ..kernels import envelope as layout
 from ..vehicle import G
 
@@ -74,6 +74,18 @@ AY_FLOOR = 1e-3
 EXTEND = (1.0, 2.0, 4.0)
 
 
+class Road3(NamedTuple):
+    """A 3-D road's terms for `car_constraints` as CasADi expressions: the lateral force per
+    unit mass at each speed node (signed, w (kappa C + E) + GY, `kernels.passes.demand3`),
+    the load the tables are read at there (GN + (KV - kappa S) w, `kernels.envelope.load_at`)
+    and gravity along the path at each segment's start and end (GT)."""
+
+    lateral: Any
+    load: Any
+    gt_a: Any
+    gt_b: Any
+
+
 class Tables(NamedTuple):
     """CasADi interpolants of the envelope on a flat road: ay_max(v^2), A^2(v^2, f^2),
     B^2(v^2, f^2), F(v^2), the up-shift band (None without shift losses) and its T_s, T_b."""
@@ -98,8 +110,23 @@ def _extend(nodes: np.ndarray, values: np.ndarray, axis: int) -> tuple[np.ndarra
     return np.concatenate([nodes, extra]), np.moveaxis(np.concatenate([v, ext]), 0, axis)
 
 
-def envelope_tables(ca: Any, env: np.ndarray, interp: str) -> Tables:
-    """The envelope's tables as CasADi interpolants of kind `interp` (INTERPOLANTS)."""
+def _extend_ends(nodes: np.ndarray, values: np.ndarray, axis: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The grid and values with nodes before the first and past the last one (EXTEND), the
+    end values held: the kernels clip the load to its grid (`kernels.envelope._cells3`)."""
+    span = nodes[-1] - nodes[0]
+    step = span * np.asarray(EXTEND)
+    v = np.moveaxis(values, axis, 0)
+    k = len(step)
+    out = np.concatenate([np.repeat(v[:1], k, axis=0), v, np.repeat(v[-1:], k, axis=0)])
+    grid = np.concatenate([nodes[0] - step[::-1], nodes, nodes[-1] + step])
+    return grid, np.moveaxis(out, 0, axis)
+
+
+def envelope_tables(ca: Any, env: np.ndarray, interp: str, layered: bool = False) -> Tables:
+    """The envelope's tables as CasADi interpolants of kind `interp` (INTERPOLANTS): on a flat
+    road, over v^2 (and f^2) at the load layer g; `layered`, over the load too (its last
+    argument, per unit mass: a 3-D road's), held beyond the load grid as the kernels clip."""
     plugin, opts = INTERPOLANTS[interp]
     nv, nf, ng = int(env[layout.E_NV]), int(env[layout.E_NF]), int(env[layout.E_NG])
     gi, ne = int(env[layout.E_GI]), int(env[layout.E_NE])
@@ -110,25 +137,39 @@ def envelope_tables(ca: Any, env: np.ndarray, interp: str) -> Tables:
 
     wn = np.arange(nv) * env[layout.E_DV2]
     fn = np.arange(nf) / (nf - 1.0)
+    gn = env[layout.E_GN0] + (np.arange(ng) - gi) * env[layout.E_DGN]
     we = np.arange(ne) * env[layout.E_DVE]
-    ay = block(layout.E_AY, ng * nv).reshape(ng, nv)[gi]
-    a2 = block(layout.E_A2, ng * nv * nf).reshape(ng, nv, nf)[gi]
-    b2 = block(layout.E_B2, ng * nv * nf).reshape(ng, nv, nf)[gi]
+    ay = block(layout.E_AY, ng * nv).reshape(ng, nv)
+    a2 = block(layout.E_A2, ng * nv * nf).reshape(ng, nv, nf)
+    b2 = block(layout.E_B2, ng * nv * nf).reshape(ng, nv, nf)
     fe = block(layout.E_FE, ne)
 
     def one(name: str, nodes: np.ndarray, values: np.ndarray) -> Any:
         x, y = _extend(nodes, values, 0)
         return ca.interpolant(name, plugin, [x], y, opts)
 
-    def two(name: str, values: np.ndarray) -> Any:
+    def grid(name: str, values: np.ndarray, f_axis: bool) -> Any:
+        """values over (v^2, f^2 where f_axis, load where layered)."""
+        axes = []
         x, y = _extend(wn, values, 0)
-        f, y = _extend(fn, y, 1)
+        axes.append(x)
+        if f_axis:
+            f, y = _extend(fn, y, 1)
+            axes.append(f)
+        if layered:
+            g, y = _extend_ends(gn, y, y.ndim - 1)
+            axes.append(g)
         # CasADi's values run with the first axis fastest (column-major)
-        return ca.interpolant(name, plugin, [x, f], y.ravel(order="F"), opts)
+        return ca.interpolant(name, plugin, axes, y.ravel(order="F"), opts)
 
+    if layered:  # (v^2, f^2, load): the layers last
+        ay_t, a2_t, b2_t = ay.T, np.moveaxis(a2, 0, -1), np.moveaxis(b2, 0, -1)
+    else:
+        ay_t, a2_t, b2_t = ay[gi], a2[gi], b2[gi]
     ts = float(env[layout.E_TS])
     band = one("shift_band", we, block(layout.E_SB, ne)) if ts > 0.0 else None
-    return Tables(one("ay_max", wn, ay), two("A2", a2), two("B2", b2), one("F", we, fe), band,
+    ay_f = one("ay_max", wn, ay_t) if not layered else grid("ay_max", ay_t, False)
+    return Tables(ay_f, grid("A2", a2_t, True), grid("B2", b2_t, True), one("F", we, fe), band,
                   ts, float(env[layout.E_TB]))
 
 
@@ -148,35 +189,45 @@ def _net(ca: Any, tab: Tables, sg: Any, fx: Any, w: Any, kd: float) -> Any:
 
 
 def shift_charges(points: np.ndarray, closed: bool, mu: np.ndarray, kdf: float, kd: float,
-                  pm: float, mode: int, env: np.ndarray) -> np.ndarray:
+                  pm: float, mode: int, env: np.ndarray, road: np.ndarray = FLAT_ROAD
+                  ) -> np.ndarray:
     """The share of its shift band's cost the passes charge each vertex's segment on this line
     (`kernels.envelope.shift_charge`: 1 after an up-shift into the band, 0 where the gearbox
-    has not shifted, a ramp between), from the forward pass's speeds and gearbox states."""
+    has not shifted, a ramp between), from the forward pass's speeds and gearbox states on
+    the road `road` (`kernels.road`)."""
     p = np.ascontiguousarray(points, dtype=np.float64)
     n = p.shape[0]
     k, d, v2, vlim2, fwd = (np.empty(n) for _ in range(5))
     gs = np.empty((4, n))
     geometry(p, closed, k, d)
-    g_n, k_n, cap2 = flat_load(n, kdf)
-    speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env, FLAT_ROAD)
+    d = road_lengths(d, road)
+    g_n, k_n, cap2 = road_load(n, kdf, road)
+    speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, fwd, gs, env, road)
     return np.array([layout.shift_charge(env, gs[1, i], gs[2, i], fwd[i])[0] for i in range(n)])
 
 
 def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert: np.ndarray,
                     sa: np.ndarray, sb: np.ndarray, at_rest: bool, mu_v: np.ndarray, kd: float,
-                    alpha: Any, beta: Any, dw: Any, delta: float, charges: np.ndarray) -> Any:
+                    alpha: Any, beta: Any, dw: Any, delta: float, charges: np.ndarray,
+                    road: Road3 | None = None) -> Any:
     """The car model's constraints (see the module), each <= 0, scaled as the point mass's:
     w the node speeds^2, k2 kappa^2 per vertex, vert each node's vertex, sa and sb each
     segment's start and end node, alpha and beta the traction and braking variables (m/s^2),
     dw each segment's acceleration, delta the norm form's delta in mu g, charges each vertex's
-    share of its up-shift band's cost (`shift_charges`)."""
-    tab = envelope_tables(ca, env, interp)
+    share of its up-shift band's cost (`shift_charges`); `road`: a 3-D road's terms
+    (`Road3`: the lateral force and the load at each node replace w kappa and g, gravity
+    along the path adds to each segment's acceleration)."""
+    tab = envelope_tables(ca, env, interp, layered=road is not None)
     vn = vert[:int(w.shape[0])]
     s_n = ca.DM(mu_v[vn] / env[layout.E_MU])
     dl2 = ca.DM((delta * mu_v[vn] * G) ** 2)
     mug = ca.DM(mu_v[vn] * G)
-    ay = ca.fmax(_row(ca, tab.ay, w), AY_FLOOR * G)  # ay_max at each speed node
-    lat2 = w * w * k2[list(vn)]  # (w kappa)^2
+    if road is None:
+        ay = ca.fmax(_row(ca, tab.ay, w), AY_FLOOR * G)  # ay_max at each speed node
+        lat2 = w * w * k2[list(vn)]  # (w kappa)^2
+    else:
+        ay = ca.fmax(_row(ca, tab.ay, w, road.load), AY_FLOOR * G)
+        lat2 = road.lateral * road.lateral
     lim2 = s_n * s_n * ay * ay  # (s ay_max)^2
     f2 = lat2 / lim2
     g_corner = (ca.sqrt(lat2 + dl2) - ca.sqrt(lim2 + dl2)) / mug
@@ -186,18 +237,25 @@ def car_constraints(ca: Any, env: np.ndarray, interp: str, w: Any, k2: Any, vert
     wa, wb = w[ia], w[ib]
     s_a, s_b = s_n[ia], s_n[ib]
     dla, dlb = dl2[ia], dl2[ib]
-    root_a = ca.sqrt(ca.fmax(s_a * s_a * _row(ca, tab.a2, wa, f2[ia]) + dla, FLOOR * dla))
-    root_b = ca.sqrt(ca.fmax(s_b * s_b * _row(ca, tab.b2, wb, f2[ib]) + dlb, FLOOR * dlb))
+    if road is None:
+        ta, tb = _row(ca, tab.a2, wa, f2[ia]), _row(ca, tab.b2, wb, f2[ib])
+        dwa = dwb = dw
+    else:
+        ta = _row(ca, tab.a2, wa, f2[ia], road.load[ia])
+        tb = _row(ca, tab.b2, wb, f2[ib], road.load[ib])
+        dwa, dwb = dw + road.gt_a, dw + road.gt_b
+    root_a = ca.sqrt(ca.fmax(s_a * s_a * ta + dla, FLOOR * dla))
+    root_b = ca.sqrt(ca.fmax(s_b * s_b * tb + dlb, FLOOR * dlb))
     fe = _row(ca, tab.fe, wa)
     if tab.band is None:
         net_e, net_t = fe - kd * wa, alpha - kd * wa
     else:
         sg = _row(ca, tab.band, wa) * ca.DM(charges[vert[sa]])
         net_e, net_t = _net(ca, tab, sg, fe, wa, kd), _net(ca, tab, sg, alpha, wa, kd)
-    g_drive = (dw - net_e) / G
-    g_acc = (dw - net_t) / G
+    g_drive = (dwa - net_e) / G
+    g_acc = (dwa - net_t) / G
     g_acc_c = (ca.sqrt(alpha * alpha + dla) - root_a) / mug[ia]
-    g_brk = (-dw - kd * wb - beta) / G
+    g_brk = (-dwb - kd * wb - beta) / G
     g_brk_c = (ca.sqrt(beta * beta + dlb) - root_b) / mug[ib]
     return ca.vertcat(g_drive, g_acc, g_acc_c, g_brk, g_brk_c, g_corner)
 
