@@ -116,15 +116,17 @@ def test_a_crest_caps_the_speed_within_the_cars_limits():
     assert v[top] < est.v_mps[top] - 5.0  # the cap bites on this fast loop
     assert np.all(v <= est.v_mps + 1e-9)
     assert t > est.time_s
-    # every step within the point mass's braking and driving limits (2.16, 2.17)
+    # every step within the point mass's braking and driving limits (2.16, 2.17) on the
+    # road: along the path (1 / cos(slope) longer), gravity along it helping or not
+    theta = np.arctan(road_slope(s, z, float(d.sum())))
     dv2 = np.roll(v, -1) ** 2 - v ** 2
-    a = dv2 / (2.0 * d)
+    a = dv2 / (2.0 * d / np.cos(theta))
     # (braking into point j with the load the road's curvature there adds, 2.17)
     kz = np.roll(vertical_curvature(s, z, float(d.sum()), GRIP_SMOOTH_M), -1)
-    vj = np.roll(v, -1)
-    assert np.all(a >= -(CAR.mu * (G + (CAR.k_downforce + kz) * vj ** 2) + CAR.k_drag * vj ** 2)
-                  - 1e-6)
-    assert a.max() < CAR.power_per_mass / v.min() + 1e-6
+    vj, tj = np.roll(v, -1), np.roll(theta, -1)
+    grip = CAR.mu * (G * np.cos(tj) + (CAR.k_downforce + kz) * vj ** 2)
+    assert np.all(a >= -(grip + CAR.k_drag * vj ** 2 + G * np.sin(tj)) - 1e-6)
+    assert np.all(a < CAR.power_per_mass / v - G * np.sin(theta) + 1e-6)
     # far from the crest the profile is the estimate's
     far = np.abs(((s - s0 + s[-1] / 2) % s[-1]) - s[-1] / 2) > 3000.0
     assert np.max(np.abs(v[far] - est.v_mps[far])) < 0.05

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..laptime import lap_time
+from ..road import road_of
 from ..track import Track
 from ..vehicle import RHO, Vehicle
 from .car import SPRING_FACTOR, Identified, identify_power_drag, torcs_car, wing_ranges
@@ -551,9 +552,10 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float | None = None
     def estimate(wings: tuple[float, float] | None) -> float:
         v = at_grip(torcs_car(torcs.datadir, car, wings).vehicle, grip)
         if z_m is None:
-            return lap_time(line, v, mu_scale=track.mu_scale, model=model).time_s
+            return lap_time(line, v, mu_scale=track.mu_scale, model=model,
+                            road=road_of(track)).time_s
         return road_profile(line, line_heights(track, line, z_m), v, track.mu_scale,
-                            model=model)[1]
+                            model=model, banking_rad=track.banking_rad)[1]
 
     own = estimate(None)
     grid = []

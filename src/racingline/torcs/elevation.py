@@ -39,7 +39,7 @@ import numpy as np
 from scipy.ndimage import minimum_filter1d
 
 from .. import road
-from ..kernels import FLAT_ROAD, geometry, segment_times, speed_profile
+from ..kernels import geometry, road_lengths, road_load, segment_times, speed_profile
 from ..laptime import MODE_ID, model_table, mu_array, vehicle_args
 from ..track import Track
 from ..vehicle import G, Vehicle
@@ -106,16 +106,19 @@ def crest_caps(kappa_z: np.ndarray, k_downforce: float = 0.0, share: float = CRE
 def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
                  mu_scale: np.ndarray | None = None, caps: bool = True,
                  share: float = CREST_SHARE, dip_share: float = DIP_SHARE,
-                 cap_mps: np.ndarray | None = None, model: str = "point-mass"
-                 ) -> tuple[np.ndarray, float]:
-    """The closed line's speed profile for `vehicle` (on `mu_scale`) over the heights `z_m` at
-    its points: the road's vertical curvature kappa_z (smoothed over GRIP_SMOOTH_M) adds to
-    the load as the downforce does, g + (k_df + kappa_z) v^2 in the grip of 2.15-2.17 (less
-    on a crest, more in a dip; on a straight crest the speed is held below take-off), and
-    with `caps` the speed is also capped on crests and dips (`crest_caps`); `cap_mps` (m/s at
-    each point, inf for none) caps it further (the spots a test lap was knocked at). `model`:
-    the lap-time model (`laptime.MODELS`; the car's envelope is read at the load the road's
-    curvature gives). Returns the speeds and the lap time they give (5.5)."""
+                 cap_mps: np.ndarray | None = None, model: str = "point-mass",
+                 banking_rad: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """The closed line's speed profile for `vehicle` (on `mu_scale`) on the core's 3-D road
+    (`racingline.road`) under its points: the slope of the heights `z_m` at the points
+    (smoothed over SLOPE_SMOOTH_M: gravity along the path), the banking `banking_rad` at
+    them (None: level across; smoothed over the core's ROAD_SMOOTH_M: its share of the
+    cornering force and its load) and the vertical curvature kappa_z of the heights
+    (smoothed over GRIP_SMOOTH_M), which adds to the load as the downforce does, g + (k_df +
+    kappa_z) v^2 in the grip of 2.15-2.17 (less on a crest, more in a dip; on a straight crest
+    the speed is held below take-off); with `caps` the speed is also capped on crests and
+    dips (`crest_caps`); `cap_mps` (m/s at each point, inf for none) caps it further (the
+    spots a test lap was knocked at). `model`: the lap-time model (`laptime.MODELS`; the
+    car's envelope is read at the road's load). Returns the speeds and the lap time (5.5)."""
     p = np.ascontiguousarray(points, dtype=np.float64)
     n = len(p)
     k = np.empty(n)
@@ -125,8 +128,12 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
     length = float(d.sum())
     kdf, kd, pm = vehicle_args(vehicle)
     mu = mu_array(vehicle, n, mu_scale)
-    load = kdf + vertical_curvature(s, z_m, length, GRIP_SMOOTH_M)
-    cap2 = np.full(n, np.inf)
+    bank = np.zeros(n) if banking_rad is None else road.smoothed(
+        s, np.asarray(banking_rad, dtype=np.float64), length, road.ROAD_SMOOTH_M)[1][1:-1]
+    rows = road.Road(np.arctan(road_slope(s, z_m, length)), bank,
+                     vertical_curvature(s, z_m, length, GRIP_SMOOTH_M)).rows()
+    d = road_lengths(d, rows)
+    g_n, k_n, cap2 = road_load(n, kdf, rows)
     if caps:
         bumps = crest_caps(vertical_curvature(s, z_m, length), kdf, share, dip_share) ** 2
         if CAP_HOLD_M > 0.0:
@@ -137,6 +144,6 @@ def road_profile(points: np.ndarray, z_m: np.ndarray, vehicle: Vehicle,
         cap2 = np.minimum(cap2, np.asarray(cap_mps, dtype=np.float64) ** 2)
     v2, vlim2, t = np.empty(n), np.empty(n), np.empty(n)
     mode = MODE_ID["flying"]
-    end2 = speed_profile(k, d, mu, np.full(n, G), load, cap2, kd, pm, mode, v2, vlim2, t,
-                         np.empty((4, n)), model_table(vehicle, model), FLAT_ROAD)
+    end2 = speed_profile(k, d, mu, g_n, k_n, cap2, kd, pm, mode, v2, vlim2, t,
+                         np.empty((4, n)), model_table(vehicle, model), rows)
     return np.sqrt(v2), float(segment_times(v2, d, mode, end2, t))

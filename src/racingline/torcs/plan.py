@@ -26,6 +26,7 @@ from ..csvfile import write_table
 from ..errors import InputError
 from ..laptime import MODELS, lap_time
 from ..optimize import optimize
+from ..road import road_of
 from ..track import Track
 from ..vehicle import Vehicle
 from .car import SPRING_FACTOR, race_setup
@@ -113,16 +114,17 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     margin_m = MARGIN_M if margin_m is None else margin_m
     if local is not None:
         track = local_grip(track, local)
-    # the line of the flat road, its speeds over TORCS's heights (`road_plan`): the races of
-    # bench_torcs were run so (the core's 3-D road for TORCS is issue 18's next step)
-    shape = track.flattened()
+    # the line on the core's 3-D road (the centre's heights and the banking, `racingline.road`),
+    # its speeds over TORCS's heights under the line itself (`road_plan`)
+    shape = track
     if narrow_m is not None and np.any(narrow_m > 0.0):
         spare = 0.5 * (track.width_m - car.width_m - 2.0 * margin_m) - 0.5
         room = np.minimum(spare, np.minimum(track.width_right_m, track.width_left_m))
         cut = np.clip(np.asarray(narrow_m, dtype=np.float64), 0.0, np.maximum(room, 0.0))
         shape = shape.with_widths(track.width_right_m - cut, track.width_left_m - cut)
     res = optimize(shape, car.widened(margin_m), model=check_model(model))
-    est = lap_time(res.points, car, mu_scale=track.mu_scale, model=model)
+    est = lap_time(res.points, car, mu_scale=track.mu_scale, model=model,
+                   road=road_of(track))
     plan = Plan(grip, res.points, np.asarray(est.v_mps[:len(res.points)]), est.time_s,
                 margin_m, wings_deg, model=model)
     if z_m is None or profile == "flat":
@@ -148,7 +150,8 @@ def road_plan(plan: Plan, track: Track, vehicle: Vehicle, z_m: np.ndarray,
     (`elevation.road_profile`); `cap_mps` caps the speeds further."""
     z_line = line_heights(track, plan.points, z_m)
     v, time_s = road_profile(plan.points, z_line, at_grip(vehicle, plan.grip), track.mu_scale,
-                             profile == "caps", cap_mps=cap_mps, model=plan.model)
+                             profile == "caps", cap_mps=cap_mps, model=plan.model,
+                             banking_rad=track.banking_rad)
     return dataclasses.replace(plan, v_mps=v, estimate_s=time_s, profile=profile,
                                cap_mps=cap_mps)
 
