@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from helpers import circle
 
-from racingline.errors import InputError
 from racingline.laptime import lap_time
 from racingline.optimize import optimize
 from racingline.optimize.gradient import TimeGradient
