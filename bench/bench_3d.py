@@ -16,9 +16,9 @@ lap-time model:
 - `bank_s`, `hills_s`: the 3-D line on the road with only its banking, or only its heights
   (slope and vertical curvature), to show which of them sets the lap;
 - `3d/flat`: 3d_s / flat_s - 1;
-- under the point mass, `3d/nlp`: mintime's lap against the IPOPT reference on the same 3-D
-  model (`method="nlp"` from mintime's line, both timed by the passes; the issue-18 target:
-  within 0.1 %; the car model's NLP is flat so far);
+- `3d/nlp`: mintime's lap against the IPOPT reference on the same 3-D model (`method="nlp"`
+  from mintime's line, both timed by the passes; the issue-18 target: within 0.1 %), under
+  both models (the car model's NLP takes about a minute on Mount Panorama);
 - under the car model, `limit/3d`: the simulated car's own limit on mintime's 3-D line
   (`sim.limit.limit_lap_time_s`, its force laws with the road's terms, no driver) against the
   line's estimate (the issue-18 target: within 0.5 %);
@@ -108,15 +108,13 @@ def main() -> None:
             def on(pts, rd, model=model):
                 return lap_time(pts, car, model=model, road=rd).time_s
 
-            sim = {}
-            if model == "point-mass":
-                ref = optimize(track, car, method="nlp", init=res.offsets)
-                sim = {"3d/nlp": res.time_s / ref.time_s - 1.0}
+            ref = optimize(track, car, method="nlp", init=res.offsets, model=model)
+            sim = {"3d/nlp": res.time_s / ref.time_s - 1.0}
             if model == "car":
                 run = drive(track, car, laps=8)
                 best = min(run.lap_times_s) if run.lap_times_s else float("nan")
                 limit = limit_lap_time_s(res.points, car, road=road)
-                sim = {"limit/3d": limit / res.time_s - 1.0,
+                sim |= {"limit/3d": limit / res.time_s - 1.0,
                        "pred_s": run.predicted_lap_s, "drive_s": best,
                        "drive/pred": best / run.predicted_lap_s - 1.0,
                        "off_m": run.max_off_track_m}

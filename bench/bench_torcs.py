@@ -1,23 +1,24 @@
-"""Benchmark: racingline's robot against TORCS's robots on TORCS's road tracks.
+"""Benchmark: racingline's robot against TORCS's robots on TORCS's road, oval and dirt tracks.
 
-    python bench/bench_torcs.py [--tracks g-track-1,forza] [--classes car1-trb1] [--laps 3]
-                                [--json PATH] [--wings-deg car|best]
-                                [--power derived|identify] [--model car|point-mass]
-                                [--part K/N]
+    python bench/bench_torcs.py [--tracks g-track-1,forza] [--categories road,oval,dirt]
+                                [--classes car1-trb1] [--laps 3] [--json PATH]
+                                [--wings-deg car|best] [--power derived|identify]
+                                [--model car|point-mass] [--part K/N]
 
-For each road track shipped with TORCS (21) and each class (car1-trb1 against inferno, berniw,
-olethros and bt; car1-ow1 against inferno and olethros, the robots that drive it): racingline's
-robot on its calibrated line (`racingline torcs race`), the grip factor, the car setup's
-spring factor (`springs`), the line's margin (`margin_m`) and the speed profile (`profile`:
-flat, over the track's heights `road`, or over them capped on crests and in dips `caps`) the
-calibration chose, its best lap,
+For each track shipped with TORCS in the `--categories` (21 road, 9 oval, 8 dirt) and each
+class (car1-trb1 against inferno, berniw, olethros and bt; car1-ow1 against inferno and
+olethros, the robots that drive it): racingline's robot on its calibrated line (`racingline
+torcs race`: planned on the track's 3-D road, its heights and banking), the grip factor, the
+car setup's spring factor (`springs`), the line's margin (`margin_m`) and the speed profile
+(`profile`: flat, over the track's 3-D road under the line `road`, or over it capped on
+crests and in dips `caps`) the calibration chose, its best lap,
 each robot's best lap (a race of its own each, 3 laps from a standing start), the gap to the
 fastest robot, damage, and whether racingline won cleanly (faster than every robot, no damage,
-inside the edges), the plan's lap-time model (`--model`: the car's own by default, or the
-point mass), its estimate, the raced lap's gap to it (`plan_gap_pct`) and the number of test
-races the calibration took (`tests`). The last lines count the wins per class. `--part K/N`
-runs every N-th track from the K-th (two halves side by side: 1/2 and 2/2). Needs TORCS and
-`racingline torcs setup`.
+inside the edges; where no robot laps, a clean race of all laps wins), the plan's lap-time
+model (`--model`: the car's own by default, or the point mass), its estimate, the raced lap's
+gap to it (`plan_gap_pct`) and the number of test races the calibration took (`tests`). The
+last lines count the wins per class and category. `--part K/N` runs every N-th track from the
+K-th (two halves side by side: 1/2 and 2/2). Needs TORCS and `racingline torcs setup`.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from racingline.torcs.car import torcs_car
 from racingline.torcs.install import setup
 from racingline.torcs.plan import judge
 from racingline.torcs.race import race
-from racingline.torcs.run import road_tracks
+from racingline.torcs.run import CATEGORIES, category_tracks, track_category
 from racingline.torcs.tracks import export_track, track_heights
 
 CLASSES = {"car1-trb1": ("inferno", "berniw", "olethros", "bt"),
@@ -41,7 +42,11 @@ CLASSES = {"car1-trb1": ("inferno", "berniw", "olethros", "bt"),
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tracks", help="comma-separated TORCS road tracks (default: all 21)")
+    ap.add_argument("--tracks", help="comma-separated TORCS tracks (default: all of the "
+                    "--categories)")
+    ap.add_argument("--categories", default=",".join(CATEGORIES),
+                    help="comma-separated TORCS track categories (default: road, oval and "
+                    "dirt: 21 + 9 + 8 tracks)")
     ap.add_argument("--classes", default=",".join(CLASSES),
                     help=f"comma-separated cars (default {','.join(CLASSES)})")
     ap.add_argument("--laps", type=int, default=3)
@@ -64,10 +69,16 @@ def main() -> None:
     header(out)
     torcs = setup(progress=False)
 
-    tracks = args.tracks.split(",") if args.tracks else road_tracks(torcs.datadir)
+    cats = args.categories.split(",")
+    for cat in cats:
+        if cat not in CATEGORIES:
+            ap.error(f"--categories: '{cat}' is not one of {', '.join(CATEGORIES)}")
+    tracks = args.tracks.split(",") if args.tracks else \
+        [t for cat in cats for t in category_tracks(torcs.datadir, cat)]
     tracks = tracks[part - 1::parts]
     robots = sorted({r for c in args.classes.split(",") for r in CLASSES[c]})
-    cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
+    cols = [Col("track", width=12), Col("category", width=8), Col("car", width=9),
+            Col("grip", ".3f"),
             Col("springs", "g", width=7), Col("margin_m", ".1f", width=8),
             Col("profile", width=7), Col("model", width=10), Col("estimate_s", ".3f"),
             Col("racingline_s", ".3f"), Col("plan_gap_pct", "+.2f", width=12),
@@ -87,7 +98,8 @@ def main() -> None:
                        heights=track_heights(torcs, name), power=args.power,
                        model=args.model)
             own = tab.racingline
-            row = {"track": name, "car": car_name, "grip": tab.grip, "springs": tab.springs,
+            row = {"track": name, "category": track_category(torcs.datadir, name),
+                   "car": car_name, "grip": tab.grip, "springs": tab.springs,
                    "profile": tab.profile,
                    "margin_m": tab.margin_m,
                    "model": tab.model, "estimate_s": tab.estimate_s,
@@ -107,18 +119,22 @@ def main() -> None:
                             else own.best_lap_s - best_robot)
             row["damage"] = own.damage if own else None
             row["edge_m"] = edge
-            row["won"] = "yes" if (clean and row["gap_s"] is not None and row["gap_s"] < 0) \
-                else "no"
+            # where no robot has a timed lap, a clean race of all laps counts (issue 18)
+            beaten = best_robot is None or (row["gap_s"] is not None and row["gap_s"] < 0)
+            row["won"] = "yes" if clean and beaten else "no"
             row["wall_s"] = time.perf_counter() - t0
             table.row(**row)
-    for car_name in args.classes.split(","):
-        rows = [r for r in table.rows if r["car"] == car_name]
+    groups = [(c, cat) for c in args.classes.split(",") for cat in cats]
+    for car_name, cat in groups:
+        rows = [r for r in table.rows if r["car"] == car_name and r["category"] == cat]
+        if not rows:
+            continue
         wins = sum(r["won"] == "yes" for r in rows)
         gaps = [r["gap_s"] for r in rows if r["gap_s"] is not None]
         span = f"{min(gaps):+.3f} to {max(gaps):+.3f} s" if gaps else "-"
         pcts = [r["plan_gap_pct"] for r in rows if r["plan_gap_pct"] is not None]
         within = sum(abs(x) <= 2.0 for x in pcts)
-        print(f"{car_name}: racingline won {wins} of {len(rows)} (clean and faster than "
+        print(f"{car_name}, {cat}: racingline won {wins} of {len(rows)} (clean and faster than "
               f"{', '.join(CLASSES[car_name])}); gap to the fastest robot {span}; raced "
               f"within 2 % of the plan in {within} of {len(rows)}"
               + (f" ({min(pcts):+.2f} to {max(pcts):+.2f} %)" if pcts else "")

@@ -101,9 +101,18 @@ def track_category(datadir: Path, track: str) -> str:
     raise InputError(f"unknown TORCS track '{track}' (tracks: {', '.join(names)})")
 
 
-def road_tracks(datadir: Path) -> list[str]:
-    return sorted(p.name for p in (datadir / "tracks" / "road").iterdir()
-                  if (p / f"{p.name}.xml").exists())
+CATEGORIES = ("road", "oval", "dirt")  # TORCS's track categories (its tracks/ folders)
+
+
+def category_tracks(datadir: Path, category: str = "road") -> list[str]:
+    """The tracks TORCS ships in `category` (of CATEGORIES), by name."""
+    if category not in CATEGORIES:
+        raise InputError(f"unknown TORCS track category '{category}' (categories: "
+                         f"{', '.join(CATEGORIES)})")
+    folder = datadir / "tracks" / category
+    if not folder.is_dir():
+        return []
+    return sorted(p.name for p in folder.iterdir() if (p / f"{p.name}.xml").exists())
 
 
 def _attrs(section: ET.Element) -> dict[str, str]:
