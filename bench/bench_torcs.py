@@ -13,8 +13,11 @@ car setup's spring factor (`springs`), the line's margin (`margin_m`) and the sp
 (`profile`: flat, over the track's 3-D road under the line `road`, or over it capped on
 crests and in dips `caps`) the calibration chose, its best lap,
 each robot's best lap (a race of its own each, 3 laps from a standing start), the gap to the
-fastest robot, damage, and whether racingline won cleanly (faster than every robot, no damage,
-inside the edges; where no robot laps, a clean race of all laps wins), the plan's lap-time
+fastest robot, damage, and whether racingline won cleanly (`won`: no damage, inside the edges,
+faster than every robot's best valid lap, a lap of a race with every lap done and no damage
+(`valid_s`, `valid_gap_s`; `robots_damaged` counts the robots whose race had damage: TORCS's
+results give a race's damage, not a lap's); where no robot has one, a clean race of all laps
+wins; `beats_all`: clean and faster than every robot's best lap, valid or not), the lap-time
 model (`--model`: the car's own by default, or the point mass), its estimate, the raced lap's
 gap to it (`plan_gap_pct`) and the number of test races the calibration took (`tests`). The
 last lines count the wins per class and category. `--part K/N` runs every N-th track from the
@@ -84,8 +87,9 @@ def main() -> None:
             Col("racingline_s", ".3f"), Col("plan_gap_pct", "+.2f", width=12),
             Col("tests", "d", width=5)]
     cols += [Col(f"{r}_s", ".3f") for r in robots]
-    cols += [Col("gap_s", "+.3f"), Col("damage", ".0f"), Col("edge_m", ".2f"),
-             Col("won", width=4), Col("wall_s", ".1f")]
+    cols += [Col("robots_damaged", "d", width=14), Col("valid_s", ".3f"), Col("gap_s", "+.3f"),
+             Col("valid_gap_s", "+.3f", width=11), Col("damage", ".0f"), Col("edge_m", ".2f"),
+             Col("won", width=4), Col("beats_all", width=9), Col("wall_s", ".1f")]
     table = Table(cols, out, f"TORCS races, {args.laps} laps from a standing start, each driver "
                   "alone; best laps")
     for car_name in args.classes.split(","):
@@ -111,6 +115,14 @@ def main() -> None:
                 row[f"{r}_s"] = tab.robots[r].best_lap_s
             best_robot = min((tab.robots[r].best_lap_s for r in CLASSES[car_name]
                               if tab.robots[r].best_lap_s), default=None)
+            # a robot's lap is valid where its race was: every lap done, no damage (TORCS's
+            # results give a race's damage, not a lap's)
+            valid = [tab.robots[r] for r in CLASSES[car_name]
+                     if tab.robots[r].best_lap_s and tab.robots[r].damage == 0
+                     and tab.robots[r].laps >= args.laps]
+            best_valid = min((r.best_lap_s for r in valid), default=None)
+            row["valid_s"] = best_valid
+            row["robots_damaged"] = sum(tab.robots[r].damage > 0 for r in CLASSES[car_name])
             edge = None
             if own is not None and own.telemetry is not None:
                 edge = float(own.telemetry["edge_min_m"].min())
@@ -119,9 +131,16 @@ def main() -> None:
                             else own.best_lap_s - best_robot)
             row["damage"] = own.damage if own else None
             row["edge_m"] = edge
-            # where no robot has a timed lap, a clean race of all laps counts (issue 18)
-            beaten = best_robot is None or (row["gap_s"] is not None and row["gap_s"] < 0)
+            row["valid_gap_s"] = (None if own is None or own.best_lap_s is None
+                                  or best_valid is None else own.best_lap_s - best_valid)
+            # won (issue 18): clean and faster than every robot's best valid lap; where no
+            # robot has one, a clean race of all laps counts; beats_all: clean and faster
+            # than every robot's best lap, valid or not
+            beaten = best_valid is None or (row["valid_gap_s"] is not None
+                                            and row["valid_gap_s"] < 0)
             row["won"] = "yes" if clean and beaten else "no"
+            row["beats_all"] = "yes" if clean and row["gap_s"] is not None and \
+                row["gap_s"] < 0 else "no"
             row["wall_s"] = time.perf_counter() - t0
             table.row(**row)
     groups = [(c, cat) for c in args.classes.split(",") for cat in cats]
@@ -130,12 +149,14 @@ def main() -> None:
         if not rows:
             continue
         wins = sum(r["won"] == "yes" for r in rows)
+        beats = sum(r["beats_all"] == "yes" for r in rows)
         gaps = [r["gap_s"] for r in rows if r["gap_s"] is not None]
         span = f"{min(gaps):+.3f} to {max(gaps):+.3f} s" if gaps else "-"
         pcts = [r["plan_gap_pct"] for r in rows if r["plan_gap_pct"] is not None]
         within = sum(abs(x) <= 2.0 for x in pcts)
         print(f"{car_name}, {cat}: racingline won {wins} of {len(rows)} (clean and faster than "
-              f"{', '.join(CLASSES[car_name])}); gap to the fastest robot {span}; raced "
+              f"every valid lap of {', '.join(CLASSES[car_name])}; faster than every lap, "
+              f"valid or not, in {beats}); gap to the fastest robot {span}; raced "
               f"within 2 % of the plan in {within} of {len(rows)}"
               + (f" ({min(pcts):+.2f} to {max(pcts):+.2f} %)" if pcts else "")
               + f"; test races {max((r['tests'] for r in rows), default=0)} at most", file=out)
