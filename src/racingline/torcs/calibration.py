@@ -383,7 +383,10 @@ def learn_grip(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, grip: fl
         cap[bumpy] = np.minimum(cap[bumpy], settings.bump_step * plan.v_mps[bumpy])
         for k, v in zip(knocks, v_knock, strict=True):
             near = _around(s, k, length, settings.knock_around_m, settings.knock_around_m)
-            cap[near] = np.minimum(cap[near], settings.knock_step * v)
+            # below the car's speed there or the plan's, the lower: a car that lands from a
+            # crest has sped up in the air above its plan (dirt-2's hump at 180 m in
+            # car1-trb1: landing at 13.7 m/s on a plan of 11.6, the cap never came down)
+            cap[near] = np.minimum(cap[near], settings.knock_step * min(v, plan.v_mps[k]))
         return grip
 
     def planned(grip: float) -> Plan:
