@@ -14,9 +14,11 @@ numpy 2; two float() casts and np.vstack for np.row_stack to run on those):
    hours on two cores), then `gen_diamond_representation.py`;
 2. `track_processing/gen_3d_track_data.py` and `smooth_3d_track.py` for each track, the
    smoothing at 5 m (the spacing here);
-3. `global_racing_line/gen_global_racing_line.py` with `safety_distance` 0 (its default
-   0.5 m would keep the line 0.5 m further from each edge than the car's half width, which
-   mintime's line is not asked to), gg_mode "diamond" (its default);
+3. `global_racing_line/gen_global_racing_line.py`, gg_mode "diamond" (its default), with
+   `safety_distance` (m beyond the car's half width from each edge) 0 on LVMS; on Mount
+   Panorama IPOPT diverged with 0 (objective 1.5e27 after 2100 iterations) and converged
+   with its default 0.5 (955 iterations, 207 s), so that line keeps 0.5 m more from each
+   edge: `--safety-m MountPanorama=0.5` times mintime's line with the same margin too;
 4. its points: `Track3D(path=smoothed).sn2cartesian(s_opt, n_opt)`, columns 0 and 1 as
    `x_m,y_m` (an optional `laptime` column, TUM's own lap time, is printed as `tum_own_s`).
 
@@ -60,6 +62,10 @@ def run() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--line", action="append", default=[], metavar="TRACK=PATH",
                     help=f"TUM's line for a track ({', '.join(TRACKS)}): a CSV with x_m,y_m")
+    ap.add_argument("--safety-m", action="append", default=[], metavar="TRACK=M",
+                    help="the safety_distance TUM's line was made with (m each side beyond "
+                    "the car's half width; default 0): mintime's line with the same margin is "
+                    "timed too (`safe_s`)")
     ap.add_argument("--spacing-m", type=float, default=5.0,
                     help="resample each track to this spacing (default 5 m)")
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
@@ -71,14 +77,25 @@ def run() -> None:
             ap.error(f"--line: expected TRACK=PATH with TRACK one of {', '.join(TRACKS)}, "
                      f"got '{item}'")
         lines[name] = Path(path)
+    safety = {}
+    for item in args.safety_m:
+        name, _, value = item.partition("=")
+        try:
+            safety[name] = float(value)
+        except ValueError:
+            safety[name] = float("nan")
+        if name not in TRACKS or not safety[name] >= 0.0:
+            ap.error(f"--safety-m: expected TRACK=M with M >= 0, got '{item}'")
     if not lines:
         ap.error("--line: give at least one TUM line (see the docstring for how it is made)")
     out = sys.stderr if args.json == "-" else sys.stdout
     bench.header(out)
     car = Vehicle.preset("av21")
     cols = [bench.Col("track", width=13), bench.Col("model", width=10), bench.Col("n", "d", 5),
-            bench.Col("mintime_s", ".3f"), bench.Col("tum_s", ".3f"),
-            bench.Col("mintime/tum", "+.3%", 11), bench.Col("excess_m", ".2f", 8),
+            bench.Col("safety_m", ".1f", 8), bench.Col("mintime_s", ".3f"),
+            bench.Col("safe_s", ".3f"), bench.Col("tum_s", ".3f"),
+            bench.Col("mintime/tum", "+.3%", 11), bench.Col("safe/tum", "+.3%", 9),
+            bench.Col("excess_m", ".2f", 8),
             bench.Col("tum_own_s", ".3f")]
     table = bench.Table(cols, out, f"AV21 at {args.spacing_m:g} m, on the 3-D road: mintime's "
                         "line against TUM's global line (lap times s, racingline's model)")
@@ -96,9 +113,14 @@ def run() -> None:
         road = road_of(track)
         for model in ("point-mass", "car"):
             res = optimize(track, car, model=model)
+            margin = safety.get(name, 0.0)
+            safe = optimize(track, car.widened(margin), model=model) if margin > 0 else res
+            safe_s = lap_time(safe.points, car, model=model, road=road).time_s
             tum = lap_time(points, car, model=model, road=road).time_s
-            table.row(track=name, model=model, n=track.n, mintime_s=res.time_s, tum_s=tum,
-                      **{"mintime/tum": res.time_s / tum - 1.0}, excess_m=excess,
+            table.row(track=name, model=model, n=track.n, safety_m=margin,
+                      mintime_s=res.time_s, safe_s=safe_s, tum_s=tum,
+                      **{"mintime/tum": res.time_s / tum - 1.0, "safe/tum": safe_s / tum - 1.0},
+                      excess_m=excess,
                       tum_own_s=None if own is None else float(own[0]))
     bench.write_json(args.json, {"rows": table.rows})
 
