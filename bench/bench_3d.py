@@ -28,7 +28,7 @@ lap-time model:
   `off_m` how far the car's footprint left the track (0: clean).
 
 The issue-18 target for mintime: at most 1 s on each track. TUM's own global line for the
-AV21 is not among the shared files, so it is not re-timed here.
+AV21 is re-timed by `bench/bench_tum_line.py`.
 """
 
 from __future__ import annotations
