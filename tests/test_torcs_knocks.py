@@ -91,3 +91,33 @@ def test_budgeted_rounds():
     for left in range(0, 30):
         out = C.budgeted([4, 6], left)
         assert sum(out) == left and min(out) >= 0
+
+
+def test_a_knock_caps_below_the_plan_where_the_car_landed_faster(monkeypatch):
+    """A car that lands from a crest has sped up in the air above its plan: the knock's cap
+    is knock_step of the lower of the car's speed there and the plan's, so the next round's
+    plan is slower there (dirt-2's hump in car1-trb1 landed at 13.7 m/s on a plan of 11.6,
+    and a cap of knock_step x 13.7 never came down)."""
+    a = np.linspace(0.0, 2.0 * np.pi, 200, endpoint=False)
+    track = Track("ring", np.column_stack([300.0 * np.cos(a), 300.0 * np.sin(a)]),
+                  np.full(200, 6.0), np.full(200, 6.0))
+    knocked = _test(0.9, [(100, 0.3, 1.5)])
+    knocked.result.telemetry["v_mps"][:] = 13.7  # faster than the plan everywhere
+    caps = []
+
+    def plan_line(track, vehicle, grip, margin_m=None, cap_mps=None, **k):
+        caps.append(None if cap_mps is None else cap_mps.copy())
+        return P.Plan(grip, track.xy.copy(), np.full(track.n, 11.6), 60.0, profile="caps",
+                      model="car")
+
+    def run_test(torcs, name, car, plan, laps, springs=2.0, note=""):
+        return dataclasses.replace(knocked, plan=plan)
+
+    monkeypatch.setattr(C, "plan_line", plan_line)
+    monkeypatch.setattr(C, "run_test", run_test)
+    car = type("Car", (), {"name": "car"})()
+    C.learn_grip(None, "ring", track, car, 0.9, 3, rounds=2, settings=C.CAR_SETTINGS)
+    assert caps[0] is None and caps[1] is not None
+    capped = caps[1][np.isfinite(caps[1])]
+    assert len(capped) > 0
+    assert np.allclose(capped, C.CAR_SETTINGS.knock_step * 11.6)
