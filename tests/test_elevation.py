@@ -165,3 +165,42 @@ def test_road_slope_of_a_sine_hill():
     w = 2.0 * math.pi * 3.0 / length
     got = road_slope(s, 4.0 * np.sin(w * s), length)
     assert np.max(np.abs(got - 4.0 * w * np.cos(w * s))) < 0.01 * 4.0 * w
+
+
+def test_the_banking_in_the_profile_is_the_core_roads():
+    """A banked circle (outer edge up, as TORCS's ovals): road_profile with the banking gives
+    the core's 3-D cornering speed, v^2 = g (sin phi + mu cos phi) / (kappa (cos phi - mu sin
+    phi)) for a car without downforce, above the flat road's mu g / kappa; a climb slows a
+    line as the core's gravity along the path does (lap_time on the same road)."""
+    from racingline.road import Road
+
+    pts = _loop(600, 150.0)
+    car = CAR.replace(downforce_coefficient=0.0, power_kw=5000.0)
+    bank = np.full(len(pts), -0.25)  # the loop turns left: its outer (right) edge up
+    v_flat, _ = road_profile(pts, np.zeros(len(pts)), car, caps=False)
+    v_bank, t_bank = road_profile(pts, np.zeros(len(pts)), car, caps=False, banking_rad=bank)
+    phi, mu, kappa = 0.25, car.mu, 1.0 / 150.0
+    exact = math.sqrt(G * (math.sin(phi) + mu * math.cos(phi))
+                      / (kappa * (math.cos(phi) - mu * math.sin(phi))))
+    assert np.median(v_flat) == pytest.approx(math.sqrt(mu * G / kappa), rel=2e-3)
+    assert np.median(v_bank) == pytest.approx(exact, rel=2e-3)
+    core = lap_time(pts, car, road=Road(np.zeros(len(pts)), bank, np.zeros(len(pts))))
+    assert t_bank == pytest.approx(core.time_s, rel=1e-9)
+
+
+def test_a_torcs_plan_is_planned_on_the_banked_road():
+    """`plan.plan_line` on a banked oval (TORCS's a 3-D track): the line is mintime's on the
+    road and its speeds the road's, so its estimate is below the same oval's flat plan, with
+    and without the heights' profile."""
+    from racingline.torcs.plan import plan_line
+
+    n = 240
+    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    xy = np.column_stack([260.0 * np.cos(a), 160.0 * np.sin(a)])
+    banked = Track("banked", xy, np.full(n, 8.0), np.full(n, 8.0), z_m=np.zeros(n),
+                   banking_rad=np.full(n, -0.2))
+    z = np.zeros(n)
+    for profile in ("flat", "road"):
+        on_road = plan_line(banked, CAR, 1.0, z_m=z, profile=profile)
+        flat = plan_line(banked.flattened(), CAR, 1.0, z_m=z, profile=profile)
+        assert on_road.estimate_s < 0.97 * flat.estimate_s

@@ -4,9 +4,11 @@
 A plan is mintime's line on the exported track (resampled every SPACING_M) for the car at a
 grip factor (`at_grip`), with a margin to spare on each side (MARGIN_M unless given), under a
 lap-time model (`laptime.MODELS`: the thesis's point mass, or the car's own envelope from the
-vehicle's `[dynamics]`: the line is that model's fastest and the speeds its own), and the
-estimate's speeds: flat, or over the track's heights with the road's
-vertical curvature in the grip, with or without the caps on crests and in dips (PROFILES,
+vehicle's `[dynamics]`: the line is that model's fastest and the speeds its own) on the
+track's 3-D road (`racingline.road`: its centre's heights and its banking), and the
+estimate's speeds: on that road ("flat": the centre's heights, `road.road_of`), or over
+TORCS's heights under the line itself with the banking, the slope and the vertical
+curvature in the grip, with or without the caps on crests and in dips (PROFILES,
 `elevation.road_profile`). racingline's robot drives it (`drive_plan`); a test race is judged
 clean (`judge`) when every lap is completed with no damage and every corner of the car inside
 the edges.
@@ -36,8 +38,9 @@ from .run import RaceResult, run_race
 
 SPACING_M = 3.0  # the exported track is resampled this finely for the plans
 MARGIN_M = 1.5  # a plan's margin on each side of the car, unless given
-PROFILES = ("flat", "road", "caps")  # the plan's speeds: flat, over the road's heights,
-# and over them capped on crests and in dips (`elevation.road_profile`)
+PROFILES = ("flat", "road", "caps")  # the plan's speeds: on the centre's road (no line
+# heights), over the road under the line, and that capped on crests and in dips
+# (`elevation.road_profile`)
 
 
 @dataclass(frozen=True)
@@ -130,7 +133,7 @@ def plan_line(track: Track, vehicle: Vehicle, grip: float, margin_m: float | Non
     if z_m is None or profile == "flat":
         if cap_mps is None:
             return plan
-        z_m, profile = np.zeros(track.n), "flat"  # the flat profile, capped
+        z_m, profile = np.zeros(track.n), "flat"  # capped: over the banking alone
     return road_plan(plan, track, vehicle, z_m, profile, cap_mps)
 
 
