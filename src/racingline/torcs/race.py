@@ -2,18 +2,18 @@
 driven by racingline's robot, against TORCS's own robots, each in a race of its own (nobody
 blocks anybody).
 
-The line is mintime's on the exported track for the car with a margin to spare on each side
-(`plan`), under the lap-time model `race(model=...)` (the car's own by default, from the TORCS
-car's `[dynamics]`; "point-mass" plans and calibrates as before it); the robot follows its
-estimate's speed profile (flat, or over the track's heights
-with the road's vertical curvature in the grip, with or without the caps on crests and in
-dips; the calibration tries each). The car's wings are set to `calibration.choose_wings`'s
-(raced against the car's own, `calibration.test_wings`) unless `race(wings=...)` names angles
-or the car's own (None); its power and drag are the XML's (`calibration.identify` fits them to
-a test race). Without a given grip factor, the calibration's scan (`calibration.calibrate`)
-and learning chains (`calibration.learn_chains`) choose the plan: the fastest clean test is
-racingline's race (the races are deterministic; with the car model, the fastest of those the
-car follows, `calibration.preference`).
+The line is mintime's on the exported track's 3-D road (its heights and banking) for the car
+with a margin to spare on each side (`plan`), under the lap-time model `race(model=...)` (the
+car's own by default, from the TORCS car's `[dynamics]`; "point-mass" plans and calibrates as
+before it); the robot follows its estimate's speed profile (on the centre's road, or over the
+road under the line with its banking, slope and vertical curvature, with or without the caps on
+crests and in dips; the calibration tries those its settings name). The car's wings are set to
+`calibration.choose_wings`'s (raced against the car's own, `calibration.test_wings`) unless
+`race(wings=...)` names angles or the car's own (None); its power and drag are the XML's
+(`calibration.identify` fits them to a test race). Without a given grip factor, the
+calibration's scan (`calibration.calibrate`) and learning chains (`calibration.learn_chains`)
+choose the plan: the fastest clean test is racingline's race (the races are deterministic; with
+the car model, the fastest of those the car follows, `calibration.preference`).
 """
 
 from __future__ import annotations
