@@ -32,6 +32,7 @@ import time
 
 from _common import Col, Table, header, write_json
 
+from racingline.errors import InputError
 from racingline.torcs.car import torcs_car
 from racingline.torcs.install import setup
 from racingline.torcs.plan import judge
@@ -72,12 +73,11 @@ def main() -> None:
     header(out)
     torcs = setup(progress=False)
 
-    cats = args.categories.split(",")
-    for cat in cats:
-        if cat not in CATEGORIES:
-            ap.error(f"--categories: '{cat}' is not one of {', '.join(CATEGORIES)}")
-    tracks = args.tracks.split(",") if args.tracks else \
-        [t for cat in cats for t in category_tracks(torcs.datadir, cat)]
+    try:
+        tracks = args.tracks.split(",") if args.tracks else \
+            [t for cat in args.categories.split(",") for t in category_tracks(torcs.datadir, cat)]
+    except InputError as err:
+        ap.error(f"--categories: {err}")
     tracks = tracks[part - 1::parts]
     robots = sorted({r for c in args.classes.split(",") for r in CLASSES[c]})
     cols = [Col("track", width=12), Col("category", width=8), Col("car", width=9),
@@ -143,11 +143,10 @@ def main() -> None:
                 row["gap_s"] < 0 else "no"
             row["wall_s"] = time.perf_counter() - t0
             table.row(**row)
-    groups = [(c, cat) for c in args.classes.split(",") for cat in cats]
-    for car_name, cat in groups:
+    raced = {r["category"] for r in table.rows}
+    for car_name, cat in [(c, cat) for c in args.classes.split(",") for cat in CATEGORIES
+                          if cat in raced]:
         rows = [r for r in table.rows if r["car"] == car_name and r["category"] == cat]
-        if not rows:
-            continue
         wins = sum(r["won"] == "yes" for r in rows)
         beats = sum(r["beats_all"] == "yes" for r in rows)
         gaps = [r["gap_s"] for r in rows if r["gap_s"] is not None]

@@ -267,9 +267,9 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
         terms = None
         if road3:  # racingline.road's terms at each speed node and segment end
             def node(k):
-                return ca.DM(road[k][vert[:nodes]])
+                return ca.DM(road[k][vert])
 
-            kn = ksg[list(vert[:nodes])]
+            kn = ksg[list(vert)]
             terms = Road3(w * (kn * node(RD_C) + node(RD_E)) + node(RD_GY),
                           node(RD_GN) + (node(RD_KV) - kn * node(RD_S)) * w,
                           ca.DM(road[RD_GT][vert[sa]]), ca.DM(road[RD_GT][vert[sb]]))

@@ -551,12 +551,12 @@ def choose_wings(torcs: Torcs, track: Track, car: str, grip: float | None = None
     base = torcs_car(torcs.datadir, car).vehicle
     model = settings.model
     line = plan_line(track, base, grip, model=model).points  # the caps change speeds only
+    centre = road_of(track)
 
     def estimate(wings: tuple[float, float] | None) -> float:
         v = at_grip(torcs_car(torcs.datadir, car, wings).vehicle, grip)
         if z_m is None:
-            return lap_time(line, v, mu_scale=track.mu_scale, model=model,
-                            road=road_of(track)).time_s
+            return lap_time(line, v, mu_scale=track.mu_scale, model=model, road=centre).time_s
         return road_profile(line, line_heights(track, line, z_m), v, track.mu_scale,
                             model=model, banking_rad=track.banking_rad)[1]
 
