@@ -15,6 +15,7 @@ from racingline.circuits import builtin_track
 from racingline.cli import main
 from racingline.sim import drive, margin_line
 from racingline.sim.driver import (
+    STAT_BRAKE_OVER,
     STAT_ERR,
     STAT_ROOM,
     STAT_SLIP_R,
@@ -124,6 +125,26 @@ def test_learned_grip_holds_where_the_rear_nears_its_peak():
     start, _ = learned_grip(np.full(n, prm["plan_grip"]), np.full(n, prm["learn_max"]),
                             first.copy(), first, sl, v, prm)
     assert start[120] == prm["plan_grip"] and start[20] > prm["plan_grip"]
+
+
+def test_learned_grip_holds_where_a_full_brake_pedal_falls_behind_the_plan():
+    """Where the car ran above the plan's speed with the pedal full down (the ABS finds no
+    more braking than that) by more than learn_brake_mps, the grip holds before that point;
+    keeping up with the plan there (or above it by less) lets it rise. Raised there, the AV21
+    on the flat Mount Panorama slid 6 m wide into the hairpin at 1.75 km."""
+    prm = dict(TRACKING_PARAMS)
+    sl, v, first = _line()
+    n = v.shape[0]
+    lap = first.copy()
+    lap[80, STAT_BRAKE_OVER] = 0.3
+    lap[160, STAT_BRAKE_OVER] = 0.05
+    grip, cap = learned_grip(np.full(n, 0.97), np.full(n, prm["learn_max"]), lap, first, sl,
+                             v, prm)
+    assert grip[80] == 0.97 and cap[80] == 0.97
+    assert grip[75] == 0.97  # the braking zone before it holds too
+    assert grip[160] == pytest.approx(0.98) and grip[20] == pytest.approx(0.98)
+    # a vertex without a full pedal keeps -inf: no evidence
+    assert lap_stats(3)[:, STAT_BRAKE_OVER].max() == -np.inf
 
 
 def test_learned_grip_holds_where_a_close_first_lap_gets_closer():

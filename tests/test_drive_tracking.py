@@ -95,6 +95,23 @@ def test_the_car_holds_the_plans_speed_in_a_steady_turn(name):
     assert abs(tele["v_mps"][tele["lap"] == 2].mean() - aim.mean()) < 0.03
 
 
+@pytest.mark.parametrize("radius", [40.0, 150.0])
+def test_a_tyre_with_curvature_factor_is_tracked_without_offset(radius):
+    """The AV21's tyres have a Magic Formula curvature factor E = -1.41: the driver's steady
+    sideslip must come from that curve. With E = 0 its rear slip angle came out 0.03 rad too
+    large, which the heading feedback (x_la 23.5 m) held as 0.32-0.33 m inside the line in
+    any steady turn, and 0.8 m inside at Mount Panorama's hairpin (off the track there)."""
+    n = int(2.0 * np.pi * radius / 3.0)
+    th = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    xy = np.c_[radius * np.cos(th), radius * np.sin(th)]
+    half = np.full(n, 6.0)
+    track = Track("circle", xy, half, half.copy())
+    r = drive(track, Vehicle.preset("av21"), xy, laps=2, driver_params={"learn_step": 0.0})
+    assert r.completed
+    tele = r.telemetry
+    assert np.abs(tele["lateral_error_m"][tele["lap"] == 1]).max() < 0.05
+
+
 def test_the_learning_gt_stays_on_club():
     """The gt learning club for 8 laps stays on the track: where the rear is at its limit
     and the car too fast the driver coasts, the tyres' drag slowing it, rather than drive to

@@ -38,6 +38,7 @@ from .driver import (
     lap_stats,
     learned_grip,
     line_plan,
+    plan_at,
     project,
     thesis_driver,
     tracking_driver,
@@ -68,7 +69,8 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
     completed). Everything persists in the arrays, so the caller can run it in chunks.
     vstat[i] collects, over the steps on the line's segment i: the largest lateral error, the
     smallest room between the footprint and the edges, the largest front and rear slip as a
-    fraction of the peak's (the learning driver's evidence, collected only with lap_stop).
+    fraction of the peak's, and the largest excess of the speed over the plan's while the
+    brake pedal is full down (the learning driver's evidence, collected only with lap_stop).
     troad (`model.road_arrays`): a 3-D track's road at its vertices (empty: flat)."""
     k1 = np.empty(6)
     k2 = np.empty(6)
@@ -126,6 +128,8 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
             uf, ur = tyre_usage(state, p, rd)
             st[2] = max(st[2], uf)
             st[3] = max(st[3], ur)
+            if kind == 1 and thr <= -1.0:  # the pedal full down: how far above the plan
+                st[4] = max(st[4], v - plan_at(s_now, sl, v_plan, length))
         step_i = int(aux[A_STEP])
         if step_i % log_every == 0:
             w = int(aux[A_LOG])
@@ -234,7 +238,7 @@ def _driver_params(driver: str, params: dict | None, car: str = "") -> dict[str,
             raise InputError(f"driver 'tracking': learn_max must be in [plan_grip, 1.5], got "
                              f"{values['learn_max']}")
         for k in ("learn_err_m", "learn_hold_m", "learn_slip", "learn_window_s", "learn_ramp",
-                  "learn_slide_m"):
+                  "learn_slide_m", "learn_brake_mps"):
             if not values[k] > 0.0:
                 raise InputError(f"driver 'tracking': {k} must be > 0, got {values[k]}")
     return {k: float(values[k]) for k in table}

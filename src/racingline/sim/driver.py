@@ -38,11 +38,14 @@ speed v_i at each vertex (the plan).
   53 (2015): feed-forward atan(L kappa) plus the front minus the rear slip angle the plan's
   lateral force needs (kappa `t_steer` seconds ahead), feedback -k_p (e + x_la (dpsi +
   beta_ss)) on the lateral error e and the heading error dpsi against the plan's steady-state
-  sideslip beta_ss, and optional yaw-rate damping k_r (r - v kappa). The line is read as the
-  smooth curve through its vertices that its curvature describes: the vertex headings are
-  that curve's tangents (`line_plan`) and e is taken from it, not from the chords (which cut
-  inside it by kappa d^2 / 8 at a chord's middle), so that the feedback does not fight the
-  feed-forward where the vertices are coarse or unevenly spaced.
+  sideslip beta_ss, and optional yaw-rate damping k_r (r - v kappa); the slip angles are the
+  Magic Formula's inverse at the axle's load with the tyre's curvature factor E
+  (`tyre.slip_angle`: with E = 0 the AV21's rear slip, E = -1.41, came out 0.03 rad large,
+  which the feedback held as 0.3-0.8 m inside the line through every steady turn). The
+  line is read as the smooth curve through its vertices that its curvature describes: the
+  vertex headings are that curve's tangents (`line_plan`) and e is taken from it, not from
+  the chords (which cut inside it by kappa d^2 / 8 at a chord's middle), so that the
+  feedback does not fight the feed-forward where the vertices are coarse or unevenly spaced.
 
 Why by hand: these are the thesis's own algorithms and a small controller around this
 project's model; no control library offers them for this car model and line format.
@@ -56,7 +59,7 @@ import numpy as np
 from numba import njit
 
 from ..track import loop_curvature
-from ..tyre import side_force_share, slip_drag
+from ..tyre import side_force_share, slip_angle, slip_drag
 from ..vehicle import G
 from .model import (
     AEROF,
@@ -119,7 +122,7 @@ TRACKING_PARAMS = {"t_preview": 0.0, "k_v": 4.5, "t_steer": 0.08, "k_p": 0.125, 
                    "k_r": 0.17, "plan_grip": 0.95, "margin": 1.0, "learn_step": 0.01,
                    "learn_max": 1.0, "learn_err_m": 0.25, "learn_clear_m": 0.25,
                    "learn_slip": 0.985, "learn_hold_m": 0.05, "learn_window_s": 3.0,
-                   "learn_ramp": 0.0005, "learn_slide_m": 1.0}
+                   "learn_ramp": 0.0005, "learn_slide_m": 1.0, "learn_brake_mps": 0.1}
 
 
 @njit(cache=True)
@@ -217,7 +220,7 @@ def thesis_driver(state, track_state, pts, sl, v_plan, length, prm):
 
 
 @njit(cache=True)
-def _plan_at(s, sl, arr, length):
+def plan_at(s, sl, arr, length):
     """A per-vertex quantity of the line, interpolated at arc length s."""
     lo, f = locate(s, sl, length)
     return arr[lo] + f * (arr[(lo + 1) % arr.shape[0]] - arr[lo])
@@ -225,13 +228,15 @@ def _plan_at(s, sl, arr, length):
 
 @njit(cache=True)
 def _slip(fy, fmax, fz, b0, fz0, p):
-    """The slip angle at which the Magic Formula (E = 0) gives lateral force fy of at most
+    """The slip angle at which the Magic Formula (its curvature factor E included: the AV21's
+    -1.41 needs 0.03 rad less rear slip in a hairpin than E = 0 says, which the heading
+    feedback's x_la turned into 0.7 m inside the line) gives lateral force fy of at most
     fmax, with the model's load-sensitive stiffness factor."""
     if fmax <= 0.0 or fz <= 0.0:
         return 0.0
     u = min(fy / fmax, 0.999)
     b = b0 * (fz0 / fz) ** p[QLS]
-    return math.tan(math.asin(u) / p[TC]) / b
+    return slip_angle(u, b, p[TC], p[TE])
 
 
 @njit(cache=True)
@@ -321,11 +326,11 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     v = math.sqrt(vx * vx + vy * vy)
     # speed: feed-forward plus feedback
     sp = s_now + max(v, 1.0) * t_prev
-    v_ref = _plan_at(sp, sl, v_plan, length)
-    a_ff = _plan_at(sp, sl, a_plan, length)
+    v_ref = plan_at(sp, sl, v_plan, length)
+    a_ff = plan_at(sp, sl, a_plan, length)
     a_cmd = a_ff + k_v * (v_ref - v)
     force = p[M] * a_cmd + p[KDRAG] * v * v
-    kap = _plan_at(s_now, sl, k_plan, length)
+    kap = plan_at(s_now, sl, k_plan, length)
     gw = road_weight(v * v, vx, state[R], rd)  # the weight per unit mass normal to the road
     if rd.shape[0] > 0:
         force += p[M] * G * math.sin(rd[RD_SLOPE])  # a climb asks for more drive
@@ -361,7 +366,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
     # on the lateral error projected x_la ahead along the heading error, the heading error
     # taken against the steady-state sideslip beta_ss of the plan (not the measured one, whose
     # fast response to the steering would close a loop that chatters), plus yaw-rate damping
-    ks = _plan_at(s_now + v * t_steer, sl, k_plan, length)
+    ks = plan_at(s_now + v * t_steer, sl, k_plan, length)
     fy_need = _side_force(p[M], v, ks, rd)
     slip_f = _slip(fy_need * p[LR] / L, mu * fzf, fzf, p[TB], p[M] * G * p[LR] / L, p)
     slip_r = _slip(fy_need * p[LF] / L, mu * fzr, fzr, p[TBR], p[M] * G * p[LF] / L, p)
@@ -398,8 +403,8 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
             - k_p * (e + x_la * (dpsi + beta_ss)) - k_r * (state[R] - v * kap)
     # never past the front tyres' peak: more lock there only loses cornering force
     beta_f = math.atan2(vy + p[LF] * state[R], max(vx, 1.0))
-    peak = math.tan(0.5 * math.pi / p[TC]) / (p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0))
-                                               ** p[QLS])
+    peak = slip_angle(1.0, p[TB] * (p[M] * G * p[LR] / L / max(fzf, 1.0)) ** p[QLS], p[TC],
+                      p[TE])
     delta = min(max(delta, beta_f - peak), beta_f + peak)
     return throttle, delta / (p[SMAX] * steer_reach(v, p))
 
@@ -408,7 +413,7 @@ def tracking_driver(state, seg, frac, s_now, lat, sl, v_plan, a_plan, k_plan, hd
 def _usage(alpha, b, p):
     """The Magic Formula's force at slip angle alpha as a fraction of its peak, rising on
     past the peak (2 - the fraction there), so that it orders slip angles."""
-    peak = math.tan(0.5 * math.pi / p[TC]) / b
+    peak = slip_angle(1.0, b, p[TC], p[TE])
     f = side_force_share(abs(alpha), b, p[TC], p[TE])
     return f if abs(alpha) <= peak else 2.0 - f
 
@@ -460,13 +465,15 @@ def line_plan(points: np.ndarray, v_mps: np.ndarray) -> tuple[np.ndarray, ...]:
 #: never raises the grip there: the safe margin already takes the car to its limit
 REAR_AT_PEAK = 0.995
 #: the columns of the per-vertex evidence a lap leaves (drive.py's loop fills them)
-STAT_ERR, STAT_ROOM, STAT_SLIP_F, STAT_SLIP_R = range(4)
+STAT_ERR, STAT_ROOM, STAT_SLIP_F, STAT_SLIP_R, STAT_BRAKE_OVER = range(5)
 
 
 def lap_stats(n: int) -> np.ndarray:
-    """An empty record of a lap's per-vertex evidence: (n, 4), the maxima at 0, the room at
-    +inf (a vertex the car did not reach keeps them)."""
-    out = np.zeros((n, 4))
+    """An empty record of a lap's per-vertex evidence: (n, 5), the maxima at 0 (the speed
+    over the plan at a full brake pedal: -inf), the room at +inf (a vertex the car did not
+    reach keeps them)."""
+    out = np.zeros((n, 5))
+    out[:, STAT_BRAKE_OVER] = -np.inf
     out[:, STAT_ROOM] = np.inf
     return out
 
@@ -504,8 +511,12 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
       that the safe margin takes to its limit there: examples/hatch.toml on club), the error
       or the edge `learn_hold_m` worse than on the first lap, or the footprint nearer an edge
       than on the first lap and within `learn_hold_m` of it (where the first lap passed
-      close, 5 cm worse is beyond the edge: Norisring/gt's hairpin, 5 mm on lap 5): its grip
-      stays where it is, for good;
+      close, 5 cm worse is beyond the edge: Norisring/gt's hairpin, 5 mm on lap 5), or the
+      car more than `learn_brake_mps` above the plan's speed with the brake pedal full down
+      (the plan asks for more braking than the ABS finds: the AV21 on the flat Mount
+      Panorama at 0.96 of its grip, trail-braking into the hairpin at 1.75 km, slid 6 m wide
+      at 0.97; on any lap, the first included: measured against the first lap's, the gt at
+      Norisring's hairpin went 0.2 mm over the edge): its grip stays where it is, for good;
     - elsewhere it rises by `learn_step`, up to `learn_max`.
 
     The ceilings change by at most `learn_ramp` per metre along the line (a step in the grip
@@ -524,7 +535,8 @@ def learned_grip(grip: np.ndarray, cap: np.ndarray, stats: np.ndarray, first: np
     # first lap; grip stays where it is
     warn = _ahead(((rear > prm["learn_slip"]) & ((rear > rear0 + 0.01) | (rear0 > REAR_AT_PEAK)))
                   | (err > err0 + prm["learn_hold_m"]) | (room < room0 - prm["learn_hold_m"])
-                  | ((room < room0) & (room < prm["learn_hold_m"])),
+                  | ((room < room0) & (room < prm["learn_hold_m"]))
+                  | (stats[:, STAT_BRAKE_OVER] > prm["learn_brake_mps"]),
                   sl, 0.5 * window)
     # trouble sends the grip below the first lap's at once (the first lap was clean there)
     low = np.minimum(grip, prm["plan_grip"]) - step
