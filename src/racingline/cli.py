@@ -196,6 +196,15 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--model", default="car",
                     help="the plan's lap-time model: car (default: the car's own, from the "
                     "TORCS car's [dynamics]) or point-mass (the thesis's)")
+    tr.add_argument("--field", default=None, metavar="default|ROBOT[:N],...",
+                    help="one race with a field instead of each robot alone: 'default' "
+                    "(car1-trb1: inferno, berniw, olethros, bt, two of each; car1-ow1: "
+                    "inferno, olethros, two of each) or robots and counts, e.g. "
+                    "inferno:2,berniw:2 (--vs is then not used)")
+    tr.add_argument("--grid", default="last", choices=("last", "first", "random"),
+                    help="racingline's grid slot in a --field race (default last)")
+    tr.add_argument("--seed", type=int, default=0,
+                    help="the seed of --grid random (default 0)")
     tr.add_argument("--json", action="store_true", help="print the table as JSON")
     return parser
 
@@ -465,21 +474,32 @@ def _torcs(args: argparse.Namespace) -> None:
               + "\n".join(table) + f"\n-> {out}")
         return
     from .console import TestRaceBar
+    from .torcs.field import field_entries, parse_field
     from .torcs.plan import check_model
-    from .torcs.race import parse_wings, race
+    from .torcs.race import field_race, parse_wings, race
     from .torcs.tracks import export_track, track_heights
 
     if args.laps < 1:
         raise InputError(f"--laps must be at least 1, got {args.laps}")
     wings = parse_wings(args.wings_deg)
     check_model(args.model)
+    field = None
+    if args.field is not None:
+        field = parse_field(args.field, args.car)
+        field_entries(torcs.datadir, field, args.car)  # bad robots: before any race
     car = torcs_car(torcs.datadir, args.car).vehicle
     track = export_track(torcs, args.track)
-    with TestRaceBar(disable=args.json) as bar:
-        table = race(torcs, args.track, track, car, laps=args.laps,
-                     vs=tuple(r for r in args.vs.split(",") if r), grip=args.grip,
-                     heights=track_heights(torcs, args.track), wings=wings,
-                     power=args.power, callback=bar, model=args.model)
+    common = {"grip": args.grip, "heights": track_heights(torcs, args.track), "wings": wings,
+              "power": args.power, "model": args.model}
+    if field is not None:
+        with TestRaceBar(disable=args.json) as bar:
+            table = field_race(torcs, args.track, track, car, field, laps=args.laps,
+                               grid=args.grid, seed=args.seed, callback=bar, **common)
+    else:
+        with TestRaceBar(disable=args.json) as bar:
+            table = race(torcs, args.track, track, car, laps=args.laps,
+                         vs=tuple(r for r in args.vs.split(",") if r), callback=bar,
+                         **common)
     print(json.dumps(table.to_json(), indent=2) if args.json else table.text())
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,7 +35,7 @@ from ..vehicle import Vehicle
 from .car import SPRING_FACTOR, race_setup
 from .elevation import line_heights, road_profile
 from .install import Torcs
-from .run import RaceResult, run_race
+from .run import FieldResult, RaceResult, run_field, run_race
 
 SPACING_M = 3.0  # the exported track is resampled this finely for the plans
 MARGIN_M = 1.5  # a plan's margin on each side of the car, unless given
@@ -193,6 +194,23 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
                springs: float = SPRING_FACTOR) -> RaceResult:
     """racingline's robot on `plan` in racingline's car setup (`car.race_setup`: the springs
     `springs` times the car's)."""
+    with _robot_files(torcs, car, plan, laps, springs) as (path, env):
+        return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path, env=env)
+
+
+def drive_field(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
+                drivers: list[tuple[str, int]], robotdefs: dict[str, str],
+                springs: float = SPRING_FACTOR) -> FieldResult:
+    """`drive_plan` in one race with a field: `drivers` (module, index) in grid order,
+    racingline's ("racingline", 1) among them (`field`, `run.run_field`)."""
+    with _robot_files(torcs, car, plan, laps, springs) as (path, env):
+        return run_field(torcs, name, car, drivers, robotdefs, laps, path, env)
+
+
+@contextmanager
+def _robot_files(torcs: Torcs, car: str, plan: Plan, laps: int, springs: float):
+    """The line file and the robot's environment (its setup, its time limit) for a race of
+    `plan`, in a temporary folder while the race runs."""
     with tempfile.TemporaryDirectory(prefix="racingline-line-") as tmp:
         path = Path(tmp) / "line.csv"
         write_plan(path, plan)
@@ -200,9 +218,7 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
         setup.write_text(race_setup(torcs.datadir, car, springs, plan.wings_deg))
         # a car stuck off the track gives up after three times the plan's laps and a minute
         limit = 3.0 * laps * plan.estimate_s + 60.0
-        return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path,
-                        env={"RACINGLINE_MAX_TIME_S": f"{limit:.0f}",
-                             "RACINGLINE_SETUP": str(setup)})
+        yield path, {"RACINGLINE_MAX_TIME_S": f"{limit:.0f}", "RACINGLINE_SETUP": str(setup)}
 
 
 def run_test(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,

@@ -41,18 +41,21 @@ from .calibration import (
     test_wings,
 )
 from .car import SPRING_FACTOR, Identified, torcs_car
+from .field import field_entries, grid_slot, robotdef_copies
 from .install import Torcs
 from .plan import (
     MARGIN_M,
     SPACING_M,
+    Plan,
     Test,
     check_model,
+    drive_field,
     drive_plan,
     judge,
     plan_line,
     resample_heights,
 )
-from .run import RaceResult, robot_index, run_race
+from .run import FieldResult, RaceResult, robot_index, run_race
 
 ROBOTS = ("inferno", "berniw", "olethros", "bt")
 
@@ -73,6 +76,7 @@ class RaceTable:
     profile: str = "flat"
     identified: Identified | None = None  # the power and drag the plans used (`identify`)
     model: str = "car"  # the lap-time model of the plans (`laptime.MODELS`)
+    plan: Plan | None = field(default=None, repr=False)  # the plan racingline's race drove
 
     def rows(self) -> list[dict]:
         entries = ([("racingline", self.racingline)] if self.racingline else []) + \
@@ -214,4 +218,67 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
         robots = {r: f.result() for r, f in futures.items()}
     return RaceTable(name, vehicle.name, laps, plan.grip, own, robots, plan.estimate_s, tests,
                      chosen_springs(tests, own) if grip is None else springs, plan.margin_m,
-                     wings_deg, plan.profile, ident, model)
+                     wings_deg, plan.profile, ident, model, plan)
+
+
+@dataclass
+class FieldTable:
+    """A field race (issue 19): how racingline's line was made (`table`, its calibration, with
+    no robot raced alone) and the race's finishing order."""
+
+    table: RaceTable
+    result: FieldResult
+    slot: int  # racingline's grid slot (0: pole)
+
+    def rows(self) -> list[dict]:
+        winner = self.result.rows[0][3] if self.result.rows else None
+        out = []
+        for pos, (name, idx, slot, r) in enumerate(self.result.rows, start=1):
+            behind = None
+            if winner is not None and r.time_s is not None and winner.time_s is not None \
+                    and r.laps == winner.laps:
+                behind = r.time_s - winner.time_s
+            out.append({"position": pos, "driver": name, "module": r.module, "index": idx,
+                        "grid": slot + 1, "laps": r.laps, "total_time_s": r.time_s,
+                        "gap_s": behind, "best_lap_s": r.best_lap_s, "damage": r.damage})
+        return out
+
+    def text(self) -> str:
+        head = self.table.text().splitlines()[0].replace(
+            f"{self.table.laps} laps from a standing start; ", "")
+        lines = [head, f"one race of {self.result.laps} laps with {len(self.result.rows)} cars, "
+                       f"racingline from grid slot {self.slot + 1}",
+                 f"{'pos':>3s} {'driver':14s} {'grid':>4s} {'laps':>4s} {'total_s':>9s} "
+                 f"{'gap_s':>8s} {'best_lap_s':>10s} {'damage':>6s}"]
+        for row in self.rows():
+            total = "-" if row["total_time_s"] is None else f"{row['total_time_s']:.3f}"
+            gap = "-" if row["gap_s"] is None else f"{row['gap_s']:+.3f}"
+            best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"
+            lines.append(f"{row['position']:3d} {row['driver']:14s} {row['grid']:4d} "
+                         f"{row['laps']:4d} {total:>9s} {gap:>8s} {best:>10s} "
+                         f"{row['damage']:6.0f}")
+        return "\n".join(lines)
+
+    def to_json(self) -> dict:
+        out = self.table.to_json()
+        del out["rows"], out["best_lap_s"]
+        out.update({"field": list(self.result.grid), "grid_slot": self.slot + 1,
+                    "finish": self.rows()})
+        return out
+
+
+def field_race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle,
+               field: tuple[tuple[str, int], ...], laps: int = 10, grid: str = "last",
+               seed: int = 0, **kwargs) -> FieldTable:
+    """racingline's robot (its line calibrated by test races alone, as `race` makes it, with
+    `kwargs`) in one race of `laps` laps against the robots of `field` ((robot, count):
+    `field.parse_field`), every car a `vehicle.name`, racingline starting where `grid` says
+    ("last", "first", or "random" with `seed`: `field.grid_slot`)."""
+    entries = field_entries(torcs.datadir, field, vehicle.name)  # bad names fail now
+    slot = grid_slot(len(entries), grid, seed)
+    table = race(torcs, name, track, vehicle, laps=min(laps, 3), vs=(), **kwargs)
+    drivers = [(e.module, e.idx) for e in entries]
+    drivers.insert(slot, ("racingline", 1))
+    result = drive_field(torcs, name, vehicle.name, table.plan, laps, drivers,
+                         robotdef_copies(torcs.datadir, entries, vehicle.name), table.springs)
+    return FieldTable(table, result, slot)

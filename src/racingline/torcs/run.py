@@ -62,10 +62,7 @@ RACE_XML = """<?xml version="1.0" encoding="UTF-8"?>
     <attnum name="maximum number" val="40"/>
     <attstr name="focused module" val="{module}"/>
     <attnum name="focused idx" val="{idx}"/>
-    <section name="1">
-      <attnum name="idx" val="{idx}"/>
-      <attstr name="module" val="{module}"/>
-    </section>
+{drivers}
   </section>
 </params>
 """
@@ -134,18 +131,19 @@ def robot_index(datadir: Path, module: str, car: str) -> int:
     raise InputError(f"TORCS robot '{module}' has no driver for the car '{car}'")
 
 
-def _parse_results(home: Path) -> dict:
+def _parse_ranks(home: Path) -> list[dict[str, str]]:
+    """The Rank rows of the race's results file, in finishing order (empty: none)."""
     files = sorted((home / ".torcs" / "results").glob("*/results-*.xml"))
     if not files:
-        return {}
+        return []
     text = files[-1].read_text(encoding="utf-8", errors="replace")
     text = re.sub(r"<!DOCTYPE[^>]*>", "", text)
     root = ET.fromstring(text)
     for sec in root.iter("section"):
         if sec.get("name") == "Rank":
-            first = sec.find("section")
-            return _attrs(first) if first is not None else {}
-    return {}
+            rows = sorted(sec.findall("section"), key=lambda r: int(r.get("name")))
+            return [_attrs(r) for r in rows]
+    return []
 
 
 def read_log(path: Path) -> dict[str, np.ndarray] | None:
@@ -169,6 +167,55 @@ def lap_times(log: dict[str, np.ndarray] | None) -> tuple[float, ...]:
     return tuple(out)
 
 
+def _drivers_xml(drivers: list[tuple[str, int]]) -> str:
+    """The race file's driver sections, in grid order."""
+    return "\n".join(f'    <section name="{k + 1}">\n      <attnum name="idx" val="{idx}"/>\n'
+                     f'      <attstr name="module" val="{module}"/>\n    </section>'
+                     for k, (module, idx) in enumerate(drivers))
+
+
+def _prepare_home(torcs: Torcs, home: Path, car: str, robotdefs: dict[str, str]) -> Path:
+    """TORCS's private config folder in `home`, with racingline's robotdef (for `car`) and
+    the given robotdef copies ({module: XML}); returns it."""
+    conf = home / ".torcs"
+    conf.mkdir()
+    setup = subprocess.run(["/bin/bash", str(SYSTEM_LIBDIR / "setup_linux.sh"), str(conf)],
+                           cwd=torcs.datadir, capture_output=True, text=True)
+    if setup.returncode != 0:
+        raise InputError(f"TORCS's setup_linux.sh failed: {setup.stderr.strip()[:200]}")
+    own = conf / "drivers" / "racingline"
+    own.mkdir(parents=True, exist_ok=True)
+    (own / "racingline.xml").write_text(ROBOT_XML.format(car=car))
+    for module, text in robotdefs.items():
+        folder = conf / "drivers" / module
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"{module}.xml").write_text(text)
+    return conf
+
+
+def _torcs(torcs: Torcs, home: Path, conf: Path, race: Path, env: dict[str, str],
+           timeout_s: float, what: str) -> subprocess.CompletedProcess:
+    try:
+        return subprocess.run([str(torcs.binary), "-l", str(conf), "-L", str(torcs.libdir),
+                               "-D", str(torcs.datadir), "-r", str(race)],
+                              cwd=torcs.datadir, env=env, capture_output=True, text=True,
+                              timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        raise InputError(f"TORCS race {what} did not end within {timeout_s:.0f} s") from None
+
+
+def _robot_env(home: Path, log: Path, line_csv: Path | None, env: dict[str, str] | None
+               ) -> dict[str, str]:
+    run_env = dict(os.environ, HOME=str(home), LD_LIBRARY_PATH=str(SYSTEM_LIBDIR / "lib"))
+    if line_csv is None and not (env or {}).get("RACINGLINE_EXPORT"):
+        raise InputError("racingline's robot needs a line")
+    if line_csv is not None:
+        run_env["RACINGLINE_LINE"] = str(Path(line_csv).resolve())
+    run_env["RACINGLINE_LOG"] = str(log)
+    run_env.update(env or {})
+    return run_env
+
+
 def run_race(torcs: Torcs, track: str, module: str, car: str, laps: int = 3,
              line_csv: Path | None = None, env: dict[str, str] | None = None,
              timeout_s: float = 600.0, workdir: Path | None = None) -> RaceResult:
@@ -178,36 +225,19 @@ def run_race(torcs: Torcs, track: str, module: str, car: str, laps: int = 3,
     with tempfile.TemporaryDirectory(prefix="racingline-torcs-",
                                      dir=workdir) as tmp:
         home = Path(tmp)
-        conf = home / ".torcs"
-        conf.mkdir()
-        setup = subprocess.run(["/bin/bash", str(SYSTEM_LIBDIR / "setup_linux.sh"), str(conf)],
-                               cwd=torcs.datadir, capture_output=True, text=True)
-        if setup.returncode != 0:
-            raise InputError(f"TORCS's setup_linux.sh failed: {setup.stderr.strip()[:200]}")
-        own = conf / "drivers" / "racingline"
-        own.mkdir(parents=True, exist_ok=True)
-        (own / "racingline.xml").write_text(ROBOT_XML.format(car=car))
+        conf = _prepare_home(torcs, home, car, {})
         race = home / "race.xml"
         race.write_text(RACE_XML.format(track=track, category=category, laps=laps,
-                                        module=module, idx=idx))
+                                        module=module, idx=idx,
+                                        drivers=_drivers_xml([(module, idx)])))
         log = home / "telemetry.csv"
-        run_env = dict(os.environ, HOME=str(home),
-                       LD_LIBRARY_PATH=str(SYSTEM_LIBDIR / "lib"))
         if module == "racingline":
-            if line_csv is None and not (env or {}).get("RACINGLINE_EXPORT"):
-                raise InputError("racingline's robot needs a line")
-            if line_csv is not None:
-                run_env["RACINGLINE_LINE"] = str(Path(line_csv).resolve())
-            run_env["RACINGLINE_LOG"] = str(log)
-        run_env.update(env or {})
-        try:
-            proc = subprocess.run([str(torcs.binary), "-l", str(conf), "-L", str(torcs.libdir),
-                                   "-D", str(torcs.datadir), "-r", str(race)],
-                                  cwd=torcs.datadir, env=run_env, capture_output=True,
-                                  text=True, timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            raise InputError(f"TORCS race on {track} with {module} did not end within "
-                             f"{timeout_s:.0f} s") from None
+            run_env = _robot_env(home, log, line_csv, env)
+        else:
+            run_env = dict(os.environ, HOME=str(home),
+                           LD_LIBRARY_PATH=str(SYSTEM_LIBDIR / "lib"))
+            run_env.update(env or {})
+        proc = _torcs(torcs, home, conf, race, run_env, timeout_s, f"on {track} with {module}")
         if module == "racingline" and proc.returncode == ROBOT_TIMED_OUT:
             # the robot gave up at RACINGLINE_MAX_TIME_S of race time: what its log says
             tele = read_log(log)
@@ -221,17 +251,71 @@ def run_race(torcs: Torcs, track: str, module: str, car: str, laps: int = 3,
         if proc.returncode != 0:
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
             raise InputError(f"TORCS exited with {proc.returncode} on {track} ({tail[0][:200]})")
-        res = _parse_results(home)
+        ranks = _parse_ranks(home)
+        res = ranks[0] if ranks else {}
         tele = read_log(log) if module == "racingline" else None
+        return _result(res, module, car, track, tele)
 
-        def num(key: str) -> float | None:
-            v = res.get(key)
-            return float(v) if v not in (None, "") else None
 
-        done = int(num("laps") or 0)
-        best = num("best lap time")
-        return RaceResult(module=module, car=car, track=track, laps=done,
-                          best_lap_s=best if best and best > 0 else None,
-                          time_s=num("time"), damage=float(num("dammages") or 0.0),
-                          top_speed_mps=num("top speed"), lap_times_s=lap_times(tele),
-                          telemetry=tele)
+def _result(res: dict[str, str], module: str, car: str, track: str,
+            tele: dict[str, np.ndarray] | None) -> RaceResult:
+    """A RaceResult from a Rank row of TORCS's results (and racingline's log)."""
+    def num(key: str) -> float | None:
+        v = res.get(key)
+        return float(v) if v not in (None, "") else None
+
+    done = int(num("laps") or 0)
+    best = num("best lap time")
+    return RaceResult(module=module, car=car, track=track, laps=done,
+                      best_lap_s=best if best and best > 0 else None,
+                      time_s=num("time"), damage=float(num("dammages") or 0.0),
+                      top_speed_mps=num("top speed"), lap_times_s=lap_times(tele),
+                      telemetry=tele)
+
+
+@dataclass(frozen=True)
+class FieldResult:
+    """One field race: each driver's result in finishing order (TORCS's rank: laps done,
+    then time), with its grid slot (0: pole) and TORCS's name for it; racingline's row
+    carries its telemetry."""
+
+    track: str
+    car: str
+    laps: int
+    rows: tuple[tuple[str, int, int, RaceResult], ...]  # (name, driver index, slot, result)
+    grid: tuple[str, ...]  # the drivers as module:index, in grid order
+
+
+def run_field(torcs: Torcs, track: str, car: str, drivers: list[tuple[str, int]],
+              robotdefs: dict[str, str], laps: int, line_csv: Path,
+              env: dict[str, str] | None = None, timeout_s: float = 900.0) -> FieldResult:
+    """One race of `laps` laps on `track` with the drivers (module, index) in grid order,
+    racingline's ("racingline", 1) among them, every car a `car` (`robotdefs`: copies of
+    robotdef XMLs that give other driver indices that car, `field.robotdef_copies`)."""
+    category = track_category(torcs.datadir, track)
+    with tempfile.TemporaryDirectory(prefix="racingline-torcs-") as tmp:
+        home = Path(tmp)
+        conf = _prepare_home(torcs, home, car, robotdefs)
+        race = home / "race.xml"
+        race.write_text(RACE_XML.format(track=track, category=category, laps=laps,
+                                        module="racingline", idx=1,
+                                        drivers=_drivers_xml(drivers)))
+        log = home / "telemetry.csv"
+        run_env = _robot_env(home, log, line_csv, env)
+        proc = _torcs(torcs, home, conf, race, run_env, timeout_s, f"on {track} with a field")
+        tele = read_log(log)
+        if proc.returncode == ROBOT_TIMED_OUT:
+            raise InputError(f"TORCS field race on {track}: racingline's car gave up "
+                             "(stuck or far too slow)")
+        if proc.returncode != 0:
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
+            raise InputError(f"TORCS exited with {proc.returncode} on {track} ({tail[0][:200]})")
+        slots = {d: k for k, d in enumerate(drivers)}
+        rows = []
+        for res in _parse_ranks(home):
+            key = (res.get("module", ""), int(float(res.get("idx", "-1"))))
+            rows.append((res.get("name", key[0]), key[1], slots.get(key, -1),
+                         _result(res, key[0], res.get("car", car), track,
+                                 tele if key[0] == "racingline" else None)))
+        return FieldResult(track, car, laps, tuple(rows),
+                           tuple(f"{m}:{i}" for m, i in drivers))

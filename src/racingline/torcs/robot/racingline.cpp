@@ -101,6 +101,8 @@ double TC_FRAC = 1.0;           // traction control: the driven wheels' slip kep
 double TC_RANGE = 0.08;         // slip beyond that over which the throttle goes to nothing
 double OUT0 = 0.3;              // m: running this far wide of the line in a curve lifts,
 double OUT_RANGE = 1.5;         // fully this much further
+const double LIFT_V = 15.0;     // m/s: the lift not below this (a grid slot 2.5 m off the
+                                // line in a curve: g-track-1's slot 9 stood still for 30 s)
 double K_AY = 0.003;            // rad/(m/s^2): the lateral acceleration the line takes at the
                                 // car's speed -> steering (the tyres' slip angle, forward)
 double SLIP_CAP = 0.08;         // rad: that feed-forward at most (at high speed the downforce
@@ -190,12 +192,14 @@ double at(const std::vector<double> &a, double s) {
     return a[i] + f * (a[(i + 1) % a.size()] - a[i]);
 }
 
-// nearest-segment projection of (qx, qy), searched around the last one
-void project(double qx, double qy, double &s_out, double &lat_out, size_t &seg_out) {
+// nearest-segment projection of (qx, qy) on the line, over the segments hint + k, k in
+// [k0, k1)
+void nearest(double qx, double qy, size_t hint, long k0, long k1, double &s_out,
+             double &lat_out, size_t &seg_out) {
     size_t n = line.x.size();
     double best = 1e300;
-    for (int k = -10; k < 40; k++) {
-        size_t i = (size_t)(((long)near_idx + k + (long)n) % (long)n), j = (i + 1) % n;
+    for (long k = k0; k < k1; k++) {
+        size_t i = (size_t)(((long)hint + k + 10 * (long)n) % (long)n), j = (i + 1) % n;
         double ex = line.x[j] - line.x[i], ey = line.y[j] - line.y[i];
         double l2 = ex * ex + ey * ey;
         double f = ((qx - line.x[i]) * ex + (qy - line.y[i]) * ey) / l2;
@@ -209,6 +213,11 @@ void project(double qx, double qy, double &s_out, double &lat_out, size_t &seg_o
             lat_out = (ex * (qy - line.y[i]) - ey * (qx - line.x[i])) / sqrt(l2);
         }
     }
+}
+
+// the car's projection, searched around the last one
+void project(double qx, double qy, double &s_out, double &lat_out, size_t &seg_out) {
+    nearest(qx, qy, (size_t)near_idx, -10, 40, s_out, lat_out, seg_out);
     near_idx = (int)seg_out;
 }
 
@@ -218,6 +227,136 @@ void global_nearest(double qx, double qy) {
         double d = hypot(qx - line.x[i], qy - line.y[i]);
         if (d < best) { best = d; near_idx = (int)i; }
     }
+}
+
+// traffic (issue 19): the other cars, seen on racingline's line. A car ahead on the path the
+// robot means to take caps its speed so that it can brake to that car's speed at BRAKE_T
+// before closing to GAP_M behind it; where the line ahead is gentle (no curvature above
+// PASS_KAPPA over the next PASS_AHEAD_M) and the robot is faster, it moves over to pass at
+// a car's width and PASS_SIDE_M beside it, on the side with room, at most OFFSET_RATE
+// m/s sideways; it moves back to its line when the way back is clear.
+const double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
+const double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
+const double LOOK_M = 80.0;       // m: cars this far ahead on the line are seen
+const double PASS_SIDE_M = 0.8;   // m: room left beside a car passed
+const double PASS_KAPPA = 0.006;  // 1/m: a pass only where the line is gentler than this
+const double PASS_AHEAD_M = 120.0;
+const double OFFSET_RATE = 3.0;   // m/s: how fast the robot moves across the track
+const double EDGE_M = 0.5;        // m: room kept to an edge while passing
+double offset = 0.0;              // the robot's lateral offset from its line (left +)
+const double PASS_CLEAR_M = 3.0;  // m: a pass is done when the car passed is this far behind
+int pass_car = -1;                // the car being passed (index in the situation), -1: none
+double pass_dir = 1.0;            // the side it is passed on (+1: its left)
+double gap_ahead = -1.0;          // the gap to the car ahead on its path (log; -1: none)
+int contacts = 0;                 // episodes of damage rising with a car within reach
+double last_damage = 0.0;
+bool in_contact = false;
+
+// another car's projection on the line, searched around segment `hint` (the robot's)
+void project_at(double qx, double qy, size_t hint, double &s_out, double &lat_out) {
+    size_t seg = hint;
+    nearest(qx, qy, hint, -60, 120, s_out, lat_out, seg);
+}
+
+double max_kappa(double s0, double len) {
+    double m = 0.0;
+    for (double d = 0.0; d <= len; d += 2.0) m = std::max(m, fabs(at(line.kappa, s0 + d)));
+    return m;
+}
+
+// the speed cap the cars ahead set and the offset the robot steers for; updates `offset`.
+// A pass, once begun, is held on its side until the car passed is PASS_CLEAR_M behind, or
+// given up while the robot is not yet alongside where the line ahead turns or the side has
+// no room left
+double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, size_t seg,
+               double v_ref) {
+    double len = car->_dimension_x, wid = car->_dimension_y;
+    double cap = 1e9, target = 0.0;
+    bool hold = false, side = false;
+    double side_target = 0.0;
+    gap_ahead = -1.0;
+    double best_gap = 1e9;
+    double room_l = lat + car->_trkPos.toLeft - 0.5 * wid - EDGE_M;
+    double room_r = lat - car->_trkPos.toRight + 0.5 * wid + EDGE_M;
+    bool gentle = max_kappa(sc, PASS_AHEAD_M) < PASS_KAPPA;
+    bool near_car = false, passing = false;
+    int pass_found = -1;
+    for (int k = 0; k < s->_ncars; k++) {
+        tCarElt *o = s->cars[k];
+        if (o == car || (o->_state & RM_CAR_STATE_NO_SIMU)) continue;
+        double dx = o->_pos_X - car->_pos_X, dy = o->_pos_Y - car->_pos_Y;
+        double dist = hypot(dx, dy);
+        if (dist > LOOK_M + 20.0) continue;
+        if (dist < len + 1.0) near_car = true;
+        double so = 0.0, lo = 0.0;
+        project_at(o->_pos_X, o->_pos_Y, seg, so, lo);
+        double gap = fmod(so - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
+        double vo = hypot(o->_speed_X, o->_speed_Y);
+        // in the robot's way: where it is now, or on the path it steers for
+        bool now = fabs(lo - lat) < wid + 0.3, ahead = fabs(lo - offset) < wid + 0.3;
+        if (k == pass_car) {
+            pass_found = k;
+            if (gap < -len - PASS_CLEAR_M) {
+                pass_car = -1;  // passed
+            } else {
+                double want = lo + pass_dir * (wid + PASS_SIDE_M);
+                bool room = pass_dir > 0 ? want <= room_l : want >= room_r;
+                bool alongside = gap < len + 1.0;
+                if (!alongside && (!gentle || !room)) {
+                    pass_car = -1;  // given up: back in behind it
+                } else {
+                    passing = true;
+                    target = room ? want : (pass_dir > 0 ? room_l : room_r);
+                    if (!now || alongside) continue;
+                }
+            }
+        }
+        if (gap > -len - 1.0 && gap < len + 1.0) {
+            // alongside: leave it a car's width and PASS_SIDE_M, moving away from it where
+            // there is room, else dropping back; keep the offset if the car is between it
+            // and the line
+            double sep = lo - lat;
+            if (fabs(sep) < wid + PASS_SIDE_M) {
+                double away = lo - (sep > 0.0 ? 1.0 : -1.0) * (wid + PASS_SIDE_M);
+                if (away <= room_l && away >= room_r) {
+                    side = true;
+                    side_target = away;
+                } else {
+                    cap = std::min(cap, std::max(0.0, vo - 3.0));
+                }
+            }
+            if ((lo - offset) * (0.0 - offset) > 0.0 && fabs(lo - offset) < wid + PASS_SIDE_M)
+                hold = true;
+            continue;
+        }
+        if (gap <= 0.0 || gap > LOOK_M || !(now || ahead)) continue;
+        double free = gap - len - GAP_M;
+        double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
+        if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
+        if (pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < 40.0 && gentle) {
+            double left = lo + wid + PASS_SIDE_M, right = lo - wid - PASS_SIDE_M;
+            bool ok_l = left <= room_l, ok_r = right >= room_r;
+            if (ok_l || ok_r) {
+                pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
+                pass_car = k;
+                passing = true;
+                target = pass_dir > 0 ? left : right;
+                if (!now) continue;  // out of its way already: no cap from this car
+            }
+        }
+        cap = std::min(cap, vc);
+    }
+    if (pass_found < 0 && pass_car >= 0) pass_car = -1;  // the car passed is out of sight
+    if (side) target = side_target;
+    else if (!passing) target = hold ? offset : 0.0;
+    double step = OFFSET_RATE * s->deltaTime;
+    offset += std::max(-step, std::min(step, target - offset));
+    // contacts: the damage rising with another car within reach
+    bool rising = car->_dammage > last_damage;
+    if (rising && near_car && !in_contact) contacts++;
+    in_contact = rising && near_car;
+    last_damage = car->_dammage;
+    return cap;
 }
 
 void export_track(tTrack *track, const char *path) {
@@ -354,7 +493,8 @@ void newRace(int index, tCarElt *car, tSituation *s) {
         if (logf) fprintf(logf, "t_s,lap,dist_m,x_m,y_m,yaw_rad,v_mps,ax_mps2,ay_mps2,gear,rpm,"
                                 "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
                                 "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s,"
-                                "slip_x,slip_y,v_ref_mps\n");
+                                "slip_x,slip_y,v_ref_mps,race_pos,offset_m,gap_ahead_m,"
+                                "contacts\n");
     }
     if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
     last_laps = car->_laps;
@@ -384,6 +524,12 @@ void drive(int index, tCarElt *car, tSituation *s) {
     double scale = speed_scale * (car->_laps <= 1 ? LAP1_SCALE : 1.0);
     double v_ref = at(line.v, sp) * scale;
     double a_ff = at(line.accel, sp) * scale * scale;
+    double cap = s->_ncars > 1 ? traffic(car, s, v, sc, lat, seg, v_ref) : 1e9;
+    if (cap < v_ref) {  // a car ahead: no faster than lets the robot brake to its speed
+        v_ref = cap;
+        a_ff = std::min(a_ff, 0.0);
+    }
+    lat -= offset;  // the robot steers for its line moved over by the pass's offset
     v_ref_log = v_ref;
     double u = K_V * (v_ref - v) + a_ff / A_NORM + speed_int;
     // the integral holds the plan's speed where drag and cornering take pedal that the
@@ -430,7 +576,7 @@ void drive(int index, tCarElt *car, tSituation *s) {
     double ks = at(line.kappa, sc + v * T_STEER);
     // running wide of the line in a curve (understeer on the way out): lift
     double wide = ks > 0.002 ? -lat : (ks < -0.002 ? lat : 0.0);
-    if (wide > OUT0 && throttle > neutral)
+    if (wide > OUT0 && throttle > neutral && v > LIFT_V)
         throttle = neutral + (throttle - neutral) * std::max(0.0, 1.0 - (wide - OUT0) / OUT_RANGE);
     double h0 = line.heading[seg], h1 = line.heading[(seg + 1) % line.x.size()];
     double f = (sc - line.s[seg]) / (line.s[seg + 1] - line.s[seg]);
@@ -494,14 +640,16 @@ void drive(int index, tCarElt *car, tSituation *s) {
             last_log = s->currentTime;
             last_laps = car->_laps;
             fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
-                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n",
+                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,"
+                    "%.3f,%d\n",
                     s->currentTime, car->_laps,
                     car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
                     car->_accel_x, car->_accel_y, car->_gear,
                     car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
                     car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
                     edge_win, edge_min, air, car->_dammage, car->_lastLapTime,
-                    car->_bestLapTime, tc_sx, tc_sy, v_ref_log);
+                    car->_bestLapTime, tc_sx, tc_sy, v_ref_log, car->_pos, offset,
+                    gap_ahead, contacts);
             edge_win = 1e9;
             if (lap_done) fflush(logf);
         }

@@ -1,0 +1,115 @@
+"""Races with a field (issue 19, torcs/field.py, run.run_field, race.field_race): the field's
+syntax and its one-line errors, the drivers a field takes from TORCS's robotdefs (a second
+instance of a robot in the same car is another of its driver indices, given that car), the
+grid slot, and a real race from the back of the grid."""
+
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ET
+
+import pytest
+from torcs_helpers import need_torcs, set_up_torcs
+
+from racingline.cli import main
+from racingline.errors import InputError
+from racingline.torcs.field import (
+    DEFAULT_FIELDS,
+    field_entries,
+    grid_slot,
+    parse_field,
+    robotdef_copies,
+)
+from racingline.torcs.install import DATADIR
+
+
+def test_field_syntax():
+    assert parse_field("default", "car1-trb1") == DEFAULT_FIELDS["car1-trb1"]
+    assert parse_field("default", "car1-ow1") == (("inferno", 2), ("olethros", 2))
+    assert parse_field("inferno:2, berniw", "car1-trb1") == (("inferno", 2), ("berniw", 1))
+    assert parse_field("bt:2,bt:3", "car1-trb1") == (("bt", 5),)
+
+
+@pytest.mark.parametrize(("text", "what"), [
+    ("inferno:0", "count of 'inferno' must be a whole number from 1 to 10, got '0'"),
+    ("inferno:11", "got '11'"), ("inferno:two", "got 'two'"), ("inferno:-1", "got '-1'"),
+    ("inferno::2", "got ':2'"), ("infer no", "'infer no' is not ROBOT or ROBOT:N"),
+    ("inferno,", "'' is not ROBOT"), ("racingline:2", "always in the race")])
+def test_bad_fields_are_one_line_errors(text, what):
+    with pytest.raises(InputError, match=what) as err:
+        parse_field(text, "car1-trb1")
+    assert "\n" not in str(err.value)
+
+
+def test_default_field_needs_a_known_car():
+    with pytest.raises(InputError, match="no default field for the car 'p406'"):
+        parse_field("default", "p406")
+
+
+@pytest.fixture(scope="module")
+def datadir():
+    need_torcs(build=False)
+    return DATADIR
+
+
+def test_field_entries_take_the_cars_own_driver_first(datadir):
+    entries = field_entries(datadir, (("inferno", 2), ("bt", 1)), "car1-trb1")
+    assert [(e.module, e.idx) for e in entries][0] == ("inferno", 3)
+    assert entries[0].own_car == "car1-trb1" and entries[1].own_car != "car1-trb1"
+    assert entries[2].module == "bt" and entries[2].own_car == "car1-trb1"
+    # the copy of inferno's robotdef gives the second driver the race's car, and nothing else
+    text = robotdef_copies(datadir, entries, "car1-trb1")
+    assert set(text) == {"inferno"}
+    cars = {}
+    for sec in ET.fromstring(text["inferno"]).iter("section"):
+        if sec.get("name") == "index":
+            for robot in sec.findall("section"):
+                cars[int(robot.get("name"))] = {a.get("name"): a.get("val")
+                                                for a in robot}["car name"]
+    assert cars[entries[1].idx] == "car1-trb1" and cars[3] == "car1-trb1"
+    assert sum(c == "car1-trb1" for c in cars.values()) == 2
+
+
+def test_field_entries_errors(datadir):
+    with pytest.raises(InputError, match="unknown TORCS robot 'nobody'"):
+        field_entries(datadir, (("nobody", 1),), "car1-trb1")
+    with pytest.raises(InputError, match="no driver for the car 'no-such-car'"):
+        field_entries(datadir, (("inferno", 1),), "no-such-car")
+
+
+def test_grid_slot():
+    assert grid_slot(8, "last", 0) == 8 and grid_slot(8, "first", 5) == 0
+    slots = {grid_slot(8, "random", seed) for seed in range(40)}
+    assert slots <= set(range(9)) and len(slots) > 4
+    assert grid_slot(8, "random", 3) == grid_slot(8, "random", 3)
+    with pytest.raises(InputError, match="--grid must be one of"):
+        grid_slot(8, "middle", 0)
+
+
+def test_cli_rejects_a_bad_field_before_any_race(capsys):
+    need_torcs(build=False)
+    code = main(["torcs", "race", "g-track-1", "--field", "inferno:2,nobody"])
+    err = capsys.readouterr().err
+    assert code == 2 and "unknown TORCS robot 'nobody'" in err and err.count("\n") == 1
+
+
+def test_a_real_field_race_from_the_back(capsys):
+    """racingline's robot (at a given grip: no calibration) starts last of three on
+    g-track-1 in one 3-lap race with inferno and berniw: every car is a car1-trb1, the table
+    has each driver once in finishing order with its grid slot, racingline's row its laps,
+    and the same race run again gives the same table."""
+    set_up_torcs()
+    argv = ["torcs", "race", "g-track-1", "--field", "inferno,berniw", "--laps", "3",
+            "--grip", "0.729", "--wings-deg", "car", "--json"]
+    assert main(argv) == 0
+    res = json.loads(capsys.readouterr().out)
+    finish = res["finish"]
+    assert [r["position"] for r in finish] == [1, 2, 3]
+    assert sorted(r["module"] for r in finish) == ["berniw", "inferno", "racingline"]
+    ours = next(r for r in finish if r["module"] == "racingline")
+    assert ours["grid"] == 3 and ours["laps"] == 3 and res["grid_slot"] == 3
+    assert res["field"][-1] == "racingline:1"
+    times = [r["total_time_s"] for r in finish if r["laps"] == 3]
+    assert times == sorted(times)
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["finish"] == finish
