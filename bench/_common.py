@@ -179,3 +179,19 @@ def write_json(dest: str | None, payload: dict[str, Any]) -> None:
         print(text, flush=True)
     else:
         Path(dest).write_text(text + "\n", encoding="utf-8")
+
+
+def parse_with_part(ap):
+    """Adds `--part K/N` (every N-th case from the K-th: halves side by side) to `ap`, parses
+    the command line and prints the header; returns (args, K, N, the table's stream: stderr
+    where --json is '-')."""
+    ap.add_argument("--part", default="1/1", help="K/N: every N-th track from the K-th")
+    args = ap.parse_args()
+    try:
+        part, parts = (int(x) for x in args.part.split("/"))
+        assert 1 <= part <= parts
+    except (ValueError, AssertionError):
+        ap.error(f"--part: expected K/N with 1 <= K <= N, got '{args.part}'")
+    out = sys.stderr if getattr(args, "json", None) == "-" else sys.stdout
+    header(out)
+    return args, part, parts, out

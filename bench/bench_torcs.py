@@ -27,10 +27,9 @@ K-th (two halves side by side: 1/2 and 2/2). Needs TORCS and `racingline torcs s
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
-from _common import Col, Table, header, write_json
+from _common import Col, Table, parse_with_part, write_json
 
 from racingline.errors import InputError
 from racingline.torcs.car import torcs_car
@@ -62,15 +61,7 @@ def main() -> None:
                     "`calibration.identify`'s")
     ap.add_argument("--model", default="car", choices=("car", "point-mass"),
                     help="the plans' lap-time model (default car)")
-    ap.add_argument("--part", default="1/1", help="K/N: every N-th track from the K-th")
-    args = ap.parse_args()
-    try:
-        part, parts = (int(x) for x in args.part.split("/"))
-        assert 1 <= part <= parts
-    except (ValueError, AssertionError):
-        ap.error(f"--part: expected K/N with 1 <= K <= N, got '{args.part}'")
-    out = sys.stderr if args.json == "-" else sys.stdout
-    header(out)
+    args, part, parts, out = parse_with_part(ap)
     torcs = setup(progress=False)
 
     try:

@@ -113,3 +113,23 @@ def test_a_real_field_race_from_the_back(capsys):
     assert times == sorted(times)
     assert main(argv) == 0
     assert json.loads(capsys.readouterr().out)["finish"] == finish
+
+
+def test_laps_led_and_racecraft_from_the_log():
+    """Who led each lap is read where the leader's lap count steps (its first step is the
+    start line at the start, no lap); overtakes and times overtaken are the race position's
+    steps down and up; contacts the robot's own count."""
+    import numpy as np
+
+    from racingline.torcs.race import laps_led, racecraft
+
+    tele = {"leader_laps": np.array([0, 1, 1, 2, 2, 3, 3, 4]),
+            "leader_slot": np.array([0, 0, 0, 0, 2, 2, 2, 2]),
+            "race_pos": np.array([3, 3, 2, 2, 1, 2, 1, 1]),
+            "contacts": np.array([0, 0, 0, 1, 1, 1, 1, 1])}
+    led = laps_led(tele)
+    assert led == [0, 2, 2]  # laps 1, 2, 3: slot 0, then slot 2 twice
+    craft = racecraft(tele, led, 2)
+    assert craft == {"overtakes": 3, "overtaken": 1, "contacts": 1, "first_led_lap": 2}
+    assert racecraft(tele, led, 5)["first_led_lap"] is None
+    assert laps_led(None) == [] and racecraft(None, [], 0)["overtakes"] == 0

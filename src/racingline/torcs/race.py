@@ -230,17 +230,26 @@ class FieldTable:
     result: FieldResult
     slot: int  # racingline's grid slot (0: pole)
 
+    def ours(self) -> RaceResult | None:
+        return next((r for _n, _i, _s, r in self.result.rows if r.module == "racingline"),
+                    None)
+
     def rows(self) -> list[dict]:
         winner = self.result.rows[0][3] if self.result.rows else None
+        led = laps_led(self.ours().telemetry if self.ours() else None)
         out = []
         for pos, (name, idx, slot, r) in enumerate(self.result.rows, start=1):
             behind = None
             if winner is not None and r.time_s is not None and winner.time_s is not None \
                     and r.laps == winner.laps:
                 behind = r.time_s - winner.time_s
-            out.append({"position": pos, "driver": name, "module": r.module, "index": idx,
-                        "grid": slot + 1, "laps": r.laps, "total_time_s": r.time_s,
-                        "gap_s": behind, "best_lap_s": r.best_lap_s, "damage": r.damage})
+            row = {"position": pos, "driver": name, "module": r.module, "index": idx,
+                   "grid": slot + 1, "laps": r.laps, "total_time_s": r.time_s,
+                   "gap_s": behind, "best_lap_s": r.best_lap_s, "damage": r.damage,
+                   "laps_led": sum(1 for s in led if s == slot)}
+            if r.module == "racingline":
+                row.update(racecraft(r.telemetry, led, slot))
+            out.append(row)
         return out
 
     def text(self) -> str:
@@ -249,14 +258,21 @@ class FieldTable:
         lines = [head, f"one race of {self.result.laps} laps with {len(self.result.rows)} cars, "
                        f"racingline from grid slot {self.slot + 1}",
                  f"{'pos':>3s} {'driver':14s} {'grid':>4s} {'laps':>4s} {'total_s':>9s} "
-                 f"{'gap_s':>8s} {'best_lap_s':>10s} {'damage':>6s}"]
-        for row in self.rows():
+                 f"{'gap_s':>8s} {'best_lap_s':>10s} {'damage':>6s} {'led':>3s}"]
+        rows = self.rows()
+        for row in rows:
             total = "-" if row["total_time_s"] is None else f"{row['total_time_s']:.3f}"
             gap = "-" if row["gap_s"] is None else f"{row['gap_s']:+.3f}"
             best = "-" if row["best_lap_s"] is None else f"{row['best_lap_s']:.3f}"
             lines.append(f"{row['position']:3d} {row['driver']:14s} {row['grid']:4d} "
                          f"{row['laps']:4d} {total:>9s} {gap:>8s} {best:>10s} "
-                         f"{row['damage']:6.0f}")
+                         f"{row['damage']:6.0f} {row['laps_led']:3d}")
+        ours = next((r for r in rows if r["module"] == "racingline"), None)
+        if ours is not None:
+            first = "-" if ours["first_led_lap"] is None else str(ours["first_led_lap"])
+            lines.append(f"racingline: {ours['overtakes']} overtakes, overtaken "
+                         f"{ours['overtaken']} times, {ours['contacts']} contacts, in the "
+                         f"lead from lap {first}")
         return "\n".join(lines)
 
     def to_json(self) -> dict:
@@ -265,6 +281,32 @@ class FieldTable:
         out.update({"field": list(self.result.grid), "grid_slot": self.slot + 1,
                     "finish": self.rows()})
         return out
+
+
+def laps_led(tele: dict[str, np.ndarray] | None) -> list[int]:
+    """The grid slot (0: pole) of the car that led each completed lap at the line, from
+    racingline's log (the leader's slot and laps at each row: TORCS sorts its cars by
+    position)."""
+    if tele is None or "leader_laps" not in tele:
+        return []
+    laps, slots = tele["leader_laps"].astype(int), tele["leader_slot"].astype(int)
+    out = []
+    for k in range(1, len(laps)):
+        if laps[k] > laps[k - 1] and laps[k] >= 2:  # lap laps[k] - 1 done (lap 1: the start)
+            out.append(int(slots[k]))
+    return out
+
+
+def racecraft(tele: dict[str, np.ndarray] | None, led: list[int], slot: int) -> dict:
+    """racingline's overtakes and times overtaken (its race position's steps), its contacts
+    (episodes of damage rising with another car within reach: the robot's count) and the
+    first lap it led at the line (None: never)."""
+    if tele is None or "race_pos" not in tele:
+        return {"overtakes": 0, "overtaken": 0, "contacts": 0, "first_led_lap": None}
+    steps = np.diff(tele["race_pos"].astype(int))
+    first = next((k + 1 for k, s in enumerate(led) if s == slot), None)
+    return {"overtakes": int(-steps[steps < 0].sum()), "overtaken": int(steps[steps > 0].sum()),
+            "contacts": int(tele["contacts"][-1]), "first_led_lap": first}
 
 
 def field_race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle,

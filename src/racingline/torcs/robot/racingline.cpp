@@ -72,6 +72,7 @@ const int EXIT_TIMED_OUT = 7;
 FILE *logf = nullptr;
 double last_log = -1.0;
 int last_laps = 0;
+int last_lead_laps = 0;
 double clutch_time = 0.0;
 double edge_min = 1e9;  // the least distance of a corner of the car inside an edge so far
 double edge_win = 1e9;  // the same since the last log row
@@ -235,19 +236,30 @@ void global_nearest(double qx, double qy) {
 // PASS_KAPPA over the next PASS_AHEAD_M) and the robot is faster, it moves over to pass at
 // a car's width and PASS_SIDE_M beside it, on the side with room, at most OFFSET_RATE
 // m/s sideways; it moves back to its line when the way back is clear.
-const double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
-const double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
+double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
+double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
 const double LOOK_M = 80.0;       // m: cars this far ahead on the line are seen
-const double PASS_SIDE_M = 0.8;   // m: room left beside a car passed
-const double PASS_KAPPA = 0.006;  // 1/m: a pass only where the line is gentler than this
-const double PASS_AHEAD_M = 120.0;
-const double OFFSET_RATE = 3.0;   // m/s: how fast the robot moves across the track
+double PASS_SIDE_M = 0.8;   // m: room left beside a car passed
+double PASS_KAPPA = 0.006;  // 1/m: a pass only where the line is gentler than this
+double PASS_AHEAD_M = 30.0;   // m: beyond the pass, gentle still
+double PASS_MAX_M = 400.0;    // m: no pass that takes longer than this
+double PASS_DV = 1.0;         // m/s: no pass without this much more speed
+double OFFSET_RATE = 3.0;   // m/s: how fast the robot moves across the track
+double PASS_GAP_M = 40.0;   // m: a pass begins this close behind a car
+const double STUCK_S = 2.0;       // s: stuck this long before backing out
+const double REVERSE_S = 3.0;     // s: backing out at most this long
+double stuck_time = 0.0, reverse_until = -1.0;
 const double EDGE_M = 0.5;        // m: room kept to an edge while passing
 double offset = 0.0;              // the robot's lateral offset from its line (left +)
 const double PASS_CLEAR_M = 3.0;  // m: a pass is done when the car passed is this far behind
 int pass_car = -1;                // the car being passed (index in the situation), -1: none
 double pass_dir = 1.0;            // the side it is passed on (+1: its left)
 double gap_ahead = -1.0;          // the gap to the car ahead on its path (log; -1: none)
+double near_gap = 1e9, near_lat = 0.0;  // the nearest car's gap along the line and offset
+double T_PRED = 0.6;        // s: the other cars' motion on and across the line foreseen
+const int MAX_CARS = 64;
+double prev_lo[MAX_CARS], prev_gap[MAX_CARS], prev_t[MAX_CARS];  // each car's last sighting
+bool seen[MAX_CARS] = {false};
 int contacts = 0;                 // episodes of damage rising with a car within reach
 double last_damage = 0.0;
 bool in_contact = false;
@@ -264,6 +276,18 @@ double max_kappa(double s0, double len) {
     return m;
 }
 
+// whether a pass of a car `gap` ahead (its centre, along the line) at speed vo can be done
+// on a gentle stretch: at the plan's speed v_ref the robot is PASS_CLEAR_M past it after
+// D = v (gap + len + PASS_CLEAR_M) / (v_ref - vo), and the line stays gentler than
+// PASS_KAPPA over D and PASS_AHEAD_M more (at most PASS_MAX_M in all)
+bool pass_feasible(double sc, double v, double v_ref, double vo, double gap, double len) {
+    double dv = v_ref - vo;
+    if (dv < PASS_DV) return false;
+    double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
+    if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
+    return max_kappa(sc, d + PASS_AHEAD_M) < PASS_KAPPA;
+}
+
 // the speed cap the cars ahead set and the offset the robot steers for; updates `offset`.
 // A pass, once begun, is held on its side until the car passed is PASS_CLEAR_M behind, or
 // given up while the robot is not yet alongside where the line ahead turns or the side has
@@ -273,12 +297,13 @@ double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, siz
     double len = car->_dimension_x, wid = car->_dimension_y;
     double cap = 1e9, target = 0.0;
     bool hold = false, side = false;
-    double side_target = 0.0;
+    double lb = -1e9, ub = 1e9, squeeze_v = 1e9;  // the bounds cars alongside set
     gap_ahead = -1.0;
+    near_gap = 1e9;
+    near_lat = 0.0;
     double best_gap = 1e9;
     double room_l = lat + car->_trkPos.toLeft - 0.5 * wid - EDGE_M;
     double room_r = lat - car->_trkPos.toRight + 0.5 * wid + EDGE_M;
-    bool gentle = max_kappa(sc, PASS_AHEAD_M) < PASS_KAPPA;
     bool near_car = false, passing = false;
     int pass_found = -1;
     for (int k = 0; k < s->_ncars; k++) {
@@ -292,8 +317,25 @@ double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, siz
         project_at(o->_pos_X, o->_pos_Y, seg, so, lo);
         double gap = fmod(so - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
         double vo = hypot(o->_speed_X, o->_speed_Y);
+        if (fabs(gap) < fabs(near_gap)) { near_gap = gap; near_lat = lo; }
+        // where it will be in T_PRED, from its last sighting (a car crossing the track, a
+        // car closing in): the checks below take the nearer of now and then
+        double lo_p = lo, gap_p = gap;
+        int slot = o->index;
+        if (slot >= 0 && slot < MAX_CARS) {
+            double dt = s->currentTime - prev_t[slot];
+            if (seen[slot] && dt > 0.0 && dt < 0.25 && fabs(gap - prev_gap[slot]) < 20.0) {
+                lo_p = lo + (lo - prev_lo[slot]) / dt * T_PRED;
+                gap_p = gap + (gap - prev_gap[slot]) / dt * T_PRED;
+            }
+            seen[slot] = true;
+            prev_lo[slot] = lo;
+            prev_gap[slot] = gap;
+            prev_t[slot] = s->currentTime;
+        }
         // in the robot's way: where it is now, or on the path it steers for
-        bool now = fabs(lo - lat) < wid + 0.3, ahead = fabs(lo - offset) < wid + 0.3;
+        bool now = fabs(lo - lat) < wid + 0.3 || fabs(lo_p - lat) < wid + 0.3;
+        bool ahead = fabs(lo - offset) < wid + 0.3 || fabs(lo_p - offset) < wid + 0.3;
         if (k == pass_car) {
             pass_found = k;
             if (gap < -len - PASS_CLEAR_M) {
@@ -302,7 +344,7 @@ double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, siz
                 double want = lo + pass_dir * (wid + PASS_SIDE_M);
                 bool room = pass_dir > 0 ? want <= room_l : want >= room_r;
                 bool alongside = gap < len + 1.0;
-                if (!alongside && (!gentle || !room)) {
+                if (!alongside && (!room || !pass_feasible(sc, v, v_ref, vo, gap, len))) {
                     pass_car = -1;  // given up: back in behind it
                 } else {
                     passing = true;
@@ -311,29 +353,29 @@ double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, siz
                 }
             }
         }
-        if (gap > -len - 1.0 && gap < len + 1.0) {
-            // alongside: leave it a car's width and PASS_SIDE_M, moving away from it where
-            // there is room, else dropping back; keep the offset if the car is between it
-            // and the line
-            double sep = lo - lat;
-            if (fabs(sep) < wid + PASS_SIDE_M) {
-                double away = lo - (sep > 0.0 ? 1.0 : -1.0) * (wid + PASS_SIDE_M);
-                if (away <= room_l && away >= room_r) {
-                    side = true;
-                    side_target = away;
-                } else {
-                    cap = std::min(cap, std::max(0.0, vo - 3.0));
-                }
+        bool beside_now = gap > -len - 1.0 && gap < len + 1.0;
+        if (beside_now || (gap_p > -len - 1.0 && gap_p < len + 1.0)) {
+            // alongside, or about to be: leave it a car's width and PASS_SIDE_M, moving away
+            // from it where there is room, else dropping back; keep the offset if the car
+            // is between it and the line
+            double sep = lo - lat, sep_p = lo_p - lat;
+            if (std::min(fabs(sep), fabs(sep_p)) < wid + PASS_SIDE_M || sep * sep_p < 0.0) {
+                // a bound on the robot's offset on the side it is: never towards the car
+                side = true;
+                if (sep > 0.0) ub = std::min(ub, std::min(lo, lo_p) - wid - PASS_SIDE_M);
+                else lb = std::max(lb, std::max(lo, lo_p) + wid + PASS_SIDE_M);
+                if (gap > 0.0) squeeze_v = std::min(squeeze_v, vo);
             }
             if ((lo - offset) * (0.0 - offset) > 0.0 && fabs(lo - offset) < wid + PASS_SIDE_M)
                 hold = true;
-            continue;
+            if (beside_now) continue;
         }
         if (gap <= 0.0 || gap > LOOK_M || !(now || ahead)) continue;
         double free = gap - len - GAP_M;
         double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
         if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
-        if (pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < 40.0 && gentle) {
+        if (pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
+            pass_feasible(sc, v, v_ref, vo, gap, len)) {
             double left = lo + wid + PASS_SIDE_M, right = lo - wid - PASS_SIDE_M;
             bool ok_l = left <= room_l, ok_r = right >= room_r;
             if (ok_l || ok_r) {
@@ -347,8 +389,15 @@ double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, siz
         cap = std::min(cap, vc);
     }
     if (pass_found < 0 && pass_car >= 0) pass_car = -1;  // the car passed is out of sight
-    if (side) target = side_target;
-    else if (!passing) target = hold ? offset : 0.0;
+    if (!passing) target = hold ? offset : 0.0;
+    if (side) {
+        // keep clear of the cars alongside; squeezed (no room between them, or between
+        // one and an edge), drop back behind the one ahead
+        lb = std::max(lb, room_r);
+        ub = std::min(ub, room_l);
+        if (lb <= ub) target = std::max(lb, std::min(ub, target));
+        else cap = std::min(cap, std::max(0.0, std::min(squeeze_v, v) - 3.0));
+    }
     double step = OFFSET_RATE * s->deltaTime;
     offset += std::max(-step, std::min(step, target - offset));
     // contacts: the damage rising with another car within reach
@@ -445,6 +494,15 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
                 else if (k == "FRONT_SLIP") FRONT_SLIP = val;
                 else if (k == "FRONT_SLIP_V") FRONT_SLIP_V = val;
                 else if (k == "FULL_AY") FULL_AY = val;
+                else if (k == "GAP_M") GAP_M = val; else if (k == "BRAKE_T") BRAKE_T = val;
+                else if (k == "PASS_SIDE_M") PASS_SIDE_M = val;
+                else if (k == "PASS_KAPPA") PASS_KAPPA = val;
+                else if (k == "PASS_AHEAD_M") PASS_AHEAD_M = val;
+                else if (k == "OFFSET_RATE") OFFSET_RATE = val;
+                else if (k == "T_PRED") T_PRED = val;
+                else if (k == "PASS_GAP_M") PASS_GAP_M = val;
+                else if (k == "PASS_MAX_M") PASS_MAX_M = val;
+                else if (k == "PASS_DV") PASS_DV = val;
                 else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
             }
             pos = end + 1;
@@ -494,7 +552,7 @@ void newRace(int index, tCarElt *car, tSituation *s) {
                                 "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
                                 "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s,"
                                 "slip_x,slip_y,v_ref_mps,race_pos,offset_m,gap_ahead_m,"
-                                "contacts\n");
+                                "contacts,leader_slot,leader_laps,near_gap_m,near_lat_m\n");
     }
     if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
     last_laps = car->_laps;
@@ -619,6 +677,28 @@ void drive(int index, tCarElt *car, tSituation *s) {
     car->_accelCmd = (tdble)throttle;
     car->_brakeCmd = (tdble)brake;
     car->_gearCmd = shift(car);
+    // in a race with others, a car stuck (off the track after a knock, against a wall or a
+    // car) backs out: STUCK_S below 1 m/s away from its line or across it, then up to
+    // REVERSE_S in reverse, steering its nose towards the line's heading
+    if (s->_ncars > 1 && s->currentTime > 3.0) {
+        bool off_line = fabs(lat) > 2.0 || fabs(wrap(car->_yaw - hd)) > 0.6;
+        if (s->currentTime < reverse_until) {
+            double turn = wrap(hd - car->_yaw);
+            car->_gearCmd = -1;
+            car->_steerCmd = (tdble)(turn > 0.0 ? -1.0 : 1.0);
+            car->_accelCmd = 0.5;
+            car->_brakeCmd = 0.0;
+            if (fabs(turn) < 0.3 && fabs(lat) < 2.0) reverse_until = -1.0;
+        } else if (v < 1.0 && off_line) {
+            stuck_time += s->deltaTime;
+            if (stuck_time > STUCK_S) {
+                reverse_until = s->currentTime + REVERSE_S;
+                stuck_time = 0.0;
+            }
+        } else {
+            stuck_time = 0.0;
+        }
+    }
     // the clutch slips for the start only
     if (car->_gear <= 1 && v < 15.0) {
         clutch_time += s->deltaTime;
@@ -636,12 +716,14 @@ void drive(int index, tCarElt *car, tSituation *s) {
     }
     if (logf) {
         bool lap_done = car->_laps != last_laps;
-        if (lap_done || s->currentTime - last_log >= 0.1) {
+        bool lead_lap = s->cars[0]->_laps != last_lead_laps;  // the leader's line: who led
+        last_lead_laps = s->cars[0]->_laps;
+        if (lap_done || lead_lap || s->currentTime - last_log >= 0.1) {
             last_log = s->currentTime;
             last_laps = car->_laps;
             fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
                     "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,"
-                    "%.3f,%d\n",
+                    "%.3f,%d,%d,%d,%.2f,%.2f\n",
                     s->currentTime, car->_laps,
                     car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
                     car->_accel_x, car->_accel_y, car->_gear,
@@ -649,7 +731,8 @@ void drive(int index, tCarElt *car, tSituation *s) {
                     car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
                     edge_win, edge_min, air, car->_dammage, car->_lastLapTime,
                     car->_bestLapTime, tc_sx, tc_sy, v_ref_log, car->_pos, offset,
-                    gap_ahead, contacts);
+                    gap_ahead, contacts, s->cars[0]->index, s->cars[0]->_laps,
+                    std::min(near_gap, 999.0), near_lat);
             edge_win = 1e9;
             if (lap_done) fflush(logf);
         }
