@@ -244,6 +244,8 @@ double PASS_KAPPA = 0.006;  // 1/m: a pass only where the line is gentler than t
 double PASS_AHEAD_M = 30.0;   // m: beyond the pass, gentle still
 double PASS_MAX_M = 400.0;    // m: no pass that takes longer than this
 double PASS_DV = 1.0;         // m/s: no pass without this much more speed
+double PASS_AY = 0.0;         // m/s^2: with it, a pass where the plan's lateral acceleration
+                              // stays below this instead of the curvature below PASS_KAPPA
 double OFFSET_RATE = 3.0;   // m/s: how fast the robot moves across the track
 double PASS_GAP_M = 40.0;   // m: a pass begins this close behind a car
 const double STUCK_S = 2.0;       // s: stuck this long before backing out
@@ -270,6 +272,16 @@ void project_at(double qx, double qy, size_t hint, double &s_out, double &lat_ou
     nearest(qx, qy, hint, -60, 120, s_out, lat_out, seg);
 }
 
+// the plan's largest lateral acceleration v^2 |kappa| over [s0, s0 + len]
+double max_ay(double s0, double len) {
+    double m = 0.0;
+    for (double d = 0.0; d <= len; d += 2.0) {
+        double vv = at(line.v, s0 + d);
+        m = std::max(m, vv * vv * fabs(at(line.kappa, s0 + d)));
+    }
+    return m;
+}
+
 double max_kappa(double s0, double len) {
     double m = 0.0;
     for (double d = 0.0; d <= len; d += 2.0) m = std::max(m, fabs(at(line.kappa, s0 + d)));
@@ -285,6 +297,7 @@ bool pass_feasible(double sc, double v, double v_ref, double vo, double gap, dou
     if (dv < PASS_DV) return false;
     double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
     if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
+    if (PASS_AY > 0.0) return max_ay(sc, d + PASS_AHEAD_M) < PASS_AY;
     return max_kappa(sc, d + PASS_AHEAD_M) < PASS_KAPPA;
 }
 
@@ -503,6 +516,7 @@ void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, 
                 else if (k == "PASS_GAP_M") PASS_GAP_M = val;
                 else if (k == "PASS_MAX_M") PASS_MAX_M = val;
                 else if (k == "PASS_DV") PASS_DV = val;
+                else if (k == "PASS_AY") PASS_AY = val;
                 else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
             }
             pos = end + 1;
