@@ -28,7 +28,7 @@ from _common import Col, Table, parse_with_part, write_json
 
 from racingline.errors import InputError
 from racingline.torcs.car import torcs_car
-from racingline.torcs.field import parse_field
+from racingline.torcs.field import GRIDS, parse_field
 from racingline.torcs.install import setup
 from racingline.torcs.race import field_race
 from racingline.torcs.run import category_tracks
@@ -44,7 +44,7 @@ def main() -> None:
     ap.add_argument("--classes", default=",".join(CLASSES),
                     help=f"comma-separated cars (default {','.join(CLASSES)})")
     ap.add_argument("--laps", type=int, default=10)
-    ap.add_argument("--grid", default="last", choices=("last", "first", "random"))
+    ap.add_argument("--grid", default="last", choices=GRIDS)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args, part, parts, out = parse_with_part(ap)

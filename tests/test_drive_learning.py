@@ -86,6 +86,14 @@ def _line(n: int = 200, radius: float = 100.0):
     return np.arange(n + 1) * step, np.full(n, 30.0), first
 
 
+def _learn(lap: np.ndarray, first: np.ndarray, sl: np.ndarray, v: np.ndarray,
+           grip: float = 0.97) -> tuple[np.ndarray, np.ndarray]:
+    """`learned_grip` of one lap's evidence from a uniform grip and the highest ceiling."""
+    n = v.shape[0]
+    return learned_grip(np.full(n, grip), np.full(n, TRACKING_PARAMS["learn_max"]), lap, first,
+                        sl, v, dict(TRACKING_PARAMS))
+
+
 def test_learned_grip_rises_where_clean_and_falls_where_the_car_slid():
     prm = dict(TRACKING_PARAMS)
     sl, v, first = _line()
@@ -113,17 +121,14 @@ def test_learned_grip_rises_where_clean_and_falls_where_the_car_slid():
 def test_learned_grip_holds_where_the_rear_nears_its_peak():
     prm = dict(TRACKING_PARAMS)
     sl, v, first = _line()
-    n = v.shape[0]
-    grip = np.full(n, 0.97)
     warm = first.copy()
     warm[50, STAT_SLIP_R] = 0.99  # past learn_slip and more than on the first lap
-    held, cap = learned_grip(grip, np.full(n, prm["learn_max"]), warm, first, sl, v, prm)
+    held, cap = _learn(warm, first, sl, v)
     assert held[50] == 0.97 and cap[50] == 0.97
     assert held[150] == pytest.approx(0.98)
     # where the first lap already took the rear to its peak, the grip never rises
     first[120, STAT_SLIP_R] = 0.998
-    start, _ = learned_grip(np.full(n, prm["plan_grip"]), np.full(n, prm["learn_max"]),
-                            first.copy(), first, sl, v, prm)
+    start, _ = _learn(first.copy(), first, sl, v, prm["plan_grip"])
     assert start[120] == prm["plan_grip"] and start[20] > prm["plan_grip"]
 
 
@@ -132,14 +137,11 @@ def test_learned_grip_holds_where_a_full_brake_pedal_falls_behind_the_plan():
     more braking than that) by more than learn_brake_mps, the grip holds before that point;
     keeping up with the plan there (or above it by less) lets it rise. Raised there, the AV21
     on the flat Mount Panorama slid 6 m wide into the hairpin at 1.75 km."""
-    prm = dict(TRACKING_PARAMS)
     sl, v, first = _line()
-    n = v.shape[0]
     lap = first.copy()
     lap[80, STAT_BRAKE_OVER] = 0.3
     lap[160, STAT_BRAKE_OVER] = 0.05
-    grip, cap = learned_grip(np.full(n, 0.97), np.full(n, prm["learn_max"]), lap, first, sl,
-                             v, prm)
+    grip, cap = _learn(lap, first, sl, v)
     assert grip[80] == 0.97 and cap[80] == 0.97
     assert grip[75] == 0.97  # the braking zone before it holds too
     assert grip[160] == pytest.approx(0.98) and grip[20] == pytest.approx(0.98)
@@ -151,15 +153,12 @@ def test_learned_grip_holds_where_a_close_first_lap_gets_closer():
     """Where the first lap passed 4 cm from an edge, a lap 2 cm nearer (not yet 5 cm, the
     trouble) holds the grip: rising further took Norisring/gt 5 mm beyond the hairpin's edge;
     nearer by as much where the first lap had room lets it rise."""
-    prm = dict(TRACKING_PARAMS)
     sl, v, first = _line()
-    n = v.shape[0]
     first[60, STAT_ROOM] = 0.04
     lap = first.copy()
     lap[60, STAT_ROOM] = 0.02
     lap[150, STAT_ROOM] = 0.48
-    grip, cap = learned_grip(np.full(n, 0.97), np.full(n, prm["learn_max"]), lap, first, sl,
-                             v, prm)
+    grip, cap = _learn(lap, first, sl, v)
     assert grip[60] == 0.97 and cap[60] == 0.97
     assert grip[150] == pytest.approx(0.98)
 

@@ -63,6 +63,7 @@ def _out(p: argparse.ArgumentParser, command: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from .objectives import OBJECTIVES
     from .optimize import METHODS
+    from .torcs.field import GRIDS
     from .vehicle import PRESETS
 
     parser = _Parser(prog="racingline", description="The fastest line around a track for a "
@@ -201,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(car1-trb1: inferno, berniw, olethros, bt, two of each; car1-ow1: "
                     "inferno, olethros, two of each) or robots and counts, e.g. "
                     "inferno:2,berniw:2 (--vs is then not used)")
-    tr.add_argument("--grid", default="last", choices=("last", "first", "random"),
+    tr.add_argument("--grid", default="last", choices=GRIDS,
                     help="racingline's grid slot in a --field race (default last)")
     tr.add_argument("--seed", type=int, default=0,
                     help="the seed of --grid random (default 0)")
@@ -491,12 +492,11 @@ def _torcs(args: argparse.Namespace) -> None:
     track = export_track(torcs, args.track)
     common = {"grip": args.grip, "heights": track_heights(torcs, args.track), "wings": wings,
               "power": args.power, "model": args.model}
-    if field is not None:
-        with TestRaceBar(disable=args.json) as bar:
+    with TestRaceBar(disable=args.json) as bar:
+        if field is not None:
             table = field_race(torcs, args.track, track, car, field, laps=args.laps,
                                grid=args.grid, seed=args.seed, callback=bar, **common)
-    else:
-        with TestRaceBar(disable=args.json) as bar:
+        else:
             table = race(torcs, args.track, track, car, laps=args.laps,
                          vs=tuple(r for r in args.vs.split(",") if r), callback=bar,
                          **common)

@@ -34,6 +34,7 @@ from .driver import (
     THESIS_MARGIN_BY_CAR,
     THESIS_MARGIN_M,
     THESIS_PARAMS,
+    TRACKING,
     TRACKING_PARAMS,
     lap_stats,
     learned_grip,
@@ -128,7 +129,7 @@ def _loop(state, aux, tstate, laps_t, log, n_steps, laps, dt, log_every, t_max, 
             uf, ur = tyre_usage(state, p, rd)
             st[2] = max(st[2], uf)
             st[3] = max(st[3], ur)
-            if kind == 1 and thr <= -1.0:  # the pedal full down: how far above the plan
+            if kind == TRACKING and thr <= -1.0:  # the pedal full down: how far above the plan
                 st[4] = max(st[4], v - plan_at(s_now, sl, v_plan, length))
         step_i = int(aux[A_STEP])
         if step_i % log_every == 0:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
+from .run import robot_drivers, robot_sections, robotdef_path
 
 #: the issue's default fields per car: robot, count
 DEFAULT_FIELDS = {"car1-trb1": (("inferno", 2), ("berniw", 2), ("olethros", 2), ("bt", 2)),
@@ -40,28 +41,6 @@ class Entry:
     module: str
     idx: int
     own_car: str
-
-    @property
-    def label(self) -> str:
-        return f"{self.module}:{self.idx}"
-
-
-def _drivers(datadir: Path, module: str) -> list[tuple[int, str]]:
-    """(index, car) of each driver `module`'s robotdef describes, in the file's order."""
-    path = datadir / "drivers" / module / f"{module}.xml"
-    if not path.exists():
-        robots = sorted(p.name for p in (datadir / "drivers").iterdir()
-                        if (p / f"{p.name}.xml").exists())
-        raise InputError(f"--field: unknown TORCS robot '{module}' (robots: "
-                         f"{', '.join(robots)})")
-    out = []
-    for sec in ET.parse(path).getroot().iter("section"):
-        if sec.get("name") == "index":
-            for robot in sec.findall("section"):
-                attrs = {a.get("name"): a.get("val") for a in robot}
-                if robot.get("name", "").lstrip("-").isdigit():
-                    out.append((int(robot.get("name")), attrs.get("car name", "")))
-    return out
 
 
 def parse_field(text: str, car: str) -> tuple[tuple[str, int], ...]:
@@ -103,7 +82,10 @@ def field_entries(datadir: Path, field: tuple[tuple[str, int], ...], car: str
     other driver indices in the robotdef's order (to be given the car by `robotdef_copies`)."""
     out: list[Entry] = []
     for module, count in field:
-        drivers = _drivers(datadir, module)
+        try:
+            drivers = robot_drivers(datadir, module)
+        except InputError as err:
+            raise InputError(f"--field: {err}") from None
         own = [(i, c) for i, c in drivers if c == car]
         if not own:
             raise InputError(f"--field: TORCS robot '{module}' has no driver for the car "
@@ -123,17 +105,14 @@ def robotdef_copies(datadir: Path, entries: list[Entry], car: str) -> dict[str, 
     the race's private home, `drivers/<module>/<module>.xml`)."""
     out = {}
     for module in sorted({e.module for e in entries if e.own_car != car}):
-        path = datadir / "drivers" / module / f"{module}.xml"
-        tree = ET.parse(path)
+        root = ET.parse(robotdef_path(datadir, module)).getroot()
         idxs = {e.idx for e in entries if e.module == module}
-        for sec in tree.getroot().iter("section"):
-            if sec.get("name") == "index":
-                for robot in sec.findall("section"):
-                    if int(robot.get("name")) in idxs:
-                        for a in robot:
-                            if a.get("name") == "car name":
-                                a.set("val", car)
-        out[module] = ET.tostring(tree.getroot(), encoding="unicode")
+        for robot in robot_sections(root):
+            if int(robot.get("name")) in idxs:
+                for a in robot:
+                    if a.get("name") == "car name":
+                        a.set("val", car)
+        out[module] = ET.tostring(root, encoding="unicode")
     return out
 
 

@@ -236,7 +236,8 @@ class FieldTable:
 
     def rows(self) -> list[dict]:
         winner = self.result.rows[0][3] if self.result.rows else None
-        led = laps_led(self.ours().telemetry if self.ours() else None)
+        ours = self.ours()
+        led = laps_led(ours.telemetry if ours else None)
         out = []
         for pos, (name, idx, slot, r) in enumerate(self.result.rows, start=1):
             behind = None

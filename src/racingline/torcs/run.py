@@ -116,18 +116,33 @@ def _attrs(section: ET.Element) -> dict[str, str]:
     return {a.get("name"): a.get("val") for a in section if a.tag in ("attstr", "attnum")}
 
 
-def robot_index(datadir: Path, module: str, car: str) -> int:
-    """The index of `module`'s robot that drives `car` (from its robotdef XML)."""
+def robotdef_path(datadir: Path, module: str) -> Path:
+    """A TORCS robot module's robotdef XML (its drivers: index, name, car); an unknown
+    module is an InputError naming the robots there are."""
     path = datadir / "drivers" / module / f"{module}.xml"
     if not path.exists():
         robots = sorted(p.name for p in (datadir / "drivers").iterdir() if p.is_dir())
         raise InputError(f"unknown TORCS robot '{module}' (robots: {', '.join(robots)})")
-    root = ET.parse(path).getroot()
-    for sec in root.iter("section"):
-        if sec.get("name") == "index":
-            for robot in sec.findall("section"):
-                if _attrs(robot).get("car name") == car:
-                    return int(robot.get("name"))
+    return path
+
+
+def robot_sections(root: ET.Element) -> list[ET.Element]:
+    """The driver sections of a robotdef (each named by its index, with its attributes)."""
+    return [robot for sec in root.iter("section") if sec.get("name") == "index"
+            for robot in sec.findall("section")]
+
+
+def robot_drivers(datadir: Path, module: str) -> list[tuple[int, str]]:
+    """(index, car) of each driver `module`'s robotdef describes, in the file's order."""
+    root = ET.parse(robotdef_path(datadir, module)).getroot()
+    return [(int(r.get("name")), _attrs(r).get("car name", "")) for r in robot_sections(root)]
+
+
+def robot_index(datadir: Path, module: str, car: str) -> int:
+    """The index of `module`'s robot that drives `car` (from its robotdef XML)."""
+    for idx, own in robot_drivers(datadir, module):
+        if own == car:
+            return idx
     raise InputError(f"TORCS robot '{module}' has no driver for the car '{car}'")
 
 
@@ -193,8 +208,9 @@ def _prepare_home(torcs: Torcs, home: Path, car: str, robotdefs: dict[str, str])
     return conf
 
 
-def _torcs(torcs: Torcs, home: Path, conf: Path, race: Path, env: dict[str, str],
-           timeout_s: float, what: str) -> subprocess.CompletedProcess:
+def _torcs(torcs: Torcs, conf: Path, race: Path, env: dict[str, str], timeout_s: float,
+           what: str) -> subprocess.CompletedProcess:
+    """TORCS headless on the race file `race` in the config folder `conf`."""
     try:
         return subprocess.run([str(torcs.binary), "-l", str(conf), "-L", str(torcs.libdir),
                                "-D", str(torcs.datadir), "-r", str(race)],
@@ -204,14 +220,17 @@ def _torcs(torcs: Torcs, home: Path, conf: Path, race: Path, env: dict[str, str]
         raise InputError(f"TORCS race {what} did not end within {timeout_s:.0f} s") from None
 
 
-def _robot_env(home: Path, log: Path, line_csv: Path | None, env: dict[str, str] | None
-               ) -> dict[str, str]:
+def _race_env(home: Path, env: dict[str, str] | None, log: Path | None = None,
+              line_csv: Path | None = None) -> dict[str, str]:
+    """The environment TORCS runs in: the private home, TORCS's libraries, `env`; with `log`
+    (racingline's robot in the race) also its line and telemetry log."""
     run_env = dict(os.environ, HOME=str(home), LD_LIBRARY_PATH=str(SYSTEM_LIBDIR / "lib"))
-    if line_csv is None and not (env or {}).get("RACINGLINE_EXPORT"):
-        raise InputError("racingline's robot needs a line")
-    if line_csv is not None:
-        run_env["RACINGLINE_LINE"] = str(Path(line_csv).resolve())
-    run_env["RACINGLINE_LOG"] = str(log)
+    if log is not None:
+        if line_csv is None and not (env or {}).get("RACINGLINE_EXPORT"):
+            raise InputError("racingline's robot needs a line")
+        if line_csv is not None:
+            run_env["RACINGLINE_LINE"] = str(Path(line_csv).resolve())
+        run_env["RACINGLINE_LOG"] = str(log)
     run_env.update(env or {})
     return run_env
 
@@ -231,13 +250,8 @@ def run_race(torcs: Torcs, track: str, module: str, car: str, laps: int = 3,
                                         module=module, idx=idx,
                                         drivers=_drivers_xml([(module, idx)])))
         log = home / "telemetry.csv"
-        if module == "racingline":
-            run_env = _robot_env(home, log, line_csv, env)
-        else:
-            run_env = dict(os.environ, HOME=str(home),
-                           LD_LIBRARY_PATH=str(SYSTEM_LIBDIR / "lib"))
-            run_env.update(env or {})
-        proc = _torcs(torcs, home, conf, race, run_env, timeout_s, f"on {track} with {module}")
+        run_env = _race_env(home, env, log if module == "racingline" else None, line_csv)
+        proc = _torcs(torcs, conf, race, run_env, timeout_s, f"on {track} with {module}")
         if module == "racingline" and proc.returncode == ROBOT_TIMED_OUT:
             # the robot gave up at RACINGLINE_MAX_TIME_S of race time: what its log says
             tele = read_log(log)
@@ -301,8 +315,8 @@ def run_field(torcs: Torcs, track: str, car: str, drivers: list[tuple[str, int]]
                                         module="racingline", idx=1,
                                         drivers=_drivers_xml(drivers)))
         log = home / "telemetry.csv"
-        run_env = _robot_env(home, log, line_csv, env)
-        proc = _torcs(torcs, home, conf, race, run_env, timeout_s, f"on {track} with a field")
+        run_env = _race_env(home, env, log, line_csv)
+        proc = _torcs(torcs, conf, race, run_env, timeout_s, f"on {track} with a field")
         tele = read_log(log)
         if proc.returncode == ROBOT_TIMED_OUT:
             raise InputError(f"TORCS field race on {track}: racingline's car gave up "

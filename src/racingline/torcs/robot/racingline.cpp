@@ -232,10 +232,11 @@ void global_nearest(double qx, double qy) {
 
 // traffic (issue 19): the other cars, seen on racingline's line. A car ahead on the path the
 // robot means to take caps its speed so that it can brake to that car's speed at BRAKE_T
-// before closing to GAP_M behind it; where the line ahead is gentle (no curvature above
-// PASS_KAPPA over the next PASS_AHEAD_M) and the robot is faster, it moves over to pass at
-// a car's width and PASS_SIDE_M beside it, on the side with room, at most OFFSET_RATE
-// m/s sideways; it moves back to its line when the way back is clear.
+// before closing to GAP_M behind it; where the robot is faster and the line stays gentle
+// over the whole pass (`pass_feasible`), it moves over to pass at a car's width and
+// PASS_SIDE_M beside it, on the side with room, at most OFFSET_RATE m/s sideways; it moves
+// back to its line when the way back is clear. A car alongside bounds its offset on that
+// side; a car stuck in a race backs out (STUCK_S, REVERSE_S).
 double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
 double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
 const double LOOK_M = 80.0;       // m: cars this far ahead on the line are seen
@@ -272,19 +273,18 @@ void project_at(double qx, double qy, size_t hint, double &s_out, double &lat_ou
     nearest(qx, qy, hint, -60, 120, s_out, lat_out, seg);
 }
 
-// the plan's largest lateral acceleration v^2 |kappa| over [s0, s0 + len]
-double max_ay(double s0, double len) {
+// the line's largest |kappa| over [s0, s0 + len], or with `lateral` the plan's largest
+// lateral acceleration v^2 |kappa| there
+double line_max(double s0, double len, bool lateral) {
     double m = 0.0;
     for (double d = 0.0; d <= len; d += 2.0) {
-        double vv = at(line.v, s0 + d);
-        m = std::max(m, vv * vv * fabs(at(line.kappa, s0 + d)));
+        double k = fabs(at(line.kappa, s0 + d));
+        if (lateral) {
+            double vv = at(line.v, s0 + d);
+            k = vv * vv * k;
+        }
+        m = std::max(m, k);
     }
-    return m;
-}
-
-double max_kappa(double s0, double len) {
-    double m = 0.0;
-    for (double d = 0.0; d <= len; d += 2.0) m = std::max(m, fabs(at(line.kappa, s0 + d)));
     return m;
 }
 
@@ -297,8 +297,8 @@ bool pass_feasible(double sc, double v, double v_ref, double vo, double gap, dou
     if (dv < PASS_DV) return false;
     double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
     if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
-    if (PASS_AY > 0.0) return max_ay(sc, d + PASS_AHEAD_M) < PASS_AY;
-    return max_kappa(sc, d + PASS_AHEAD_M) < PASS_KAPPA;
+    if (PASS_AY > 0.0) return line_max(sc, d + PASS_AHEAD_M, true) < PASS_AY;
+    return line_max(sc, d + PASS_AHEAD_M, false) < PASS_KAPPA;
 }
 
 // the speed cap the cars ahead set and the offset the robot steers for; updates `offset`.
