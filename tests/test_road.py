@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from helpers import circle
 
-from racingline.laptime import lap_time
+from racingline.kernels.envelope import E_KDF, ay_max, car_corner_limit3
+from racingline.laptime import lap_time, model_table
 from racingline.optimize import optimize
 from racingline.optimize.gradient import TimeGradient
 from racingline.optimize.problem import LineProblem
@@ -238,3 +239,37 @@ def test_the_car_nlps_speeds_on_a_fixed_3d_line():
     assert np.abs(res.info["v_mps"] - on_road.v_mps).max() < 0.05
     assert res.info["nlp_time_s"] == pytest.approx(on_road.time_s, rel=1e-4)
     assert abs(flat.time_s / on_road.time_s - 1.0) > 0.01
+
+
+@pytest.mark.parametrize("car", ["av21", "gt"])
+def test_the_cars_3d_cornering_limit_is_where_the_grip_runs_out(car):
+    """car_corner_limit3 (the tables' piecewise quadratic grip left, solved piece by piece):
+    at its w the demand |w (k C + E) + GY| meets s ay_max at the load gn + (kn - k S - k_df)
+    w, read by the tables' own interpolation (`ay_max`), with grip to spare just below and
+    none just above; its d w / d k is the central difference's; banked, crested and dipped
+    vertices, both signs of curvature, two grip scales."""
+    env = model_table(Vehicle.preset(car), "car")
+    road = Road(np.array([0.0, 0.05, -0.04, 0.02, 0.0]), np.array([0.0, 0.35, -0.2, 0.1, 0.6]),
+                np.array([0.0, -0.004, 0.006, 0.0, 0.002])).rows()
+    kdf = Vehicle.preset(car).k_downforce
+    rng = np.random.default_rng(3)
+
+    def grip_left(w, k, s, i):
+        load = road[0, i] + (kdf + road[1, i] - k * road[5, i] - env[E_KDF]) * w
+        return s * ay_max(env, load, w)[0] - abs(w * (k * road[4, i] + road[6, i]) + road[2, i])
+
+    checked = 0
+    for i in range(road.shape[1]):
+        for s in (1.0, 0.8):
+            for k in rng.uniform(0.002, 0.06, 6) * rng.choice([-1.0, 1.0], 6):
+                w, dwdk = car_corner_limit3(k, s, road[0, i], kdf + road[1, i], env, road, i)
+                if not 0.0 < w < np.inf:
+                    continue
+                checked += 1
+                assert abs(grip_left(w, k, s, i)) < 1e-9 * w * abs(k)
+                assert grip_left(w * (1 - 1e-6), k, s, i) > 0 > grip_left(w * (1 + 1e-6), k, s, i)
+                h = 1e-7 * abs(k)
+                up = car_corner_limit3(k + h, s, road[0, i], kdf + road[1, i], env, road, i)[0]
+                dn = car_corner_limit3(k - h, s, road[0, i], kdf + road[1, i], env, road, i)[0]
+                assert dwdk == pytest.approx((up - dn) / (2 * h), rel=1e-5)
+    assert checked >= 40

@@ -51,6 +51,7 @@ from .errors import InputError
 from .kernels.envelope import (
     E_A2,
     E_AY,
+    E_AYTOP,
     E_B2,
     E_DGN,
     E_DV2,
@@ -538,6 +539,7 @@ def _build(vehicle: Vehicle, d: Dynamics) -> np.ndarray:
     head[E_GDN] = head[E_GUP] + len(up2)
     head[E_GTOP] = head[E_GDN] + len(down2)
     head[E_GRD], head[E_GRN] = DOWN_RAMP_MPS, CHARGED_RAMP_MPS
+    head[E_AYTOP] = ay[:, -1].min()  # the least ay_max at the top speed, over the loads
     wv = np.arange(NV) * dv2
     with np.errstate(divide="ignore"):
         kc = np.where(wv > 0, ay[below] / np.where(wv > 0, wv, 1.0), np.inf)

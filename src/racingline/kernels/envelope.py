@@ -32,8 +32,8 @@ from .road import RD_C, RD_E, RD_GY, RD_S
 # header fields of the flat array
 E_NV, E_DV2, E_NG, E_GN0, E_DGN, E_NF, E_MU, E_VTOP2, E_KDF, E_NE, E_DVE, E_AY, E_A2, E_B2, \
     E_FE, E_GI, E_KC, E_TS, E_TB, E_SB, E_IDV2, E_IDVE, E_NGB, E_GUP, E_GDN, E_GRD, E_GRN, \
-    E_GTOP = range(28)
-E_HEADER = 28
+    E_GTOP, E_AYTOP = range(29)
+E_HEADER = 29
 
 
 @njit(cache=True, inline="always")
@@ -528,54 +528,124 @@ def car_brake3(w, ay, s, gn, kn, kd, env):
     return bt + kd * w
 
 
-@njit(cache=True)
-def _phi3(env, w, a, b, s, gn, kl, cc, ss):
-    """The grip left at speed^2 w on a 3-D road, s ay_max(load) - |w a + b|, and its
-    partials by w (the table's slope and the load's) and by the curvature (through the
-    demand, a = k cc + E, and the load, kl = kn - k ss)."""
-    y = w * a + b
-    g, tg, j, tw, inw, inl = _cells3(env, load_at(env, gn, kl, w), w)
-    am, dam, dl = _ay3(env, g, tg, j, tw, inw, inl)
-    sg = 1.0 if y >= 0.0 else -1.0
-    return (s * am - sg * y, s * (dam + dl * (kl - env[E_KDF])) - sg * a,
-            -sg * w * cc - s * dl * ss * w)
+@njit(cache=True, inline="always")
+def _piece3(env, w, a, b, s, gn, l1):
+    """The piece of phi(w) = s ay_max(gn + l1 w, w) - |w a + b| (the grip a 3-D road's
+    cornering limit leaves, `car_corner_limit3`) that holds at w: phi = c0 + c1 w + c2 w^2 on
+    [wa, wb], where the speed^2 cell, the load's cell (or its clip beyond the load grid) and
+    the side of w a + b stay those of w (bilinear in load and speed^2, the load linear in w:
+    a quadratic). Also the sign of w a + b and the table's load slope d ay_max / d load =
+    e0 + e1 w on the piece (0 where the load is clipped)."""
+    nv = int(env[E_NV])
+    dv2 = env[E_DV2]
+    j, _, _ = _loc(w, env[E_IDV2], nv)
+    wa = j * dv2
+    wb = wa + dv2
+    # the load's cell: t = t0 + t1 w on the load grid (`_cells3`)
+    dgn = env[E_DGN]
+    ng = int(env[E_NG])
+    t0 = (gn - env[E_GN0]) / dgn + env[E_GI]
+    t1 = l1 / dgn
+    t = t0 + t1 * w
+    if t <= 0.0:
+        g, g0, g1, inl, ta, tb = 0, 0.0, 0.0, 0.0, -np.inf, 0.0
+    elif t >= ng - 1:
+        g, g0, g1, inl, ta, tb = ng - 2, 1.0, 0.0, 0.0, ng - 1.0, np.inf
+    else:
+        g = int(t)
+        g0, g1, inl, ta, tb = t0 - g, t1, 1.0, float(g), g + 1.0
+    if t1 > 0.0:
+        wa = max(wa, (ta - t0) / t1)
+        wb = min(wb, (tb - t0) / t1)
+    elif t1 < 0.0:
+        wa = max(wa, (tb - t0) / t1)
+        wb = min(wb, (ta - t0) / t1)
+    sg = 1.0 if w * a + b >= 0.0 else -1.0
+    if a != 0.0:
+        if (a > 0.0) == (sg > 0.0):
+            wa = max(wa, -b / a)
+        else:
+            wb = min(wb, -b / a)
+    # ay_max = lo + tg (hi - lo), lo and hi linear in tw = w / dv2 - j, tg = g0 + g1 w
+    idv2 = env[E_IDV2]
+    r0 = int(env[E_AY]) + g * nv + j
+    r1 = r0 + nv
+    s0 = env[r0 + 1] - env[r0]
+    s1 = env[r1 + 1] - env[r1]
+    lo0 = env[r0] - j * s0
+    hi0 = env[r1] - j * s1
+    lo1 = s0 * idv2
+    d0 = hi0 - lo0
+    d1 = (s1 - s0) * idv2
+    c0 = s * (lo0 + g0 * d0) - sg * b
+    c1 = s * (lo1 + g0 * d1 + g1 * d0) - sg * a
+    c2 = s * g1 * d1
+    return c0, c1, c2, wa, wb, sg, inl * d0 / dgn, inl * d1 / dgn
+
+
+@njit(cache=True, inline="always")
+def _falling_root(c0, c1, c2):
+    """The root of c0 + c1 w + c2 w^2 where it falls (its slope -sqrt(D) < 0), written so
+    that it does not cancel; nan where there is none."""
+    disc = c1 * c1 - 4.0 * c0 * c2
+    if disc < 0.0:
+        return np.nan
+    q = math.sqrt(disc)
+    if c1 <= 0.0:
+        den = q - c1
+        return 2.0 * c0 / den if den > 0.0 else np.nan
+    return (-c1 - q) / (2.0 * c2) if c2 != 0.0 else np.nan
 
 
 @njit(cache=True)
 def car_corner_limit3(k, s, gn, kn, env, road, i):
     """(w, dw/dk): the car's cornering limit's speed^2 on a 3-D road, vertex i of `road`
     (`kernels.road`): the largest w with |w a + b| = s ay_max(load(w), w), a = k C
-    + E and b = GY the lateral force's terms, the load gn + (kn - k S - k_df) w; by Newton's
-    method in a bracket (as `car_corner_limit2` off a flat road). (inf, 0) where the grip
+    + E and b = GY the lateral force's terms, the load gn + (kn - k S - k_df) w. The grip
+    left, phi(w), is a quadratic on each piece (`_piece3`), so the limit is the falling root
+    of the piece it lies in, exact to rounding whatever the start; the pieces are searched
+    from the secant through the grid's ends, each next guess the root of the last piece's
+    quadratic, in a bracket (a bisection where a guess leaves it). (inf, 0) where the grip
     outgrows the demand over the whole grid; 0 where even at rest it does not hold the car
     (a banking steeper than the grip)."""
     cc = road[RD_C, i]
     ss = road[RD_S, i]
     a = k * cc + road[RD_E, i]
     b = road[RD_GY, i]
-    kl = kn - k * ss
-    nv = int(env[E_NV])
-    wtop = (nv - 1) * env[E_DV2]
-    top, _, _ = _phi3(env, wtop, a, b, s, gn, kl, cc, ss)
+    l1 = kn - k * ss - env[E_KDF]
+    wtop = (int(env[E_NV]) - 1) * env[E_DV2]
+    if abs(wtop * a + b) <= s * env[E_AYTOP]:  # within the least grip at the top speed
+        return np.inf, 0.0
+    c0, c1, c2, _, _, _, _, _ = _piece3(env, wtop, a, b, s, gn, l1)
+    top = c0 + wtop * (c1 + wtop * c2)
     if top >= 0.0:
         return np.inf, 0.0
-    p0, _, _ = _phi3(env, 0.0, a, b, s, gn, kl, cc, ss)
-    if p0 < 0.0:
+    guess = _falling_root(c0, c1, c2)
+    c0, _, _, _, _, _, _, _ = _piece3(env, 0.0, a, b, s, gn, l1)
+    if c0 < 0.0:
         return 0.0, 0.0
     lo = 0.0
     hi = wtop
-    w = wtop * p0 / (p0 - top)  # the secant through the bracket's ends starts Newton
+    w = guess if 0.0 < guess < wtop else wtop * c0 / (c0 - top)
     tol = 1e-12 * wtop
     for _ in range(100):
-        f, df, _ = _phi3(env, w, a, b, s, gn, kl, cc, ss)
-        w, lo, hi, done = _newton_step(w, f, df, lo, hi, tol)
-        if done:
+        c0, c1, c2, wa, wb, sg, e0, e1 = _piece3(env, w, a, b, s, gn, l1)
+        if c0 + w * (c1 + w * c2) >= 0.0:
+            lo = w
+        else:
+            hi = w
+        r = _falling_root(c0, c1, c2)
+        if wa - tol <= r <= wb + tol and lo - tol <= r <= hi + tol:
+            # the limit; its partial by k from phi's: -(d phi / dk) / (d phi / dw)
+            dw = c1 + 2.0 * c2 * r
+            dk = -sg * r * cc - s * (e0 + e1 * r) * ss * r
+            return r, (-dk / dw if dw < 0.0 else 0.0)
+        w = r if lo < r < hi else 0.5 * (lo + hi)
+        if hi - lo <= tol:
             break
-    # one more step from there: phi is smooth within a table cell (quadratic in w), so the
-    # limit is then exact to rounding (else its last digits follow the iteration, noise the
-    # gradient would see); its slopes give the limit's partial
-    f, df, dk = _phi3(env, w, a, b, s, gn, kl, cc, ss)
-    nxt = w - f / df if df < 0.0 else w
-    if lo - tol <= nxt <= hi + tol:
-        w = nxt
-    return w, (-dk / df if df < 0.0 else 0.0)
+    # no piece's root inside it (phi not continuous to rounding at a piece's end): the
+    # bracket's point
+    c0, c1, c2, _, _, sg, e0, e1 = _piece3(env, w, a, b, s, gn, l1)
+    dw = c1 + 2.0 * c2 * w
+    dk = -sg * w * cc - s * (e0 + e1 * w) * ss * w
+    return w, (-dk / dw if dw < 0.0 else 0.0)
