@@ -1,7 +1,8 @@
 """Races with a field (issue 19, torcs/field.py, run.run_field, race.field_race): the field's
 syntax and its one-line errors, the drivers a field takes from TORCS's robotdefs (a second
 instance of a robot in the same car is another of its driver indices, given that car), the
-grid slot, and a real race from the back of the grid."""
+grid slot, a real race from the back of the grid, and several racingline cars in one race
+(the robot's driver indices, each with its own line, setup and log)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,8 @@ from racingline.torcs.field import (
     robotdef_copies,
 )
 from racingline.torcs.install import DATADIR
+from racingline.torcs.race import parse_teammates
+from racingline.torcs.run import env_suffix, robot_sections, robot_xml
 
 
 def test_field_syntax():
@@ -133,3 +136,54 @@ def test_laps_led_and_racecraft_from_the_log():
     assert craft == {"overtakes": 3, "overtaken": 1, "contacts": 1, "first_led_lap": 2}
     assert racecraft(tele, led, 5)["first_led_lap"] is None
     assert laps_led(None) == [] and racecraft(None, [], 0)["overtakes"] == 0
+
+
+def test_racinglines_robotdef_and_environment_per_driver():
+    """racingline's robotdef lists drivers 1..n, each the race's car, named as the robot's
+    welcome names them; driver i reads its variables with the suffix _i (1: none)."""
+    root = ET.fromstring(robot_xml("car1-ow1", 3))
+    sections = robot_sections(root)
+    assert [int(r.get("name")) for r in sections] == [1, 2, 3]
+    attrs = [{a.get("name"): a.get("val") for a in r} for r in sections]
+    assert [a["name"] for a in attrs] == ["racingline", "racingline 2", "racingline 3"]
+    assert {a["car name"] for a in attrs} == {"car1-ow1"}
+    assert [env_suffix(i) for i in (1, 2, 10)] == ["", "_2", "_10"]
+
+
+@pytest.mark.parametrize("text, what", [("", "expected WINGS"), ("20/25,", "expected WINGS"),
+                                        ("20/95", "0 to 90"), ("up", "car, best or"),
+                                        (",".join(["best"] * 10), "at most 9")])
+def test_bad_teammates_are_one_line_errors(text, what):
+    with pytest.raises(InputError, match=what) as err:
+        parse_teammates(text)
+    assert "\n" not in str(err.value) and str(err.value).startswith("--teammates: ")
+
+
+def test_teammates_need_a_field(capsys):
+    need_torcs(build=False)
+    code = main(["torcs", "race", "g-track-1", "--teammates", "20/25"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--teammates: only in a --field race" in err and err.count("\n") == 1
+
+
+def test_two_racingline_cars_race_on_their_own_lines_without_touching(capsys):
+    """racingline's car (the car's wings) and a teammate with more wing (20/25 deg, its own
+    line for them) start at the back behind inferno and berniw on g-track-1: both finish the
+    3 laps with no damage and no contact (each robot's own count, any car), each driving
+    its own line (their best laps differ; the teammate's setup is reported), and the
+    teammate, on its own log, is on the table with its own racecraft row."""
+    set_up_torcs()
+    argv = ["torcs", "race", "g-track-1", "--field", "inferno,berniw", "--laps", "3",
+            "--grip", "0.729", "--wings-deg", "car", "--teammates", "20/25", "--json"]
+    assert main(argv) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert [f.split(":")[0] for f in res["field"]] == ["inferno", "berniw", "racingline",
+                                                        "racingline"]
+    assert res["field"][2:] == ["racingline:2", "racingline:1"]
+    assert res["grid_slot"] == 4 and res["team"][0]["wings_deg"] == [20.0, 25.0]
+    ours = {r["driver"]: r for r in res["finish"] if r["module"] == "racingline"}
+    assert set(ours) == {"racingline", "racingline 2"}
+    assert ours["racingline"]["grid"] == 4 and ours["racingline 2"]["grid"] == 3
+    for row in ours.values():
+        assert row["laps"] == 3 and row["damage"] == 0 and row["contacts"] == 0
+    assert ours["racingline"]["best_lap_s"] != ours["racingline 2"]["best_lap_s"]

@@ -206,6 +206,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="racingline's grid slot in a --field race (default last)")
     tr.add_argument("--seed", type=int, default=0,
                     help="the seed of --grid random (default 0)")
+    tr.add_argument("--teammates", default=None, metavar="WINGS,...",
+                    help="more racingline cars in a --field race, one per item, each the "
+                    "car with its own wings (car|best|FRONT/REAR, as --wings-deg) on its own "
+                    "line for them, e.g. 20/25")
     tr.add_argument("--json", action="store_true", help="print the table as JSON")
     return parser
 
@@ -477,7 +481,7 @@ def _torcs(args: argparse.Namespace) -> None:
     from .console import TestRaceBar
     from .torcs.field import field_entries, parse_field
     from .torcs.plan import check_model
-    from .torcs.race import field_race, parse_wings, race
+    from .torcs.race import field_race, parse_teammates, parse_wings, race
     from .torcs.tracks import export_track, track_heights
 
     if args.laps < 1:
@@ -488,6 +492,9 @@ def _torcs(args: argparse.Namespace) -> None:
     if args.field is not None:
         field = parse_field(args.field, args.car)
         field_entries(torcs.datadir, field, args.car)  # bad robots: before any race
+    if args.teammates is not None and field is None:
+        raise InputError("--teammates: only in a --field race")
+    team = () if args.teammates is None else parse_teammates(args.teammates)
     car = torcs_car(torcs.datadir, args.car).vehicle
     track = export_track(torcs, args.track)
     common = {"grip": args.grip, "heights": track_heights(torcs, args.track), "wings": wings,
@@ -495,7 +502,8 @@ def _torcs(args: argparse.Namespace) -> None:
     with TestRaceBar(disable=args.json) as bar:
         if field is not None:
             table = field_race(torcs, args.track, track, car, field, laps=args.laps,
-                               grid=args.grid, seed=args.seed, callback=bar, **common)
+                               grid=args.grid, seed=args.seed, teammates=team, callback=bar,
+                               **common)
         else:
             table = race(torcs, args.track, track, car, laps=args.laps,
                          vs=tuple(r for r in args.vs.split(",") if r), callback=bar,

@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tempfile
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -198,13 +198,16 @@ def drive_plan(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
         return run_race(torcs, name, "racingline", car, laps=laps, line_csv=path, env=env)
 
 
-def drive_field(torcs: Torcs, name: str, car: str, plan: Plan, laps: int,
-                drivers: list[tuple[str, int]], robotdefs: dict[str, str],
-                springs: float = SPRING_FACTOR) -> FieldResult:
+def drive_field(torcs: Torcs, name: str, car: str, plans: list[tuple[Plan, float]],
+                laps: int, drivers: list[tuple[str, int]], robotdefs: dict[str, str]
+                ) -> FieldResult:
     """`drive_plan` in one race with a field: `drivers` (module, index) in grid order,
-    racingline's ("racingline", 1) among them (`field`, `run.run_field`)."""
-    with _robot_files(torcs, car, plan, laps, springs) as (path, env):
-        return run_field(torcs, name, car, drivers, robotdefs, laps, path, env)
+    racingline's ("racingline", i) among them driving `plans[i - 1]` (a plan and its car
+    setup's spring factor: `field`, `run.run_field`)."""
+    with ExitStack() as stack:
+        racers = [stack.enter_context(_robot_files(torcs, car, plan, laps, springs))
+                  for plan, springs in plans]
+        return run_field(torcs, name, car, drivers, robotdefs, laps, racers)
 
 
 @contextmanager

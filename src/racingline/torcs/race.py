@@ -55,7 +55,7 @@ from .plan import (
     plan_line,
     resample_heights,
 )
-from .run import FieldResult, RaceResult, robot_index, run_race
+from .run import MAX_RACINGLINE, FieldResult, RaceResult, robot_index, run_race
 
 ROBOTS = ("inferno", "berniw", "olethros", "bt")
 
@@ -150,6 +150,22 @@ def parse_wings(text: str) -> str | tuple[float, float] | None:
     return wings
 
 
+def parse_teammates(text: str) -> tuple:
+    """`field_race`'s `teammates` from `--teammates`: comma-separated wings (`parse_wings`),
+    one racingline car each, at most MAX_RACINGLINE - 1."""
+    items = [p.strip() for p in text.split(",")]
+    if not all(items):
+        raise InputError(f"--teammates: expected WINGS,... (car, best or FRONT/REAR each), "
+                         f"got '{text}'")
+    if len(items) > MAX_RACINGLINE - 1:
+        raise InputError(f"--teammates: at most {MAX_RACINGLINE - 1} more racingline cars, "
+                         f"got {len(items)}")
+    try:
+        return tuple(parse_wings(p) for p in items)
+    except InputError as err:
+        raise InputError(f"--teammates: {str(err).removeprefix('--wings-deg: ')}") from None
+
+
 def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
          vs: tuple[str, ...] = ROBOTS, grip: float | None = None,
          heights: np.ndarray | None = None, wings: str | tuple[float, float] | None = "best",
@@ -224,15 +240,17 @@ def race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle, laps: int = 3,
 @dataclass
 class FieldTable:
     """A field race (issue 19): how racingline's line was made (`table`, its calibration, with
-    no robot raced alone) and the race's finishing order."""
+    no robot raced alone; `team`, the other racingline cars'), and the race's finishing
+    order."""
 
     table: RaceTable
     result: FieldResult
     slot: int  # racingline's grid slot (0: pole)
+    team: tuple[RaceTable, ...] = ()  # racingline's drivers 2, 3, ...
 
     def ours(self) -> RaceResult | None:
-        return next((r for _n, _i, _s, r in self.result.rows if r.module == "racingline"),
-                    None)
+        return next((r for _n, i, _s, r in self.result.rows
+                     if r.module == "racingline" and i == 1), None)
 
     def rows(self) -> list[dict]:
         winner = self.result.rows[0][3] if self.result.rows else None
@@ -256,8 +274,16 @@ class FieldTable:
     def text(self) -> str:
         head = self.table.text().splitlines()[0].replace(
             f"{self.table.laps} laps from a standing start; ", "")
-        lines = [head, f"one race of {self.result.laps} laps with {len(self.result.rows)} cars, "
-                       f"racingline from grid slot {self.slot + 1}",
+        cars = "racingline" if not self.team else f"{len(self.team) + 1} racingline cars"
+        lines = [head]
+        for i, t in enumerate(self.team, start=2):
+            wings = "the car's" if t.wings_deg is None else "/".join(f"{w:g}" for w in t.wings_deg)
+            grip = "-" if t.grip is None else f"x{t.grip:.3f}"
+            est = "-" if t.estimate_s is None else f"{t.estimate_s:.3f} s"
+            lines.append(f"racingline {i}: its line at grip {grip} (estimate {est}), "
+                         f"wings {wings}")
+        lines += [f"one race of {self.result.laps} laps with {len(self.result.rows)} cars, "
+                  f"{cars} from grid slot {self.slot + 1}",
                  f"{'pos':>3s} {'driver':14s} {'grid':>4s} {'laps':>4s} {'total_s':>9s} "
                  f"{'gap_s':>8s} {'best_lap_s':>10s} {'damage':>6s} {'led':>3s}"]
         rows = self.rows()
@@ -268,10 +294,9 @@ class FieldTable:
             lines.append(f"{row['position']:3d} {row['driver']:14s} {row['grid']:4d} "
                          f"{row['laps']:4d} {total:>9s} {gap:>8s} {best:>10s} "
                          f"{row['damage']:6.0f} {row['laps_led']:3d}")
-        ours = next((r for r in rows if r["module"] == "racingline"), None)
-        if ours is not None:
+        for ours in (r for r in rows if r["module"] == "racingline"):
             first = "-" if ours["first_led_lap"] is None else str(ours["first_led_lap"])
-            lines.append(f"racingline: {ours['overtakes']} overtakes, overtaken "
+            lines.append(f"{ours['driver']}: {ours['overtakes']} overtakes, overtaken "
                          f"{ours['overtaken']} times, {ours['contacts']} contacts, in the "
                          f"lead from lap {first}")
         return "\n".join(lines)
@@ -281,6 +306,10 @@ class FieldTable:
         del out["rows"], out["best_lap_s"]
         out.update({"field": list(self.result.grid), "grid_slot": self.slot + 1,
                     "finish": self.rows()})
+        if self.team:
+            out["team"] = [{"driver": f"racingline {i}", "wings_deg": t.wings_deg,
+                            "grip": t.grip, "estimate_s": t.estimate_s}
+                           for i, t in enumerate(self.team, start=2)]
         return out
 
 
@@ -312,16 +341,28 @@ def racecraft(tele: dict[str, np.ndarray] | None, led: list[int], slot: int) -> 
 
 def field_race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle,
                field: tuple[tuple[str, int], ...], laps: int = 10, grid: str = "last",
-               seed: int = 0, **kwargs) -> FieldTable:
+               seed: int = 0, teammates: tuple = (), **kwargs) -> FieldTable:
     """racingline's robot (its line calibrated by test races alone, as `race` makes it, with
     `kwargs`) in one race of `laps` laps against the robots of `field` ((robot, count):
     `field.parse_field`), every car a `vehicle.name`, racingline starting where `grid` says
-    ("last", "first", or "random" with `seed`: `field.grid_slot`)."""
+    ("last", "first", or "random" with `seed`: `field.grid_slot`). `teammates`: more
+    racingline cars, each the car with its own wings (`race`'s `wings`: None, "best" or
+    (front, rear) deg) and its own line for them, on the slots behind racingline's (in front
+    of it from the last slot)."""
     entries = field_entries(torcs.datadir, field, vehicle.name)  # bad names fail now
-    slot = grid_slot(len(entries), grid, seed)
+    if len(teammates) + 1 > MAX_RACINGLINE:
+        raise InputError(f"--teammates: at most {MAX_RACINGLINE - 1} more racingline cars")
+    at = grid_slot(len(entries), grid, seed)  # where racingline's cars start in the grid
     table = race(torcs, name, track, vehicle, laps=min(laps, 3), vs=(), **kwargs)
-    drivers = [(e.module, e.idx) for e in entries]
-    drivers.insert(slot, ("racingline", 1))
-    result = drive_field(torcs, name, vehicle.name, table.plan, laps, drivers,
-                         robotdef_copies(torcs.datadir, entries, vehicle.name), table.springs)
-    return FieldTable(table, result, slot)
+    team = tuple(race(torcs, name, track, vehicle, laps=min(laps, 3), vs=(),
+                      **dict(kwargs, wings=w)) for w in teammates)
+    block = [("racingline", i) for i in range(1, len(team) + 2)]
+    if grid == "last":  # racingline's car last, its teammates in front of it
+        block = block[1:] + block[:1]
+    slot = at + (len(team) if grid == "last" else 0)
+    robots = [(e.module, e.idx) for e in entries]
+    drivers = robots[:at] + block + robots[at:]
+    plans = [(t.plan, t.springs) for t in (table, *team)]
+    result = drive_field(torcs, name, vehicle.name, plans, laps, drivers,
+                         robotdef_copies(torcs.datadir, entries, vehicle.name))
+    return FieldTable(table, result, slot, team)

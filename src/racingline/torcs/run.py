@@ -26,18 +26,34 @@ ROBOT_XML = """<?xml version="1.0" encoding="UTF-8"?>
 <params name="racingline" type="robotdef">
   <section name="Robots">
     <section name="index">
-      <section name="1">
-        <attstr name="name" val="racingline"/>
-        <attstr name="team" val="racingline"/>
-        <attstr name="desc" val="follows racingline's line for its car"/>
-        <attstr name="author" val="racingline"/>
-        <attstr name="car name" val="{car}"/>
-        <attnum name="race number" val="1"/>
-      </section>
+{drivers}
     </section>
   </section>
 </params>
 """
+ROBOT_DRIVER_XML = """      <section name="{idx}">
+        <attstr name="name" val="{name}"/>
+        <attstr name="team" val="racingline"/>
+        <attstr name="desc" val="follows racingline's line for its car"/>
+        <attstr name="author" val="racingline"/>
+        <attstr name="car name" val="{car}"/>
+        <attnum name="race number" val="{idx}"/>
+      </section>"""
+#: racingline's cars in one race at most (the robot module's driver indices 1-10)
+MAX_RACINGLINE = 10
+
+
+def robot_xml(car: str, n: int = 1) -> str:
+    """racingline's robotdef: drivers 1..n ('racingline', 'racingline 2', ...), each a `car`."""
+    return ROBOT_XML.format(drivers="\n".join(
+        ROBOT_DRIVER_XML.format(idx=i, name="racingline" if i == 1 else f"racingline {i}",
+                                car=car) for i in range(1, n + 1)))
+
+
+def env_suffix(idx: int) -> str:
+    """The suffix of racingline's driver idx's environment variables (RACINGLINE_LINE_2)."""
+    return "" if idx == 1 else f"_{idx}"
+
 
 RACE_XML = """<?xml version="1.0" encoding="UTF-8"?>
 <params name="Quick Race" type="param" mode="mw">
@@ -189,9 +205,10 @@ def _drivers_xml(drivers: list[tuple[str, int]]) -> str:
                      for k, (module, idx) in enumerate(drivers))
 
 
-def _prepare_home(torcs: Torcs, home: Path, car: str, robotdefs: dict[str, str]) -> Path:
-    """TORCS's private config folder in `home`, with racingline's robotdef (for `car`) and
-    the given robotdef copies ({module: XML}); returns it."""
+def _prepare_home(torcs: Torcs, home: Path, car: str, robotdefs: dict[str, str],
+                  n_racingline: int = 1) -> Path:
+    """TORCS's private config folder in `home`, with racingline's robotdef (`n_racingline`
+    drivers, each a `car`) and the given robotdef copies ({module: XML}); returns it."""
     conf = home / ".torcs"
     conf.mkdir()
     setup = subprocess.run(["/bin/bash", str(SYSTEM_LIBDIR / "setup_linux.sh"), str(conf)],
@@ -200,7 +217,7 @@ def _prepare_home(torcs: Torcs, home: Path, car: str, robotdefs: dict[str, str])
         raise InputError(f"TORCS's setup_linux.sh failed: {setup.stderr.strip()[:200]}")
     own = conf / "drivers" / "racingline"
     own.mkdir(parents=True, exist_ok=True)
-    (own / "racingline.xml").write_text(ROBOT_XML.format(car=car))
+    (own / "racingline.xml").write_text(robot_xml(car, n_racingline))
     for module, text in robotdefs.items():
         folder = conf / "drivers" / module
         folder.mkdir(parents=True, exist_ok=True)
@@ -301,25 +318,37 @@ class FieldResult:
 
 
 def run_field(torcs: Torcs, track: str, car: str, drivers: list[tuple[str, int]],
-              robotdefs: dict[str, str], laps: int, line_csv: Path,
-              env: dict[str, str] | None = None, timeout_s: float = 900.0) -> FieldResult:
+              robotdefs: dict[str, str], laps: int,
+              racers: list[tuple[Path, dict[str, str]]],
+              timeout_s: float = 900.0) -> FieldResult:
     """One race of `laps` laps on `track` with the drivers (module, index) in grid order,
-    racingline's ("racingline", 1) among them, every car a `car` (`robotdefs`: copies of
-    robotdef XMLs that give other driver indices that car, `field.robotdef_copies`)."""
+    every car a `car` (`robotdefs`: copies of robotdef XMLs that give other driver indices
+    that car, `field.robotdef_copies`); racingline's drivers ("racingline", i) among them,
+    `racers[i - 1]` the line file and environment of driver i (read by it with the suffix
+    `env_suffix(i)`), each with its own telemetry log."""
+    if not 1 <= len(racers) <= MAX_RACINGLINE:
+        raise InputError(f"a field race takes 1 to {MAX_RACINGLINE} racingline cars, "
+                         f"not {len(racers)}")
     category = track_category(torcs.datadir, track)
     with tempfile.TemporaryDirectory(prefix="racingline-torcs-") as tmp:
         home = Path(tmp)
-        conf = _prepare_home(torcs, home, car, robotdefs)
+        conf = _prepare_home(torcs, home, car, robotdefs, len(racers))
         race = home / "race.xml"
         race.write_text(RACE_XML.format(track=track, category=category, laps=laps,
                                         module="racingline", idx=1,
                                         drivers=_drivers_xml(drivers)))
-        log = home / "telemetry.csv"
-        run_env = _race_env(home, env, log, line_csv)
+        logs = [home / f"telemetry{env_suffix(i)}.csv" for i in range(1, len(racers) + 1)]
+        run_env = _race_env(home, racers[0][1], logs[0], racers[0][0])
+        for i, ((line_csv, env), log) in enumerate(zip(racers, logs, strict=True), start=1):
+            if i > 1:
+                sfx = env_suffix(i)
+                run_env[f"RACINGLINE_LINE{sfx}"] = str(Path(line_csv).resolve())
+                run_env[f"RACINGLINE_LOG{sfx}"] = str(log)
+                run_env.update({k + sfx: v for k, v in env.items()})
         proc = _torcs(torcs, conf, race, run_env, timeout_s, f"on {track} with a field")
-        tele = read_log(log)
+        teles = [read_log(log) for log in logs]
         if proc.returncode == ROBOT_TIMED_OUT:
-            raise InputError(f"TORCS field race on {track}: racingline's car gave up "
+            raise InputError(f"TORCS field race on {track}: a racingline car gave up "
                              "(stuck or far too slow)")
         if proc.returncode != 0:
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [""]
@@ -328,8 +357,9 @@ def run_field(torcs: Torcs, track: str, car: str, drivers: list[tuple[str, int]]
         rows = []
         for res in _parse_ranks(home):
             key = (res.get("module", ""), int(float(res.get("idx", "-1"))))
+            tele = teles[key[1] - 1] if key[0] == "racingline" and \
+                1 <= key[1] <= len(teles) else None
             rows.append((res.get("name", key[0]), key[1], slots.get(key, -1),
-                         _result(res, key[0], res.get("car", car), track,
-                                 tele if key[0] == "racingline" else None)))
+                         _result(res, key[0], res.get("car", car), track, tele)))
         return FieldResult(track, car, laps, tuple(rows),
                            tuple(f"{m}:{i}" for m, i in drivers))

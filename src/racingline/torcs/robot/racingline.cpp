@@ -26,6 +26,8 @@
  * controller's gains (tuning runs); RACINGLINE_SETUP names a car setup (params XML) TORCS
  * merges over the car; past RACINGLINE_MAX_TIME_S of race time the robot ends the process
  * with status 7 (a car stuck off the track: TORCS would run until the laps are done).
+ * The module offers ten drivers (indices 1-10), each with its own line, state and log (struct
+ * Bot): driver i > 1 reads each of these variables with the suffix _i (RACINGLINE_LINE_2).
  *
  * With RACINGLINE_EXPORT set, rbNewTrack instead writes the track (centre line every metre with
  * the main surface's width to the right and left, the surface friction and the heights at the
@@ -55,720 +57,753 @@ struct Line {
     double length = 0.0;
 };
 
-Line line;
-int near_idx = 0;
-bool have_line = false;
-double wheelbase = 2.6;
-double front_arm = 1.3;  // m: the centre of gravity to the front axle
-double ride0 = -1.0;  // the centre of gravity's height over the ground at rest
-double air = 0.0;
-double landed_at = -1e9;
-const double LANDING_S = 0.8;     // s after a landing with softer steering feedback
-const double LANDING_GAIN = 0.3;
-const double AIR_M = 0.25;  // this much higher than at rest: the wheels are off the ground
-double speed_scale = 1.0;
-double max_time = 0.0;  // RACINGLINE_MAX_TIME_S: give up (exit EXIT_TIMED_OUT) after this
 const int EXIT_TIMED_OUT = 7;
-FILE *logf = nullptr;
-double last_log = -1.0;
-int last_laps = 0;
-int last_lead_laps = 0;
-double clutch_time = 0.0;
-double edge_min = 1e9;  // the least distance of a corner of the car inside an edge so far
-double edge_win = 1e9;  // the same since the last log row
-double eng_brake = 0.33, tickover = 94.0, revs_max = 1047.0;  // simuv2's engine braking
-bool driven[4] = {false, false, true, true};
-double slip_peak = 0.2;  // the combined slip at the peak of the tyres' magic formula
-double front_slip_peak = 0.2;  // and of the front tyres'
-double tc_sx = 0.0, tc_sy = 0.0;  // the driven wheels' worst longitudinal and side slip (log)
-double v_ref_log = 0.0;
-
-// controller gains (tuned on a grid of test races: 7 tracks x 2 classes x 6 grips); all but
-// the constants can be set by RACINGLINE_GAINS
-const double T_PREVIEW = 0.12;  // s: plan speed read ahead (actuator lag)
-const double A_NORM = 12.0;     // m/s^2: plan acceleration -> pedal (feed-forward)
-double K_V = 0.35;              // 1/(m/s): speed error -> pedal
-double K_I = 0.05;              // 1/m: speed error integral -> pedal
-double I_MAX = 0.6;             // the integral's share of the pedal at most
-double LAP1_SCALE = 0.9;        // the plan's speeds on the first lap (from the grid) scaled
-double T_STEER = 0.10;          // s: curvature feed-forward ahead
-double K_P = 0.1;               // rad/m: lateral error feedback
-double X_LA = 16.0;             // m: lookahead of the error along the course error
-double LAT_CAP = 3.0;           // m: the lateral error the feedback acts on at most
-double FB_CAP = 0.25;           // rad: the feedback's steering angle at most
-double K_R = 0.1;               // s: yaw-rate feedback (rad of steering per rad/s)
-double TC_FRAC = 1.0;           // traction control: the driven wheels' slip kept inside this
-                                // fraction of the friction circle in slip space
-double TC_RANGE = 0.08;         // slip beyond that over which the throttle goes to nothing
-double OUT0 = 0.3;              // m: running this far wide of the line in a curve lifts,
-double OUT_RANGE = 1.5;         // fully this much further
-const double LIFT_V = 15.0;     // m/s: the lift not below this (a grid slot 2.5 m off the
-                                // line in a curve: g-track-1's slot 9 stood still for 30 s)
-double K_AY = 0.003;            // rad/(m/s^2): the lateral acceleration the line takes at the
-                                // car's speed -> steering (the tyres' slip angle, forward)
-double SLIP_CAP = 0.08;         // rad: that feed-forward at most (at high speed the downforce
-                                // carries the lateral acceleration with less slip)
-// K_P and K_AY (were 0.06 and 0.0015, no cap) retuned under the car model's plans: on 18 test
-// races (10 tracks, both classes, each at its calibrated grip of the car model's bench, no
-// grip map) 12 clean instead of 8, and 0.04-0.78 s faster on the 8 clean both ways: the car
-// ran wide of the line out of the corners and the lift for it cut the throttle below the
-// plan's speed; the cap keeps car1-ow1 on its line in e-track-4's sweepers (tests/test_torcs)
-double FRONT_SLIP = 1.15;       // the front tyres' slip angle at most this many times their
-                                // peak's (0: no cap), above FRONT_SLIP_V; at grips 0.95 and
-                                // 1.0 on 7 tracks x 2 classes (bench_torcs_gap) the robot
-                                // without it wound the steering to full lock in an
-                                // understeer (forza in car1-trb1 crashed at both)
-double FRONT_SLIP_V = 10.0;     // m/s
-double FULL_AY = 8.0;           // m/s^2: where the plan takes less lateral acceleration than
-                                // this and is not braking, the pedal is full while the car
-                                // is below the plan's speed (0: never): on a straight the
-                                // feedback alone held car1-ow1 0.7 m/s under its plan at
-                                // 0.92 of the pedal on forza (the plan's top speed is the
-                                // car's terminal speed, where the feed-forward is nil)
-double speed_int = 0.0;         // the speed integral's state
-
-double wrap(double a) {
-    while (a > M_PI) a -= 2.0 * M_PI;
-    while (a < -M_PI) a += 2.0 * M_PI;
-    return a;
-}
-
-bool load_line(const char *path) {
-    FILE *f = fopen(path, "r");
-    if (!f) return false;
-    char buf[512];
-    if (!fgets(buf, sizeof buf, f)) { fclose(f); return false; }  // header
-    double x, y, v;
-    while (fgets(buf, sizeof buf, f)) {
-        if (sscanf(buf, "%lf,%lf,%lf", &x, &y, &v) == 3) {
-            line.x.push_back(x);
-            line.y.push_back(y);
-            line.v.push_back(v);
-        }
-    }
-    fclose(f);
-    size_t n = line.x.size();
-    if (n < 4) return false;
-    line.s.assign(n + 1, 0.0);
-    for (size_t i = 0; i < n; i++) {
-        size_t j = (i + 1) % n;
-        line.s[i + 1] = line.s[i] + hypot(line.x[j] - line.x[i], line.y[j] - line.y[i]);
-    }
-    line.length = line.s[n];
-    line.kappa.assign(n, 0.0);
-    line.heading.assign(n, 0.0);
-    line.accel.assign(n, 0.0);
-    for (size_t i = 0; i < n; i++) {
-        size_t p = (i + n - 1) % n, j = (i + 1) % n;
-        double ax = line.x[i] - line.x[p], ay = line.y[i] - line.y[p];
-        double bx = line.x[j] - line.x[i], by = line.y[j] - line.y[i];
-        double cx = line.x[j] - line.x[p], cy = line.y[j] - line.y[p];
-        double cross = ax * by - ay * bx;
-        line.kappa[i] = 2.0 * cross / (hypot(ax, ay) * hypot(bx, by) * hypot(cx, cy));
-        line.heading[i] = atan2(cy, cx);
-        double d = hypot(bx, by);
-        line.accel[i] = (line.v[j] * line.v[j] - line.v[i] * line.v[i]) / (2.0 * d);
-    }
-    return true;
-}
-
-// index of segment holding arc length s, and the fraction along it
-void locate(double s, size_t &i, double &f) {
-    size_t n = line.x.size();
-    s = fmod(s, line.length);
-    if (s < 0) s += line.length;
-    size_t lo = 0, hi = n;
-    while (hi - lo > 1) {
-        size_t mid = (lo + hi) / 2;
-        if (line.s[mid] <= s) lo = mid; else hi = mid;
-    }
-    i = lo;
-    f = (s - line.s[lo]) / (line.s[lo + 1] - line.s[lo]);
-}
-
-double at(const std::vector<double> &a, double s) {
-    size_t i;
-    double f;
-    locate(s, i, f);
-    return a[i] + f * (a[(i + 1) % a.size()] - a[i]);
-}
-
-// nearest-segment projection of (qx, qy) on the line, over the segments hint + k, k in
-// [k0, k1)
-void nearest(double qx, double qy, size_t hint, long k0, long k1, double &s_out,
-             double &lat_out, size_t &seg_out) {
-    size_t n = line.x.size();
-    double best = 1e300;
-    for (long k = k0; k < k1; k++) {
-        size_t i = (size_t)(((long)hint + k + 10 * (long)n) % (long)n), j = (i + 1) % n;
-        double ex = line.x[j] - line.x[i], ey = line.y[j] - line.y[i];
-        double l2 = ex * ex + ey * ey;
-        double f = ((qx - line.x[i]) * ex + (qy - line.y[i]) * ey) / l2;
-        f = f < 0 ? 0 : (f > 1 ? 1 : f);
-        double dx = qx - line.x[i] - f * ex, dy = qy - line.y[i] - f * ey;
-        double d2 = dx * dx + dy * dy;
-        if (d2 < best) {
-            best = d2;
-            seg_out = i;
-            s_out = line.s[i] + f * sqrt(l2);
-            lat_out = (ex * (qy - line.y[i]) - ey * (qx - line.x[i])) / sqrt(l2);
-        }
-    }
-}
-
-// the car's projection, searched around the last one
-void project(double qx, double qy, double &s_out, double &lat_out, size_t &seg_out) {
-    nearest(qx, qy, (size_t)near_idx, -10, 40, s_out, lat_out, seg_out);
-    near_idx = (int)seg_out;
-}
-
-void global_nearest(double qx, double qy) {
-    double best = 1e300;
-    for (size_t i = 0; i < line.x.size(); i++) {
-        double d = hypot(qx - line.x[i], qy - line.y[i]);
-        if (d < best) { best = d; near_idx = (int)i; }
-    }
-}
-
-// traffic (issue 19): the other cars, seen on racingline's line. A car ahead on the path the
-// robot means to take caps its speed so that it can brake to that car's speed at BRAKE_T
-// before closing to GAP_M behind it; where the robot is faster and the line stays gentle
-// over the whole pass (`pass_feasible`), it moves over to pass at a car's width and
-// PASS_SIDE_M beside it, on the side with room, at most OFFSET_RATE m/s sideways; it moves
-// back to its line when the way back is clear. A car alongside bounds its offset on that
-// side; a car stuck in a race backs out (STUCK_S, REVERSE_S).
-double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
-double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
-const double LOOK_M = 80.0;       // m: cars this far ahead on the line are seen
-double PASS_SIDE_M = 0.8;   // m: room left beside a car passed
-double PASS_KAPPA = 0.006;  // 1/m: a pass only where the line is gentler than this
-double PASS_AHEAD_M = 30.0;   // m: beyond the pass, gentle still
-double PASS_MAX_M = 400.0;    // m: no pass that takes longer than this
-double PASS_DV = 1.0;         // m/s: no pass without this much more speed
-double PASS_AY = 0.0;         // m/s^2: with it, a pass where the plan's lateral acceleration
-                              // stays below this instead of the curvature below PASS_KAPPA
-double OFFSET_RATE = 3.0;   // m/s: how fast the robot moves across the track
-double PASS_GAP_M = 40.0;   // m: a pass begins this close behind a car
-const double STUCK_S = 2.0;       // s: stuck this long before backing out
-const double REVERSE_S = 3.0;     // s: backing out at most this long
-double stuck_time = 0.0, reverse_until = -1.0;
-const double EDGE_M = 0.5;        // m: room kept to an edge while passing
-double offset = 0.0;              // the robot's lateral offset from its line (left +)
-const double PASS_CLEAR_M = 3.0;  // m: a pass is done when the car passed is this far behind
-int pass_car = -1;                // the car being passed (index in the situation), -1: none
-double pass_dir = 1.0;            // the side it is passed on (+1: its left)
-double gap_ahead = -1.0;          // the gap to the car ahead on its path (log; -1: none)
-double near_gap = 1e9, near_lat = 0.0;  // the nearest car's gap along the line and offset
-double T_PRED = 0.6;        // s: the other cars' motion on and across the line foreseen
 const int MAX_CARS = 64;
-double prev_lo[MAX_CARS], prev_gap[MAX_CARS], prev_t[MAX_CARS];  // each car's last sighting
-bool seen[MAX_CARS] = {false};
-int contacts = 0;                 // episodes of damage rising with a car within reach
-double last_damage = 0.0;
-bool in_contact = false;
+const int MAX_BOTS = 10;  // racingline's drivers in one race (the module's indices 1-10)
+void close_all_logs();
 
-// another car's projection on the line, searched around segment `hint` (the robot's)
-void project_at(double qx, double qy, size_t hint, double &s_out, double &lat_out) {
-    size_t seg = hint;
-    nearest(qx, qy, hint, -60, 120, s_out, lat_out, seg);
-}
+// one racingline car: its line, controller state and log. Index 1 reads the environment's
+// RACINGLINE_* variables, index i > 1 the same names with the suffix _i (RACINGLINE_LINE_2)
+struct Bot {
+    explicit Bot(int index) : suffix(index > 1 ? "_" + std::to_string(index) : "") {}
+    std::string suffix;
+    const char *env(const char *name) const { return getenv((name + suffix).c_str()); }
 
-// the line's largest |kappa| over [s0, s0 + len], or with `lateral` the plan's largest
-// lateral acceleration v^2 |kappa| there
-double line_max(double s0, double len, bool lateral) {
-    double m = 0.0;
-    for (double d = 0.0; d <= len; d += 2.0) {
-        double k = fabs(at(line.kappa, s0 + d));
-        if (lateral) {
-            double vv = at(line.v, s0 + d);
-            k = vv * vv * k;
-        }
-        m = std::max(m, k);
+    Line line;
+    int near_idx = 0;
+    bool have_line = false;
+    double wheelbase = 2.6;
+    double front_arm = 1.3;  // m: the centre of gravity to the front axle
+    double ride0 = -1.0;  // the centre of gravity's height over the ground at rest
+    double air = 0.0;
+    double landed_at = -1e9;
+    const double LANDING_S = 0.8;     // s after a landing with softer steering feedback
+    const double LANDING_GAIN = 0.3;
+    const double AIR_M = 0.25;  // this much higher than at rest: the wheels are off the ground
+    double speed_scale = 1.0;
+    double max_time = 0.0;  // RACINGLINE_MAX_TIME_S: give up (exit EXIT_TIMED_OUT) after this
+    FILE *logf = nullptr;
+    double last_log = -1.0;
+    int last_laps = 0;
+    int last_lead_laps = 0;
+    double clutch_time = 0.0;
+    double edge_min = 1e9;  // the least distance of a corner of the car inside an edge so far
+    double edge_win = 1e9;  // the same since the last log row
+    double eng_brake = 0.33, tickover = 94.0, revs_max = 1047.0;  // simuv2's engine braking
+    bool driven[4] = {false, false, true, true};
+    double slip_peak = 0.2;  // the combined slip at the peak of the tyres' magic formula
+    double front_slip_peak = 0.2;  // and of the front tyres'
+    double tc_sx = 0.0, tc_sy = 0.0;  // the driven wheels' worst longitudinal and side slip (log)
+    double v_ref_log = 0.0;
+
+    // controller gains (tuned on a grid of test races: 7 tracks x 2 classes x 6 grips); all but
+    // the constants can be set by RACINGLINE_GAINS
+    const double T_PREVIEW = 0.12;  // s: plan speed read ahead (actuator lag)
+    const double A_NORM = 12.0;     // m/s^2: plan acceleration -> pedal (feed-forward)
+    double K_V = 0.35;              // 1/(m/s): speed error -> pedal
+    double K_I = 0.05;              // 1/m: speed error integral -> pedal
+    double I_MAX = 0.6;             // the integral's share of the pedal at most
+    double LAP1_SCALE = 0.9;        // the plan's speeds on the first lap (from the grid) scaled
+    double T_STEER = 0.10;          // s: curvature feed-forward ahead
+    double K_P = 0.1;               // rad/m: lateral error feedback
+    double X_LA = 16.0;             // m: lookahead of the error along the course error
+    double LAT_CAP = 3.0;           // m: the lateral error the feedback acts on at most
+    double FB_CAP = 0.25;           // rad: the feedback's steering angle at most
+    double K_R = 0.1;               // s: yaw-rate feedback (rad of steering per rad/s)
+    double TC_FRAC = 1.0;           // traction control: the driven wheels' slip kept inside this
+                                    // fraction of the friction circle in slip space
+    double TC_RANGE = 0.08;         // slip beyond that over which the throttle goes to nothing
+    double OUT0 = 0.3;              // m: running this far wide of the line in a curve lifts,
+    double OUT_RANGE = 1.5;         // fully this much further
+    const double LIFT_V = 15.0;     // m/s: the lift not below this (a grid slot 2.5 m off the
+                                    // line in a curve: g-track-1's slot 9 stood still for 30 s)
+    double K_AY = 0.003;            // rad/(m/s^2): the lateral acceleration the line takes at the
+                                    // car's speed -> steering (the tyres' slip angle, forward)
+    double SLIP_CAP = 0.08;         // rad: that feed-forward at most (at high speed the downforce
+                                    // carries the lateral acceleration with less slip)
+    // K_P and K_AY (were 0.06 and 0.0015, no cap) retuned under the car model's plans: on 18 test
+    // races (10 tracks, both classes, each at its calibrated grip of the car model's bench, no
+    // grip map) 12 clean instead of 8, and 0.04-0.78 s faster on the 8 clean both ways: the car
+    // ran wide of the line out of the corners and the lift for it cut the throttle below the
+    // plan's speed; the cap keeps car1-ow1 on its line in e-track-4's sweepers (tests/test_torcs)
+    double FRONT_SLIP = 1.15;       // the front tyres' slip angle at most this many times their
+                                    // peak's (0: no cap), above FRONT_SLIP_V; at grips 0.95 and
+                                    // 1.0 on 7 tracks x 2 classes (bench_torcs_gap) the robot
+                                    // without it wound the steering to full lock in an
+                                    // understeer (forza in car1-trb1 crashed at both)
+    double FRONT_SLIP_V = 10.0;     // m/s
+    double FULL_AY = 8.0;           // m/s^2: where the plan takes less lateral acceleration than
+                                    // this and is not braking, the pedal is full while the car
+                                    // is below the plan's speed (0: never): on a straight the
+                                    // feedback alone held car1-ow1 0.7 m/s under its plan at
+                                    // 0.92 of the pedal on forza (the plan's top speed is the
+                                    // car's terminal speed, where the feed-forward is nil)
+    double speed_int = 0.0;         // the speed integral's state
+
+    double wrap(double a) {
+        while (a > M_PI) a -= 2.0 * M_PI;
+        while (a < -M_PI) a += 2.0 * M_PI;
+        return a;
     }
-    return m;
-}
 
-// whether a pass of a car `gap` ahead (its centre, along the line) at speed vo can be done
-// on a gentle stretch: at the plan's speed v_ref the robot is PASS_CLEAR_M past it after
-// D = v (gap + len + PASS_CLEAR_M) / (v_ref - vo), and the line stays gentler than
-// PASS_KAPPA over D and PASS_AHEAD_M more (at most PASS_MAX_M in all)
-bool pass_feasible(double sc, double v, double v_ref, double vo, double gap, double len) {
-    double dv = v_ref - vo;
-    if (dv < PASS_DV) return false;
-    double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
-    if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
-    if (PASS_AY > 0.0) return line_max(sc, d + PASS_AHEAD_M, true) < PASS_AY;
-    return line_max(sc, d + PASS_AHEAD_M, false) < PASS_KAPPA;
-}
-
-// the speed cap the cars ahead set and the offset the robot steers for; updates `offset`.
-// A pass, once begun, is held on its side until the car passed is PASS_CLEAR_M behind, or
-// given up while the robot is not yet alongside where the line ahead turns or the side has
-// no room left
-double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, size_t seg,
-               double v_ref) {
-    double len = car->_dimension_x, wid = car->_dimension_y;
-    double cap = 1e9, target = 0.0;
-    bool hold = false, side = false;
-    double lb = -1e9, ub = 1e9, squeeze_v = 1e9;  // the bounds cars alongside set
-    gap_ahead = -1.0;
-    near_gap = 1e9;
-    near_lat = 0.0;
-    double best_gap = 1e9;
-    double room_l = lat + car->_trkPos.toLeft - 0.5 * wid - EDGE_M;
-    double room_r = lat - car->_trkPos.toRight + 0.5 * wid + EDGE_M;
-    bool near_car = false, passing = false;
-    int pass_found = -1;
-    for (int k = 0; k < s->_ncars; k++) {
-        tCarElt *o = s->cars[k];
-        if (o == car || (o->_state & RM_CAR_STATE_NO_SIMU)) continue;
-        double dx = o->_pos_X - car->_pos_X, dy = o->_pos_Y - car->_pos_Y;
-        double dist = hypot(dx, dy);
-        if (dist > LOOK_M + 20.0) continue;
-        if (dist < len + 1.0) near_car = true;
-        double so = 0.0, lo = 0.0;
-        project_at(o->_pos_X, o->_pos_Y, seg, so, lo);
-        double gap = fmod(so - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
-        double vo = hypot(o->_speed_X, o->_speed_Y);
-        if (fabs(gap) < fabs(near_gap)) { near_gap = gap; near_lat = lo; }
-        // where it will be in T_PRED, from its last sighting (a car crossing the track, a
-        // car closing in): the checks below take the nearer of now and then
-        double lo_p = lo, gap_p = gap;
-        int slot = o->index;
-        if (slot >= 0 && slot < MAX_CARS) {
-            double dt = s->currentTime - prev_t[slot];
-            if (seen[slot] && dt > 0.0 && dt < 0.25 && fabs(gap - prev_gap[slot]) < 20.0) {
-                lo_p = lo + (lo - prev_lo[slot]) / dt * T_PRED;
-                gap_p = gap + (gap - prev_gap[slot]) / dt * T_PRED;
+    bool load_line(const char *path) {
+        FILE *f = fopen(path, "r");
+        if (!f) return false;
+        char buf[512];
+        if (!fgets(buf, sizeof buf, f)) { fclose(f); return false; }  // header
+        double x, y, v;
+        while (fgets(buf, sizeof buf, f)) {
+            if (sscanf(buf, "%lf,%lf,%lf", &x, &y, &v) == 3) {
+                line.x.push_back(x);
+                line.y.push_back(y);
+                line.v.push_back(v);
             }
-            seen[slot] = true;
-            prev_lo[slot] = lo;
-            prev_gap[slot] = gap;
-            prev_t[slot] = s->currentTime;
         }
-        // in the robot's way: where it is now, or on the path it steers for
-        bool now = fabs(lo - lat) < wid + 0.3 || fabs(lo_p - lat) < wid + 0.3;
-        bool ahead = fabs(lo - offset) < wid + 0.3 || fabs(lo_p - offset) < wid + 0.3;
-        if (k == pass_car) {
-            pass_found = k;
-            if (gap < -len - PASS_CLEAR_M) {
-                pass_car = -1;  // passed
-            } else {
-                double want = lo + pass_dir * (wid + PASS_SIDE_M);
-                bool room = pass_dir > 0 ? want <= room_l : want >= room_r;
-                bool alongside = gap < len + 1.0;
-                if (!alongside && (!room || !pass_feasible(sc, v, v_ref, vo, gap, len))) {
-                    pass_car = -1;  // given up: back in behind it
+        fclose(f);
+        size_t n = line.x.size();
+        if (n < 4) return false;
+        line.s.assign(n + 1, 0.0);
+        for (size_t i = 0; i < n; i++) {
+            size_t j = (i + 1) % n;
+            line.s[i + 1] = line.s[i] + hypot(line.x[j] - line.x[i], line.y[j] - line.y[i]);
+        }
+        line.length = line.s[n];
+        line.kappa.assign(n, 0.0);
+        line.heading.assign(n, 0.0);
+        line.accel.assign(n, 0.0);
+        for (size_t i = 0; i < n; i++) {
+            size_t p = (i + n - 1) % n, j = (i + 1) % n;
+            double ax = line.x[i] - line.x[p], ay = line.y[i] - line.y[p];
+            double bx = line.x[j] - line.x[i], by = line.y[j] - line.y[i];
+            double cx = line.x[j] - line.x[p], cy = line.y[j] - line.y[p];
+            double cross = ax * by - ay * bx;
+            line.kappa[i] = 2.0 * cross / (hypot(ax, ay) * hypot(bx, by) * hypot(cx, cy));
+            line.heading[i] = atan2(cy, cx);
+            double d = hypot(bx, by);
+            line.accel[i] = (line.v[j] * line.v[j] - line.v[i] * line.v[i]) / (2.0 * d);
+        }
+        return true;
+    }
+
+    // index of segment holding arc length s, and the fraction along it
+    void locate(double s, size_t &i, double &f) {
+        size_t n = line.x.size();
+        s = fmod(s, line.length);
+        if (s < 0) s += line.length;
+        size_t lo = 0, hi = n;
+        while (hi - lo > 1) {
+            size_t mid = (lo + hi) / 2;
+            if (line.s[mid] <= s) lo = mid; else hi = mid;
+        }
+        i = lo;
+        f = (s - line.s[lo]) / (line.s[lo + 1] - line.s[lo]);
+    }
+
+    double at(const std::vector<double> &a, double s) {
+        size_t i;
+        double f;
+        locate(s, i, f);
+        return a[i] + f * (a[(i + 1) % a.size()] - a[i]);
+    }
+
+    // nearest-segment projection of (qx, qy) on the line, over the segments hint + k, k in
+    // [k0, k1)
+    void nearest(double qx, double qy, size_t hint, long k0, long k1, double &s_out,
+                 double &lat_out, size_t &seg_out) {
+        size_t n = line.x.size();
+        double best = 1e300;
+        for (long k = k0; k < k1; k++) {
+            size_t i = (size_t)(((long)hint + k + 10 * (long)n) % (long)n), j = (i + 1) % n;
+            double ex = line.x[j] - line.x[i], ey = line.y[j] - line.y[i];
+            double l2 = ex * ex + ey * ey;
+            double f = ((qx - line.x[i]) * ex + (qy - line.y[i]) * ey) / l2;
+            f = f < 0 ? 0 : (f > 1 ? 1 : f);
+            double dx = qx - line.x[i] - f * ex, dy = qy - line.y[i] - f * ey;
+            double d2 = dx * dx + dy * dy;
+            if (d2 < best) {
+                best = d2;
+                seg_out = i;
+                s_out = line.s[i] + f * sqrt(l2);
+                lat_out = (ex * (qy - line.y[i]) - ey * (qx - line.x[i])) / sqrt(l2);
+            }
+        }
+    }
+
+    // the car's projection, searched around the last one
+    void project(double qx, double qy, double &s_out, double &lat_out, size_t &seg_out) {
+        nearest(qx, qy, (size_t)near_idx, -10, 40, s_out, lat_out, seg_out);
+        near_idx = (int)seg_out;
+    }
+
+    void global_nearest(double qx, double qy) {
+        double best = 1e300;
+        for (size_t i = 0; i < line.x.size(); i++) {
+            double d = hypot(qx - line.x[i], qy - line.y[i]);
+            if (d < best) { best = d; near_idx = (int)i; }
+        }
+    }
+
+    // traffic (issue 19): the other cars, seen on racingline's line. A car ahead on the path the
+    // robot means to take caps its speed so that it can brake to that car's speed at BRAKE_T
+    // before closing to GAP_M behind it; where the robot is faster and the line stays gentle
+    // over the whole pass (`pass_feasible`), it moves over to pass at a car's width and
+    // PASS_SIDE_M beside it, on the side with room, at most OFFSET_RATE m/s sideways; it moves
+    // back to its line when the way back is clear. A car alongside bounds its offset on that
+    // side; a car stuck in a race backs out (STUCK_S, REVERSE_S).
+    double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
+    double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
+    const double LOOK_M = 80.0;       // m: cars this far ahead on the line are seen
+    double PASS_SIDE_M = 0.8;   // m: room left beside a car passed
+    double PASS_KAPPA = 0.006;  // 1/m: a pass only where the line is gentler than this
+    double PASS_AHEAD_M = 30.0;   // m: beyond the pass, gentle still
+    double PASS_MAX_M = 400.0;    // m: no pass that takes longer than this
+    double PASS_DV = 1.0;         // m/s: no pass without this much more speed
+    double PASS_AY = 0.0;         // m/s^2: with it, a pass where the plan's lateral acceleration
+                                  // stays below this instead of the curvature below PASS_KAPPA
+    double OFFSET_RATE = 3.0;   // m/s: how fast the robot moves across the track
+    double PASS_GAP_M = 40.0;   // m: a pass begins this close behind a car
+    const double STUCK_S = 2.0;       // s: stuck this long before backing out
+    const double REVERSE_S = 3.0;     // s: backing out at most this long
+    double stuck_time = 0.0, reverse_until = -1.0;
+    const double EDGE_M = 0.5;        // m: room kept to an edge while passing
+    double offset = 0.0;              // the robot's lateral offset from its line (left +)
+    const double PASS_CLEAR_M = 3.0;  // m: a pass is done when the car passed is this far behind
+    int pass_car = -1;                // the car being passed (its tCarElt index), -1: none
+    double pass_dir = 1.0;            // the side it is passed on (+1: its left)
+    double gap_ahead = -1.0;          // the gap to the car ahead on its path (log; -1: none)
+    double near_gap = 1e9, near_lat = 0.0;  // the nearest car's gap along the line and offset
+    double T_PRED = 0.6;        // s: the other cars' motion on and across the line foreseen
+    double prev_lo[MAX_CARS], prev_gap[MAX_CARS], prev_t[MAX_CARS];  // each car's last sighting
+    bool seen[MAX_CARS] = {false};
+    int contacts = 0;                 // episodes of damage rising with a car within reach
+    double last_damage = 0.0;
+    bool in_contact = false;
+
+    // another car's projection on the line, searched around segment `hint` (the robot's)
+    void project_at(double qx, double qy, size_t hint, double &s_out, double &lat_out) {
+        size_t seg = hint;
+        nearest(qx, qy, hint, -60, 120, s_out, lat_out, seg);
+    }
+
+    // the line's largest |kappa| over [s0, s0 + len], or with `lateral` the plan's largest
+    // lateral acceleration v^2 |kappa| there
+    double line_max(double s0, double len, bool lateral) {
+        double m = 0.0;
+        for (double d = 0.0; d <= len; d += 2.0) {
+            double k = fabs(at(line.kappa, s0 + d));
+            if (lateral) {
+                double vv = at(line.v, s0 + d);
+                k = vv * vv * k;
+            }
+            m = std::max(m, k);
+        }
+        return m;
+    }
+
+    // whether a pass of a car `gap` ahead (its centre, along the line) at speed vo can be done
+    // on a gentle stretch: at the plan's speed v_ref the robot is PASS_CLEAR_M past it after
+    // D = v (gap + len + PASS_CLEAR_M) / (v_ref - vo), and the line stays gentler than
+    // PASS_KAPPA over D and PASS_AHEAD_M more (at most PASS_MAX_M in all)
+    bool pass_feasible(double sc, double v, double v_ref, double vo, double gap, double len) {
+        double dv = v_ref - vo;
+        if (dv < PASS_DV) return false;
+        double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
+        if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
+        if (PASS_AY > 0.0) return line_max(sc, d + PASS_AHEAD_M, true) < PASS_AY;
+        return line_max(sc, d + PASS_AHEAD_M, false) < PASS_KAPPA;
+    }
+
+    // the speed cap the cars ahead set and the offset the robot steers for; updates `offset`.
+    // A pass, once begun, is held on its side until the car passed is PASS_CLEAR_M behind, or
+    // given up while the robot is not yet alongside where the line ahead turns or the side has
+    // no room left
+    double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, size_t seg,
+                   double v_ref) {
+        double len = car->_dimension_x, wid = car->_dimension_y;
+        double cap = 1e9, target = 0.0;
+        bool hold = false, side = false;
+        double lb = -1e9, ub = 1e9, squeeze_v = 1e9;  // the bounds cars alongside set
+        gap_ahead = -1.0;
+        near_gap = 1e9;
+        near_lat = 0.0;
+        double best_gap = 1e9;
+        double room_l = lat + car->_trkPos.toLeft - 0.5 * wid - EDGE_M;
+        double room_r = lat - car->_trkPos.toRight + 0.5 * wid + EDGE_M;
+        bool near_car = false, passing = false;
+        int pass_found = -1;
+        for (int k = 0; k < s->_ncars; k++) {
+            tCarElt *o = s->cars[k];
+            if (o == car || (o->_state & RM_CAR_STATE_NO_SIMU)) continue;
+            double dx = o->_pos_X - car->_pos_X, dy = o->_pos_Y - car->_pos_Y;
+            double dist = hypot(dx, dy);
+            if (dist > LOOK_M + 20.0) continue;
+            if (dist < len + 1.0) near_car = true;
+            double so = 0.0, lo = 0.0;
+            project_at(o->_pos_X, o->_pos_Y, seg, so, lo);
+            double gap = fmod(so - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
+            double vo = hypot(o->_speed_X, o->_speed_Y);
+            if (fabs(gap) < fabs(near_gap)) { near_gap = gap; near_lat = lo; }
+            // where it will be in T_PRED, from its last sighting (a car crossing the track, a
+            // car closing in): the checks below take the nearer of now and then
+            double lo_p = lo, gap_p = gap;
+            int slot = o->index;
+            if (slot >= 0 && slot < MAX_CARS) {
+                double dt = s->currentTime - prev_t[slot];
+                if (seen[slot] && dt > 0.0 && dt < 0.25 && fabs(gap - prev_gap[slot]) < 20.0) {
+                    lo_p = lo + (lo - prev_lo[slot]) / dt * T_PRED;
+                    gap_p = gap + (gap - prev_gap[slot]) / dt * T_PRED;
+                }
+                seen[slot] = true;
+                prev_lo[slot] = lo;
+                prev_gap[slot] = gap;
+                prev_t[slot] = s->currentTime;
+            }
+            // in the robot's way: where it is now, or on the path it steers for
+            bool now = fabs(lo - lat) < wid + 0.3 || fabs(lo_p - lat) < wid + 0.3;
+            bool ahead = fabs(lo - offset) < wid + 0.3 || fabs(lo_p - offset) < wid + 0.3;
+            if (o->index == pass_car) {
+                pass_found = o->index;
+                if (gap < -len - PASS_CLEAR_M) {
+                    pass_car = -1;  // passed
                 } else {
-                    passing = true;
-                    target = room ? want : (pass_dir > 0 ? room_l : room_r);
-                    if (!now || alongside) continue;
+                    double want = lo + pass_dir * (wid + PASS_SIDE_M);
+                    bool room = pass_dir > 0 ? want <= room_l : want >= room_r;
+                    bool alongside = gap < len + 1.0;
+                    if (!alongside && (!room || !pass_feasible(sc, v, v_ref, vo, gap, len))) {
+                        pass_car = -1;  // given up: back in behind it
+                    } else {
+                        passing = true;
+                        target = room ? want : (pass_dir > 0 ? room_l : room_r);
+                        if (!now || alongside) continue;
+                    }
                 }
             }
-        }
-        bool beside_now = gap > -len - 1.0 && gap < len + 1.0;
-        if (beside_now || (gap_p > -len - 1.0 && gap_p < len + 1.0)) {
-            // alongside, or about to be: leave it a car's width and PASS_SIDE_M, moving away
-            // from it where there is room, else dropping back; keep the offset if the car
-            // is between it and the line
-            double sep = lo - lat, sep_p = lo_p - lat;
-            if (std::min(fabs(sep), fabs(sep_p)) < wid + PASS_SIDE_M || sep * sep_p < 0.0) {
-                // a bound on the robot's offset on the side it is: never towards the car
-                side = true;
-                if (sep > 0.0) ub = std::min(ub, std::min(lo, lo_p) - wid - PASS_SIDE_M);
-                else lb = std::max(lb, std::max(lo, lo_p) + wid + PASS_SIDE_M);
-                if (gap > 0.0) squeeze_v = std::min(squeeze_v, vo);
+            bool beside_now = gap > -len - 1.0 && gap < len + 1.0;
+            if (beside_now || (gap_p > -len - 1.0 && gap_p < len + 1.0)) {
+                // alongside, or about to be: leave it a car's width and PASS_SIDE_M, moving away
+                // from it where there is room, else dropping back; keep the offset if the car
+                // is between it and the line
+                double sep = lo - lat, sep_p = lo_p - lat;
+                if (std::min(fabs(sep), fabs(sep_p)) < wid + PASS_SIDE_M || sep * sep_p < 0.0) {
+                    // a bound on the robot's offset on the side it is: never towards the car
+                    side = true;
+                    if (sep > 0.0) ub = std::min(ub, std::min(lo, lo_p) - wid - PASS_SIDE_M);
+                    else lb = std::max(lb, std::max(lo, lo_p) + wid + PASS_SIDE_M);
+                    if (gap > 0.0) squeeze_v = std::min(squeeze_v, vo);
+                }
+                if ((lo - offset) * (0.0 - offset) > 0.0 && fabs(lo - offset) < wid + PASS_SIDE_M)
+                    hold = true;
+                if (beside_now) continue;
             }
-            if ((lo - offset) * (0.0 - offset) > 0.0 && fabs(lo - offset) < wid + PASS_SIDE_M)
-                hold = true;
-            if (beside_now) continue;
+            if (gap <= 0.0 || gap > LOOK_M || !(now || ahead)) continue;
+            double free = gap - len - GAP_M;
+            double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
+            if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
+            if (pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
+                pass_feasible(sc, v, v_ref, vo, gap, len)) {
+                double left = lo + wid + PASS_SIDE_M, right = lo - wid - PASS_SIDE_M;
+                bool ok_l = left <= room_l, ok_r = right >= room_r;
+                if (ok_l || ok_r) {
+                    pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
+                    pass_car = o->index;
+                    passing = true;
+                    target = pass_dir > 0 ? left : right;
+                    if (!now) continue;  // out of its way already: no cap from this car
+                }
+            }
+            cap = std::min(cap, vc);
         }
-        if (gap <= 0.0 || gap > LOOK_M || !(now || ahead)) continue;
-        double free = gap - len - GAP_M;
-        double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
-        if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
-        if (pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
-            pass_feasible(sc, v, v_ref, vo, gap, len)) {
-            double left = lo + wid + PASS_SIDE_M, right = lo - wid - PASS_SIDE_M;
-            bool ok_l = left <= room_l, ok_r = right >= room_r;
-            if (ok_l || ok_r) {
-                pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
-                pass_car = k;
-                passing = true;
-                target = pass_dir > 0 ? left : right;
-                if (!now) continue;  // out of its way already: no cap from this car
+        if (pass_found < 0 && pass_car >= 0) pass_car = -1;  // the car passed is out of sight
+        if (!passing) target = hold ? offset : 0.0;
+        if (side) {
+            // keep clear of the cars alongside; squeezed (no room between them, or between
+            // one and an edge), drop back behind the one ahead
+            lb = std::max(lb, room_r);
+            ub = std::min(ub, room_l);
+            if (lb <= ub) target = std::max(lb, std::min(ub, target));
+            else cap = std::min(cap, std::max(0.0, std::min(squeeze_v, v) - 3.0));
+        }
+        double step = OFFSET_RATE * s->deltaTime;
+        offset += std::max(-step, std::min(step, target - offset));
+        // contacts: the damage rising with another car within reach
+        bool rising = car->_dammage > last_damage;
+        if (rising && near_car && !in_contact) contacts++;
+        in_contact = rising && near_car;
+        last_damage = car->_dammage;
+        return cap;
+    }
+
+    void export_track(tTrack *track, const char *path) {
+        FILE *f = fopen(path, "w");
+        if (!f) _exit(3);
+        fprintf(f, "x_m,y_m,w_tr_right_m,w_tr_left_m,friction,z_m,z_right_m,z_left_m\n");
+        tTrackSeg *first = track->seg->next, *seg = first;
+        do {
+            int steps = (int)ceil(seg->length / 1.0);
+            if (steps < 1) steps = 1;
+            for (int k = 0; k < steps; k++) {
+                double frac = (double)k / steps;
+                tTrkLocPos p;
+                p.seg = seg;
+                p.type = TR_LPOS_MAIN;
+                p.toStart = (tdble)(frac * (seg->type == TR_STR ? seg->length : seg->arc));
+                p.toMiddle = 0.0;
+                tdble X, Y;
+                RtTrackLocal2Global(&p, &X, &Y, TR_TOMIDDLE);
+                double w = RtTrackGetWidth(seg, p.toStart);
+                // RtTrackHeightL reads toRight (the distance from the right edge), not toMiddle
+                p.toRight = (tdble)(0.5 * w);
+                double zc = RtTrackHeightL(&p);
+                p.toRight = 0.0;
+                double zr = RtTrackHeightL(&p);
+                p.toRight = (tdble)w;
+                double zl = RtTrackHeightL(&p);
+                fprintf(f, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", X, Y, 0.5 * w, 0.5 * w,
+                        seg->surface->kFriction, zc, zr, zl);
+            }
+            seg = seg->next;
+        } while (seg != first);
+        fclose(f);
+        _exit(0);
+    }
+
+    int shift(tCarElt *car) {
+        if (car->_gear <= 0) return 1;
+        const double SHIFT = 0.95, MARGIN = 4.0;
+        double wr = car->_wheelRadius(REAR_RGT);
+        double gr_up = car->_gearRatio[car->_gear + car->_gearOffset];
+        double omega = car->_enginerpmRedLine / gr_up;
+        if (car->_gear < car->_gearNb - 1 && omega * wr * SHIFT < car->_speed_x)
+            return car->_gear + 1;
+        if (car->_gear > 1) {
+            double gr_down = car->_gearRatio[car->_gear + car->_gearOffset - 1];
+            omega = car->_enginerpmRedLine / gr_down;
+            if (omega * wr * SHIFT > car->_speed_x + MARGIN) return car->_gear - 1;
+        }
+        return car->_gear;
+    }
+
+    void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, tSituation *s) {
+        // RACINGLINE_SETUP: a car setup (a params file of the car's sections, as TORCS's robots
+        // ship them) that TORCS merges over the car's own figures within their ranges
+        const char *su = env("RACINGLINE_SETUP");
+        *carParmHandle = (su && *su) ? GfParmReadFile(su, GFPARM_RMODE_STD) : nullptr;
+        const char *exp = env("RACINGLINE_EXPORT");
+        if (exp && *exp) export_track(track, exp);
+        const char *lp = env("RACINGLINE_LINE");
+        have_line = lp && load_line(lp);
+        if (!have_line) fprintf(stderr, "racingline robot: no line (RACINGLINE_LINE=%s)\n",
+                                lp ? lp : "");
+        // RACINGLINE_GAINS=NAME=VALUE,...: the controller's gains (tuning runs)
+        const char *gains = env("RACINGLINE_GAINS");
+        if (gains) {
+            std::string g(gains);
+            size_t pos = 0;
+            while (pos < g.size()) {
+                size_t end = g.find(',', pos);
+                if (end == std::string::npos) end = g.size();
+                std::string item = g.substr(pos, end - pos);
+                size_t eq = item.find('=');
+                if (eq != std::string::npos) {
+                    std::string k = item.substr(0, eq);
+                    double val = atof(item.c_str() + eq + 1);
+                    if (k == "K_P") K_P = val; else if (k == "X_LA") X_LA = val;
+                    else if (k == "LAT_CAP") LAT_CAP = val; else if (k == "FB_CAP") FB_CAP = val;
+                    else if (k == "TC_FRAC") TC_FRAC = val; else if (k == "TC_RANGE") TC_RANGE = val;
+                    else if (k == "T_STEER") T_STEER = val; else if (k == "K_V") K_V = val;
+                    else if (k == "K_R") K_R = val;
+                    else if (k == "K_I") K_I = val; else if (k == "I_MAX") I_MAX = val;
+                    else if (k == "LAP1_SCALE") LAP1_SCALE = val; else if (k == "OUT0") OUT0 = val;
+                    else if (k == "OUT_RANGE") OUT_RANGE = val;
+                    else if (k == "K_AY") K_AY = val; else if (k == "SLIP_CAP") SLIP_CAP = val;
+                    else if (k == "FRONT_SLIP") FRONT_SLIP = val;
+                    else if (k == "FRONT_SLIP_V") FRONT_SLIP_V = val;
+                    else if (k == "FULL_AY") FULL_AY = val;
+                    else if (k == "GAP_M") GAP_M = val; else if (k == "BRAKE_T") BRAKE_T = val;
+                    else if (k == "PASS_SIDE_M") PASS_SIDE_M = val;
+                    else if (k == "PASS_KAPPA") PASS_KAPPA = val;
+                    else if (k == "PASS_AHEAD_M") PASS_AHEAD_M = val;
+                    else if (k == "OFFSET_RATE") OFFSET_RATE = val;
+                    else if (k == "T_PRED") T_PRED = val;
+                    else if (k == "PASS_GAP_M") PASS_GAP_M = val;
+                    else if (k == "PASS_MAX_M") PASS_MAX_M = val;
+                    else if (k == "PASS_DV") PASS_DV = val;
+                    else if (k == "PASS_AY") PASS_AY = val;
+                    else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
+                }
+                pos = end + 1;
             }
         }
-        cap = std::min(cap, vc);
+        const char *sc = env("RACINGLINE_SPEED_SCALE");
+        if (sc) speed_scale = atof(sc);
+        const char *mt = env("RACINGLINE_MAX_TIME_S");
+        if (mt) max_time = atof(mt);
     }
-    if (pass_found < 0 && pass_car >= 0) pass_car = -1;  // the car passed is out of sight
-    if (!passing) target = hold ? offset : 0.0;
-    if (side) {
-        // keep clear of the cars alongside; squeezed (no room between them, or between
-        // one and an edge), drop back behind the one ahead
-        lb = std::max(lb, room_r);
-        ub = std::min(ub, room_l);
-        if (lb <= ub) target = std::max(lb, std::min(ub, target));
-        else cap = std::min(cap, std::max(0.0, std::min(squeeze_v, v) - 3.0));
-    }
-    double step = OFFSET_RATE * s->deltaTime;
-    offset += std::max(-step, std::min(step, target - offset));
-    // contacts: the damage rising with another car within reach
-    bool rising = car->_dammage > last_damage;
-    if (rising && near_car && !in_contact) contacts++;
-    in_contact = rising && near_car;
-    last_damage = car->_dammage;
-    return cap;
-}
 
-void export_track(tTrack *track, const char *path) {
-    FILE *f = fopen(path, "w");
-    if (!f) _exit(3);
-    fprintf(f, "x_m,y_m,w_tr_right_m,w_tr_left_m,friction,z_m,z_right_m,z_left_m\n");
-    tTrackSeg *first = track->seg->next, *seg = first;
-    do {
-        int steps = (int)ceil(seg->length / 1.0);
-        if (steps < 1) steps = 1;
-        for (int k = 0; k < steps; k++) {
-            double frac = (double)k / steps;
-            tTrkLocPos p;
-            p.seg = seg;
-            p.type = TR_LPOS_MAIN;
-            p.toStart = (tdble)(frac * (seg->type == TR_STR ? seg->length : seg->arc));
-            p.toMiddle = 0.0;
-            tdble X, Y;
-            RtTrackLocal2Global(&p, &X, &Y, TR_TOMIDDLE);
-            double w = RtTrackGetWidth(seg, p.toStart);
-            // RtTrackHeightL reads toRight (the distance from the right edge), not toMiddle
-            p.toRight = (tdble)(0.5 * w);
-            double zc = RtTrackHeightL(&p);
-            p.toRight = 0.0;
-            double zr = RtTrackHeightL(&p);
-            p.toRight = (tdble)w;
-            double zl = RtTrackHeightL(&p);
-            fprintf(f, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", X, Y, 0.5 * w, 0.5 * w,
-                    seg->surface->kFriction, zc, zr, zl);
+    // simuv2's magic formula (wheel.cpp) for the tyre of section `sect`: its peak in the combined
+    // slip s
+    double peak_slip(tCarElt *car, const char *sect) {
+        double ca = GfParmGetNum(car->_carHandle, sect, PRM_CA, nullptr, 30.0f);
+        double rf = std::max(0.1, std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect,
+                                                                     PRM_RFACTOR, nullptr, 0.8f)));
+        double ef = std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect, PRM_EFACTOR,
+                                                       nullptr, 0.7f));
+        double mfc = 2.0 - asin(rf) * 2.0 / M_PI, mfb = ca / mfc, best = -1.0, peak = 0.2;
+        for (double sl = 0.005; sl < 1.5; sl += 0.001) {
+            double bx = mfb * sl, fm = sin(mfc * atan(bx * (1.0 - ef) + ef * atan(bx)));
+            if (fm > best) { best = fm; peak = sl; }
         }
-        seg = seg->next;
-    } while (seg != first);
-    fclose(f);
-    _exit(0);
-}
-
-int shift(tCarElt *car) {
-    if (car->_gear <= 0) return 1;
-    const double SHIFT = 0.95, MARGIN = 4.0;
-    double wr = car->_wheelRadius(REAR_RGT);
-    double gr_up = car->_gearRatio[car->_gear + car->_gearOffset];
-    double omega = car->_enginerpmRedLine / gr_up;
-    if (car->_gear < car->_gearNb - 1 && omega * wr * SHIFT < car->_speed_x)
-        return car->_gear + 1;
-    if (car->_gear > 1) {
-        double gr_down = car->_gearRatio[car->_gear + car->_gearOffset - 1];
-        omega = car->_enginerpmRedLine / gr_down;
-        if (omega * wr * SHIFT > car->_speed_x + MARGIN) return car->_gear - 1;
+        return peak;
     }
-    return car->_gear;
-}
 
-void initTrack(int index, tTrack *track, void *carHandle, void **carParmHandle, tSituation *s) {
-    // RACINGLINE_SETUP: a car setup (a params file of the car's sections, as TORCS's robots
-    // ship them) that TORCS merges over the car's own figures within their ranges
-    const char *su = getenv("RACINGLINE_SETUP");
-    *carParmHandle = (su && *su) ? GfParmReadFile(su, GFPARM_RMODE_STD) : nullptr;
-    const char *exp = getenv("RACINGLINE_EXPORT");
-    if (exp && *exp) export_track(track, exp);
-    const char *lp = getenv("RACINGLINE_LINE");
-    have_line = lp && load_line(lp);
-    if (!have_line) fprintf(stderr, "racingline robot: no line (RACINGLINE_LINE=%s)\n",
-                            lp ? lp : "");
-    // RACINGLINE_GAINS=NAME=VALUE,...: the controller's gains (tuning runs)
-    const char *gains = getenv("RACINGLINE_GAINS");
-    if (gains) {
-        std::string g(gains);
-        size_t pos = 0;
-        while (pos < g.size()) {
-            size_t end = g.find(',', pos);
-            if (end == std::string::npos) end = g.size();
-            std::string item = g.substr(pos, end - pos);
-            size_t eq = item.find('=');
-            if (eq != std::string::npos) {
-                std::string k = item.substr(0, eq);
-                double val = atof(item.c_str() + eq + 1);
-                if (k == "K_P") K_P = val; else if (k == "X_LA") X_LA = val;
-                else if (k == "LAT_CAP") LAT_CAP = val; else if (k == "FB_CAP") FB_CAP = val;
-                else if (k == "TC_FRAC") TC_FRAC = val; else if (k == "TC_RANGE") TC_RANGE = val;
-                else if (k == "T_STEER") T_STEER = val; else if (k == "K_V") K_V = val;
-                else if (k == "K_R") K_R = val;
-                else if (k == "K_I") K_I = val; else if (k == "I_MAX") I_MAX = val;
-                else if (k == "LAP1_SCALE") LAP1_SCALE = val; else if (k == "OUT0") OUT0 = val;
-                else if (k == "OUT_RANGE") OUT_RANGE = val;
-                else if (k == "K_AY") K_AY = val; else if (k == "SLIP_CAP") SLIP_CAP = val;
-                else if (k == "FRONT_SLIP") FRONT_SLIP = val;
-                else if (k == "FRONT_SLIP_V") FRONT_SLIP_V = val;
-                else if (k == "FULL_AY") FULL_AY = val;
-                else if (k == "GAP_M") GAP_M = val; else if (k == "BRAKE_T") BRAKE_T = val;
-                else if (k == "PASS_SIDE_M") PASS_SIDE_M = val;
-                else if (k == "PASS_KAPPA") PASS_KAPPA = val;
-                else if (k == "PASS_AHEAD_M") PASS_AHEAD_M = val;
-                else if (k == "OFFSET_RATE") OFFSET_RATE = val;
-                else if (k == "T_PRED") T_PRED = val;
-                else if (k == "PASS_GAP_M") PASS_GAP_M = val;
-                else if (k == "PASS_MAX_M") PASS_MAX_M = val;
-                else if (k == "PASS_DV") PASS_DV = val;
-                else if (k == "PASS_AY") PASS_AY = val;
-                else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
+    void newRace(int index, tCarElt *car, tSituation *s) {
+        double xf = GfParmGetNum(car->_carHandle, SECT_FRNTAXLE, PRM_XPOS, nullptr, 1.3f);
+        double xr = GfParmGetNum(car->_carHandle, SECT_REARAXLE, PRM_XPOS, nullptr, -1.3f);
+        wheelbase = xf - xr;
+        front_arm = wheelbase * (1.0 - GfParmGetNum(car->_carHandle, SECT_CAR, PRM_FRWEIGHTREP,
+                                                    nullptr, 0.5f));
+        // GfParmGetNum gives SI units: rad/s for the rpm figures
+        eng_brake = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_ENGBRKCOEFF, nullptr, 0.33f);
+        tickover = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_TICKOVER, nullptr, 94.0f);
+        revs_max = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_REVSMAX, nullptr, 1047.0f);
+        const char *dt = GfParmGetStr(car->_carHandle, SECT_DRIVETRAIN, PRM_TYPE, VAL_TRANS_RWD);
+        bool fwd = strcmp(dt, VAL_TRANS_FWD) == 0, awd = strcmp(dt, VAL_TRANS_4WD) == 0;
+        for (int i = 0; i < 4; i++) driven[i] = awd || (i < 2 ? fwd : !fwd);
+        slip_peak = peak_slip(car, SECT_REARRGTWHEEL);
+        front_slip_peak = peak_slip(car, SECT_FRNTRGTWHEEL);
+        const char *lg = env("RACINGLINE_LOG");
+        if (lg && *lg) {
+            logf = fopen(lg, "w");
+            if (logf) fprintf(logf, "t_s,lap,dist_m,x_m,y_m,yaw_rad,v_mps,ax_mps2,ay_mps2,gear,rpm,"
+                                    "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
+                                    "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s,"
+                                    "slip_x,slip_y,v_ref_mps,race_pos,offset_m,gap_ahead_m,"
+                                    "contacts,leader_slot,leader_laps,near_gap_m,near_lat_m\n");
+        }
+        if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
+        last_laps = car->_laps;
+    }
+
+    void drive(int index, tCarElt *car, tSituation *s) {
+        memset(&car->ctrl, 0, sizeof(tCarCtrl));
+        bool broken = !std::isfinite(car->_pos_X) || !std::isfinite(car->_pos_Y);
+        if ((max_time > 0.0 && s->currentTime > max_time) || broken) {
+            // stuck or far too slow (TORCS would go on until the laps are done), or the car's
+            // state gone to NaN after a violent crash (simuv2 then crawls): stop here; the log
+            // tells what happened
+            close_all_logs();
+            _exit(EXIT_TIMED_OUT);
+        }
+        if (!have_line) {
+            car->_brakeCmd = 1.0;
+            return;
+        }
+        double vx_g = car->_speed_X, vy_g = car->_speed_Y;
+        double v = hypot(vx_g, vy_g);
+        double sc = 0.0, lat = 0.0;
+        size_t seg = 0;
+        project(car->_pos_X, car->_pos_Y, sc, lat, seg);
+        // speed
+        double sp = sc + std::max(v, 1.0) * T_PREVIEW;
+        double scale = speed_scale * (car->_laps <= 1 ? LAP1_SCALE : 1.0);
+        double v_ref = at(line.v, sp) * scale;
+        double a_ff = at(line.accel, sp) * scale * scale;
+        double cap = s->_ncars > 1 ? traffic(car, s, v, sc, lat, seg, v_ref) : 1e9;
+        if (cap < v_ref) {  // a car ahead: no faster than lets the robot brake to its speed
+            v_ref = cap;
+            a_ff = std::min(a_ff, 0.0);
+        }
+        lat -= offset;  // the robot steers for its line moved over by the pass's offset
+        v_ref_log = v_ref;
+        double u = K_V * (v_ref - v) + a_ff / A_NORM + speed_int;
+        // the integral holds the plan's speed where drag and cornering take pedal that the
+        // feed-forward does not give; it stops while the pedal is beyond its range (anti-windup)
+        if ((u < 1.0 || v_ref < v) && (u > -1.0 || v_ref > v) && v > 5.0)
+            speed_int = std::max(-I_MAX, std::min(I_MAX, speed_int + K_I * (v_ref - v) *
+                                                                 s->deltaTime));
+        // the throttle at which simuv2's engine neither drives nor brakes: off the throttle the
+        // engine would brake the driven wheels alone (a rear-drive car steps out mid-corner), so
+        // the brakes, with their front/rear balance, do all the slowing
+        double kb = eng_brake * (car->_enginerpm - tickover) / std::max(1.0, revs_max - tickover);
+        double neutral = kb > 0 ? kb / (1.0 + kb) : 0.0;
+        double ay_plan = v_ref * v_ref * fabs(at(line.kappa, sp));
+        if (FULL_AY > 0.0 && v < v_ref && a_ff >= 0.0 && ay_plan < FULL_AY) u = 1.0;
+        double throttle = neutral, brake = 0.0;
+        if (u >= 0) throttle = std::max(neutral, std::min(1.0, u)); else brake = std::min(1.0, -u);
+        // ABS: ease the brake when a wheel turns much slower than the car moves
+        if (brake > 0 && v > 3.0) {
+            double slip = 0.0;
+            for (int i = 0; i < 4; i++) slip = std::max(slip, v - car->_wheelSpinVel(i) *
+                                                         car->_wheelRadius(i));
+            if (slip > 2.0) brake *= 0.6;
+        }
+        // traction control in slip space: simuv2 splits a tyre's force between the directions in
+        // proportion to its longitudinal and side slips, so a driven wheel's spin takes side force
+        // away; its longitudinal slip is kept inside TC_FRAC of the friction circle left by its
+        // side slip
+        tc_sx = tc_sy = 0.0;
+        if (throttle > neutral && v > 3.0) {
+            double excess = -1.0;
+            for (int i = 0; i < 4; i++) {
+                if (!driven[i]) continue;
+                double sx = -car->_wheelSlipAccel(i) / v, sy = fabs(car->_wheelSlipSide(i)) / v;
+                double room = TC_FRAC * sqrt(std::max(slip_peak * slip_peak - sy * sy,
+                                                      0.0625 * slip_peak * slip_peak));
+                excess = std::max(excess, sx - room);
+                tc_sx = std::max(tc_sx, sx);
+                tc_sy = std::max(tc_sy, sy);
             }
-            pos = end + 1;
+            if (excess > 0.0)
+                throttle = neutral + (throttle - neutral) * std::max(0.0, 1.0 - excess / TC_RANGE);
         }
-    }
-    const char *sc = getenv("RACINGLINE_SPEED_SCALE");
-    if (sc) speed_scale = atof(sc);
-    const char *mt = getenv("RACINGLINE_MAX_TIME_S");
-    if (mt) max_time = atof(mt);
-}
-
-// simuv2's magic formula (wheel.cpp) for the tyre of section `sect`: its peak in the combined
-// slip s
-double peak_slip(tCarElt *car, const char *sect) {
-    double ca = GfParmGetNum(car->_carHandle, sect, PRM_CA, nullptr, 30.0f);
-    double rf = std::max(0.1, std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect,
-                                                                 PRM_RFACTOR, nullptr, 0.8f)));
-    double ef = std::min(1.0, (double)GfParmGetNum(car->_carHandle, sect, PRM_EFACTOR,
-                                                   nullptr, 0.7f));
-    double mfc = 2.0 - asin(rf) * 2.0 / M_PI, mfb = ca / mfc, best = -1.0, peak = 0.2;
-    for (double sl = 0.005; sl < 1.5; sl += 0.001) {
-        double bx = mfb * sl, fm = sin(mfc * atan(bx * (1.0 - ef) + ef * atan(bx)));
-        if (fm > best) { best = fm; peak = sl; }
-    }
-    return peak;
-}
-
-void newRace(int index, tCarElt *car, tSituation *s) {
-    double xf = GfParmGetNum(car->_carHandle, SECT_FRNTAXLE, PRM_XPOS, nullptr, 1.3f);
-    double xr = GfParmGetNum(car->_carHandle, SECT_REARAXLE, PRM_XPOS, nullptr, -1.3f);
-    wheelbase = xf - xr;
-    front_arm = wheelbase * (1.0 - GfParmGetNum(car->_carHandle, SECT_CAR, PRM_FRWEIGHTREP,
-                                                nullptr, 0.5f));
-    // GfParmGetNum gives SI units: rad/s for the rpm figures
-    eng_brake = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_ENGBRKCOEFF, nullptr, 0.33f);
-    tickover = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_TICKOVER, nullptr, 94.0f);
-    revs_max = GfParmGetNum(car->_carHandle, SECT_ENGINE, PRM_REVSMAX, nullptr, 1047.0f);
-    const char *dt = GfParmGetStr(car->_carHandle, SECT_DRIVETRAIN, PRM_TYPE, VAL_TRANS_RWD);
-    bool fwd = strcmp(dt, VAL_TRANS_FWD) == 0, awd = strcmp(dt, VAL_TRANS_4WD) == 0;
-    for (int i = 0; i < 4; i++) driven[i] = awd || (i < 2 ? fwd : !fwd);
-    slip_peak = peak_slip(car, SECT_REARRGTWHEEL);
-    front_slip_peak = peak_slip(car, SECT_FRNTRGTWHEEL);
-    const char *lg = getenv("RACINGLINE_LOG");
-    if (lg && *lg) {
-        logf = fopen(lg, "w");
-        if (logf) fprintf(logf, "t_s,lap,dist_m,x_m,y_m,yaw_rad,v_mps,ax_mps2,ay_mps2,gear,rpm,"
-                                "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
-                                "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s,"
-                                "slip_x,slip_y,v_ref_mps,race_pos,offset_m,gap_ahead_m,"
-                                "contacts,leader_slot,leader_laps,near_gap_m,near_lat_m\n");
-    }
-    if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
-    last_laps = car->_laps;
-}
-
-void drive(int index, tCarElt *car, tSituation *s) {
-    memset(&car->ctrl, 0, sizeof(tCarCtrl));
-    bool broken = !std::isfinite(car->_pos_X) || !std::isfinite(car->_pos_Y);
-    if ((max_time > 0.0 && s->currentTime > max_time) || broken) {
-        // stuck or far too slow (TORCS would go on until the laps are done), or the car's
-        // state gone to NaN after a violent crash (simuv2 then crawls): stop here; the log
-        // tells what happened
-        if (logf) fclose(logf);
-        _exit(EXIT_TIMED_OUT);
-    }
-    if (!have_line) {
-        car->_brakeCmd = 1.0;
-        return;
-    }
-    double vx_g = car->_speed_X, vy_g = car->_speed_Y;
-    double v = hypot(vx_g, vy_g);
-    double sc = 0.0, lat = 0.0;
-    size_t seg = 0;
-    project(car->_pos_X, car->_pos_Y, sc, lat, seg);
-    // speed
-    double sp = sc + std::max(v, 1.0) * T_PREVIEW;
-    double scale = speed_scale * (car->_laps <= 1 ? LAP1_SCALE : 1.0);
-    double v_ref = at(line.v, sp) * scale;
-    double a_ff = at(line.accel, sp) * scale * scale;
-    double cap = s->_ncars > 1 ? traffic(car, s, v, sc, lat, seg, v_ref) : 1e9;
-    if (cap < v_ref) {  // a car ahead: no faster than lets the robot brake to its speed
-        v_ref = cap;
-        a_ff = std::min(a_ff, 0.0);
-    }
-    lat -= offset;  // the robot steers for its line moved over by the pass's offset
-    v_ref_log = v_ref;
-    double u = K_V * (v_ref - v) + a_ff / A_NORM + speed_int;
-    // the integral holds the plan's speed where drag and cornering take pedal that the
-    // feed-forward does not give; it stops while the pedal is beyond its range (anti-windup)
-    if ((u < 1.0 || v_ref < v) && (u > -1.0 || v_ref > v) && v > 5.0)
-        speed_int = std::max(-I_MAX, std::min(I_MAX, speed_int + K_I * (v_ref - v) *
-                                                             s->deltaTime));
-    // the throttle at which simuv2's engine neither drives nor brakes: off the throttle the
-    // engine would brake the driven wheels alone (a rear-drive car steps out mid-corner), so
-    // the brakes, with their front/rear balance, do all the slowing
-    double kb = eng_brake * (car->_enginerpm - tickover) / std::max(1.0, revs_max - tickover);
-    double neutral = kb > 0 ? kb / (1.0 + kb) : 0.0;
-    double ay_plan = v_ref * v_ref * fabs(at(line.kappa, sp));
-    if (FULL_AY > 0.0 && v < v_ref && a_ff >= 0.0 && ay_plan < FULL_AY) u = 1.0;
-    double throttle = neutral, brake = 0.0;
-    if (u >= 0) throttle = std::max(neutral, std::min(1.0, u)); else brake = std::min(1.0, -u);
-    // ABS: ease the brake when a wheel turns much slower than the car moves
-    if (brake > 0 && v > 3.0) {
-        double slip = 0.0;
-        for (int i = 0; i < 4; i++) slip = std::max(slip, v - car->_wheelSpinVel(i) *
-                                                     car->_wheelRadius(i));
-        if (slip > 2.0) brake *= 0.6;
-    }
-    // traction control in slip space: simuv2 splits a tyre's force between the directions in
-    // proportion to its longitudinal and side slips, so a driven wheel's spin takes side force
-    // away; its longitudinal slip is kept inside TC_FRAC of the friction circle left by its
-    // side slip
-    tc_sx = tc_sy = 0.0;
-    if (throttle > neutral && v > 3.0) {
-        double excess = -1.0;
-        for (int i = 0; i < 4; i++) {
-            if (!driven[i]) continue;
-            double sx = -car->_wheelSlipAccel(i) / v, sy = fabs(car->_wheelSlipSide(i)) / v;
-            double room = TC_FRAC * sqrt(std::max(slip_peak * slip_peak - sy * sy,
-                                                  0.0625 * slip_peak * slip_peak));
-            excess = std::max(excess, sx - room);
-            tc_sx = std::max(tc_sx, sx);
-            tc_sy = std::max(tc_sy, sy);
+        // steering: curvature feed-forward plus lookahead feedback on the course
+        double ks = at(line.kappa, sc + v * T_STEER);
+        // running wide of the line in a curve (understeer on the way out): lift
+        double wide = ks > 0.002 ? -lat : (ks < -0.002 ? lat : 0.0);
+        if (wide > OUT0 && throttle > neutral && v > LIFT_V)
+            throttle = neutral + (throttle - neutral) * std::max(0.0, 1.0 - (wide - OUT0) / OUT_RANGE);
+        double h0 = line.heading[seg], h1 = line.heading[(seg + 1) % line.x.size()];
+        double f = (sc - line.s[seg]) / (line.s[seg + 1] - line.s[seg]);
+        double hd = h0 + f * wrap(h1 - h0);
+        double course = v > 5.0 ? atan2(vy_g, vx_g) : car->_yaw;
+        double dpsi = wrap(course - hd);
+        // the feedback saturates: far from the line (the grid, after a slide) the car merges back
+        // at a bounded angle instead of swerving at full lock
+        double lat_c = std::max(-LAT_CAP, std::min(LAT_CAP, lat));
+        double fb = K_P * (lat_c + X_LA * dpsi);
+        fb = std::max(-FB_CAP, std::min(FB_CAP, fb));
+        // yaw-rate feedback: a car turning faster than its path (oversteer) is steered out
+        double yaw_err = car->_yaw_rate - v * ks;
+        double slip_ff = std::max(-SLIP_CAP, std::min(SLIP_CAP, K_AY * v * v * ks));
+        double delta = atan(wheelbase * ks) + slip_ff - fb - K_R * yaw_err;
+        // the front tyres' slip angle (the steering against the direction the front axle moves)
+        // kept within FRONT_SLIP of their peak's: beyond the peak of simuv2's magic formula more
+        // steering takes side force away and scrubs speed (the feedback would wind it to full lock)
+        if (FRONT_SLIP > 0.0 && car->_speed_x > FRONT_SLIP_V) {
+            double beta_f = atan2(car->_speed_y + front_arm * car->_yaw_rate, car->_speed_x);
+            double a_max = FRONT_SLIP * asin(std::min(front_slip_peak, 1.0));
+            delta = std::max(beta_f - a_max, std::min(beta_f + a_max, delta));
         }
-        if (excess > 0.0)
-            throttle = neutral + (throttle - neutral) * std::max(0.0, 1.0 - excess / TC_RANGE);
-    }
-    // steering: curvature feed-forward plus lookahead feedback on the course
-    double ks = at(line.kappa, sc + v * T_STEER);
-    // running wide of the line in a curve (understeer on the way out): lift
-    double wide = ks > 0.002 ? -lat : (ks < -0.002 ? lat : 0.0);
-    if (wide > OUT0 && throttle > neutral && v > LIFT_V)
-        throttle = neutral + (throttle - neutral) * std::max(0.0, 1.0 - (wide - OUT0) / OUT_RANGE);
-    double h0 = line.heading[seg], h1 = line.heading[(seg + 1) % line.x.size()];
-    double f = (sc - line.s[seg]) / (line.s[seg + 1] - line.s[seg]);
-    double hd = h0 + f * wrap(h1 - h0);
-    double course = v > 5.0 ? atan2(vy_g, vx_g) : car->_yaw;
-    double dpsi = wrap(course - hd);
-    // the feedback saturates: far from the line (the grid, after a slide) the car merges back
-    // at a bounded angle instead of swerving at full lock
-    double lat_c = std::max(-LAT_CAP, std::min(LAT_CAP, lat));
-    double fb = K_P * (lat_c + X_LA * dpsi);
-    fb = std::max(-FB_CAP, std::min(FB_CAP, fb));
-    // yaw-rate feedback: a car turning faster than its path (oversteer) is steered out
-    double yaw_err = car->_yaw_rate - v * ks;
-    double slip_ff = std::max(-SLIP_CAP, std::min(SLIP_CAP, K_AY * v * v * ks));
-    double delta = atan(wheelbase * ks) + slip_ff - fb - K_R * yaw_err;
-    // the front tyres' slip angle (the steering against the direction the front axle moves)
-    // kept within FRONT_SLIP of their peak's: beyond the peak of simuv2's magic formula more
-    // steering takes side force away and scrubs speed (the feedback would wind it to full lock)
-    if (FRONT_SLIP > 0.0 && car->_speed_x > FRONT_SLIP_V) {
-        double beta_f = atan2(car->_speed_y + front_arm * car->_yaw_rate, car->_speed_x);
-        double a_max = FRONT_SLIP * asin(std::min(front_slip_peak, 1.0));
-        delta = std::max(beta_f - a_max, std::min(beta_f + a_max, delta));
-    }
-    // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
-    // it lands straight
-    double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
-    if (ride0 < 0.0) ride0 = clearance;  // the first call: at rest on the grid
-    air = clearance - ride0;
-    if (air > AIR_M) {
-        delta = wrap(course - car->_yaw);
-        throttle = neutral;
-        brake = 0.0;
-        landed_at = s->currentTime;
-    } else if (s->currentTime - landed_at < LANDING_S) {
-        // just landed: back onto the line gently (a full correction at once spins the car)
-        delta = atan(wheelbase * ks) - LANDING_GAIN * fb;
-    }
-    double steer = delta / car->_steerLock;
-    car->_steerCmd = (tdble)std::max(-1.0, std::min(1.0, steer));
-    car->_accelCmd = (tdble)throttle;
-    car->_brakeCmd = (tdble)brake;
-    car->_gearCmd = shift(car);
-    // in a race with others, a car stuck (off the track after a knock, against a wall or a
-    // car) backs out: STUCK_S below 1 m/s away from its line or across it, then up to
-    // REVERSE_S in reverse, steering its nose towards the line's heading
-    if (s->_ncars > 1 && s->currentTime > 3.0) {
-        bool off_line = fabs(lat) > 2.0 || fabs(wrap(car->_yaw - hd)) > 0.6;
-        if (s->currentTime < reverse_until) {
-            double turn = wrap(hd - car->_yaw);
-            car->_gearCmd = -1;
-            car->_steerCmd = (tdble)(turn > 0.0 ? -1.0 : 1.0);
-            car->_accelCmd = 0.5;
-            car->_brakeCmd = 0.0;
-            if (fabs(turn) < 0.3 && fabs(lat) < 2.0) reverse_until = -1.0;
-        } else if (v < 1.0 && off_line) {
-            stuck_time += s->deltaTime;
-            if (stuck_time > STUCK_S) {
-                reverse_until = s->currentTime + REVERSE_S;
+        // airborne (a crest, a jump): wheels along the car's course, no drive, no brakes, so that
+        // it lands straight
+        double clearance = car->_pos_Z - RtTrackHeightL(&car->_trkPos);
+        if (ride0 < 0.0) ride0 = clearance;  // the first call: at rest on the grid
+        air = clearance - ride0;
+        if (air > AIR_M) {
+            delta = wrap(course - car->_yaw);
+            throttle = neutral;
+            brake = 0.0;
+            landed_at = s->currentTime;
+        } else if (s->currentTime - landed_at < LANDING_S) {
+            // just landed: back onto the line gently (a full correction at once spins the car)
+            delta = atan(wheelbase * ks) - LANDING_GAIN * fb;
+        }
+        double steer = delta / car->_steerLock;
+        car->_steerCmd = (tdble)std::max(-1.0, std::min(1.0, steer));
+        car->_accelCmd = (tdble)throttle;
+        car->_brakeCmd = (tdble)brake;
+        car->_gearCmd = shift(car);
+        // in a race with others, a car stuck (off the track after a knock, against a wall or a
+        // car) backs out: STUCK_S below 1 m/s away from its line or across it, then up to
+        // REVERSE_S in reverse, steering its nose towards the line's heading
+        if (s->_ncars > 1 && s->currentTime > 3.0) {
+            bool off_line = fabs(lat) > 2.0 || fabs(wrap(car->_yaw - hd)) > 0.6;
+            if (s->currentTime < reverse_until) {
+                double turn = wrap(hd - car->_yaw);
+                car->_gearCmd = -1;
+                car->_steerCmd = (tdble)(turn > 0.0 ? -1.0 : 1.0);
+                car->_accelCmd = 0.5;
+                car->_brakeCmd = 0.0;
+                if (fabs(turn) < 0.3 && fabs(lat) < 2.0) reverse_until = -1.0;
+            } else if (v < 1.0 && off_line) {
+                stuck_time += s->deltaTime;
+                if (stuck_time > STUCK_S) {
+                    reverse_until = s->currentTime + REVERSE_S;
+                    stuck_time = 0.0;
+                }
+            } else {
                 stuck_time = 0.0;
             }
+        }
+        // the clutch slips for the start only
+        if (car->_gear <= 1 && v < 15.0) {
+            clutch_time += s->deltaTime;
+            car->_clutchCmd = (tdble)std::max(0.0, 0.7 - clutch_time);
         } else {
-            stuck_time = 0.0;
+            car->_clutchCmd = 0.0;
+        }
+        // the footprint: each corner of the car against the main track's edges
+        for (int i = 0; i < 4; i++) {
+            tTrkLocPos p;
+            RtTrackGlobal2Local(car->_trkPos.seg, car->_corner_x(i), car->_corner_y(i), &p,
+                                TR_LPOS_MAIN);
+            edge_min = std::min(edge_min, (double)std::min(p.toLeft, p.toRight));
+            edge_win = std::min(edge_win, (double)std::min(p.toLeft, p.toRight));
+        }
+        if (logf) {
+            bool lap_done = car->_laps != last_laps;
+            bool lead_lap = s->cars[0]->_laps != last_lead_laps;  // the leader's line: who led
+            last_lead_laps = s->cars[0]->_laps;
+            if (lap_done || lead_lap || s->currentTime - last_log >= 0.1) {
+                last_log = s->currentTime;
+                last_laps = car->_laps;
+                fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
+                        "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,"
+                        "%.3f,%d,%d,%d,%.2f,%.2f\n",
+                        s->currentTime, car->_laps,
+                        car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
+                        car->_accel_x, car->_accel_y, car->_gear,
+                        car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
+                        car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
+                        edge_win, edge_min, air, car->_dammage, car->_lastLapTime,
+                        car->_bestLapTime, tc_sx, tc_sy, v_ref_log, car->_pos, offset,
+                        gap_ahead, contacts, s->cars[0]->index, s->cars[0]->_laps,
+                        std::min(near_gap, 999.0), near_lat);
+                edge_win = 1e9;
+                if (lap_done) fflush(logf);
+            }
         }
     }
-    // the clutch slips for the start only
-    if (car->_gear <= 1 && v < 15.0) {
-        clutch_time += s->deltaTime;
-        car->_clutchCmd = (tdble)std::max(0.0, 0.7 - clutch_time);
-    } else {
-        car->_clutchCmd = 0.0;
+
+    void endRace(int index, tCarElt *car, tSituation *s) {
+        if (logf) { fclose(logf); logf = nullptr; }
     }
-    // the footprint: each corner of the car against the main track's edges
-    for (int i = 0; i < 4; i++) {
-        tTrkLocPos p;
-        RtTrackGlobal2Local(car->_trkPos.seg, car->_corner_x(i), car->_corner_y(i), &p,
-                            TR_LPOS_MAIN);
-        edge_min = std::min(edge_min, (double)std::min(p.toLeft, p.toRight));
-        edge_win = std::min(edge_win, (double)std::min(p.toLeft, p.toRight));
+
+    void shutdownRobot(int index) {
+        if (logf) { fclose(logf); logf = nullptr; }
     }
-    if (logf) {
-        bool lap_done = car->_laps != last_laps;
-        bool lead_lap = s->cars[0]->_laps != last_lead_laps;  // the leader's line: who led
-        last_lead_laps = s->cars[0]->_laps;
-        if (lap_done || lead_lap || s->currentTime - last_log >= 0.1) {
-            last_log = s->currentTime;
-            last_laps = car->_laps;
-            fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
-                    "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,"
-                    "%.3f,%d,%d,%d,%.2f,%.2f\n",
-                    s->currentTime, car->_laps,
-                    car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
-                    car->_accel_x, car->_accel_y, car->_gear,
-                    car->_enginerpm * 30.0 / M_PI, throttle, brake, car->_steerCmd, lat,
-                    car->_trkPos.toMiddle, car->_trkPos.toLeft, car->_trkPos.toRight,
-                    edge_win, edge_min, air, car->_dammage, car->_lastLapTime,
-                    car->_bestLapTime, tc_sx, tc_sy, v_ref_log, car->_pos, offset,
-                    gap_ahead, contacts, s->cars[0]->index, s->cars[0]->_laps,
-                    std::min(near_gap, 999.0), near_lat);
-            edge_win = 1e9;
-            if (lap_done) fflush(logf);
-        }
-    }
+};
+
+Bot *bots[MAX_BOTS + 1] = {nullptr};
+
+Bot &bot(int index) {
+    if (index < 1 || index > MAX_BOTS) index = 1;
+    if (!bots[index]) bots[index] = new Bot(index);
+    return *bots[index];
 }
 
-void endRace(int index, tCarElt *car, tSituation *s) {
-    if (logf) { fclose(logf); logf = nullptr; }
+void close_all_logs() {
+    for (Bot *b : bots)
+        if (b && b->logf) { fclose(b->logf); b->logf = nullptr; }
 }
 
-void shutdownRobot(int index) {
-    if (logf) { fclose(logf); logf = nullptr; }
+void rbInitTrack(int index, tTrack *track, void *carHandle, void **carParmHandle,
+                 tSituation *s) {
+    bot(index).initTrack(index, track, carHandle, carParmHandle, s);
 }
+void rbNewRace(int index, tCarElt *car, tSituation *s) { bot(index).newRace(index, car, s); }
+void rbDrive(int index, tCarElt *car, tSituation *s) { bot(index).drive(index, car, s); }
+void rbEndRace(int index, tCarElt *car, tSituation *s) { bot(index).endRace(index, car, s); }
+void rbShutdown(int index) { bot(index).shutdownRobot(index); }
 
 int initFuncPt(int index, void *pt) {
     tRobotItf *itf = (tRobotItf *)pt;
-    itf->rbNewTrack = initTrack;
-    itf->rbNewRace = newRace;
-    itf->rbDrive = drive;
+    itf->rbNewTrack = rbInitTrack;
+    itf->rbNewRace = rbNewRace;
+    itf->rbDrive = rbDrive;
     itf->rbPitCmd = nullptr;
-    itf->rbEndRace = endRace;
-    itf->rbShutdown = shutdownRobot;
+    itf->rbEndRace = rbEndRace;
+    itf->rbShutdown = rbShutdown;
     itf->index = index;
     return 0;
 }
@@ -776,11 +811,14 @@ int initFuncPt(int index, void *pt) {
 }  // namespace
 
 extern "C" int racingline(tModInfo *modInfo) {
-    memset(modInfo, 0, 10 * sizeof(tModInfo));
-    modInfo->name = strdup("racingline");
-    modInfo->desc = strdup("racingline: follows the line racingline optimized for the car");
-    modInfo->fctInit = initFuncPt;
-    modInfo->gfId = ROB_IDENT;
-    modInfo->index = 1;
+    memset(modInfo, 0, MAX_BOTS * sizeof(tModInfo));
+    for (int i = 0; i < MAX_BOTS; i++) {
+        std::string name = i == 0 ? "racingline" : "racingline " + std::to_string(i + 1);
+        modInfo[i].name = strdup(name.c_str());
+        modInfo[i].desc = strdup("racingline: follows the line racingline optimized for the car");
+        modInfo[i].fctInit = initFuncPt;
+        modInfo[i].gfId = ROB_IDENT;
+        modInfo[i].index = i + 1;
+    }
     return 0;
 }
