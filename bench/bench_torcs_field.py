@@ -71,7 +71,7 @@ def main() -> None:
                 print(f"{name} / {car_name}: {err}", file=out)
                 continue
             rows = ft.rows()
-            ours = next(r for r in rows if r["module"] == "racingline")
+            ours = next(r for r in rows if r["module"] == "racingline" and r["index"] == 1)
             if ours["position"] == 1 and len(rows) > 1 and rows[1]["laps"] == ours["laps"] \
                     and rows[1]["total_time_s"] is not None:
                 gap = rows[1]["total_time_s"] - ours["total_time_s"]

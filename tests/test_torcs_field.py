@@ -23,7 +23,7 @@ from racingline.torcs.field import (
 )
 from racingline.torcs.install import DATADIR
 from racingline.torcs.race import parse_teammates
-from racingline.torcs.run import env_suffix, robot_sections, robot_xml
+from racingline.torcs.run import env_suffix, read_log, robot_sections, robot_xml
 
 
 def test_field_syntax():
@@ -187,3 +187,14 @@ def test_two_racingline_cars_race_on_their_own_lines_without_touching(capsys):
     for row in ours.values():
         assert row["laps"] == 3 and row["damage"] == 0 and row["contacts"] == 0
     assert ours["racingline"]["best_lap_s"] != ours["racingline 2"]["best_lap_s"]
+
+
+def test_a_log_cut_short_by_a_crash_loses_only_its_last_row(tmp_path):
+    """TORCS ending mid-row (a crash before the robot's buffer is written out) leaves a last
+    row with fewer columns: it is dropped, the rest read; a whole log reads as it is."""
+    path = tmp_path / "telemetry.csv"
+    path.write_text("t_s,lap,v_mps\n0.0,1,0.0\n0.1,1,1.5\n0.2,1,3.0\n0.3,1")
+    log = read_log(path)
+    assert list(log["t_s"]) == [0.0, 0.1, 0.2] and list(log["v_mps"]) == [0.0, 1.5, 3.0]
+    path.write_text("t_s,lap,v_mps\n0.0,1,0.0\n0.1,1,1.5\n")
+    assert list(read_log(path)["v_mps"]) == [0.0, 1.5]

@@ -178,9 +178,15 @@ def _parse_ranks(home: Path) -> list[dict[str, str]]:
 
 
 def read_log(path: Path) -> dict[str, np.ndarray] | None:
+    """racingline's telemetry log as columns; a last row cut short (TORCS ended before the
+    robot's buffer was written out: a crash) is left out."""
     if not path.exists() or path.stat().st_size == 0:
         return None
-    data = np.genfromtxt(path, delimiter=",", names=True)
+    lines = path.read_text().splitlines()
+    width = lines[0].count(",")
+    if lines[-1].count(",") != width:
+        lines = lines[:-1]
+    data = np.genfromtxt(lines, delimiter=",", names=True)
     if data.size < 2:
         return None
     return {name: np.atleast_1d(data[name]) for name in data.dtype.names}

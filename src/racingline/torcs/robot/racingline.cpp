@@ -258,6 +258,12 @@ struct Bot {
     double PASS_AHEAD_M = 30.0;   // m: beyond the pass, gentle still
     double PASS_MAX_M = 400.0;    // m: no pass that takes longer than this
     double PASS_DV = 1.0;         // m/s: no pass without this much more speed
+    double SLOW_FRAC = 0.5;       // a car slower than this share of the robot's speed or 3 m/s
+                                  // (crashed, spun or stuck) is passed wherever there is room,
+                                  // the line gentle or not, SLOW_SIDE_M beside it
+    double SLOW_SIDE_M = 0.3;
+    const double SLOW_AFTER_S = 8.0;      // s: not at the start, where every car is slow
+    const double SLOW_SQUEEZE_MPS = 8.0;  // m/s: squeezed by a slow car, 3 m/s less than this
     double PASS_AY = 0.0;         // m/s^2: with it, a pass where the plan's lateral acceleration
                                   // stays below this instead of the curvature below PASS_KAPPA
     double OFFSET_RATE = 3.0;   // m/s: how fast the robot moves across the track
@@ -303,10 +309,13 @@ struct Bot {
     // whether a pass of a car `gap` ahead (its centre, along the line) at speed vo can be done
     // on a gentle stretch: at the plan's speed v_ref the robot is PASS_CLEAR_M past it after
     // D = v (gap + len + PASS_CLEAR_M) / (v_ref - vo), and the line stays gentler than
-    // PASS_KAPPA over D and PASS_AHEAD_M more (at most PASS_MAX_M in all)
-    bool pass_feasible(double sc, double v, double v_ref, double vo, double gap, double len) {
+    // PASS_KAPPA over D and PASS_AHEAD_M more (at most PASS_MAX_M in all); a car slower than
+    // SLOW_FRAC of the robot's speed anywhere
+    bool pass_feasible(double sc, double v, double v_ref, double vo, double gap, double len,
+                       bool slow) {
         double dv = v_ref - vo;
         if (dv < PASS_DV) return false;
+        if (slow) return true;
         double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
         if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
         if (PASS_AY > 0.0) return line_max(sc, d + PASS_AHEAD_M, true) < PASS_AY;
@@ -321,7 +330,7 @@ struct Bot {
                    double v_ref) {
         double len = car->_dimension_x, wid = car->_dimension_y;
         double cap = 1e9, target = 0.0;
-        bool hold = false, side = false;
+        bool hold = false, side = false, side_fast = false;
         double lb = -1e9, ub = 1e9, squeeze_v = 1e9;  // the bounds cars alongside set
         gap_ahead = -1.0;
         near_gap = 1e9;
@@ -343,6 +352,11 @@ struct Bot {
             double gap = fmod(so - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
             double vo = hypot(o->_speed_X, o->_speed_Y);
             if (fabs(gap) < fabs(near_gap)) { near_gap = gap; near_lat = lo; }
+            // a car crashed, spun or stuck (after the start, when all are slow): passed
+            // wherever there is room, SLOW_SIDE_M beside it, up to the track's edge
+            bool slow = s->currentTime > SLOW_AFTER_S && vo < std::max(3.0, SLOW_FRAC * v);
+            double side_m = slow ? SLOW_SIDE_M : PASS_SIDE_M;
+            double rl = room_l + (slow ? EDGE_M : 0.0), rr = room_r - (slow ? EDGE_M : 0.0);
             // where it will be in T_PRED, from its last sighting (a car crossing the track, a
             // car closing in): the checks below take the nearer of now and then
             double lo_p = lo, gap_p = gap;
@@ -366,14 +380,15 @@ struct Bot {
                 if (gap < -len - PASS_CLEAR_M) {
                     pass_car = -1;  // passed
                 } else {
-                    double want = lo + pass_dir * (wid + PASS_SIDE_M);
-                    bool room = pass_dir > 0 ? want <= room_l : want >= room_r;
+                    double want = lo + pass_dir * (wid + side_m);
+                    bool room = pass_dir > 0 ? want <= rl : want >= rr;
                     bool alongside = gap < len + 1.0;
-                    if (!alongside && (!room || !pass_feasible(sc, v, v_ref, vo, gap, len))) {
+                    if (!alongside &&
+                        (!room || !pass_feasible(sc, v, v_ref, vo, gap, len, slow))) {
                         pass_car = -1;  // given up: back in behind it
                     } else {
                         passing = true;
-                        target = room ? want : (pass_dir > 0 ? room_l : room_r);
+                        target = room ? want : (pass_dir > 0 ? rl : rr);
                         if (!now || alongside) continue;
                     }
                 }
@@ -384,14 +399,15 @@ struct Bot {
                 // from it where there is room, else dropping back; keep the offset if the car
                 // is between it and the line
                 double sep = lo - lat, sep_p = lo_p - lat;
-                if (std::min(fabs(sep), fabs(sep_p)) < wid + PASS_SIDE_M || sep * sep_p < 0.0) {
+                if (std::min(fabs(sep), fabs(sep_p)) < wid + side_m || sep * sep_p < 0.0) {
                     // a bound on the robot's offset on the side it is: never towards the car
                     side = true;
-                    if (sep > 0.0) ub = std::min(ub, std::min(lo, lo_p) - wid - PASS_SIDE_M);
-                    else lb = std::max(lb, std::max(lo, lo_p) + wid + PASS_SIDE_M);
-                    if (gap > 0.0) squeeze_v = std::min(squeeze_v, vo);
+                    if (sep > 0.0) ub = std::min(ub, std::min(lo, lo_p) - wid - side_m);
+                    else lb = std::max(lb, std::max(lo, lo_p) + wid + side_m);
+                    if (gap > 0.0) squeeze_v = std::min(squeeze_v, slow ? SLOW_SQUEEZE_MPS : vo);
+                    if (!slow) side_fast = true;
                 }
-                if ((lo - offset) * (0.0 - offset) > 0.0 && fabs(lo - offset) < wid + PASS_SIDE_M)
+                if ((lo - offset) * (0.0 - offset) > 0.0 && fabs(lo - offset) < wid + side_m)
                     hold = true;
                 if (beside_now) continue;
             }
@@ -400,9 +416,9 @@ struct Bot {
             double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
             if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
             if (pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
-                pass_feasible(sc, v, v_ref, vo, gap, len)) {
-                double left = lo + wid + PASS_SIDE_M, right = lo - wid - PASS_SIDE_M;
-                bool ok_l = left <= room_l, ok_r = right >= room_r;
+                pass_feasible(sc, v, v_ref, vo, gap, len, slow)) {
+                double left = lo + wid + side_m, right = lo - wid - side_m;
+                bool ok_l = left <= rl, ok_r = right >= rr;
                 if (ok_l || ok_r) {
                     pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
                     pass_car = o->index;
@@ -418,8 +434,8 @@ struct Bot {
         if (side) {
             // keep clear of the cars alongside; squeezed (no room between them, or between
             // one and an edge), drop back behind the one ahead
-            lb = std::max(lb, room_r);
-            ub = std::min(ub, room_l);
+            lb = std::max(lb, side_fast ? room_r : room_r - EDGE_M);
+            ub = std::min(ub, side_fast ? room_l : room_l + EDGE_M);
             if (lb <= ub) target = std::max(lb, std::min(ub, target));
             else cap = std::min(cap, std::max(0.0, std::min(squeeze_v, v) - 3.0));
         }
@@ -529,6 +545,8 @@ struct Bot {
                     else if (k == "PASS_MAX_M") PASS_MAX_M = val;
                     else if (k == "PASS_DV") PASS_DV = val;
                     else if (k == "PASS_AY") PASS_AY = val;
+                    else if (k == "SLOW_FRAC") SLOW_FRAC = val;
+                    else if (k == "SLOW_SIDE_M") SLOW_SIDE_M = val;
                     else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
                 }
                 pos = end + 1;
@@ -614,6 +632,14 @@ struct Bot {
             a_ff = std::min(a_ff, 0.0);
         }
         lat -= offset;  // the robot steers for its line moved over by the pass's offset
+        // moved to the inside of a curve the radius is shorter: the plan's lateral
+        // acceleration there is kept (v^2 (1 / R) stays, R less the offset)
+        double k_off = at(line.kappa, sp);
+        if (offset * k_off > 0.0) {
+            double f_in = sqrt(std::max(0.25, 1.0 - fabs(offset * k_off)));
+            v_ref *= f_in;
+            a_ff *= f_in * f_in;
+        }
         v_ref_log = v_ref;
         double u = K_V * (v_ref - v) + a_ff / A_NORM + speed_int;
         // the integral holds the plan's speed where drag and cornering take pedal that the
