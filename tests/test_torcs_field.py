@@ -198,3 +198,20 @@ def test_a_log_cut_short_by_a_crash_loses_only_its_last_row(tmp_path):
     assert list(log["t_s"]) == [0.0, 0.1, 0.2] and list(log["v_mps"]) == [0.0, 1.5, 3.0]
     path.write_text("t_s,lap,v_mps\n0.0,1,0.0\n0.1,1,1.5\n")
     assert list(read_log(path)["v_mps"]) == [0.0, 1.5]
+
+
+def test_racingline_wins_a_short_race_from_the_back_without_a_scratch(capsys):
+    """g-track-1 in car1-ow1, 10 laps with the default field (inferno and olethros, two of
+    each), racingline's car from the last slot at its plan's grip (no calibration): first
+    at the line, with no damage and no contact, having passed the cars ahead of it."""
+    set_up_torcs()
+    argv = ["torcs", "race", "g-track-1", "--car", "car1-ow1", "--field", "default",
+            "--laps", "10", "--grip", "0.81", "--wings-deg", "best", "--json"]
+    assert main(argv) == 0
+    res = json.loads(capsys.readouterr().out)
+    first = res["finish"][0]
+    assert res["grid_slot"] == 5 and len(res["finish"]) == 5
+    assert first["module"] == "racingline" and first["laps"] == 10
+    assert first["damage"] == 0 and first["contacts"] == 0 and first["overtakes"] >= 4
+    second = res["finish"][1]
+    assert second["laps"] == 10 and second["total_time_s"] > first["total_time_s"]

@@ -275,6 +275,13 @@ struct Bot {
     double offset = 0.0;              // the robot's lateral offset from its line (left +)
     const double PASS_CLEAR_M = 3.0;  // m: a pass is done when the car passed is this far behind
     int pass_car = -1;                // the car being passed (its tCarElt index), -1: none
+    double pass_bz = -1.0;            // a braking-zone pass: where the braking begins (line s)
+    const double INSIDE_LOOK_M = 120.0;  // m: the inside of a curve this far ahead slows it
+    double BZ_PASS = 0.0;         // 1: passes on the inside into a braking zone (off: 0)
+    const double BZ_GAP_M = 25.0;     // m: a braking-zone pass begins this close behind a car
+    const double BZ_LOOK_M = 150.0;   // m: the braking zone's start at most this far ahead,
+    const double BZ_MIN_M = 20.0;     // and at least this far (time to move over)
+    const double BZ_DECEL = 3.0;      // m/s^2: the plan braking at least this hard
     double pass_dir = 1.0;            // the side it is passed on (+1: its left)
     double gap_ahead = -1.0;          // the gap to the car ahead on its path (log; -1: none)
     double near_gap = 1e9, near_lat = 0.0;  // the nearest car's gap along the line and offset
@@ -320,6 +327,29 @@ struct Bot {
         if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
         if (PASS_AY > 0.0) return line_max(sc, d + PASS_AHEAD_M, true) < PASS_AY;
         return line_max(sc, d + PASS_AHEAD_M, false) < PASS_KAPPA;
+    }
+
+    // how far s lies ahead of sc along the line (negative: behind), within half a lap
+    double ahead_of(double sc, double s) {
+        return fmod(s - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
+    }
+
+    // the next braking zone from sc: where the plan first brakes harder than BZ_DECEL, from
+    // BZ_MIN_M to BZ_LOOK_M ahead with a gentle line (PASS_KAPPA) up to it, and the signed
+    // curvature of its corner (the largest within 120 m of its start)
+    bool braking_zone(double sc, double &bz, double &k_c) {
+        for (double d = 0.0; d <= BZ_LOOK_M; d += 2.0) {
+            if (at(line.accel, sc + d) >= -BZ_DECEL) continue;
+            if (d < BZ_MIN_M || line_max(sc, d, false) >= PASS_KAPPA) return false;
+            bz = d;
+            k_c = 0.0;
+            for (double x = 0.0; x <= 120.0; x += 2.0) {
+                double k = at(line.kappa, sc + d + x);
+                if (fabs(k) > fabs(k_c)) k_c = k;
+            }
+            return fabs(k_c) >= PASS_KAPPA;
+        }
+        return false;
     }
 
     // the speed cap the cars ahead set and the offset the robot steers for; updates `offset`.
@@ -383,8 +413,10 @@ struct Bot {
                     double want = lo + pass_dir * (wid + side_m);
                     bool room = pass_dir > 0 ? want <= rl : want >= rr;
                     bool alongside = gap < len + 1.0;
-                    if (!alongside &&
-                        (!room || !pass_feasible(sc, v, v_ref, vo, gap, len, slow))) {
+                    bool feasible = pass_bz >= 0.0
+                        ? ahead_of(sc, pass_bz) > 0.0
+                        : pass_feasible(sc, v, v_ref, vo, gap, len, slow);
+                    if (!alongside && (!room || !feasible)) {
                         pass_car = -1;  // given up: back in behind it
                     } else {
                         passing = true;
@@ -422,9 +454,26 @@ struct Bot {
                 if (ok_l || ok_r) {
                     pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
                     pass_car = o->index;
+                    pass_bz = -1.0;
                     passing = true;
                     target = pass_dir > 0 ? left : right;
                     if (!now) continue;  // out of its way already: no cap from this car
+                }
+            }
+            double bz = 0.0, k_c = 0.0;
+            if (pass_car < 0 && !passing && BZ_PASS > 0.0 && !slow && gap < BZ_GAP_M &&
+                braking_zone(sc, bz, k_c)) {
+                // into a braking zone close behind a car: alongside it on the corner's inside
+                // before the braking begins, the robot's later braking takes the corner
+                double dir = k_c > 0.0 ? 1.0 : -1.0;
+                double want = lo + dir * (wid + PASS_SIDE_M);
+                if (dir > 0 ? want <= room_l : want >= room_r) {
+                    pass_dir = dir;
+                    pass_car = o->index;
+                    pass_bz = fmod(sc + bz, line.length);
+                    passing = true;
+                    target = want;
+                    if (!now) continue;
                 }
             }
             cap = std::min(cap, vc);
@@ -547,6 +596,7 @@ struct Bot {
                     else if (k == "PASS_AY") PASS_AY = val;
                     else if (k == "SLOW_FRAC") SLOW_FRAC = val;
                     else if (k == "SLOW_SIDE_M") SLOW_SIDE_M = val;
+                    else if (k == "BZ_PASS") BZ_PASS = val;
                     else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
                 }
                 pos = end + 1;
@@ -633,12 +683,21 @@ struct Bot {
         }
         lat -= offset;  // the robot steers for its line moved over by the pass's offset
         // moved to the inside of a curve the radius is shorter: the plan's lateral
-        // acceleration there is kept (v^2 (1 / R) stays, R less the offset)
-        double k_off = at(line.kappa, sp);
-        if (offset * k_off > 0.0) {
-            double f_in = sqrt(std::max(0.25, 1.0 - fabs(offset * k_off)));
-            v_ref *= f_in;
-            a_ff *= f_in * f_in;
+        // acceleration there is kept (v^2 (1 / R) stays, R less the offset), and the robot
+        // brakes for that at BRAKE_T from up to INSIDE_LOOK_M ahead
+        if (offset != 0.0) {
+            double v_in = 1e9;
+            for (double x = 0.0; x <= INSIDE_LOOK_M; x += 5.0) {
+                double k = at(line.kappa, sp + x);
+                if (offset * k <= 0.0) continue;
+                double vc = at(line.v, sp + x) * scale *
+                            sqrt(std::max(0.25, 1.0 - fabs(offset * k)));
+                v_in = std::min(v_in, sqrt(vc * vc + 2.0 * BRAKE_T * x));
+            }
+            if (v_in < v_ref) {
+                v_ref = v_in;
+                a_ff = std::min(a_ff, 0.0);
+            }
         }
         v_ref_log = v_ref;
         double u = K_V * (v_ref - v) + a_ff / A_NORM + speed_int;
