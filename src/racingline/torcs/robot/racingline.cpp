@@ -252,6 +252,8 @@ struct Bot {
     // side; a car stuck in a race backs out (STUCK_S, REVERSE_S).
     double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
     double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
+    double LAP1_GAP_M = -1.0;   // m: GAP_M on the first lap (in the pack; < 0: GAP_M), and
+    double LAP1_PASS_S = 0.0;   // s: no pass before this much race time (0: from the start)
     const double LOOK_M = 80.0;       // m: cars this far ahead on the line are seen
     double PASS_SIDE_M = 0.8;   // m: room left beside a car passed
     double PASS_KAPPA = 0.006;  // 1/m: a pass only where the line is gentler than this
@@ -444,10 +446,11 @@ struct Bot {
                 if (beside_now) continue;
             }
             if (gap <= 0.0 || gap > LOOK_M || !(now || ahead)) continue;
-            double free = gap - len - GAP_M;
+            double free = gap - len - (car->_laps <= 1 && LAP1_GAP_M >= 0.0 ? LAP1_GAP_M : GAP_M);
             double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
             if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
-            if (pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
+            bool may_pass = s->currentTime >= LAP1_PASS_S;
+            if (may_pass && pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
                 pass_feasible(sc, v, v_ref, vo, gap, len, slow)) {
                 double left = lo + wid + side_m, right = lo - wid - side_m;
                 bool ok_l = left <= rl, ok_r = right >= rr;
@@ -461,7 +464,8 @@ struct Bot {
                 }
             }
             double bz = 0.0, k_c = 0.0;
-            if (pass_car < 0 && !passing && BZ_PASS > 0.0 && !slow && gap < BZ_GAP_M &&
+            if (may_pass && pass_car < 0 && !passing && BZ_PASS > 0.0 && !slow &&
+                gap < BZ_GAP_M &&
                 braking_zone(sc, bz, k_c)) {
                 // into a braking zone close behind a car: alongside it on the corner's inside
                 // before the braking begins, the robot's later braking takes the corner
@@ -597,6 +601,8 @@ struct Bot {
                     else if (k == "SLOW_FRAC") SLOW_FRAC = val;
                     else if (k == "SLOW_SIDE_M") SLOW_SIDE_M = val;
                     else if (k == "BZ_PASS") BZ_PASS = val;
+                    else if (k == "LAP1_GAP_M") LAP1_GAP_M = val;
+                    else if (k == "LAP1_PASS_S") LAP1_PASS_S = val;
                     else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
                 }
                 pos = end + 1;
