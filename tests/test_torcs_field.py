@@ -202,11 +202,12 @@ def test_a_log_cut_short_by_a_crash_loses_only_its_last_row(tmp_path):
 
 def test_racingline_wins_a_short_race_from_the_back_without_a_scratch(capsys):
     """g-track-1 in car1-ow1, 10 laps with the default field (inferno and olethros, two of
-    each), racingline's car from the last slot at its plan's grip (no calibration): first
-    at the line, with no damage and no contact, having passed the cars ahead of it."""
+    each), racingline's car from the last slot at its plan's grip (no calibration) in the
+    car's own setup: first at the line, with no damage and no contact, having passed the
+    cars ahead of it."""
     set_up_torcs()
     argv = ["torcs", "race", "g-track-1", "--car", "car1-ow1", "--field", "default",
-            "--laps", "10", "--grip", "0.81", "--wings-deg", "best", "--json"]
+            "--laps", "10", "--grip", "0.81", "--wings-deg", "car", "--json"]
     assert main(argv) == 0
     res = json.loads(capsys.readouterr().out)
     first = res["finish"][0]
