@@ -344,13 +344,12 @@ def run_field(torcs: Torcs, track: str, car: str, drivers: list[tuple[str, int]]
                                         module="racingline", idx=1,
                                         drivers=_drivers_xml(drivers)))
         logs = [home / f"telemetry{env_suffix(i)}.csv" for i in range(1, len(racers) + 1)]
-        run_env = _race_env(home, racers[0][1], logs[0], racers[0][0])
+        run_env = _race_env(home, None)
         for i, ((line_csv, env), log) in enumerate(zip(racers, logs, strict=True), start=1):
-            if i > 1:
-                sfx = env_suffix(i)
-                run_env[f"RACINGLINE_LINE{sfx}"] = str(Path(line_csv).resolve())
-                run_env[f"RACINGLINE_LOG{sfx}"] = str(log)
-                run_env.update({k + sfx: v for k, v in env.items()})
+            sfx = env_suffix(i)
+            run_env[f"RACINGLINE_LINE{sfx}"] = str(Path(line_csv).resolve())
+            run_env[f"RACINGLINE_LOG{sfx}"] = str(log)
+            run_env.update({k + sfx: v for k, v in env.items()})
         proc = _torcs(torcs, conf, race, run_env, timeout_s, f"on {track} with a field")
         teles = [read_log(log) for log in logs]
         if proc.returncode == ROBOT_TIMED_OUT:

@@ -383,7 +383,7 @@ struct Bot {
             if (dist < len + 1.0) near_car = true;
             double so = 0.0, lo = 0.0;
             project_at(o->_pos_X, o->_pos_Y, seg, so, lo);
-            double gap = fmod(so - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
+            double gap = ahead_of(sc, so);
             double vo = hypot(o->_speed_X, o->_speed_Y);
             if (fabs(gap) < fabs(near_gap)) { near_gap = gap; near_lat = lo; }
             // a car crashed, spun or stuck (after the start, when all are slow): passed
