@@ -86,6 +86,11 @@ CAR_FINE_SCHEDULE: tuple[tuple[float, int], ...] = ((0.1, 150), (0.03, 500), (0.
 #: the full level's iterations are for this many vertices (Spa, the largest shared track); a
 #: smaller track gets proportionally more (at most twice as many) in about the same time
 BUDGET_VERTICES = 1400
+#: under the car model a 3-D road's value and gradient costs about 1.5 flat ones (its tyre
+#: tables read between two load layers; Mount Panorama's at 5 m: 0.250 against 0.164 ms at
+#: eps 0, 0.396 against 0.28 ms at 0.03), so its full level gets 1 / 1.5 of the iterations,
+#: in about the same time: there, 2 / 3 of them cost +0.003 % of lap time
+CAR_ROAD3_COST = 1.5
 #: c of the preconditioner M = I + c D2^T D2 (D2: second differences of the offsets); the
 #: car model's is stiffer (with its schedule, 20 against 10 took IMS/gt from +0.096 % to
 #: +0.077 % of the NLP and the mean gap of the 39 cases from 0.023 % to 0.022 %)
@@ -202,10 +207,11 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     Without `init`: from the centre line on the coarsest level (halving while more than
     2 * min_points vertices remain, at most `levels` times), each level's stages
     (`coarse_schedule`, then `schedule` on the full level and on every level at most
-    FINE_SPACING_M apart, its iterations scaled by BUDGET_VERTICES / n between 1 and 2; None:
-    the model's, FINE_SCHEDULE and COARSE_SCHEDULE or the car's CAR_*), each
-    finer level from the coarser line by `prolong`, preconditioned with c = `precondition`
-    (0: none; None: PRECONDITION, the car's CAR_PRECONDITION), one L-BFGS memory per level.
+    FINE_SPACING_M apart, its iterations scaled by BUDGET_VERTICES / n between 1 and 2, under
+    the car model on a 3-D road divided by CAR_ROAD3_COST; None: the model's, FINE_SCHEDULE
+    and COARSE_SCHEDULE or the car's CAR_*), each finer level from the coarser line by
+    `prolong`, preconditioned with c = `precondition` (0: none; None: PRECONDITION, the car's
+    CAR_PRECONDITION), one L-BFGS memory per level.
     With `init` (offsets): the full-level stages from it. Returns offsets, value (the
     estimate of that line), iterations, evaluations and levels; never worse than the start.
     `callback(info)` after each stage."""
@@ -220,6 +226,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
                      else schedule, "schedule")
     coarse_stages = _schedule((CAR_COARSE_SCHEDULE if car else COARSE_SCHEDULE)
                               if coarse_schedule is None else coarse_schedule, "coarse_schedule")
+    cost = CAR_ROAD3_COST if car and problem.kernel_args.road.shape[0] > 0 else 1.0
     chain = [problem]
     idxs: list[np.ndarray] = []
     if init is None:
@@ -241,7 +248,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
             o = prolong(chain[level + 1], o, prob, idxs[level])
         solver = TimeMinimizer(prob, memory, precondition)
         full = level == 0 or prob.track.length_m / prob.n <= FINE_SPACING_M
-        scale = min(2.0, max(1.0, BUDGET_VERTICES / prob.n)) if full else 1.0
+        scale = min(2.0, max(1.0, BUDGET_VERTICES / prob.n)) / cost if full else 1.0
         for eps, iters in (fine if full else coarse_stages):
             o, value = solver(o, eps, round(iters * scale))
             if callback is not None:
