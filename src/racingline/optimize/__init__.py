@@ -137,6 +137,7 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
              objective: str = "time", init: str | np.ndarray | None = None,
              mode: str = "flying", seed: int = 0, pins: Sequence[tuple[float, float]] = (),
              callback: ProgressCallback | None = None, model: str = "point-mass",
+             corridor: tuple[np.ndarray, np.ndarray] | None = None,
              **options: Any) -> OptimizeResult:
     """Find the line that minimises `objective` for `vehicle` on `track`.
 
@@ -153,6 +154,9 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     'centerline' (the centre line), offsets, or line points. mode: 'flying', 'standing' or
     'open'. pins: (s_m, offset_m) pairs the line must pass through (the patent's feature):
     the nearest vertex is moved to each station, and the result's track is that track.
+    corridor: (lo_m, hi_m), the lowest and highest offset at each vertex (-inf, inf: no bound):
+    the line is the fastest inside them as well as on the track (a pass line beside another
+    car, `racingline.passing`).
     callback: gets a `Progress` event before the run, at each of the method's steps, and a
     last one with done=True (racingline.console shows them as a progress bar)."""
     spec = registry.get(method)
@@ -163,7 +167,7 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
         track, where = place_stations(track, stations)
         pin_list = tuple((int(i), float(off)) for i, (_, off) in zip(where, pin_list,
                                                                       strict=True))
-    problem = LineProblem(track, vehicle, objective, mode, pin_list, model)
+    problem = LineProblem(track, vehicle, objective, mode, pin_list, model, corridor)
     start = initial_offsets(track, vehicle, init)
     relay = None if callback is None else _Relay(spec, callback)
     seeded = {"seed": seed} if spec.seeded else {}

@@ -230,7 +230,7 @@ def solve_qp(hess: sp.spmatrix, grad: np.ndarray, lo: np.ndarray, hi: np.ndarray
 
 def _start(problem, init: np.ndarray | None) -> np.ndarray:
     if init is None:
-        return problem.track.centerline_offsets(problem.vehicle.width_m)
+        return problem.centre_offsets()
     o = np.asarray(init, dtype=np.float64)
     if o.shape != (problem.n,):
         raise InputError(f"init: needs {problem.n} offsets, got shape {o.shape}")

@@ -100,7 +100,7 @@ def run(problem, init: np.ndarray | None = None, *, population: int = 50,
     n = problem.n
     pop = lo + rng.random((population, n)) * (hi - lo)
     if init is None:
-        init = problem.track.centerline_offsets(problem.vehicle.width_m)
+        init = problem.centre_offsets()
     pop[0] = problem.clip(init)
     r = problem.track.xy
     nrm = np.ascontiguousarray(problem.track.normals)

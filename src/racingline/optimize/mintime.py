@@ -234,7 +234,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
             coarse, idx = chain[-1].coarsen()
             chain.append(coarse)
             idxs.append(idx)
-        start = problem.track.centerline_offsets(problem.vehicle.width_m)
+        start = problem.centre_offsets()
     else:
         start = np.asarray(init, dtype=np.float64)
     start = problem.clip(start)

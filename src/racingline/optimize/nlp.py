@@ -174,7 +174,7 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
     t0 = time.perf_counter()
     if callback is not None:
         callback(Progress("nlp", "building the NLP"))
-    track, car = problem.track, problem.vehicle
+    track = problem.track
     n = problem.n
     mode = problem.mode
     lo, hi = (np.array(b, dtype=np.float64) for b in problem.bounds)
@@ -187,7 +187,7 @@ def solve(problem: LineProblem, init: np.ndarray | None = None, *, max_iter: int
                              f"[{lo[i]:.3f}, {hi[i]:.3f}]")
         lo[i] = hi[i] = min(max(float(off), lo[i]), hi[i])
     if init is None:
-        o0 = track.centerline_offsets(car.width_m)
+        o0 = problem.centre_offsets()
     else:
         o0 = np.asarray(init, dtype=np.float64)
         if o0.shape != (n,):
@@ -492,7 +492,7 @@ def run_isolated(problem: LineProblem, init: np.ndarray | None = None, *,
     if res is not None:
         return res.replace(message=f"Crashed (exit status {code}); from "
                            f"{CRASH_SPEED_SCALE:g} of the start's speeds: {res.message}")
-    o0 = problem.track.centerline_offsets(problem.vehicle.width_m) if init is None else init
+    o0 = problem.centre_offsets() if init is None else init
     o0 = problem.clip(np.asarray(o0, dtype=np.float64))
     return MethodResult(o0, problem.evaluate(o0), 0, 0, FAILED,
                         f"Crashed (exit status {code}, then {code2})",

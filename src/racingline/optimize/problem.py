@@ -24,6 +24,9 @@ class LineProblem:
     mode: str = "flying"
     pins: tuple[tuple[int, float], ...] = ()  # (vertex, offset_m): the line passes there
     model: str = "point-mass"  # the lap-time model (laptime.MODELS)
+    # (lo_m, hi_m): the line's offsets at each vertex kept inside these as well as on the track
+    # (a corridor: a pass line beside a car, `racingline.passing`); None: the whole track
+    corridor: tuple[np.ndarray, np.ndarray] | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -46,7 +49,7 @@ class LineProblem:
         """Lowest and highest offset per vertex (5.3); a pinned vertex has lo = hi = its pin,
         so every method that keeps to the bounds keeps to the pins."""
         if "b" not in self._cache:
-            lo, hi = self.track.bounds(self.vehicle.width_m)
+            lo, hi = self.free_bounds
             lo, hi = lo.copy(), hi.copy()
             for i, off in self.pins:
                 if not 0 <= i < self.n:
@@ -58,6 +61,35 @@ class LineProblem:
                 lo[i] = hi[i] = off
             self._cache["b"] = (lo, hi)
         return self._cache["b"]
+
+    @property
+    def free_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The track's bounds (5.3) inside the corridor, without the pins; a vertex where the
+        corridor leaves the car no room is a one-line error naming it."""
+        lo, hi = self.track.bounds(self.vehicle.width_m)
+        if self.corridor is None:
+            return lo, hi
+        c_lo, c_hi = (np.asarray(c, dtype=np.float64) for c in self.corridor)
+        if c_lo.shape != (self.n,) or c_hi.shape != (self.n,):
+            raise InputError(f"corridor: needs {self.n} lower and upper offsets, got "
+                             f"{c_lo.shape[0] if c_lo.ndim else 0} and "
+                             f"{c_hi.shape[0] if c_hi.ndim else 0}")
+        if np.isnan(c_lo).any() or np.isnan(c_hi).any():
+            raise InputError("corridor: an offset is NaN (use -inf or inf for no bound)")
+        in_lo, in_hi = np.maximum(lo, c_lo), np.minimum(hi, c_hi)
+        bad = np.flatnonzero(in_lo > in_hi)
+        if len(bad):
+            i = int(bad[0])
+            raise InputError(f"corridor: at vertex {i} (s = {self.track.s_m[i]:.0f} m) its "
+                             f"offsets {c_lo[i]:.2f} .. {c_hi[i]:.2f} m leave the car no room "
+                             f"on the track ({lo[i]:.2f} .. {hi[i]:.2f} m)")
+        return in_lo, in_hi
+
+    def centre_offsets(self) -> np.ndarray:
+        """The methods' default start: the centre line, moved onto the track where the car
+        would not fit (`Track.centerline_offsets`) and into the corridor."""
+        lo, hi = self.free_bounds
+        return np.clip(self.track.centerline_offsets(self.vehicle.width_m), lo, hi)
 
     @property
     def kernel_args(self) -> KernelArgs:
@@ -91,5 +123,7 @@ class LineProblem:
             idx = np.append(idx, self.n - 1)  # an open line keeps both of its ends
         where = {int(v): k for k, v in enumerate(idx)}
         pins = tuple((where[i], off) for i, off in self.pins if i in where)
+        corridor = (None if self.corridor is None
+                    else tuple(np.asarray(c, dtype=np.float64)[idx] for c in self.corridor))
         return LineProblem(self.track.take(idx), self.vehicle, self.objective, self.mode,
-                           pins, self.model), idx
+                           pins, self.model, corridor), idx

@@ -100,19 +100,19 @@ def linear_search(problem: LineProblem, init: np.ndarray | None = None, *,
     stall near the centre line (the thesis's 5.4.1 remark), while these lines are close to
     fast ones. The result is never slower than the centre line."""
     if problem.objective != "time" or init is not None or not warm_start:
-        start = init if init is not None else problem.track.centerline_offsets(
-            problem.vehicle.width_m)
+        start = init if init is not None else problem.centre_offsets()
         return linear.run(problem, start, levels=levels, callback=callback, **options)
     names_ = (warm_start,) if isinstance(warm_start, str) else tuple(warm_start)
     for name in names_:
         if name not in ("curvature", "length", "angles"):
             raise InputError(f"unknown warm_start '{name}' (curvature, length, angles)")
-    centre = problem.track.centerline_offsets(problem.vehicle.width_m)
+    centre = problem.centre_offsets()
     best: MethodResult | None = None
     origin = ""
     evals = sweeps = 0
     for name in names_:
-        pre = LineProblem(problem.track, problem.vehicle, name, problem.mode, problem.pins)
+        pre = LineProblem(problem.track, problem.vehicle, name, problem.mode, problem.pins,
+                          corridor=problem.corridor)
         first = linear.run(pre, centre, levels=levels, callback=callback, **options)
         res = linear.run(problem, first.offsets, levels=0 if levels is None else levels,
                          callback=callback, **options)

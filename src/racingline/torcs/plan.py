@@ -29,6 +29,7 @@ from ..csvfile import write_table
 from ..errors import InputError
 from ..laptime import MODELS, lap_time
 from ..optimize import optimize
+from ..passing import pass_line
 from ..road import road_of
 from ..track import Track
 from ..vehicle import Vehicle
@@ -39,6 +40,7 @@ from .run import FieldResult, RaceResult, run_field, run_race
 
 SPACING_M = 3.0  # the exported track is resampled this finely for the plans
 MARGIN_M = 1.5  # a plan's margin on each side of the car, unless given
+PASS_SIDE_M = 0.8  # m: the room a pass line leaves beside the car passed (the robot's)
 PROFILES = ("flat", "road", "caps")  # the plan's speeds: on the centre's road (no line
 # heights), over the road under the line, and that capped on crests and in dips
 # (`elevation.road_profile`)
@@ -57,6 +59,9 @@ class Plan:
     profile: str = "flat"  # of PROFILES
     cap_mps: np.ndarray | None = None  # the learnt speed caps at the track's vertices
     model: str = "point-mass"  # the lap-time model of the line and its speeds (MODELS)
+    # the pass lines at the line's points (`with_pass_lines`): the left one's offset from the
+    # line and its speed, the right one's (None: none)
+    pass_lines: np.ndarray | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -170,10 +175,38 @@ def resample_heights(track: Track, z_m: np.ndarray, resampled: Track) -> np.ndar
     return cols[0] if z.ndim == 1 else np.column_stack(cols)
 
 
+def with_pass_lines(plan: Plan, track: Track, vehicle: Vehicle) -> Plan:
+    """`plan` (a line through `track`'s vertices, for `vehicle`) with a pass line to each side
+    (`passing.pass_line`): the fastest line for the car at the plan's grip and margin beside a
+    car that drives the plan's own line, PASS_SIDE_M between them, squeezed onto the edge where
+    the track leaves no room; its speeds are the plan's times the pass line's over the plan
+    line's estimate (the plan's profile and learnt caps carried over)."""
+    if len(plan.points) != track.n:
+        raise ValueError(f"the plan has {len(plan.points)} points, the track {track.n} vertices")
+    car = at_grip(vehicle, plan.grip)
+    other = np.einsum("ij,ij->i", plan.points - track.xy, track.normals)
+    free = lap_time(plan.points, car, mu_scale=track.mu_scale, model=plan.model,
+                    road=road_of(track)).v_mps[:track.n]
+    wide = car.widened(plan.margin_m)
+    # the corridor's reach, half of each car's width and the gap (`pass_corridor`), is the
+    # car's width and PASS_SIDE_M: the widened car carries the margin on its side already
+    cols = []
+    for side in ("left", "right"):
+        pl = pass_line(track, wide, other, side, gap_m=0.0, squeeze=True, model=plan.model,
+                       other_width_m=car.width_m + 2.0 * (PASS_SIDE_M - plan.margin_m),
+                       init=np.clip(other, *track.bounds(wide.width_m)))
+        cols += [pl.offsets_m - other, plan.v_mps * pl.v_mps / free]
+    return dataclasses.replace(plan, pass_lines=np.column_stack(cols))
+
+
 def write_plan(path: Path, plan: Plan) -> None:
-    """The plan as the robot reads it: x_m, y_m, v_mps per point."""
-    write_table(path, {"x_m": plan.points[:, 0], "y_m": plan.points[:, 1],
-                       "v_mps": plan.v_mps}, fmt="%.4f")
+    """The plan as the robot reads it: x_m, y_m, v_mps per point, and with its pass lines
+    (`with_pass_lines`) their offsets from the line and speeds, left then right."""
+    cols = {"x_m": plan.points[:, 0], "y_m": plan.points[:, 1], "v_mps": plan.v_mps}
+    if plan.pass_lines is not None:
+        for k, name in enumerate(("left_m", "v_left_mps", "right_m", "v_right_mps")):
+            cols[name] = plan.pass_lines[:, k]
+    write_table(path, cols, fmt="%.4f")
 
 
 def judge(result: RaceResult, laps: int) -> tuple[bool, str]:

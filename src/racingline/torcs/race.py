@@ -54,6 +54,7 @@ from .plan import (
     judge,
     plan_line,
     resample_heights,
+    with_pass_lines,
 )
 from .run import MAX_RACINGLINE, FieldResult, RaceResult, robot_index, run_race
 
@@ -362,7 +363,12 @@ def field_race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle,
     slot = at + (len(team) if grid == "last" else 0)
     robots = [(e.module, e.idx) for e in entries]
     drivers = robots[:at] + block + robots[at:]
-    plans = [(t.plan, t.springs) for t in (table, *team)]
+    # each line with its pass lines (`plan.with_pass_lines`), on the track the plans were made
+    # on, for the car with the wings its setup has
+    resampled = track.resample(SPACING_M)
+    plans = [(with_pass_lines(t.plan, resampled, vehicle if t.wings_deg is None else
+                              torcs_car(torcs.datadir, vehicle.name, t.wings_deg).vehicle),
+              t.springs) for t in (table, *team)]
     result = drive_field(torcs, name, vehicle.name, plans, laps, drivers,
                          robotdef_copies(torcs.datadir, entries, vehicle.name))
     return FieldTable(table, result, slot, team)

@@ -2,7 +2,9 @@
  * racingline's TORCS robot (TORCS 1.3.7): drives the line racingline optimized for the car.
  *
  * The line is a CSV file (x_m,y_m,v_mps, a closed loop in TORCS's world coordinates) named by
- * the environment variable RACINGLINE_LINE. The controller (racingline.sim's tracking driver,
+ * the environment variable RACINGLINE_LINE; four more columns, where it has them, are its pass
+ * lines (racingline.passing: the optimizer's fastest line beside a car on this line, to the
+ * left and to the right) as offsets from the line and their speeds. The controller (racingline.sim's tracking driver,
  * carried over to TORCS's car):
  *   - speed: the plan's speed a short preview ahead, with feed-forward of the plan's
  *     acceleration, proportional feedback and an integral (drag and cornering take pedal the
@@ -54,6 +56,7 @@ namespace {
 
 struct Line {
     std::vector<double> x, y, v, s, kappa, heading, accel;
+    std::vector<double> pl, vl, pr, vr;  // the pass lines: offsets (left +) and speeds
     double length = 0.0;
 };
 
@@ -151,17 +154,27 @@ struct Bot {
         if (!f) return false;
         char buf[512];
         if (!fgets(buf, sizeof buf, f)) { fclose(f); return false; }  // header
-        double x, y, v;
+        double x, y, v, q[4];
+        size_t with_pass = 0;
         while (fgets(buf, sizeof buf, f)) {
-            if (sscanf(buf, "%lf,%lf,%lf", &x, &y, &v) == 3) {
-                line.x.push_back(x);
-                line.y.push_back(y);
-                line.v.push_back(v);
+            int got = sscanf(buf, "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &x, &y, &v, &q[0], &q[1], &q[2],
+                             &q[3]);
+            if (got < 3) continue;
+            line.x.push_back(x);
+            line.y.push_back(y);
+            line.v.push_back(v);
+            if (got == 7) {
+                with_pass++;
+                line.pl.push_back(q[0]);
+                line.vl.push_back(q[1]);
+                line.pr.push_back(q[2]);
+                line.vr.push_back(q[3]);
             }
         }
         fclose(f);
         size_t n = line.x.size();
         if (n < 4) return false;
+        if (with_pass != n) line.pl.clear(), line.vl.clear(), line.pr.clear(), line.vr.clear();
         line.s.assign(n + 1, 0.0);
         for (size_t i = 0; i < n; i++) {
             size_t j = (i + 1) % n;
@@ -282,6 +295,31 @@ struct Bot {
     double pass_bz = -1.0;            // a braking-zone pass: where the braking begins (line s)
     const double INSIDE_LOOK_M = 120.0;  // m: the inside of a curve this far ahead slows it
     double BZ_PASS = 0.0;         // 1: passes on the inside into a braking zone (off: 0)
+    // 1: a car in front within a car's length whose footprint overlaps the robot's across the
+    // track (now or in T_PRED) caps its speed at that car's less NOSE_DV, also while it is
+    // being passed (0: off, the default). Without it the robot, alongside in a pass begun behind
+    // a car that then moved across, drove on at full throttle into its tail: on g-track-2 /
+    // car1-trb1, 1800 of the race's 2128 points of damage in one second. Over bench_torcs_field
+    // (against 8af4652's defaults): no damage in 11 races (7), contacts 179 (287), damage 30128
+    // points (40127), but first in 10 (14), mean place 2.83 (2.57), and the win test's race
+    // with a contact (a car on the outside turned in across the robot)
+    double NOSE_CAP = 0.0;
+    const double NOSE_DV = 1.0;
+    // 1: into a braking zone (the plan braking harder than BZ_DECEL within ZONE_AHEAD_M past
+    // a car ahead), a car less than ZONE_GAP_M ahead is followed wherever it is across the
+    // track, and one alongside with its centre ahead of the robot's is let go (its speed less
+    // NOSE_DV): the robots brake earlier than the plan and turn in across the track, onto a
+    // robot that arrived beside them on the inside (0: off, the default: with NOSE_CAP, over
+    // bench_torcs_field first 5 of 42, contacts 510, mean place 3.57; the pass it cuts short
+    // is where the robot gains its places)
+    double ZONE_FOLLOW = 0.0;
+    const double ZONE_GAP_M = 30.0, ZONE_AHEAD_M = 60.0;
+    // 1: with the line's pass lines, a pass is feasible where that side's pass line is faster
+    // than the car passed over the pass (`pass_line_feasible`), not only on a gentle stretch;
+    // the robot steers at least as far over as the pass line PASS_LINE_T ahead and keeps to
+    // its speeds while it passes (0: off)
+    double PASS_LINES = 0.0;
+    const double PASS_LINE_T = 1.0;
     const double BZ_GAP_M = 25.0;     // m: a braking-zone pass begins this close behind a car
     const double BZ_LOOK_M = 150.0;   // m: the braking zone's start at most this far ahead,
     const double BZ_MIN_M = 20.0;     // and at least this far (time to move over)
@@ -333,9 +371,47 @@ struct Bot {
         return line_max(sc, d + PASS_AHEAD_M, false) < PASS_KAPPA;
     }
 
+    bool pass_lines_on() const { return PASS_LINES > 0.0 && !line.pl.empty(); }
+
+    // with pass lines: a pass of a car `gap` ahead (at so, lateral lo, speed vo) on side dir is
+    // feasible where over the pass (D as in `pass_feasible`, from the pass line's speed here)
+    // and PASS_AHEAD_M more that side's pass line is PASS_DV faster than the car passed, taken
+    // to keep its share vo / v_plan(so) of the plan's speed, and leaves a car's width and
+    // PASS_SIDE_M beside that car's lateral
+    bool pass_line_feasible(double sc, double so, double lo, double v, double vo, double gap,
+                            double len, double wid, double dir) {
+        const std::vector<double> &vp = dir > 0 ? line.vl : line.vr;
+        const std::vector<double> &op = dir > 0 ? line.pl : line.pr;
+        double dv = at(vp, sc) - vo;
+        if (dv < PASS_DV) return false;
+        double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
+        if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
+        double r = vo / std::max(1.0, at(line.v, so));
+        for (double x = 0.0; x <= d + PASS_AHEAD_M; x += 2.0) {
+            if (at(vp, sc + x) < r * at(line.v, sc + x) + PASS_DV) return false;
+            if (x >= gap && dir * (at(op, sc + x) - lo) < wid + PASS_SIDE_M - 0.1) return false;
+        }
+        return true;
+    }
+
     // how far s lies ahead of sc along the line (negative: behind), within half a lap
     double ahead_of(double sc, double s) {
         return fmod(s - sc + 1.5 * line.length, line.length) - 0.5 * line.length;
+    }
+
+    // whether the plan brakes harder than BZ_DECEL anywhere over [sc, sc + len]
+    bool brakes_within(double sc, double len) {
+        for (double d = 0.0; d <= len; d += 2.0)
+            if (at(line.accel, sc + d) < -BZ_DECEL) return true;
+        return false;
+    }
+
+    // a pass's target offset at least as far over as its side's pass line PASS_LINE_T ahead,
+    // inside the room there is (rl, rr: the left and right limits)
+    double along_pass_line(double target, double sc, double v, double rl, double rr) {
+        double o = at(pass_dir > 0 ? line.pl : line.pr, sc + std::max(v, 10.0) * PASS_LINE_T);
+        target = pass_dir > 0 ? std::max(target, o) : std::min(target, o);
+        return std::max(rr, std::min(rl, target));
     }
 
     // the next braking zone from sc: where the plan first brakes harder than BZ_DECEL, from
@@ -419,17 +495,25 @@ struct Bot {
                     bool alongside = gap < len + 1.0;
                     bool feasible = pass_bz >= 0.0
                         ? ahead_of(sc, pass_bz) > 0.0
-                        : pass_feasible(sc, v, v_ref, vo, gap, len, slow);
+                        : (pass_lines_on() && !slow
+                           ? pass_line_feasible(sc, so, lo, v, vo, gap, len, wid, pass_dir)
+                           : pass_feasible(sc, v, v_ref, vo, gap, len, slow));
                     if (!alongside && (!room || !feasible)) {
                         pass_car = -1;  // given up: back in behind it
                     } else {
                         passing = true;
                         target = room ? want : (pass_dir > 0 ? rl : rr);
-                        if (!now || alongside) continue;
+                        if (pass_lines_on() && !slow) target = along_pass_line(target, sc, v,
+                                                                                rl, rr);
+                        // alongside it is not followed, unless it is in front, across the
+                        // robot's way (the bounds and the nose cap below)
+                        if (!now || (alongside && !(NOSE_CAP > 0.0 && gap > 0.0))) continue;
                     }
                 }
             }
             bool beside_now = gap > -len - 1.0 && gap < len + 1.0;
+            bool zone = ZONE_FOLLOW > 0.0 && !slow && gap > 0.0 && gap < ZONE_GAP_M &&
+                        brakes_within(sc, gap + ZONE_AHEAD_M);
             if (beside_now || (gap_p > -len - 1.0 && gap_p < len + 1.0)) {
                 // alongside, or about to be: leave it a car's width and PASS_SIDE_M, moving away
                 // from it where there is room, else dropping back; keep the offset if the car
@@ -445,23 +529,33 @@ struct Bot {
                 }
                 if ((lo - offset) * (0.0 - offset) > 0.0 && fabs(lo - offset) < wid + side_m)
                     hold = true;
+                if (NOSE_CAP > 0.0 && gap > 0.0 && std::min(fabs(sep), fabs(sep_p)) < wid)
+                    cap = std::min(cap, std::max(0.0, vo - NOSE_DV));  // its tail in the way
+                if (zone && beside_now)
+                    cap = std::min(cap, std::max(0.0, vo - NOSE_DV));  // its corner
                 if (beside_now) continue;
             }
-            if (gap <= 0.0 || gap > LOOK_M || !(now || ahead)) continue;
+            if (gap <= 0.0 || gap > LOOK_M || !(now || ahead || zone)) continue;
             double free = gap - len - (car->_laps <= 1 && LAP1_GAP_M >= 0.0 ? LAP1_GAP_M : GAP_M);
             double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
             if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
             bool may_pass = LAP1_PASS_S <= 0.0 || s->currentTime >= LAP1_PASS_S;
+            bool lines = pass_lines_on() && !slow;
             if (may_pass && pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
-                pass_feasible(sc, v, v_ref, vo, gap, len, slow)) {
+                (lines || pass_feasible(sc, v, v_ref, vo, gap, len, slow))) {
                 double left = lo + wid + side_m, right = lo - wid - side_m;
                 bool ok_l = left <= rl, ok_r = right >= rr;
+                if (lines) {  // each side on its own pass line
+                    ok_l = ok_l && pass_line_feasible(sc, so, lo, v, vo, gap, len, wid, 1.0);
+                    ok_r = ok_r && pass_line_feasible(sc, so, lo, v, vo, gap, len, wid, -1.0);
+                }
                 if (ok_l || ok_r) {
                     pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
                     pass_car = o->index;
                     pass_bz = -1.0;
                     passing = true;
                     target = pass_dir > 0 ? left : right;
+                    if (lines) target = along_pass_line(target, sc, v, rl, rr);
                     if (!now) continue;  // out of its way already: no cap from this car
                 }
             }
@@ -603,6 +697,9 @@ struct Bot {
                     else if (k == "SLOW_FRAC") SLOW_FRAC = val;
                     else if (k == "SLOW_SIDE_M") SLOW_SIDE_M = val;
                     else if (k == "BZ_PASS") BZ_PASS = val;
+                    else if (k == "NOSE_CAP") NOSE_CAP = val;
+                    else if (k == "ZONE_FOLLOW") ZONE_FOLLOW = val;
+                    else if (k == "PASS_LINES") PASS_LINES = val;
                     else if (k == "LAP1_GAP_M") LAP1_GAP_M = val;
                     else if (k == "LAP1_PASS_S") LAP1_PASS_S = val;
                     else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
@@ -688,6 +785,19 @@ struct Bot {
         if (cap < v_ref) {  // a car ahead: no faster than lets the robot brake to its speed
             v_ref = cap;
             a_ff = std::min(a_ff, 0.0);
+        }
+        if (pass_lines_on() && pass_car >= 0 && pass_bz < 0.0) {
+            // passing on a pass line: its speeds, braked for at BRAKE_T from INSIDE_LOOK_M
+            const std::vector<double> &vp = pass_dir > 0 ? line.vl : line.vr;
+            double v_pl = 1e9;
+            for (double x = 0.0; x <= INSIDE_LOOK_M; x += 5.0) {
+                double vc = at(vp, sp + x) * scale;
+                v_pl = std::min(v_pl, sqrt(vc * vc + 2.0 * BRAKE_T * x));
+            }
+            if (v_pl < v_ref) {
+                v_ref = v_pl;
+                a_ff = std::min(a_ff, 0.0);
+            }
         }
         lat -= offset;  // the robot steers for its line moved over by the pass's offset
         // moved to the inside of a curve the radius is shorter: the plan's lateral
