@@ -10,9 +10,12 @@ bench_torcs makes them) in one race of `--laps` laps (10) from the last grid slo
 default field (car1-trb1: inferno, berniw, olethros and bt, two of each; car1-ow1: inferno and
 olethros, two of each): its finishing position (`pos`), `gap_s` its lead over the second at
 the line (positive: it won; negative: its gap behind the winner, where it finished on the
-winner's lap), its damage and contacts (episodes of its damage rising with another car within
-reach), its overtakes and the times it was overtaken (its race position's steps), the first lap
-it led at the line (`led_from`), its best lap against the field's best (`best_s`,
+winner's lap), its damage, split by where the nearest car was as it rose
+(`race.damage_sources`: `ahead` more than 2 m along the line in front, the robot ran into it;
+`beside`; `behind`, it ran into the robot; `alone`, none within 7 m: a wall or kerb; `lap1`
+the first lap's share of it), its contacts (episodes of its damage rising with another car
+within reach), its overtakes and the times it was overtaken (its race position's steps), the
+first lap it led at the line (`led_from`), its best lap against the field's best (`best_s`,
 `field_best_s`), and the wall time. The last lines count the issue's targets: first on all
 42, no damage in at least 40 and at most 50 points in any, in the lead by lap 3 in at least 35.
 `--part K/N` runs every N-th track from the K-th (two halves side by side). Needs TORCS and
@@ -30,7 +33,7 @@ from racingline.errors import InputError
 from racingline.torcs.car import torcs_car
 from racingline.torcs.field import GRIDS, parse_field
 from racingline.torcs.install import setup
-from racingline.torcs.race import field_race
+from racingline.torcs.race import SOURCES, field_race
 from racingline.torcs.run import category_tracks
 from racingline.torcs.tracks import export_track, track_heights
 
@@ -53,7 +56,9 @@ def main() -> None:
     tracks = tracks[part - 1::parts]
     cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
             Col("cars", "d", width=4), Col("pos", "d", width=3), Col("gap_s", "+.3f"),
-            Col("damage", ".0f"), Col("contacts", "d", width=8), Col("overtakes", "d"),
+            Col("damage", ".0f"), Col("ahead", ".0f"), Col("beside", ".0f"),
+            Col("behind", ".0f"), Col("alone", ".0f"), Col("lap1", ".0f"),
+            Col("contacts", "d", width=8), Col("overtakes", "d"),
             Col("overtaken", "d"), Col("led_from", "d", width=8), Col("best_s", ".3f"),
             Col("field_best_s", ".3f", width=12), Col("wall_s", ".1f")]
     table = Table(cols, out, f"TORCS races with the default field, {args.laps} laps, "
@@ -79,6 +84,7 @@ def main() -> None:
                 gap = None if ours["gap_s"] is None else -ours["gap_s"]
             table.row(track=name, car=car_name, grip=ft.table.grip, cars=len(rows),
                       pos=ours["position"], gap_s=gap, damage=ours["damage"],
+                      **ours["damage_by"],
                       contacts=ours["contacts"], overtakes=ours["overtakes"],
                       overtaken=ours["overtaken"], led_from=ours["first_led_lap"],
                       best_s=ours["best_lap_s"],
@@ -93,6 +99,11 @@ def main() -> None:
           f"{sum(r['damage'] <= 50 for r in rows)} of {n}; in the lead by lap 3: "
           f"{sum(r['led_from'] is not None and r['led_from'] <= 3 for r in rows)} of {n}; "
           f"contacts {sum(r['contacts'] for r in rows)} in all", file=out)
+    dmg = sum(r["damage"] for r in rows)
+    print(f"damage {dmg:.0f} points: " + ", ".join(
+        f"{k} {sum(r[k] for r in rows):.0f}" for k in (*SOURCES, "lap1"))
+        + f"; no damage but from behind or alone: "
+        f"{sum(r['ahead'] + r['beside'] == 0 for r in rows)} of {n}", file=out)
     write_json(args.json, {"rows": rows})
 
 

@@ -138,6 +138,23 @@ def test_laps_led_and_racecraft_from_the_log():
     assert laps_led(None) == [] and racecraft(None, [], 0)["overtakes"] == 0
 
 
+def test_damage_is_split_by_where_the_nearest_car_was():
+    """Each rise of racingline's damage goes to the nearest car's place at that row: in front
+    (more than 2 m along the line), beside, behind, or none within 7 m (a wall); the first
+    lap's share apart."""
+    import numpy as np
+
+    from racingline.torcs.race import damage_sources
+
+    tele = {"damage": np.array([0, 10, 10, 30, 30, 34, 40, 40, 140]),
+            "near_gap_m": np.array([50.0, 3.0, 3.0, -1.0, 9.0, -4.0, 100.0, 1e9, 1.5]),
+            "lap": np.array([1, 1, 1, 1, 2, 2, 2, 2, 3])}
+    got = damage_sources(tele)
+    assert got == {"ahead": 10.0, "beside": 120.0, "behind": 4.0, "alone": 6.0, "lap1": 30.0}
+    assert sum(got[k] for k in ("ahead", "beside", "behind", "alone")) == tele["damage"][-1]
+    assert damage_sources(None) == dict.fromkeys(got, 0.0)
+
+
 def test_racinglines_robotdef_and_environment_per_driver():
     """racingline's robotdef lists drivers 1..n, each the race's car, named as the robot's
     welcome names them; driver i reads its variables with the suffix _i (1: none)."""

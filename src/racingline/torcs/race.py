@@ -269,6 +269,7 @@ class FieldTable:
                    "laps_led": sum(1 for s in led if s == slot)}
             if r.module == "racingline":
                 row.update(racecraft(r.telemetry, led, slot))
+                row["damage_by"] = damage_sources(r.telemetry)
             out.append(row)
         return out
 
@@ -325,6 +326,33 @@ def laps_led(tele: dict[str, np.ndarray] | None) -> list[int]:
     for k in range(1, len(laps)):
         if laps[k] > laps[k - 1] and laps[k] >= 2:  # lap laps[k] - 1 done (lap 1: the start)
             out.append(int(slots[k]))
+    return out
+
+
+SOURCES = ("ahead", "beside", "behind", "alone")  # where racingline's damage came from
+BESIDE_M = 2.0  # m: a car whose centre is this close along the line is beside the robot
+REACH_M = 7.0  # m: a car farther along the line than this is out of reach (about a car's length
+# and a metre more, the robot's own test for a contact, `near_car`)
+
+
+def damage_sources(tele: dict[str, np.ndarray] | None) -> dict[str, float]:
+    """racingline's damage split by where the nearest car was as it rose (its log's
+    `near_gap_m`, centre to centre along the line at each row): `ahead` (more than BESIDE_M in
+    front: the robot ran into it), `beside`, `behind` (it ran into the robot), `alone` (no car
+    within REACH_M: a wall, a kerb, a landing), and `lap1`, the part of the damage taken on the
+    first lap, from the grid. Rows 0.1 s apart: a knock is counted at the row after it, with
+    that row's nearest car."""
+    out = dict.fromkeys((*SOURCES, "lap1"), 0.0)
+    if tele is None or "near_gap_m" not in tele or len(tele["damage"]) < 2:
+        return out
+    rise = np.diff(tele["damage"].astype(np.float64))
+    gap = tele["near_gap_m"][1:]
+    hit = rise > 0.0
+    where = np.select([np.abs(gap) >= REACH_M, gap > BESIDE_M, gap < -BESIDE_M],
+                      ["alone", "ahead", "behind"], "beside")
+    for name in SOURCES:
+        out[name] = float(rise[hit & (where == name)].sum())
+    out["lap1"] = float(rise[hit & (tele["lap"][1:] <= 1)].sum())
     return out
 
 
