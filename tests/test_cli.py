@@ -576,10 +576,13 @@ def test_ctrl_c_at_any_moment(tmp_path, delay_s):
     out_dir = tmp_path / "o"
     script = ("import sys; print('start', flush=True); from racingline.cli import main; "
               "sys.exit(main())")
+    # with SIGINT's default, as from a terminal: a shell's background job (`cmd &` without job
+    # control) ignores SIGINT, Python then never raises KeyboardInterrupt, and the run goes on
     proc = subprocess.Popen(
         [sys.executable, "-c", script, "optimize", "club", "--method", "ga", "--generations",
          "100000", "--out", str(out_dir), "--no-progress"], stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True)
+        stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert proc.stdout.readline() == "start\n"
     time.sleep(delay_s)
     proc.send_signal(signal.SIGINT)
