@@ -29,7 +29,7 @@ from ..csvfile import write_table
 from ..errors import InputError
 from ..laptime import MODELS, lap_time
 from ..optimize import optimize
-from ..passing import pass_line
+from ..passing import GAP_M, pass_line
 from ..road import road_of
 from ..track import Track
 from ..vehicle import Vehicle
@@ -40,7 +40,7 @@ from .run import FieldResult, RaceResult, run_field, run_race
 
 SPACING_M = 3.0  # the exported track is resampled this finely for the plans
 MARGIN_M = 1.5  # a plan's margin on each side of the car, unless given
-PASS_SIDE_M = 0.8  # m: the room a pass line leaves beside the car passed (the robot's)
+PASS_SIDE_M = GAP_M  # m: the room a pass line leaves beside the car passed (the robot's 0.8)
 PROFILES = ("flat", "road", "caps")  # the plan's speeds: on the centre's road (no line
 # heights), over the road under the line, and that capped on crests and in dips
 # (`elevation.road_profile`)
@@ -194,7 +194,7 @@ def with_pass_lines(plan: Plan, track: Track, vehicle: Vehicle) -> Plan:
     for side in ("left", "right"):
         pl = pass_line(track, wide, other, side, gap_m=0.0, squeeze=True, model=plan.model,
                        other_width_m=car.width_m + 2.0 * (PASS_SIDE_M - plan.margin_m),
-                       init=np.clip(other, *track.bounds(wide.width_m)))
+                       init=other)  # mintime clips its start into the corridor
         cols += [pl.offsets_m - other, plan.v_mps * pl.v_mps / free]
     return dataclasses.replace(plan, pass_lines=np.column_stack(cols))
 
