@@ -15,6 +15,7 @@ winner's lap), its damage, split by where the nearest car was as it rose
 `beside`; `behind`, it ran into the robot; `alone`, none within 7 m: a wall or kerb; `lap1`
 the first lap's share of it), its contacts (episodes of its damage rising with another car
 within reach), its overtakes and the times it was overtaken (its race position's steps), the
+passes it began (`passes`: a pass held until done or given up counts once), the
 first lap it led at the line (`led_from`), its best lap against the field's best (`best_s`,
 `field_best_s`), and the wall time. The last lines count the issue's targets: first on all
 42, no damage in at least 40 and at most 50 points in any, in the lead by lap 3 in at least 35.
@@ -59,7 +60,8 @@ def main() -> None:
             Col("damage", ".0f"), Col("ahead", ".0f"), Col("beside", ".0f"),
             Col("behind", ".0f"), Col("alone", ".0f"), Col("lap1", ".0f"),
             Col("contacts", "d", width=8), Col("overtakes", "d"),
-            Col("overtaken", "d"), Col("led_from", "d", width=8), Col("best_s", ".3f"),
+            Col("overtaken", "d"), Col("passes", "d"), Col("led_from", "d", width=8),
+            Col("best_s", ".3f"),
             Col("field_best_s", ".3f", width=12), Col("wall_s", ".1f")]
     table = Table(cols, out, f"TORCS races with the default field, {args.laps} laps, "
                   f"racingline from grid slot '{args.grid}'")
@@ -86,7 +88,8 @@ def main() -> None:
                       pos=ours["position"], gap_s=gap, damage=ours["damage"],
                       **ours["damage_by"],
                       contacts=ours["contacts"], overtakes=ours["overtakes"],
-                      overtaken=ours["overtaken"], led_from=ours["first_led_lap"],
+                      overtaken=ours["overtaken"], passes=ours["passes"],
+                      led_from=ours["first_led_lap"],
                       best_s=ours["best_lap_s"],
                       field_best_s=min((r["best_lap_s"] for r in rows
                                         if r["module"] != "racingline" and r["best_lap_s"]),

@@ -121,7 +121,8 @@ def test_a_real_field_race_from_the_back(capsys):
 def test_laps_led_and_racecraft_from_the_log():
     """Who led each lap is read where the leader's lap count steps (its first step is the
     start line at the start, no lap); overtakes and times overtaken are the race position's
-    steps down and up; contacts the robot's own count."""
+    steps down and up; a pass begun is counted once however many rows it is held; contacts
+    the robot's own count."""
     import numpy as np
 
     from racingline.torcs.race import laps_led, racecraft
@@ -129,11 +130,13 @@ def test_laps_led_and_racecraft_from_the_log():
     tele = {"leader_laps": np.array([0, 1, 1, 2, 2, 3, 3, 4]),
             "leader_slot": np.array([0, 0, 0, 0, 2, 2, 2, 2]),
             "race_pos": np.array([3, 3, 2, 2, 1, 2, 1, 1]),
-            "contacts": np.array([0, 0, 0, 1, 1, 1, 1, 1])}
+            "contacts": np.array([0, 0, 0, 1, 1, 1, 1, 1]),
+            "pass_car": np.array([-1, 4, 4, 4, -1, 6, 2, 2])}
     led = laps_led(tele)
     assert led == [0, 2, 2]  # laps 1, 2, 3: slot 0, then slot 2 twice
     craft = racecraft(tele, led, 2)
-    assert craft == {"overtakes": 3, "overtaken": 1, "contacts": 1, "first_led_lap": 2}
+    assert craft == {"overtakes": 3, "overtaken": 1, "passes": 3, "contacts": 1,
+                     "first_led_lap": 2}
     assert racecraft(tele, led, 5)["first_led_lap"] is None
     assert laps_led(None) == [] and racecraft(None, [], 0)["overtakes"] == 0
 
@@ -231,5 +234,8 @@ def test_racingline_wins_a_short_race_from_the_back_without_a_scratch(capsys):
     assert res["grid_slot"] == 5 and len(res["finish"]) == 5
     assert first["module"] == "racingline" and first["laps"] == 10
     assert first["damage"] == 0 and first["contacts"] == 0 and first["overtakes"] >= 4
+    # the passes were held from the step they began on (the log shows the car being passed):
+    # a pass re-decided at every step, as before stop 35, logs none
+    assert first["passes"] >= 1
     second = res["finish"][1]
     assert second["laps"] == 10 and second["total_time_s"] > first["total_time_s"]

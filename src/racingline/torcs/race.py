@@ -298,8 +298,9 @@ class FieldTable:
                          f"{row['damage']:6.0f} {row['laps_led']:3d}")
         for ours in (r for r in rows if r["module"] == "racingline"):
             first = "-" if ours["first_led_lap"] is None else str(ours["first_led_lap"])
-            lines.append(f"{ours['driver']}: {ours['overtakes']} overtakes, overtaken "
-                         f"{ours['overtaken']} times, {ours['contacts']} contacts, in the "
+            lines.append(f"{ours['driver']}: {ours['overtakes']} overtakes ({ours['passes']} "
+                         f"passes begun), overtaken {ours['overtaken']} times, "
+                         f"{ours['contacts']} contacts, in the "
                          f"lead from lap {first}")
         return "\n".join(lines)
 
@@ -357,15 +358,22 @@ def damage_sources(tele: dict[str, np.ndarray] | None) -> dict[str, float]:
 
 
 def racecraft(tele: dict[str, np.ndarray] | None, led: list[int], slot: int) -> dict:
-    """racingline's overtakes and times overtaken (its race position's steps), its contacts
-    (episodes of damage rising with another car within reach: the robot's count) and the
-    first lap it led at the line (None: never)."""
+    """racingline's overtakes and times overtaken (its race position's steps), the passes it
+    began (`passes`: the rows where the log's car being passed, `pass_car`, turns to another
+    car; a pass held over its rows counts once), its contacts (episodes of damage rising with
+    another car within reach: the robot's count) and the first lap it led at the line (None:
+    never)."""
     if tele is None or "race_pos" not in tele:
-        return {"overtakes": 0, "overtaken": 0, "contacts": 0, "first_led_lap": None}
+        return {"overtakes": 0, "overtaken": 0, "passes": 0, "contacts": 0,
+                "first_led_lap": None}
     steps = np.diff(tele["race_pos"].astype(int))
     first = next((k + 1 for k, s in enumerate(led) if s == slot), None)
+    passes = 0
+    if "pass_car" in tele:
+        car = tele["pass_car"].astype(int)
+        passes = int(np.sum((car[1:] >= 0) & (car[1:] != car[:-1])) + (car[0] >= 0))
     return {"overtakes": int(-steps[steps < 0].sum()), "overtaken": int(steps[steps > 0].sum()),
-            "contacts": int(tele["contacts"][-1]), "first_led_lap": first}
+            "passes": passes, "contacts": int(tele["contacts"][-1]), "first_led_lap": first}
 
 
 def field_race(torcs: Torcs, name: str, track: Track, vehicle: Vehicle,

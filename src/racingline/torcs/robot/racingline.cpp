@@ -37,6 +37,7 @@
  * file and ends the process: racingline reads TORCS's own track geometry that way.
  */
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -149,6 +150,21 @@ struct Bot {
         return a;
     }
 
+    static const int BRAKE_BINS = 20;
+    double plan_brake[BRAKE_BINS] = {0.0};  // the plan's braking at speed (`load_line`)
+
+    // the braking the robot counts on down to speed vo (behind a car at vo; for the inside of
+    // a curve or a pass line's speed vo ahead): BRAKE_T, or with FOLLOW_B > 0 that share of
+    // the plan's own braking at vo where it is harder (both cars can brake as hard as the
+    // car's grip lets the plan: BRAKE_T's 6 m/s^2 held the robot 30-80 m behind a car of its
+    // pace for laps, braking for it whenever it braked, and began a braking-zone pass on the
+    // inside braking 100 m before the car it meant to pass)
+    double brake_at(double vo) const {
+        if (FOLLOW_B <= 0.0) return BRAKE_T;
+        int b = std::max(0, std::min((int)(vo / 5.0), BRAKE_BINS - 1));
+        return std::max(BRAKE_T, FOLLOW_B * plan_brake[b]);
+    }
+
     bool load_line(const char *path) {
         FILE *f = fopen(path, "r");
         if (!f) return false;
@@ -194,6 +210,23 @@ struct Bot {
             line.heading[i] = atan2(cy, cx);
             double d = hypot(bx, by);
             line.accel[i] = (line.v[j] * line.v[j] - line.v[i] * line.v[i]) / (2.0 * d);
+        }
+        // the plan's braking by speed: the median deceleration where it brakes harder than
+        // BZ_DECEL, in 5 m/s bins (a bin without braking takes the next slower one's)
+        std::vector<std::vector<double>> bins(BRAKE_BINS);
+        for (size_t i = 0; i < n; i++) {
+            if (line.accel[i] >= -BZ_DECEL) continue;
+            size_t b = std::min((size_t)(line.v[i] / 5.0), (size_t)BRAKE_BINS - 1);
+            bins[b].push_back(-line.accel[i]);
+        }
+        double last = 0.0;
+        for (int b = 0; b < BRAKE_BINS; b++) {
+            if (!bins[b].empty()) {
+                std::nth_element(bins[b].begin(), bins[b].begin() + bins[b].size() / 2,
+                                 bins[b].end());
+                last = bins[b][bins[b].size() / 2];
+            }
+            plan_brake[b] = last;
         }
         return true;
     }
@@ -264,7 +297,11 @@ struct Bot {
     // back to its line when the way back is clear. A car alongside bounds its offset on that
     // side; a car stuck in a race backs out (STUCK_S, REVERSE_S).
     double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
-    double BRAKE_T = 6.0;       // m/s^2: the braking the follow cap counts on
+    // m/s^2: the braking the follow cap counts on (and the braking for an offset's inside
+    // and a pass line's speeds): 10 since stop 35, was 6, which held the robot 30-80 m
+    // behind a car of its pace for laps (bench_torcs_field with the pass held: first 11 of 42
+    // at 6, 15 of 39 at 10, mean place 2.76 against 2.33)
+    double BRAKE_T = 10.0;
     double LAP1_GAP_M = 8.0;    // m: GAP_M on the first lap (in the pack; < 0: GAP_M), and
     double LAP1_PASS_S = 30.0;  // s: no pass before this much race time (<= 0: from the start)
     // (with both, bench_torcs_field's contacts 436 -> 287 and damage 55923 -> 40127 points
@@ -319,12 +356,23 @@ struct Bot {
     // the robot steers at least as far over as the pass line PASS_LINE_T ahead and keeps to
     // its speeds while it passes (0: off)
     double PASS_LINES = 0.0;
+    // 1: a car being passed caps the robot's speed only where it is in the way on arrival
+    // (`in_way_on_arrival`; 0: where it is within a car's width and 0.3 m now or in T_PRED)
+    double PASS_ARRIVE = 0.0;
+    // 1: no pass that would not be done (PASS_CLEAR_M past the car, and PASS_AHEAD_M more)
+    // before the plan brakes harder than BZ_DECEL: the robots brake earlier than racingline's
+    // plan, and a pass still alongside into the braking zone ends beside a car turning in
+    double PASS_NO_BRAKE = 0.0;
+    double FOLLOW_B = 0.0;        // (`brake_at`; 0: BRAKE_T)
+    double T_REACT = 0.0;         // s: the follow gap's reaction time (0: none)
+    const double ARRIVE_M = 0.2;
     const double PASS_LINE_T = 1.0;
     const double BZ_GAP_M = 25.0;     // m: a braking-zone pass begins this close behind a car
     const double BZ_LOOK_M = 150.0;   // m: the braking zone's start at most this far ahead,
     const double BZ_MIN_M = 20.0;     // and at least this far (time to move over)
     const double BZ_DECEL = 3.0;      // m/s^2: the plan braking at least this hard
     double pass_dir = 1.0;            // the side it is passed on (+1: its left)
+    double cap_log = 1e9;             // the traffic's speed cap (log)
     double gap_ahead = -1.0;          // the gap to the car ahead on its path (log; -1: none)
     double near_gap = 1e9, near_lat = 0.0;  // the nearest car's gap along the line and offset
     double T_PRED = 0.6;        // s: the other cars' motion on and across the line foreseen
@@ -367,8 +415,28 @@ struct Bot {
         if (slow) return true;
         double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
         if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
+        if (PASS_NO_BRAKE > 0.0 && brakes_within(sc, d + PASS_AHEAD_M)) return false;
         if (PASS_AY > 0.0) return line_max(sc, d + PASS_AHEAD_M, true) < PASS_AY;
         return line_max(sc, d + PASS_AHEAD_M, false) < PASS_KAPPA;
+    }
+
+    // whether a car `gap` ahead (centres along the line; lateral lo now, lo_p in T_PRED)
+    // that the robot is passing is still in its way when the robot reaches it: its footprint
+    // overlaps the robot's across the track now, or will overlap by less than ARRIVE_M when
+    // the robot, closing at v - vo, is GAP_M behind it, the robot having moved from lat
+    // towards its pass offset `target` at OFFSET_RATE and the car across at its rate of now
+    // (up to T_PRED's motion). The robot's own check (a car's width and 0.3 m, now or in
+    // T_PRED) capped a pass at the car's speed whenever the robot, still moving over or
+    // off its offset by its tracking error, came within 0.3 m of the test: on aalborg /
+    // car1-trb1 it followed a car 15 m/s slower for the whole of a straight.
+    bool in_way_on_arrival(double lat, double lo, double lo_p, double v, double vo,
+                           double gap, double len, double wid, double target) const {
+        if (fabs(lo - lat) < wid + ARRIVE_M) return true;
+        double t = std::max(0.0, gap - len - GAP_M) / std::max(0.5, v - vo);
+        double move = OFFSET_RATE * t, d = target - offset;
+        double mine = lat + std::max(-move, std::min(move, d));
+        double theirs = lo + (lo_p - lo) * std::min(t, T_PRED) / std::max(T_PRED, 1e-3);
+        return fabs(theirs - mine) < wid + ARRIVE_M;
     }
 
     bool pass_lines_on() const { return PASS_LINES > 0.0 && !line.pl.empty(); }
@@ -386,6 +454,7 @@ struct Bot {
         if (dv < PASS_DV) return false;
         double d = std::max(v, 10.0) * (std::max(gap, 0.0) + len + PASS_CLEAR_M) / dv;
         if (d + PASS_AHEAD_M > PASS_MAX_M) return false;
+        if (PASS_NO_BRAKE > 0.0 && brakes_within(sc, d + PASS_AHEAD_M)) return false;
         double r = vo / std::max(1.0, at(line.v, so));
         for (double x = 0.0; x <= d + PASS_AHEAD_M; x += 2.0) {
             if (at(vp, sc + x) < r * at(line.v, sc + x) + PASS_DV) return false;
@@ -505,9 +574,16 @@ struct Bot {
                         target = room ? want : (pass_dir > 0 ? rl : rr);
                         if (pass_lines_on() && !slow) target = along_pass_line(target, sc, v,
                                                                                 rl, rr);
-                        // alongside it is not followed, unless it is in front, across the
-                        // robot's way (the bounds and the nose cap below)
-                        if (!now || (alongside && !(NOSE_CAP > 0.0 && gap > 0.0))) continue;
+                        // with PASS_ARRIVE, a car in front is in the way only where the
+                        // footprints overlap now or will still overlap when the robot
+                        // reaches it (`in_way_on_arrival`)
+                        bool way = PASS_ARRIVE > 0.0 && !alongside
+                            ? in_way_on_arrival(lat, lo, lo_p, v, vo, gap, len, wid, target)
+                            : now;
+                        // out of the robot's way it sets no cap; alongside it bounds the
+                        // robot's offset and squeezes it back as any car alongside does
+                        // (below), and is not followed
+                        if (!way && !alongside) continue;
                     }
                 }
             }
@@ -537,7 +613,10 @@ struct Bot {
             }
             if (gap <= 0.0 || gap > LOOK_M || !(now || ahead || zone)) continue;
             double free = gap - len - (car->_laps <= 1 && LAP1_GAP_M >= 0.0 ? LAP1_GAP_M : GAP_M);
-            double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * BRAKE_T * free) : std::max(0.0, vo - 2.0);
+            // T_REACT: the gap the robot covers before its braking takes hold, kept too
+            free -= T_REACT * v;
+            double vc = free > 0.0 ? sqrt(vo * vo + 2.0 * brake_at(vo) * free)
+                                   : std::max(0.0, vo - 2.0);
             if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
             bool may_pass = LAP1_PASS_S <= 0.0 || s->currentTime >= LAP1_PASS_S;
             bool lines = pass_lines_on() && !slow;
@@ -552,6 +631,7 @@ struct Bot {
                 if (ok_l || ok_r) {
                     pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
                     pass_car = o->index;
+                    pass_found = o->index;  // held from the next step on
                     pass_bz = -1.0;
                     passing = true;
                     target = pass_dir > 0 ? left : right;
@@ -570,6 +650,7 @@ struct Bot {
                 if (dir > 0 ? want <= room_l : want >= room_r) {
                     pass_dir = dir;
                     pass_car = o->index;
+                    pass_found = o->index;
                     pass_bz = fmod(sc + bz, line.length);
                     passing = true;
                     target = want;
@@ -700,6 +781,10 @@ struct Bot {
                     else if (k == "NOSE_CAP") NOSE_CAP = val;
                     else if (k == "ZONE_FOLLOW") ZONE_FOLLOW = val;
                     else if (k == "PASS_LINES") PASS_LINES = val;
+                    else if (k == "PASS_ARRIVE") PASS_ARRIVE = val;
+                    else if (k == "PASS_NO_BRAKE") PASS_NO_BRAKE = val;
+                    else if (k == "FOLLOW_B") FOLLOW_B = val;
+                    else if (k == "T_REACT") T_REACT = val;
                     else if (k == "LAP1_GAP_M") LAP1_GAP_M = val;
                     else if (k == "LAP1_PASS_S") LAP1_PASS_S = val;
                     else fprintf(stderr, "racingline robot: unknown gain %s\n", k.c_str());
@@ -751,7 +836,8 @@ struct Bot {
                                     "throttle,brake,steer,lateral_error_m,to_middle_m,to_left_m,"
                                     "to_right_m,edge_m,edge_min_m,air_m,damage,last_lap_s,best_lap_s,"
                                     "slip_x,slip_y,v_ref_mps,race_pos,offset_m,gap_ahead_m,"
-                                    "contacts,leader_slot,leader_laps,near_gap_m,near_lat_m\n");
+                                    "contacts,leader_slot,leader_laps,near_gap_m,near_lat_m,pass_car,"
+                                    "cap_mps\n");
         }
         if (have_line) global_nearest(car->_pos_X, car->_pos_Y);
         last_laps = car->_laps;
@@ -782,6 +868,7 @@ struct Bot {
         double v_ref = at(line.v, sp) * scale;
         double a_ff = at(line.accel, sp) * scale * scale;
         double cap = s->_ncars > 1 ? traffic(car, s, v, sc, lat, seg, v_ref) : 1e9;
+        cap_log = cap;
         if (cap < v_ref) {  // a car ahead: no faster than lets the robot brake to its speed
             v_ref = cap;
             a_ff = std::min(a_ff, 0.0);
@@ -792,7 +879,7 @@ struct Bot {
             double v_pl = 1e9;
             for (double x = 0.0; x <= INSIDE_LOOK_M; x += 5.0) {
                 double vc = at(vp, sp + x) * scale;
-                v_pl = std::min(v_pl, sqrt(vc * vc + 2.0 * BRAKE_T * x));
+                v_pl = std::min(v_pl, sqrt(vc * vc + 2.0 * brake_at(vc) * x));
             }
             if (v_pl < v_ref) {
                 v_ref = v_pl;
@@ -810,7 +897,7 @@ struct Bot {
                 if (offset * k <= 0.0) continue;
                 double vc = at(line.v, sp + x) * scale *
                             sqrt(std::max(0.25, 1.0 - fabs(offset * k)));
-                v_in = std::min(v_in, sqrt(vc * vc + 2.0 * BRAKE_T * x));
+                v_in = std::min(v_in, sqrt(vc * vc + 2.0 * brake_at(vc) * x));
             }
             if (v_in < v_ref) {
                 v_ref = v_in;
@@ -952,7 +1039,7 @@ struct Bot {
                 last_laps = car->_laps;
                 fprintf(logf, "%.3f,%d,%.2f,%.3f,%.3f,%.4f,%.3f,%.3f,%.3f,%d,%.0f,%.3f,%.3f,%.3f,"
                         "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%.3f,"
-                        "%.3f,%d,%d,%d,%.2f,%.2f\n",
+                        "%.3f,%d,%d,%d,%.2f,%.2f,%d,%.2f\n",
                         s->currentTime, car->_laps,
                         car->_distFromStartLine, car->_pos_X, car->_pos_Y, car->_yaw, v,
                         car->_accel_x, car->_accel_y, car->_gear,
@@ -961,7 +1048,8 @@ struct Bot {
                         edge_win, edge_min, air, car->_dammage, car->_lastLapTime,
                         car->_bestLapTime, tc_sx, tc_sy, v_ref_log, car->_pos, offset,
                         gap_ahead, contacts, s->cars[0]->index, s->cars[0]->_laps,
-                        std::min(near_gap, 999.0), near_lat);
+                        std::min(near_gap, 999.0), near_lat, pass_car,
+                        std::min(cap_log, 999.0));
                 edge_win = 1e9;
                 if (lap_done) fflush(logf);
             }
