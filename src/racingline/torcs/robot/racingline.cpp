@@ -300,7 +300,7 @@ struct Bot {
     // m/s^2: the braking the follow cap counts on (and the braking for an offset's inside
     // and a pass line's speeds): 10 since stop 35, was 6, which held the robot 30-80 m
     // behind a car of its pace for laps (bench_torcs_field with the pass held: first 11 of 42
-    // at 6, 15 of 39 at 10, mean place 2.76 against 2.33)
+    // at 6, 17 at 10, mean place 2.76 against 2.31)
     double BRAKE_T = 10.0;
     double LAP1_GAP_M = 8.0;    // m: GAP_M on the first lap (in the pack; < 0: GAP_M), and
     double LAP1_PASS_S = 30.0;  // s: no pass before this much race time (<= 0: from the start)
@@ -356,16 +356,12 @@ struct Bot {
     // the robot steers at least as far over as the pass line PASS_LINE_T ahead and keeps to
     // its speeds while it passes (0: off)
     double PASS_LINES = 0.0;
-    // 1: a car being passed caps the robot's speed only where it is in the way on arrival
-    // (`in_way_on_arrival`; 0: where it is within a car's width and 0.3 m now or in T_PRED)
-    double PASS_ARRIVE = 0.0;
     // 1: no pass that would not be done (PASS_CLEAR_M past the car, and PASS_AHEAD_M more)
     // before the plan brakes harder than BZ_DECEL: the robots brake earlier than racingline's
     // plan, and a pass still alongside into the braking zone ends beside a car turning in
     double PASS_NO_BRAKE = 0.0;
     double FOLLOW_B = 0.0;        // (`brake_at`; 0: BRAKE_T)
     double T_REACT = 0.0;         // s: the follow gap's reaction time (0: none)
-    const double ARRIVE_M = 0.2;
     const double PASS_LINE_T = 1.0;
     const double BZ_GAP_M = 25.0;     // m: a braking-zone pass begins this close behind a car
     const double BZ_LOOK_M = 150.0;   // m: the braking zone's start at most this far ahead,
@@ -418,25 +414,6 @@ struct Bot {
         if (PASS_NO_BRAKE > 0.0 && brakes_within(sc, d + PASS_AHEAD_M)) return false;
         if (PASS_AY > 0.0) return line_max(sc, d + PASS_AHEAD_M, true) < PASS_AY;
         return line_max(sc, d + PASS_AHEAD_M, false) < PASS_KAPPA;
-    }
-
-    // whether a car `gap` ahead (centres along the line; lateral lo now, lo_p in T_PRED)
-    // that the robot is passing is still in its way when the robot reaches it: its footprint
-    // overlaps the robot's across the track now, or will overlap by less than ARRIVE_M when
-    // the robot, closing at v - vo, is GAP_M behind it, the robot having moved from lat
-    // towards its pass offset `target` at OFFSET_RATE and the car across at its rate of now
-    // (up to T_PRED's motion). The robot's own check (a car's width and 0.3 m, now or in
-    // T_PRED) capped a pass at the car's speed whenever the robot, still moving over or
-    // off its offset by its tracking error, came within 0.3 m of the test: on aalborg /
-    // car1-trb1 it followed a car 15 m/s slower for the whole of a straight.
-    bool in_way_on_arrival(double lat, double lo, double lo_p, double v, double vo,
-                           double gap, double len, double wid, double target) const {
-        if (fabs(lo - lat) < wid + ARRIVE_M) return true;
-        double t = std::max(0.0, gap - len - GAP_M) / std::max(0.5, v - vo);
-        double move = OFFSET_RATE * t, d = target - offset;
-        double mine = lat + std::max(-move, std::min(move, d));
-        double theirs = lo + (lo_p - lo) * std::min(t, T_PRED) / std::max(T_PRED, 1e-3);
-        return fabs(theirs - mine) < wid + ARRIVE_M;
     }
 
     bool pass_lines_on() const { return PASS_LINES > 0.0 && !line.pl.empty(); }
@@ -574,16 +551,10 @@ struct Bot {
                         target = room ? want : (pass_dir > 0 ? rl : rr);
                         if (pass_lines_on() && !slow) target = along_pass_line(target, sc, v,
                                                                                 rl, rr);
-                        // with PASS_ARRIVE, a car in front is in the way only where the
-                        // footprints overlap now or will still overlap when the robot
-                        // reaches it (`in_way_on_arrival`)
-                        bool way = PASS_ARRIVE > 0.0 && !alongside
-                            ? in_way_on_arrival(lat, lo, lo_p, v, vo, gap, len, wid, target)
-                            : now;
                         // out of the robot's way it sets no cap; alongside it bounds the
                         // robot's offset and squeezes it back as any car alongside does
                         // (below), and is not followed
-                        if (!way && !alongside) continue;
+                        if (!now && !alongside) continue;
                     }
                 }
             }
@@ -781,7 +752,6 @@ struct Bot {
                     else if (k == "NOSE_CAP") NOSE_CAP = val;
                     else if (k == "ZONE_FOLLOW") ZONE_FOLLOW = val;
                     else if (k == "PASS_LINES") PASS_LINES = val;
-                    else if (k == "PASS_ARRIVE") PASS_ARRIVE = val;
                     else if (k == "PASS_NO_BRAKE") PASS_NO_BRAKE = val;
                     else if (k == "FOLLOW_B") FOLLOW_B = val;
                     else if (k == "T_REACT") T_REACT = val;
