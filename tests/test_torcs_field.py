@@ -99,8 +99,8 @@ def test_cli_rejects_a_bad_field_before_any_race(capsys):
 def test_a_real_field_race_from_the_back(capsys):
     """racingline's robot (at a given grip: no calibration) starts last of three on
     g-track-1 in one 3-lap race with inferno and berniw: every car is a car1-trb1, the table
-    has each driver once in finishing order with its grid slot, racingline's row its laps,
-    and the same race run again gives the same table."""
+    has each driver once in finishing order with its grid slot, racingline's row its laps
+    and a pass held, and the same race run again gives the same table."""
     set_up_torcs()
     argv = ["torcs", "race", "g-track-1", "--field", "inferno,berniw", "--laps", "3",
             "--grip", "0.729", "--wings-deg", "car", "--json"]
@@ -111,6 +111,9 @@ def test_a_real_field_race_from_the_back(capsys):
     assert sorted(r["module"] for r in finish) == ["berniw", "inferno", "racingline"]
     ours = next(r for r in finish if r["module"] == "racingline")
     assert ours["grid"] == 3 and ours["laps"] == 3 and res["grid_slot"] == 3
+    # a pass was held from the step it began on (the log shows the car being passed): a pass
+    # re-decided at every step, as before stop 35, logs none
+    assert ours["passes"] >= 1
     assert res["field"][-1] == "racingline:1"
     times = [r["total_time_s"] for r in finish if r["laps"] == 3]
     assert times == sorted(times)
@@ -234,8 +237,5 @@ def test_racingline_wins_a_short_race_from_the_back_without_a_scratch(capsys):
     assert res["grid_slot"] == 5 and len(res["finish"]) == 5
     assert first["module"] == "racingline" and first["laps"] == 10
     assert first["damage"] == 0 and first["contacts"] == 0 and first["overtakes"] >= 4
-    # the passes were held from the step they began on (the log shows the car being passed):
-    # a pass re-decided at every step, as before stop 35, logs none
-    assert first["passes"] >= 1
     second = res["finish"][1]
     assert second["laps"] == 10 and second["total_time_s"] > first["total_time_s"]

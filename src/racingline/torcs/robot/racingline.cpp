@@ -298,10 +298,10 @@ struct Bot {
     // side; a car stuck in a race backs out (STUCK_S, REVERSE_S).
     double GAP_M = 2.0;         // m: the gap kept behind a car (beyond a car's length)
     // m/s^2: the braking the follow cap counts on (and the braking for an offset's inside
-    // and a pass line's speeds): 10 since stop 35, was 6, which held the robot 30-80 m
-    // behind a car of its pace for laps (bench_torcs_field with the pass held: first 11 of 42
-    // at 6, 17 at 10, mean place 2.76 against 2.31)
-    double BRAKE_T = 10.0;
+    // and a pass line's speeds): 14 since stop 36, 6 before stop 35, which held the robot
+    // 30-80 m behind a car of its pace for laps (bench_torcs_field with the pass held: first
+    // 11 of 42 at 6, 17 at 10, 21 at 14; mean place 2.76, 2.31, 2.29; contacts 268, 347, 368)
+    double BRAKE_T = 14.0;
     double LAP1_GAP_M = 8.0;    // m: GAP_M on the first lap (in the pack; < 0: GAP_M), and
     double LAP1_PASS_S = 30.0;  // s: no pass before this much race time (<= 0: from the start)
     // (with both, bench_torcs_field's contacts 436 -> 287 and damage 55923 -> 40127 points
