@@ -75,6 +75,14 @@ def names(arg: str | None, default: Sequence[str]) -> list[str]:
     return [s.strip() for s in arg.split(",") if s.strip()]
 
 
+def add_case_options(ap) -> None:
+    """Adds the options of most benchmarks to the parser `ap`: `--tracks` and `--cars` (which
+    cases, read with `names`) and `--json` (write_json's destination)."""
+    ap.add_argument("--tracks", help="comma-separated shared tracks (default: all 13)")
+    ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(CARS)})")
+    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
+
+
 def time_calls(fn: Callable[[], Any], rounds: int = 7, round_s: float = 0.2
                ) -> tuple[float, float, int]:
     """Seconds per call of fn: (median, best) over `rounds` rounds of N calls each, N chosen so

@@ -48,11 +48,9 @@ def best_run(tr, vehicle, model: str, repeats: int):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tracks", help="comma-separated shared tracks (default: all 13)")
-    ap.add_argument("--cars", help=f"comma-separated cars (default {','.join(bench.CARS)})")
+    bench.add_case_options(ap)
     ap.add_argument("--repeats", type=int, default=3,
                     help="runs per case; the best wall time counts (default 3)")
-    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args = ap.parse_args()
     if args.repeats < 1:
         sys.exit(f"--repeats: needs at least 1, got {args.repeats}")

@@ -154,6 +154,12 @@ def build_parser() -> argparse.ArgumentParser:
     _out(cp, "compare")
     cp.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+    se = sub.add_parser("sensitivity", help="what each vehicle figure is worth in lap time at "
+                        "the optimal line (s per 10 kg, per 10 kW, ...), per lap and per corner")
+    _common(se)
+    _model(se, "point-mass")
+    se.add_argument("--json", action="store_true", help="print a JSON object")
+
     tk = sub.add_parser("track", help="make a track file")
     tsub = tk.add_subparsers(dest="track_command", required=True, parser_class=_Parser)
     fg = tsub.add_parser("from-gps", help="a track of constant width from a recorded centre "
@@ -211,6 +217,29 @@ def build_parser() -> argparse.ArgumentParser:
                     "car with its own wings (car|best|FRONT/REAR, as --wings-deg) on its own "
                     "line for them, e.g. 20/25")
     tr.add_argument("--json", action="store_true", help="print the table as JSON")
+    sw = sub.add_parser("sweep", help="optimize every track x car x parameter grid point (on "
+                        "Dask) and write sweep.parquet, sweep.csv, a plot per varied key and "
+                        "each line")
+    sw.add_argument("--tracks", required=True, metavar="A,B,...",
+                    help="comma-separated tracks: CSV files or built-ins (club, oval)")
+    sw.add_argument("--cars", default="gt", metavar="C,D,...",
+                    help=f"comma-separated vehicle TOMLs or presets ({', '.join(PRESETS)}; "
+                    "default gt)")
+    sw.add_argument("--vary", action="append", default=[], metavar="KEY=START:STOP:STEP",
+                    help="a vehicle key's values, START to STOP (included where it falls on "
+                    "the grid) in STEPs, e.g. mass_kg=600:800:20 (repeatable: the grid is "
+                    "every combination)")
+    sw.add_argument("--method", default="mintime", choices=METHODS)
+    _model(sw, "point-mass")
+    sw.add_argument("--out", default="out/sweep", help="output folder (default ./out/sweep); "
+                    "a sweep run again into it computes only the cells it lacks")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="a running Dask scheduler (default: $DASK_SCHEDULER_ADDRESS, else a "
+                    "local cluster); 'single': this process, without Dask")
+    sw.add_argument("--workers", type=int, default=None,
+                    help="the local cluster's worker processes (default: one per core; 1: "
+                    "this process, without Dask)")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
@@ -421,6 +450,34 @@ def _compare(args: argparse.Namespace) -> None:
           + f" -> {args.out}/")
 
 
+def _sensitivity(args: argparse.Namespace) -> None:
+    from .sensitivity import KEYS, sensitivity, step_label
+    from .vehicle import resolve_vehicle
+
+    vehicle = resolve_vehicle(args.car)
+    track = _resolve_track(args, closed=not args.open)
+    res = sensitivity(track, vehicle, mode=_mode(args), model=args.model)
+    if args.json:
+        print(json.dumps(res.to_dict(), indent=2))
+        return
+    print(f"{track.name} / {vehicle.name}: optimal {res.mode} lap {res.time_s:.3f} s "
+          f"({res.active_bounds} offsets at a bound; {res.message})")
+    print(f"{'key':<22} {'dT/dkey (SI)':>14} {'step':>8} {'s per step':>11}")
+    for row in res.rows():
+        print(f"{row['key']:<22} {row['derivative']:>14.6g} {row['step_label']:>8} "
+              f"{row['s_per_step']:>+11.4f}")
+    if res.corners:
+        short = {"width_m": "width", "mass_kg": "mass", "mu": "mu", "power_kw": "power",
+                 "frontal_area_m2": "area", "drag_coefficient": "c_d",
+                 "downforce_coefficient": "c_df"}
+        print("per corner, s per step (" + ", ".join(f"{short[k]} {step_label(k)}"
+                                                    for k in KEYS) + "):")
+        print(f"{'corner':<7} {'sector_m':>11} " + " ".join(f"{short[k]:>7}" for k in KEYS))
+        for i, c in enumerate(res.corners):
+            print(f"{c.name:<7} {c.sector_start_m:>5.0f}-{c.sector_end_m:<5.0f} "
+                  + " ".join(f"{res.per_corner_s[k][i]:>+7.3f}" for k in KEYS))
+
+
 def _track(args: argparse.Namespace) -> None:
     from .gps import track_from_gps, write_geo
     from .runfolder import write_track_file
@@ -511,17 +568,38 @@ def _torcs(args: argparse.Namespace) -> None:
     print(json.dumps(table.to_json(), indent=2) if args.json else table.text())
 
 
+def _sweep(args: argparse.Namespace) -> None:
+    from .sweep import VARY_KEYS, sweep
+
+    table = sweep([s.strip() for s in args.tracks.split(",") if s.strip()],
+                  [s.strip() for s in args.cars.split(",") if s.strip()], args.vary,
+                  method=args.method, model=args.model, out=args.out, scheduler=args.scheduler,
+                  workers=args.workers, progress=not args.no_progress)
+    a = table.attrs
+    keys = [k for k in table.columns if k in VARY_KEYS]
+    where = "this process" if a["scheduler"] == "single" else \
+        f"{a['workers']} local workers" if a["scheduler"] == "local" else a["scheduler"]
+    kept = f", {a['kept']} kept from an earlier run" if a["kept"] else ""
+    rate = f", {a['computed'] / a['wall_s']:.2f} cells/s" if a["computed"] else ""
+    print(f"sweep: {a['cells']} cells ({a['computed']} computed{kept}), {a['failed']} failed, "
+          f"{a['wall_s']:.1f} s wall{rate} on {where} -> {args.out}/ (sweep.parquet, sweep.csv, "
+          + "".join(f"{k}.png, " for k in keys) + "lines/)")
+    for _, row in table[table["status"] == "error"].head(3).iterrows():
+        cell = " ".join([f"{row['track']} / {row['car']}", *(f"{k}={row[k]:g}" for k in keys)])
+        print(f"  failed: {cell}: {row['message']}")
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         {"laptime": _laptime, "optimize": _optimize, "drive": _drive, "report": _report,
-         "view": _view, "compare": _compare, "track": _track,
-         "torcs": _torcs}[args.command](args)
+         "view": _view, "compare": _compare, "track": _track, "sensitivity": _sensitivity,
+         "torcs": _torcs, "sweep": _sweep}[args.command](args)
     except InputError as err:
         print(f"racingline: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("racingline: interrupted; nothing written", file=sys.stderr)
+    except KeyboardInterrupt as err:  # a sweep's says which cells it kept
+        print(f"racingline: {str(err) or 'interrupted; nothing written'}", file=sys.stderr)
         return 130
     except Exception as err:  # a QP solver's failure (only where the solver was imported)
         qp = sys.modules.get("racingline.optimize.curvature")

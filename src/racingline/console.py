@@ -98,3 +98,19 @@ class TestRaceBar(_Bar):
         self.bar.set_postfix_str(f"grip x{test.grip:.3f}, springs x{test.springs:g}: {best}, "
                                  f"{test.why.split(' (')[0]}")
         self.bar.update(1)
+
+
+class SweepBar(_Bar):
+    """A bar over a sweep's cells (racingline.sweep): the cells an earlier run finished count
+    as done from the start; called with each finished cell's row, it counts the failures."""
+
+    def __init__(self, total: int, done: int = 0, disable: bool = False) -> None:
+        super().__init__(total=total, initial=done, unit="cell", desc="sweep",
+                         dynamic_ncols=True, disable=disable)
+        self.failed = 0
+
+    def __call__(self, row: dict) -> None:
+        self.failed += row["status"] in ("error", "failed")
+        self.bar.set_postfix_str(f"{row['track']} / {row['car']}, {self.failed} failed",
+                                 refresh=False)
+        self.bar.update(1)

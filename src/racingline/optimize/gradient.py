@@ -145,9 +145,65 @@ def _limit3_slope(kap, mu, kdf, road, i, u):
     return slope
 
 
+#: the rows of `time_and_gradient`'s parameter adjoints (gpar): d T / d mu_i and the shares
+#: of d T / d k_df, d T / d k_d and d T / d (P/m) of the passes' steps at vertex i
+PARAMETERS = ("mu", "k_downforce", "k_drag", "power_per_mass")
+
+
+@njit(cache=True, inline="always")
+def _grip_t_par(w, ay, mu, gn, kn, delta):
+    """Partials of a_grip,t = sqrt((mu (gn + kn w))^2 - ay^2) (2.15) by mu and by k_df (kn's
+    share of it) at speed^2 w and lateral force ay, smoothed by delta as `_grip_t`."""
+    ag = mu * (gn + kn * w)
+    x = ag * ag - ay * ay
+    if x <= 0.0:
+        return 0.0, 0.0
+    root = math.sqrt(x + delta * delta)
+    return ag * (gn + kn * w) / root, ag * mu * w / root
+
+
+@njit(cache=True, inline="always")
+def _grip_par(w, kap, mu, kdf, road, i, delta):
+    """`_grip_t_par` at speed^2 w and signed curvature kap of vertex i, on a flat road (road
+    empty: the load g + k_df w, the lateral force w kap) or a 3-D one (`_grip_t3`'s)."""
+    if road.shape[0] == 0:
+        return _grip_t_par(w, w * kap, mu, G, kdf, delta)
+    kn = kdf + road[RD_KV, i] - kap * road[RD_S, i]
+    ay = w * (kap * road[RD_C, i] + road[RD_E, i]) + road[RD_GY, i]
+    return _grip_t_par(w, ay, mu, road[RD_GN, i], kn, delta)
+
+
+@njit(cache=True)
+def _limit_par(kap, mu, kdf, road, i, u):
+    """Partials of the point mass's cornering limit u = v_lim^2 by mu and k_df: on a flat road
+    u = mu g / (|kappa| - mu k_df) (3.2), on a 3-D one u = r / c at `corner_limit3`'s active
+    bound (r = mu GN - sg GY, c = sg (kappa C + E) - mu k_n); 0 where u is inf or 0."""
+    if math.isinf(u) or u <= 0.0:
+        return 0.0, 0.0
+    if road.shape[0] == 0:
+        return u / mu + u * u * kdf / (mu * G), u * u / G
+    a = kap * road[RD_C, i] + road[RD_E, i]
+    kn = kdf + road[RD_KV, i] - kap * road[RD_S, i]
+    best = np.inf
+    dmu = 0.0
+    dkdf = 0.0
+    for sg in (1.0, -1.0):
+        c = sg * a - mu * kn
+        if c > 1e-12:
+            r = mu * road[RD_GN, i] - sg * road[RD_GY, i]
+            x = r / c if r > 0.0 else 0.0
+            if x < best:
+                best = x
+                if r > 0.0:
+                    dmu, dkdf = (road[RD_GN, i] + x * kn) / c, x * mu / c
+                else:
+                    dmu, dkdf = 0.0, 0.0
+    return dmu, dkdf
+
+
 @njit(cache=True)
 def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p, gp, k, d, u,
-                      vx, f, v, tape, ix, gst, grad):
+                      vx, f, v, tape, ix, gst, grad, gpar):
     """Lap time (mode 0 flying, 1 standing, 2 open) of the line with offsets o and its gradient
     (written into grad), under the point mass (env empty) or the car's envelope env (the
     tables' interpolation differentiated as it is: piecewise linear), on a flat road or a 3-D
@@ -156,9 +212,21 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
     (see the module), the soft minima's widths scaled by the fixed segment lengths dref (the
     centre line's). Scratch: p, gp (n, 2); k, d, u (n,: v_lim^2); vx (int, 2n + 1); f, v
     (2n + 1,); tape (10, 2n + 1); ix (int, 2, 2n + 1); gst (4, 2n + 1: the gearbox's state
-    at each node, `kernels.put_state`)."""
+    at each node, `kernels.put_state`).
+
+    gpar: (4, n) to have the same reverse sweep also give the time's derivatives by the
+    vehicle's four numbers (`PARAMETERS`), per vertex: row 0 d T / d mu_i, rows 1-3 the shares
+    of d T / d k_df, d T / d k_d and d T / d (P/m) of the steps taken at vertex i (the forward
+    step leaving it, the backward step reaching it, its cornering limit; the flying lap's
+    drag-limited start at the slowest vertex): each row's sum is the derivative. The passes
+    record these partials on a tape of their own only then; (0, n) or (0, 0): none, nothing
+    recorded. The point mass only (the car's envelope: NaN); with eps > 0 the soft minima's
+    widths are held fixed (their own dependence on mu is left out)."""
     n = o.shape[0]
     car = env.shape[0] > 0
+    want = gpar.shape[0] > 0 and not car  # the parameters' adjoints
+    if want:
+        gpar[:, :] = 0.0
     mu_ref = env[E_MU] if car else 1.0
     a2 = int(env[E_A2]) if car else 0
     b2 = int(env[E_B2]) if car else 0
@@ -201,7 +269,7 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
             while i >= n:
                 i -= n
             vx[q] = i
-        w0, dw0_a, _ = _smin(u[start], vtop2, eps * 2.0 * dref[start] * mu[start] * G)
+        w0, dw0_a, dw0_b = _smin(u[start], vtop2, eps * 2.0 * dref[start] * mu[start] * G)
         f[0] = w0
         nt = n  # the nodes 0..n of the time sum
         bstop = 0  # the backward pass fills nodes 2n - 1 .. 0, capped by the second lap
@@ -211,10 +279,14 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
         for q in range(nf + 1):
             vx[q] = q if q < n else 0
         dw0_a = 0.0
+        dw0_b = 0.0
         f[0] = 0.0
         nt = nf
         bstop = 1  # node 0 stays at rest
         off = 0
+    # the parameters' tape: per forward step the partials of f_{q+1} by mu_h, k_df, k_d, P/m
+    # (rows 0-3), per backward step those of v_q by mu_j, k_df, k_d (4-6)
+    ptape = np.zeros((7, nf + 1 if want else 0))
     # forward pass over segments q: node q -> q + 1; the tape keeps, per step, the partials
     # of f_{q+1} by v_lim,j^2 (0), by f_q (1), by kappa_h (2) and by d_h (3)
     # flying: once lap 2 reaches a node bit-equal to lap 1's (and in the same gearbox state),
@@ -251,6 +323,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
         else:
             dmax = 0.0  # d a_a / d wmax, d a_a / d wlow (through the shift charge)
             dlow = 0.0
+            pkd = 0.0  # d a_a / d k_d, d a_a / d (P/m) (the point mass's drive)
+            ppm = 0.0
             if car:  # min(engine, tyres) - drag
                 if road3:
                     at, dat_w, dat_k = _car_tyre3(w, k[h], mu[h] / mu_ref, road, h, kdf, env,
@@ -277,6 +351,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
                     drive = pm / math.sqrt(w) - kd * w
                     aa, sd, st = _smin(drive, at, eps * mu[h] * G)
                     daa_w = sd * (-0.5 * pm / (w * math.sqrt(w)) - kd) + st * dat_w
+                    if want:
+                        pkd, ppm = -sd * w, sd / math.sqrt(w)
                 else:
                     aa, st, daa_w = at, 1.0, dat_w
                 kfac = st
@@ -285,6 +361,7 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
             prop = w + 2.0 * d[h] * aa
             if prop < 1e-9:  # (never on a drivable line) a stop: no dependence on f_q
                 prop, kfac, daa_w, aa, dmax, dlow = 1e-9, 0.0, -0.5 / d[h], 0.0, 0.0, 0.0
+                pkd, ppm = 0.0, 0.0
             s, sl, sp = _smin(u[j], prop, tau)
             f[q + 1] = s
             tape[0, q] = sl
@@ -293,6 +370,13 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
             tape[3, q] = sp * 2.0 * aa
             tape[8, q] = sp * 2.0 * d[h] * dmax
             tape[9, q] = sp * 2.0 * d[h] * dlow
+            if want:
+                gmu, gkdf = _grip_par(w, k[h], mu[h], kdf, road, h, 0.1 * eps * mu[h] * G)
+                c2 = sp * 2.0 * d[h]
+                ptape[0, q] = c2 * kfac * gmu
+                ptape[1, q] = c2 * kfac * gkdf
+                ptape[2, q] = c2 * pkd
+                ptape[3, q] = c2 * ppm
         ix[0, q] = m_max
         ix[1, q] = m_c0
         if car:
@@ -312,6 +396,9 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
                 f[r + 1] = f[r + 1 - n]
                 for row in (0, 1, 2, 3, 8, 9):
                     tape[row, r] = tape[row, r - n]
+                if want:
+                    for row in range(4):
+                        ptape[row, r] = ptape[row, r - n]
                 ix[0, r] = ix[0, r - n] + n
                 ix[1, r] = ix[1, r - n] + n
             break
@@ -354,12 +441,21 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
             tape[5, q] = sb * (1.0 + 2.0 * d[h] * (dat_w + kd))
             tape[6, q] = sb * 2.0 * d[h] * dat_k
             tape[7, q] = sb * 2.0 * (at + kd * w)
+            if want:
+                gmu, gkdf = _grip_par(w, k[j], mu[j], kdf, road, j, 0.1 * eps * mu[j] * G)
+                c2 = sb * 2.0 * d[h]
+                ptape[4, q] = c2 * gmu
+                ptape[5, q] = c2 * gkdf
+                ptape[6, q] = c2 * w
         # flying: lap 2 bit-equal to lap 1 at this node repeats it from here (as forward)
         if mode == 0 and q <= n and v[q] == v[q + n]:
             for r in range(q - 1, bstop - 1, -1):
                 v[r] = v[r + n]
                 for row in range(4, 8):
                     tape[row, r] = tape[row, r + n]
+                if want:
+                    for row in range(4, 7):
+                        ptape[row, r] = ptape[row, r + n]
             break
     if mode != 0:
         v[0] = f[0]
@@ -392,6 +488,9 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
         gv[q + 1] += g * tape[5, q]
         gk[vx[q + 1]] += g * tape[6, q]
         gd[vx[q]] += g * tape[7, q]
+        if want:
+            for row in range(3):
+                gpar[row, vx[q + 1]] += g * ptape[4 + row, q]
     gf[nf] += gv[nf]
     if mode != 0:
         gf[0] += gv[0]
@@ -408,11 +507,22 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
             gf[ix[0, q]] += g * tape[8, q]
         if tape[9, q] != 0.0:
             gf[ix[1, q]] += g * tape[9, q]
+        if want:
+            for row in range(4):
+                gpar[row, vx[q]] += g * ptape[row, q]
     if mode == 0 and gf[0] != 0.0 and dw0_a != 0.0:
         gu[start] += gf[0] * dw0_a
+    if want and mode == 0 and gf[0] != 0.0 and dw0_b != 0.0 and kd > 0.0:
+        # the start at the drag-limited top speed^2 (P / (m k_d))^(2/3)
+        gpar[2, start] -= gf[0] * dw0_b * 2.0 * vtop2 / (3.0 * kd)
+        gpar[3, start] += gf[0] * dw0_b * 2.0 * vtop2 / (3.0 * pm)
     # v_lim^2 by |kappa|: -v_lim^4 / (mu g) (the car's: its own), with the sign of kappa
     for i in range(n):
         if gu[i] != 0.0 and not math.isinf(u[i]):
+            if want:
+                dmu, dkdf = _limit_par(k[i], mu[i], kdf, road, i, u[i])
+                gpar[0, i] += gu[i] * dmu
+                gpar[1, i] += gu[i] * dkdf
             if road3:
                 gk[i] += gu[i] * du[i]
                 continue
@@ -463,6 +573,8 @@ def time_and_gradient(o, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, p,
         gp[j, 1] += gks * (qq * ax - kk * (by / (lb * lb) + cy / (lc * lc)))
     for i in range(n):
         grad[i] = gp[i, 0] * nrm[i, 0] + gp[i, 1] * nrm[i, 1]
+    if car and gpar.shape[0] > 0:
+        gpar[:, :] = np.nan  # the car's envelope: not differentiated by its parameters
     return total
 
 
@@ -484,12 +596,25 @@ class TimeGradient:
                         np.empty(n), np.empty(m, dtype=np.int64), np.empty(m), np.empty(m),
                         np.empty((10, m)), np.empty((2, m), dtype=np.int64),
                         np.empty((4, m)))
+        self.no_parameters = np.zeros((0, 0))  # time_and_gradient's gpar for none
 
     def __call__(self, o: np.ndarray, eps: float = 0.0) -> tuple[float, np.ndarray]:
         grad = np.empty(o.shape[0])
         t = time_and_gradient(np.ascontiguousarray(o, dtype=np.float64), *self.args,
-                              float(eps), *self.scratch, grad)
+                              float(eps), *self.scratch, grad, self.no_parameters)
         return t, grad
+
+    def with_parameters(self, o: np.ndarray, eps: float = 0.0
+                        ) -> tuple[float, np.ndarray, np.ndarray]:
+        """The (smoothed) lap time, its gradient by the offsets and, from the same reverse
+        sweep, its derivatives by the vehicle's four numbers per vertex ((4, n), rows
+        `PARAMETERS`: see `time_and_gradient`; for eps > 0 with the soft minima's widths held
+        fixed). The point mass only: under the car model the rows are NaN."""
+        grad = np.empty(o.shape[0])
+        gpar = np.empty((len(PARAMETERS), o.shape[0]))
+        t = time_and_gradient(np.ascontiguousarray(o, dtype=np.float64), *self.args,
+                              float(eps), *self.scratch, grad, gpar)
+        return t, grad, gpar
 
 
 @njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
@@ -602,10 +727,11 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps
     mask = np.empty(n)  # 1.0 for a free variable, 0.0 for one held at its bound
     alpha = np.zeros(memory)
     work = np.empty(n)
+    nopar = np.zeros((0, 0))  # no parameters' adjoints
     for i in range(n):
         x[i] = min(max(x[i], lo[i]), hi[i])
     fx = time_and_gradient(x, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps, scratch_p,
-                           scratch_gp, k, d, u, vx, f, v, tape, ix, gst, g)
+                           scratch_gp, k, d, u, vx, f, v, tape, ix, gst, g, nopar)
     evals = 1
     stored = mem[0]
     head = mem[1]
@@ -647,7 +773,8 @@ def minimize_time(x, lo, hi, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps
                 xn[i] = xi
                 lin += g[i] * (xi - x[i])
             fn = time_and_gradient(xn, r, nrm, dref, mu, kdf, kd, pm, mode, env, road, eps,
-                                   scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix, gst, gn)
+                                   scratch_p, scratch_gp, k, d, u, vx, f, v, tape, ix, gst, gn,
+                                   nopar)
             evals += 1
             if fn <= fx + 1e-4 * lin:
                 accepted = True
