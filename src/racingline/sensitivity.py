@@ -28,7 +28,9 @@ optimizations a figure and carry the optimizer's own noise):
   unique. At mintime's line the width's multiplier sum came out +35 % (club/gt) to +138 %
   (Spa/road) off re-optimized differences, the others within 2.5 %. So the figures are taken
   at the optimum of the smoothed estimate (mintime's soft minima at eps = 0.01, its last
-  smoothed stage: 300 iterations of its L-BFGS from the line, 50-150 ms), whose
+  smoothed stage: mintime's own line at the end of that stage, which its result keeps, so
+  that this costs one value-and-gradient after the optimization; for another method's line
+  300 iterations of mintime's L-BFGS from it, 50-150 ms), whose
   derivatives are those of a smooth problem; the width's is the gradient along the motion
   that keeps each offset's share of the room between its bounds (the multiplier formula where
   the free gradient is zero, plus what is left of it). There every figure agreed with
@@ -254,8 +256,9 @@ def sensitivity(track: Track, vehicle: Vehicle, *, result: OptimizeResult | None
     the passes' adjoint. The estimate's optimum lies where the passes' branches cross (its
     gradient by free offsets up to 40 s/m on club at mintime's line), where the multipliers
     are not unique: so by default the figures are taken at the optimum of the smoothed
-    estimate (`eps`, mintime's last smoothed stage; `iterations` of mintime's L-BFGS from
-    the line, about 50-150 ms), whose derivatives are unique; its lap time (about
+    estimate (`eps`, mintime's last smoothed stage: its line at the end of that stage, kept
+    in the result's info['smoothed'], or else `iterations` of mintime's L-BFGS from the line,
+    about 50-150 ms), whose derivatives are unique; its lap time (about
     0.01 % slower) is not reported: `time_s` is the line's own (the estimate). On club/gt the
     width's figure then agrees with central differences of re-optimized mintime lines to
     0.1 % (mintime's line itself: the multipliers +35 %), the others to 2 %. eps = 0: the
@@ -285,7 +288,10 @@ def sensitivity(track: Track, vehicle: Vehicle, *, result: OptimizeResult | None
     track = result.track
     offsets = np.asarray(result.offsets, dtype=np.float64)
     at = offsets
-    if eps > 0.0 and iterations > 0:
+    smoothed = result.info.get("smoothed") if isinstance(result.info, dict) else None
+    if eps > 0.0 and smoothed is not None and smoothed[0] == eps:
+        at = np.asarray(smoothed[1], dtype=np.float64)  # mintime's own stage: no polish
+    elif eps > 0.0 and iterations > 0:
         problem = LineProblem(track, vehicle, mode=mode)
         at, _ = TimeMinimizer(problem, POLISH_MEMORY, PRECONDITION)(offsets, eps, iterations)
     _t, grad, shares = _evaluate(track, vehicle, at, mode, eps)

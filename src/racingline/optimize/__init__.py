@@ -54,6 +54,10 @@ class OptimizeResult:
     history: tuple[float, ...] = field(default=())
     status: int = SUCCESS
     message: str = ""
+    #: the method's own figures (`MethodResult.info`): mintime's `smoothed` (eps, offsets),
+    #: its full level's line at its last smoothed stage, where `racingline.sensitivity` takes
+    #: its derivatives
+    info: Any = field(default_factory=dict)
 
     @property
     def time_s(self) -> float:
@@ -188,7 +192,7 @@ def optimize(track: Track, vehicle: Vehicle, *, method: str = "mintime",
     return OptimizeResult(track, vehicle, method, objective, offsets, points, lap,
                           problem.evaluate(offsets), runtime, int(res.evaluations),
                           int(res.iterations), tuple(res.history), int(res.status),
-                          res.message)
+                          res.message, dict(res.info))
 
 
 __all__ = ["FAILED", "LIMIT", "METHODS", "SUCCESS", "LineProblem", "MethodResult",

@@ -213,7 +213,9 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     `prolong`, preconditioned with c = `precondition` (0: none; None: PRECONDITION, the car's
     CAR_PRECONDITION), one L-BFGS memory per level.
     With `init` (offsets): the full-level stages from it. Returns offsets, value (the
-    estimate of that line), iterations, evaluations and levels; never worse than the start.
+    estimate of that line), iterations, evaluations and levels; never worse than the start;
+    info['smoothed']: (eps, offsets) of the full level's last stage with eps > 0 (the optimum
+    of the smoothed estimate, where `racingline.sensitivity` differentiates).
     `callback(info)` after each stage."""
     if problem.objective != "time":
         raise InputError(f"method 'mintime' minimises lap time, not '{problem.objective}'")
@@ -242,6 +244,7 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     for idx in idxs:
         o = o[idx]
     iterations = evaluations = 0
+    smoothed = None  # the full level's line after its last stage with eps > 0
     for level in range(len(chain) - 1, -1, -1):
         prob = chain[level]
         if level < len(chain) - 1:
@@ -251,6 +254,8 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
         scale = min(2.0, max(1.0, BUDGET_VERTICES / prob.n)) / cost if full else 1.0
         for eps, iters in (fine if full else coarse_stages):
             o, value = solver(o, eps, round(iters * scale))
+            if level == 0 and eps > 0.0:
+                smoothed = (eps, o.copy())
             if callback is not None:
                 callback({"level": level, "levels": len(chain), "eps": eps, "value": value,
                           "n": prob.n, "stages": (len(chain) - 1) * len(coarse_stages)
@@ -265,4 +270,5 @@ def run(problem: LineProblem, init: np.ndarray | None = None, *, levels: int | N
     return MethodResult(o, value, evaluations, iterations,
                         message=f"{len(chain)} level{'s' if len(chain) > 1 else ''}"
                         + ("; no stage beat the start line: returned it" if o is start else ""),
-                        info={"levels": len(chain)})
+                        info={"levels": len(chain),
+                              **({"smoothed": smoothed} if smoothed is not None else {})})
