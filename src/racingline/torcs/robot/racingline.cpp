@@ -361,6 +361,21 @@ struct Bot {
     // plan, and a pass still alongside into the braking zone ends beside a car turning in
     double PASS_NO_BRAKE = 0.0;
     double FOLLOW_B = 0.0;        // (`brake_at`; 0: BRAKE_T)
+    // 1: a pass is judged on the car's own speeds ahead (`pass_predicted`): each car's speed
+    // along the line as the robot last saw it there, by PROF_M, foresees where the car will
+    // brake and how fast it takes the corners (a car that brakes earlier than the plan is
+    // passed into the corner, on the side with room); 0: on its speed now and a gentle line
+    // (`pass_feasible`, the default)
+    double PREDICT = 0.0;
+    const double PROF_M = 4.0;
+    const double PROF_AGE_S = 200.0;  // s: a speed seen longer ago is not used (its speed now)
+    // a predicted pass begins within PRED_GAP_M (centres) when it is foreseen done, with
+    // PRED_MARGIN_M to spare, in PRED_START_S; it is held while foreseen done in PRED_HOLD_S
+    double PRED_GAP_M = 25.0, PRED_START_S = 6.0, PRED_MARGIN_M = 3.0, PRED_HOLD_S = 10.0;
+    std::vector<float> prof_v[MAX_CARS], prof_t[MAX_CARS], prof_lat[MAX_CARS];
+    // the room the robot has for its centre at each PROF_M of the line, left and right of it,
+    // as it last drove there (+-1e9: not yet)
+    std::vector<float> room_lp, room_rp;
     double T_REACT = 0.0;         // s: the follow gap's reaction time (0: none)
     const double PASS_LINE_T = 1.0;
     const double BZ_GAP_M = 25.0;     // m: a braking-zone pass begins this close behind a car
@@ -417,6 +432,117 @@ struct Bot {
     }
 
     bool pass_lines_on() const { return PASS_LINES > 0.0 && !line.pl.empty(); }
+
+    size_t prof_bin(double s, size_t nb) const {
+        double u = fmod(s, line.length);
+        if (u < 0.0) u += line.length;
+        return (size_t)(u / PROF_M) % nb;
+    }
+
+    // car `slot` seen at so, lateral lo, at speed vo (PREDICT)
+    void record(int slot, double so, double lo, double vo, double now) {
+        if (slot < 0 || slot >= MAX_CARS) return;
+        size_t nb = (size_t)ceil(line.length / PROF_M);
+        if (prof_v[slot].size() != nb) {
+            prof_v[slot].assign(nb, 0.0f);
+            prof_t[slot].assign(nb, -1e9f);
+            prof_lat[slot].assign(nb, 0.0f);
+        }
+        size_t b = prof_bin(so, nb);
+        prof_v[slot][b] = (float)vo;
+        prof_t[slot][b] = (float)now;
+        prof_lat[slot][b] = (float)lo;
+    }
+
+    // the robot's own room at sc (PREDICT)
+    void record_room(double sc, double rl, double rr) {
+        size_t nb = (size_t)ceil(line.length / PROF_M);
+        if (room_lp.size() != nb) {
+            room_lp.assign(nb, 1e9f);
+            room_rp.assign(nb, -1e9f);
+        }
+        size_t b = prof_bin(sc, nb);
+        room_lp[b] = (float)rl;
+        room_rp[b] = (float)rr;
+    }
+
+    // car `slot`'s lateral at line s as last seen there, else lo
+    double predicted_lat(int slot, double s, double lo, double now) const {
+        if (slot < 0 || slot >= MAX_CARS || prof_v[slot].empty()) return lo;
+        size_t b = prof_bin(s, prof_v[slot].size());
+        return now - prof_t[slot][b] > PROF_AGE_S ? lo : prof_lat[slot][b];
+    }
+
+    // car `slot`'s speed at line s as last seen there, else vo (its speed now)
+    double predicted(int slot, double s, double vo, double now) const {
+        if (slot < 0 || slot >= MAX_CARS || prof_v[slot].empty()) return vo;
+        size_t b = prof_bin(s, prof_v[slot].size());
+        return now - prof_t[slot][b] > PROF_AGE_S ? vo : prof_v[slot][b];
+    }
+
+    // PREDICT: how much further than car `slot` (gap ahead) a pass has to go, where cars
+    // ahead of it follow each other with less than a car's length and 2 GAP_M between them
+    // (a train: the robot cannot cut in after the first, so it passes them all), from the
+    // gaps of the last sighting
+    double train_beyond(int slot, double gap, double len, double now) const {
+        double g[MAX_CARS];
+        int n = 0;
+        for (int k = 0; k < MAX_CARS; k++)
+            if (k != slot && seen[k] && now - prev_t[k] < 0.1 && prev_gap[k] > gap)
+                g[n++] = prev_gap[k];
+        std::sort(g, g + n);
+        double last = gap;
+        for (int i = 0; i < n && g[i] - last < 2.0 * len + 2.0 * GAP_M; i++) last = g[i];
+        return last - gap;
+    }
+
+    // PREDICT: whether a pass on side dir of car `slot` (its centre `gap` ahead along the
+    // line at so, lateral lo, speed vo) is done, PASS_CLEAR_M and `margin` past it, within
+    // PASS_MAX_M and t_max: the robot from its speed v at the plan's speeds (scaled; on the inside of a curve
+    // at the plan's lateral acceleration, as it drives there), gaining speed at least at 2
+    // m/s^2 where the plan accelerates less, held to the follow cap's speed behind it until
+    // it has moved over (at OFFSET_RATE); the car at its own speeds as last seen along
+    // the line; each along the line at its offset, so the outside of a curve is the longer way
+    bool pass_predicted(double sc, double v, double scale, double so, double lo, double vo,
+                        double gap, double len, double wid, double side_m, double dir,
+                        int slot, double now, double t_max, double margin) {
+        double off = lo + dir * (wid + side_m);  // the robot's offset beside the car
+        double t_move = fabs(off - offset) / OFFSET_RATE;
+        double x = 0.0, y = std::max(gap, 0.0), u = v, t = 0.0, o_r = offset;
+        const double dt = 0.05;
+        size_t nb = room_lp.size();
+        while (t < t_max && x < PASS_MAX_M) {
+            double s = sc + x;
+            double k = at(line.kappa, s);
+            // beside the car where it will be across the track, as far as the room goes;
+            // alongside without the room, the pass fails (squeezed)
+            double lo_y = predicted_lat(slot, so + (y - gap), lo, now);
+            double want = lo_y + dir * (wid + side_m);
+            double step = OFFSET_RATE * dt;
+            o_r += std::max(-step, std::min(step, want - o_r));
+            if (nb > 0) {
+                size_t b = prof_bin(s, nb);
+                double rl = room_lp[b], rr = room_rp[b];
+                o_r = std::max(rr, std::min(rl, o_r));
+                if (fabs(x - y) < len + 1.0 && dir * (o_r - lo_y) < wid + 0.3) return false;
+            }
+            double vt = at(line.v, s) * scale;
+            if (o_r * k > 0.0) vt *= sqrt(std::max(0.25, 1.0 - fabs(o_r * k)));
+            double acc = std::max(2.0, at(line.accel, s) * scale * scale);
+            u = std::min(vt, u + acc * dt);
+            double w = predicted(slot, so + (y - gap), vo, now);
+            if (t < t_move) {  // still behind it: the follow cap's speed
+                double free = y - x - len - GAP_M;
+                u = std::min(u, free > 0.0 ? sqrt(w * w + 2.0 * brake_at(w) * free) : w);
+            }
+            double ko = at(line.kappa, sc + y);
+            x += u * dt / std::max(0.5, 1.0 - o_r * k);
+            y += w * dt / std::max(0.5, 1.0 - lo_y * ko);
+            t += dt;
+            if (x >= y + len + PASS_CLEAR_M + margin) return true;
+        }
+        return false;
+    }
 
     // with pass lines: a pass of a car `gap` ahead (at so, lateral lo, speed vo) on side dir is
     // feasible where over the pass (D as in `pass_feasible`, from the pass line's speed here)
@@ -485,6 +611,7 @@ struct Bot {
     double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, size_t seg,
                    double v_ref) {
         double len = car->_dimension_x, wid = car->_dimension_y;
+        double scale = speed_scale * (car->_laps <= 1 ? LAP1_SCALE : 1.0);  // as `drive`'s
         double cap = 1e9, target = 0.0;
         bool hold = false, side = false, side_fast = false;
         double lb = -1e9, ub = 1e9, squeeze_v = 1e9;  // the bounds cars alongside set
@@ -496,6 +623,7 @@ struct Bot {
         double room_r = lat - car->_trkPos.toRight + 0.5 * wid + EDGE_M;
         bool near_car = false, passing = false;
         int pass_found = -1;
+        if (PREDICT > 0.0) record_room(sc, room_l, room_r);
         for (int k = 0; k < s->_ncars; k++) {
             tCarElt *o = s->cars[k];
             if (o == car || (o->_state & RM_CAR_STATE_NO_SIMU)) continue;
@@ -507,6 +635,7 @@ struct Bot {
             project_at(o->_pos_X, o->_pos_Y, seg, so, lo);
             double gap = ahead_of(sc, so);
             double vo = hypot(o->_speed_X, o->_speed_Y);
+            if (PREDICT > 0.0) record(o->index, so, lo, vo, s->currentTime);
             if (fabs(gap) < fabs(near_gap)) { near_gap = gap; near_lat = lo; }
             // a car crashed, spun or stuck (after the start, when all are slow): passed
             // wherever there is room, SLOW_SIDE_M beside it, up to the track's edge
@@ -543,7 +672,12 @@ struct Bot {
                         ? ahead_of(sc, pass_bz) > 0.0
                         : (pass_lines_on() && !slow
                            ? pass_line_feasible(sc, so, lo, v, vo, gap, len, wid, pass_dir)
-                           : pass_feasible(sc, v, v_ref, vo, gap, len, slow));
+                           : (PREDICT > 0.0 && !slow
+                              ? pass_predicted(sc, v, scale, so, lo, vo, gap, len, wid,
+                                               side_m, pass_dir, o->index, s->currentTime,
+                                               PRED_HOLD_S, train_beyond(o->index, gap, len,
+                                                                         s->currentTime))
+                              : pass_feasible(sc, v, v_ref, vo, gap, len, slow)));
                     if (!alongside && (!room || !feasible)) {
                         pass_car = -1;  // given up: back in behind it
                     } else {
@@ -591,13 +725,24 @@ struct Bot {
             if (gap < best_gap) { best_gap = gap; gap_ahead = gap - len; }
             bool may_pass = LAP1_PASS_S <= 0.0 || s->currentTime >= LAP1_PASS_S;
             bool lines = pass_lines_on() && !slow;
-            if (may_pass && pass_car < 0 && !passing && v_ref > vo + 0.5 && gap < PASS_GAP_M &&
-                (lines || pass_feasible(sc, v, v_ref, vo, gap, len, slow))) {
+            bool pred = PREDICT > 0.0 && !slow && !lines;
+            if (may_pass && pass_car < 0 && !passing && gap < PASS_GAP_M &&
+                (pred || (v_ref > vo + 0.5 &&
+                          (lines || pass_feasible(sc, v, v_ref, vo, gap, len, slow))))) {
                 double left = lo + wid + side_m, right = lo - wid - side_m;
                 bool ok_l = left <= rl, ok_r = right >= rr;
                 if (lines) {  // each side on its own pass line
                     ok_l = ok_l && pass_line_feasible(sc, so, lo, v, vo, gap, len, wid, 1.0);
                     ok_r = ok_r && pass_line_feasible(sc, so, lo, v, vo, gap, len, wid, -1.0);
+                }
+                if (pred) {  // each side on the car's own speeds ahead, past its train
+                    double m = PRED_MARGIN_M + train_beyond(o->index, gap, len, s->currentTime);
+                    ok_l = ok_l && gap < PRED_GAP_M &&
+                           pass_predicted(sc, v, scale, so, lo, vo, gap, len, wid, side_m, 1.0,
+                                          o->index, s->currentTime, PRED_START_S, m);
+                    ok_r = ok_r && gap < PRED_GAP_M &&
+                           pass_predicted(sc, v, scale, so, lo, vo, gap, len, wid, side_m, -1.0,
+                                          o->index, s->currentTime, PRED_START_S, m);
                 }
                 if (ok_l || ok_r) {
                     pass_dir = (ok_l && (!ok_r || fabs(left) < fabs(right))) ? 1.0 : -1.0;
@@ -745,6 +890,11 @@ struct Bot {
                     else if (k == "PASS_GAP_M") PASS_GAP_M = val;
                     else if (k == "PASS_MAX_M") PASS_MAX_M = val;
                     else if (k == "PASS_DV") PASS_DV = val;
+                    else if (k == "PREDICT") PREDICT = val;
+                    else if (k == "PRED_GAP_M") PRED_GAP_M = val;
+                    else if (k == "PRED_START_S") PRED_START_S = val;
+                    else if (k == "PRED_MARGIN_M") PRED_MARGIN_M = val;
+                    else if (k == "PRED_HOLD_S") PRED_HOLD_S = val;
                     else if (k == "PASS_AY") PASS_AY = val;
                     else if (k == "SLOW_FRAC") SLOW_FRAC = val;
                     else if (k == "SLOW_SIDE_M") SLOW_SIDE_M = val;
