@@ -177,14 +177,12 @@ def _per_corner(track: Track, v_mps: np.ndarray, shares: dict[str, np.ndarray]
     seconds per step summed over each; none on an open stage."""
     found = tuple(corners(track, v_mps)) if track.closed else ()
     s = track.s_m
-    out = {}
-    for key in KEYS:
-        vals = np.empty(len(found))
-        for i, c in enumerate(found):
-            a, b = c.sector_start_m, c.sector_end_m
-            inside = (s >= a) & (s < b) if a < b else (s >= a) | (s < b)
-            vals[i] = float(shares[key][inside].sum()) * STEPS[key]
-        out[key] = vals
+    out = {key: np.empty(len(found)) for key in KEYS}
+    for i, c in enumerate(found):
+        a, b = c.sector_start_m, c.sector_end_m
+        inside = (s >= a) & (s < b) if a < b else (s >= a) | (s < b)
+        for key in KEYS:
+            out[key][i] = float(shares[key][inside].sum()) * STEPS[key]
     return found, out
 
 

@@ -433,16 +433,32 @@ struct Bot {
 
     bool pass_lines_on() const { return PASS_LINES > 0.0 && !line.pl.empty(); }
 
+    size_t prof_bins() const { return (size_t)ceil(line.length / PROF_M); }
+
     size_t prof_bin(double s, size_t nb) const {
         double u = fmod(s, line.length);
         if (u < 0.0) u += line.length;
         return (size_t)(u / PROF_M) % nb;
     }
 
+    // the bin of car `slot`'s profiles at line s where it was seen there within PROF_AGE_S,
+    // else -1
+    long prof_fresh(int slot, double s, double now) const {
+        if (slot < 0 || slot >= MAX_CARS || prof_v[slot].empty()) return -1;
+        size_t b = prof_bin(s, prof_v[slot].size());
+        return now - prof_t[slot][b] > PROF_AGE_S ? -1 : (long)b;
+    }
+
+    // the plan's speed factor on the inside of a curve at offset o (curvature k): the plan's
+    // lateral acceleration kept on the shorter radius (1 outside or on the line)
+    static double inside_factor(double o, double k) {
+        return o * k > 0.0 ? sqrt(std::max(0.25, 1.0 - fabs(o * k))) : 1.0;
+    }
+
     // car `slot` seen at so, lateral lo, at speed vo (PREDICT)
     void record(int slot, double so, double lo, double vo, double now) {
         if (slot < 0 || slot >= MAX_CARS) return;
-        size_t nb = (size_t)ceil(line.length / PROF_M);
+        size_t nb = prof_bins();
         if (prof_v[slot].size() != nb) {
             prof_v[slot].assign(nb, 0.0f);
             prof_t[slot].assign(nb, -1e9f);
@@ -456,7 +472,7 @@ struct Bot {
 
     // the robot's own room at sc (PREDICT)
     void record_room(double sc, double rl, double rr) {
-        size_t nb = (size_t)ceil(line.length / PROF_M);
+        size_t nb = prof_bins();
         if (room_lp.size() != nb) {
             room_lp.assign(nb, 1e9f);
             room_rp.assign(nb, -1e9f);
@@ -466,19 +482,6 @@ struct Bot {
         room_rp[b] = (float)rr;
     }
 
-    // car `slot`'s lateral at line s as last seen there, else lo
-    double predicted_lat(int slot, double s, double lo, double now) const {
-        if (slot < 0 || slot >= MAX_CARS || prof_v[slot].empty()) return lo;
-        size_t b = prof_bin(s, prof_v[slot].size());
-        return now - prof_t[slot][b] > PROF_AGE_S ? lo : prof_lat[slot][b];
-    }
-
-    // car `slot`'s speed at line s as last seen there, else vo (its speed now)
-    double predicted(int slot, double s, double vo, double now) const {
-        if (slot < 0 || slot >= MAX_CARS || prof_v[slot].empty()) return vo;
-        size_t b = prof_bin(s, prof_v[slot].size());
-        return now - prof_t[slot][b] > PROF_AGE_S ? vo : prof_v[slot][b];
-    }
 
     // PREDICT: how much further than car `slot` (gap ahead) a pass has to go, where cars
     // ahead of it follow each other with less than a car's length and 2 GAP_M between them
@@ -498,9 +501,9 @@ struct Bot {
 
     // PREDICT: whether a pass on side dir of car `slot` (its centre `gap` ahead along the
     // line at so, lateral lo, speed vo) is done, PASS_CLEAR_M and `margin` past it, within
-    // PASS_MAX_M and t_max: the robot from its speed v at the plan's speeds (scaled; on the inside of a curve
-    // at the plan's lateral acceleration, as it drives there), gaining speed at least at 2
-    // m/s^2 where the plan accelerates less, held to the follow cap's speed behind it until
+    // PASS_MAX_M and t_max: the robot from its speed v at the plan's speeds (scaled; on the
+    // inside of a curve at the plan's lateral acceleration, as it drives there), gaining speed
+    // at least at 2 m/s^2 where the plan accelerates less, held to the follow cap's speed behind it until
     // it has moved over (at OFFSET_RATE); the car at its own speeds as last seen along
     // the line; each along the line at its offset, so the outside of a curve is the longer way
     bool pass_predicted(double sc, double v, double scale, double so, double lo, double vo,
@@ -516,7 +519,9 @@ struct Bot {
             double k = at(line.kappa, s);
             // beside the car where it will be across the track, as far as the room goes;
             // alongside without the room, the pass fails (squeezed)
-            double lo_y = predicted_lat(slot, so + (y - gap), lo, now);
+            // the car's lateral and speed where it will be, as last seen there (else now's)
+            long pb = prof_fresh(slot, so + (y - gap), now);
+            double lo_y = pb < 0 ? lo : prof_lat[slot][pb];
             double want = lo_y + dir * (wid + side_m);
             double step = OFFSET_RATE * dt;
             o_r += std::max(-step, std::min(step, want - o_r));
@@ -526,11 +531,10 @@ struct Bot {
                 o_r = std::max(rr, std::min(rl, o_r));
                 if (fabs(x - y) < len + 1.0 && dir * (o_r - lo_y) < wid + 0.3) return false;
             }
-            double vt = at(line.v, s) * scale;
-            if (o_r * k > 0.0) vt *= sqrt(std::max(0.25, 1.0 - fabs(o_r * k)));
+            double vt = at(line.v, s) * scale * inside_factor(o_r, k);
             double acc = std::max(2.0, at(line.accel, s) * scale * scale);
             u = std::min(vt, u + acc * dt);
-            double w = predicted(slot, so + (y - gap), vo, now);
+            double w = pb < 0 ? vo : prof_v[slot][pb];
             if (t < t_move) {  // still behind it: the follow cap's speed
                 double free = y - x - len - GAP_M;
                 u = std::min(u, free > 0.0 ? sqrt(w * w + 2.0 * brake_at(w) * free) : w);
@@ -609,9 +613,8 @@ struct Bot {
     // given up while the robot is not yet alongside where the line ahead turns or the side has
     // no room left
     double traffic(tCarElt *car, tSituation *s, double v, double sc, double lat, size_t seg,
-                   double v_ref) {
+                   double v_ref, double scale) {
         double len = car->_dimension_x, wid = car->_dimension_y;
-        double scale = speed_scale * (car->_laps <= 1 ? LAP1_SCALE : 1.0);  // as `drive`'s
         double cap = 1e9, target = 0.0;
         bool hold = false, side = false, side_fast = false;
         double lb = -1e9, ub = 1e9, squeeze_v = 1e9;  // the bounds cars alongside set
@@ -668,16 +671,20 @@ struct Bot {
                     double want = lo + pass_dir * (wid + side_m);
                     bool room = pass_dir > 0 ? want <= rl : want >= rr;
                     bool alongside = gap < len + 1.0;
-                    bool feasible = pass_bz >= 0.0
-                        ? ahead_of(sc, pass_bz) > 0.0
-                        : (pass_lines_on() && !slow
-                           ? pass_line_feasible(sc, so, lo, v, vo, gap, len, wid, pass_dir)
-                           : (PREDICT > 0.0 && !slow
-                              ? pass_predicted(sc, v, scale, so, lo, vo, gap, len, wid,
-                                               side_m, pass_dir, o->index, s->currentTime,
-                                               PRED_HOLD_S, train_beyond(o->index, gap, len,
-                                                                         s->currentTime))
-                              : pass_feasible(sc, v, v_ref, vo, gap, len, slow)));
+                    // still feasible by the rule it began by
+                    bool feasible;
+                    if (pass_bz >= 0.0)  // a braking-zone pass: until the braking begins
+                        feasible = ahead_of(sc, pass_bz) > 0.0;
+                    else if (pass_lines_on() && !slow)
+                        feasible = pass_line_feasible(sc, so, lo, v, vo, gap, len, wid,
+                                                      pass_dir);
+                    else if (PREDICT > 0.0 && !slow)
+                        feasible = pass_predicted(sc, v, scale, so, lo, vo, gap, len, wid,
+                                                  side_m, pass_dir, o->index, s->currentTime,
+                                                  PRED_HOLD_S, train_beyond(o->index, gap, len,
+                                                                            s->currentTime));
+                    else
+                        feasible = pass_feasible(sc, v, v_ref, vo, gap, len, slow);
                     if (!alongside && (!room || !feasible)) {
                         pass_car = -1;  // given up: back in behind it
                     } else {
@@ -987,7 +994,7 @@ struct Bot {
         double scale = speed_scale * (car->_laps <= 1 ? LAP1_SCALE : 1.0);
         double v_ref = at(line.v, sp) * scale;
         double a_ff = at(line.accel, sp) * scale * scale;
-        double cap = s->_ncars > 1 ? traffic(car, s, v, sc, lat, seg, v_ref) : 1e9;
+        double cap = s->_ncars > 1 ? traffic(car, s, v, sc, lat, seg, v_ref, scale) : 1e9;
         cap_log = cap;
         if (cap < v_ref) {  // a car ahead: no faster than lets the robot brake to its speed
             v_ref = cap;
@@ -1015,8 +1022,7 @@ struct Bot {
             for (double x = 0.0; x <= INSIDE_LOOK_M; x += 5.0) {
                 double k = at(line.kappa, sp + x);
                 if (offset * k <= 0.0) continue;
-                double vc = at(line.v, sp + x) * scale *
-                            sqrt(std::max(0.25, 1.0 - fabs(offset * k)));
+                double vc = at(line.v, sp + x) * scale * inside_factor(offset, k);
                 v_in = std::min(v_in, sqrt(vc * vc + 2.0 * brake_at(vc) * x));
             }
             if (v_in < v_ref) {
