@@ -203,3 +203,24 @@ def parse_with_part(ap):
     out = sys.stderr if getattr(args, "json", None) == "-" else sys.stdout
     header(out)
     return args, part, parts, out
+
+
+def field_options(ap, classes: Sequence[str]) -> None:
+    """The field-race benches' options: `--tracks` (TORCS's road tracks), `--classes`,
+    `--laps` (10), `--json`."""
+    ap.add_argument("--tracks", help="comma-separated TORCS tracks (default: the 21 road "
+                    "tracks)")
+    ap.add_argument("--classes", default=",".join(classes),
+                    help=f"comma-separated cars (default {','.join(classes)})")
+    ap.add_argument("--laps", type=int, default=10)
+    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
+
+
+def field_tracks(args, part: int, parts: int):
+    """TORCS set up, and this part's tracks of `--tracks` (default: the road category)."""
+    from racingline.torcs.install import setup
+    from racingline.torcs.run import category_tracks
+
+    torcs = setup(progress=False)
+    tracks = args.tracks.split(",") if args.tracks else category_tracks(torcs.datadir, "road")
+    return torcs, tracks[part - 1::parts]

@@ -28,14 +28,12 @@ from __future__ import annotations
 import argparse
 import time
 
-from _common import Col, Table, parse_with_part, write_json
+from _common import Col, Table, field_options, field_tracks, parse_with_part, write_json
 
 from racingline.errors import InputError
 from racingline.torcs.car import torcs_car
 from racingline.torcs.field import GRIDS, parse_field
-from racingline.torcs.install import setup
 from racingline.torcs.race import SOURCES, field_race
-from racingline.torcs.run import category_tracks
 from racingline.torcs.tracks import export_track, track_heights
 
 CLASSES = ("car1-trb1", "car1-ow1")
@@ -43,18 +41,11 @@ CLASSES = ("car1-trb1", "car1-ow1")
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tracks", help="comma-separated TORCS tracks (default: the 21 road "
-                    "tracks)")
-    ap.add_argument("--classes", default=",".join(CLASSES),
-                    help=f"comma-separated cars (default {','.join(CLASSES)})")
-    ap.add_argument("--laps", type=int, default=10)
+    field_options(ap, CLASSES)
     ap.add_argument("--grid", default="last", choices=GRIDS)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args, part, parts, out = parse_with_part(ap)
-    torcs = setup(progress=False)
-    tracks = args.tracks.split(",") if args.tracks else category_tracks(torcs.datadir, "road")
-    tracks = tracks[part - 1::parts]
+    torcs, tracks = field_tracks(args, part, parts)
     cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
             Col("cars", "d", width=4), Col("pos", "d", width=3), Col("gap_s", "+.3f"),
             Col("damage", ".0f"), Col("ahead", ".0f"), Col("beside", ".0f"),

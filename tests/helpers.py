@@ -1,68 +1,53 @@
-"""Shared helpers: where the shared data lives (../shared beside the repository), the real
-tracks of the TUM racetrack database, the benchmark cars and the slow reference model."""
+"""Shared helpers of the tests: the real tracks and racing lines of the TUM racetrack database
+(bundled with the package as built-ins, so that the tests need nothing beside the clone), the
+benchmark cars (the presets), the slow reference model (tests/reference_laptime.py) and
+optional Python packages."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
+import importlib
 from functools import cache
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
+from torcs_helpers import under_ci
 
-from racingline import Vehicle
-from racingline.track import Track, load_track
+from racingline.circuits import TUM_DATABASE, builtin_track
+from racingline.track import Track
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-TUM = SHARED / "tracks" / "tum-racetrack-database"
-BENCH = SHARED / "bench"
 CARS = ("formula", "gt", "road")
-
-
-def shared_file(*parts: str) -> Path:
-    """A file under shared/, or a clean skip where that copy of shared/ lacks it."""
-    path = SHARED.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"shared data not found: {path}")
-    return path
+#: the presets' TOML files (the benchmark cars: their eight figures are the benchmark's)
+CAR_FILES = Path(__file__).resolve().parents[1] / "src" / "racingline" / "cars"
 
 
 @cache
-def _tum_track(name: str) -> Track:
-    return load_track(TUM / "tracks" / f"{name}.csv")
-
-
 def tum_track(name: str) -> Track:
-    """A real track of the TUM racetrack database (skips when shared/ is missing)."""
-    shared_file("tracks", "tum-racetrack-database", "tracks", f"{name}.csv")
-    return _tum_track(name)
+    """A real track of the TUM racetrack database (the built-in of that name)."""
+    return builtin_track(name)
 
 
 def tum_raceline(name: str) -> np.ndarray:
-    path = shared_file("tracks", "tum-racetrack-database", "racelines", f"{name}.csv")
-    return np.loadtxt(path, delimiter=",", comments="#")
+    """The database's racing line of a track, (n, 2) in m."""
+    return np.loadtxt(TUM_DATABASE / "racelines" / f"{name}.csv", delimiter=",", comments="#")
 
 
-def bench_car(name: str) -> Vehicle:
-    """A benchmark car from shared/bench/cars (skips when missing)."""
-    return Vehicle.load(shared_file("bench", "cars", f"{name}.toml"))
+def car_file(name: str) -> Path:
+    """A preset's TOML file (for the reference model, which reads the figures itself)."""
+    return CAR_FILES / f"{name}.toml"
 
 
-@cache
-def _reference():
-    spec = importlib.util.spec_from_file_location("reference_laptime",
-                                                  BENCH / "reference_laptime.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["reference_laptime"] = module  # its dataclass looks itself up there
-    spec.loader.exec_module(module)
-    return module
-
-
-def reference():
-    """The slow reference lap-time model of shared/bench (skips when missing)."""
-    shared_file("bench", "reference_laptime.py")
-    return _reference()
+def need_module(name: str, extra: str) -> ModuleType:
+    """An optional package the test extras install: skipped with the reason where it is
+    missing, a failure under CI (which installs every extra)."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        why = f"{name} is not installed (pip install -e '.[{extra}]')"
+        if under_ci():
+            pytest.fail(f"{why}; under CI every extra is installed (.ci/run)")
+        pytest.skip(why, allow_module_level=True)
 
 
 def circle(radius: float, n: int) -> np.ndarray:

@@ -5,17 +5,16 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 
 import pytest
 
 from racingline import Vehicle
+from racingline.circuits import TUM_3D
 from racingline.vehicle import G
 
-YML = Path(__file__).resolve().parents[2] / "shared" / "tracks" / "tum-3d" / \
-    "params_dallaraAV21.yml"
-#: the file's figures (copied, so that the arithmetic is checked without ../shared; the test
-#: below checks the copy against the file where it is there)
+YML = TUM_3D / "params_dallaraAV21.yml"  # bundled with the 3-D tracks
+#: the file's figures (copied, so that the arithmetic below reads as the file's; the test
+#: below checks the copy against the file)
 FILE = {"m": 750.0, "C_D_A": 0.725, "C_Lf_A": 0.522, "C_Lr_A": 1.034, "h": 0.275, "w": 2.971,
         "a": 1.724, "b": 1.247, "T": 1.5815, "epsilon": 0.5, "gamma": 1.0, "P_max": 357000.0,
         "delta_max": 0.43, "total_width": 1.93, "p_Cy_1": 1.603, "p_Dy_1": 1.654,
@@ -24,7 +23,6 @@ FILE = {"m": 750.0, "C_D_A": 0.725, "C_Lf_A": 0.522, "C_Lr_A": 1.034, "h": 0.275
         "lambda_mu_x": 0.93, "rho": 1.225, "v_max": 90.0}
 
 
-@pytest.mark.skipif(not YML.exists(), reason="../shared/tracks/tum-3d not found")
 def test_the_copy_is_the_files():
     got = {}
     for line in YML.read_text().splitlines():

@@ -4,34 +4,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import tum_track
 
 from racingline import Vehicle, lap_time
 from racingline.circuits import builtin_track
 from racingline.objectives import objective
 from racingline.optimize import LIMIT, SUCCESS, MethodResult, curvature, linear, optimize, spring
 from racingline.optimize.problem import LineProblem
-from racingline.track import Track, load_track
-
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-SPA = SHARED / "tracks" / "tum-racetrack-database" / "tracks" / "Spa.csv"
-GT = SHARED / "bench" / "cars" / "gt.toml"
+from racingline.track import Track
 
 
 @cache
 def car() -> Vehicle:
-    return Vehicle.load(GT) if GT.exists() else Vehicle.load(
-        Path(__file__).resolve().parents[1] / "src" / "racingline" / "cars" / "gt.toml")
+    return Vehicle.preset("gt")
 
 
-@cache
 def spa() -> Track:
-    if not SPA.exists():
-        pytest.skip(f"shared data not found: {SPA}")
-    return load_track(SPA)
+    return tum_track("Spa")
 
 
 def open_club() -> Track:

@@ -1,5 +1,6 @@
-"""The lap-time estimate (thesis 2.x, 3.2, 5.3): closed forms, the shared reference model,
-the figures of shared/spec/facts.md and invariants of the speed profile."""
+"""The lap-time estimate (thesis 2.x, 3.2, 5.3): closed forms, the slow reference model
+(tests/reference_laptime.py), the figures of the project's facts (Spa) and invariants of the
+speed profile."""
 
 from __future__ import annotations
 
@@ -7,7 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from helpers import CARS, bench_car, circle, reference, shared_file, tum_raceline, tum_track
+import reference_laptime as ref
+from helpers import CARS, car_file, circle, tum_raceline, tum_track
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
@@ -162,51 +164,61 @@ def test_standing_start_straight_matches_exact_integral(car_name):
 @pytest.mark.parametrize("car_name", CARS)
 @pytest.mark.parametrize("track_name", REAL_TRACKS)
 def test_agrees_with_reference_model(track_name, car_name, mode):
-    ref = reference()
     track = tum_track(track_name)
-    car = bench_car(car_name)
-    ref_car = ref.load_car(shared_file("bench", "cars", f"{car_name}.toml"))
+    car = Vehicle.preset(car_name)
+    ref_car = ref.load_car(car_file(car_name))
     lap = lap_time(track.xy, car, mode=mode)
     ref_t, ref_v = ref.lap(track.xy, ref_car, mode=mode)
     assert lap.time_s == pytest.approx(ref_t, rel=1e-9)  # the contract is 0.05 %
     np.testing.assert_allclose(lap.v_mps, ref_v, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(lap.curvature_1pm, ref.curvature(track.xy)
-                               if mode != "open" else _open_curvature(ref, track.xy),
+    np.testing.assert_allclose(lap.curvature_1pm, _curvature(track.xy, mode),
                                rtol=1e-9, atol=1e-12)
 
 
-def _open_curvature(ref, xy):
+def _curvature(xy: np.ndarray, mode: str) -> np.ndarray:
+    """The reference's signed curvature, without the end points' on an open stage."""
     k = ref.curvature(xy)
-    k[0] = k[-1] = 0.0
+    if mode == "open":
+        k[0] = k[-1] = 0.0
     return k
 
 
 @pytest.mark.parametrize("mode", ["flying", "standing"])
 @pytest.mark.parametrize("car_name", CARS)
 def test_agrees_with_reference_model_with_mu_scale(car_name, mode):
-    ref = reference()
     track = tum_track("Budapest")
     rng = np.random.default_rng(7)
     mu_scale = rng.uniform(0.6, 1.2, track.n)
-    ref_car = ref.load_car(shared_file("bench", "cars", f"{car_name}.toml"))
-    lap = lap_time(track.xy, bench_car(car_name), mode=mode, mu_scale=mu_scale)
+    ref_car = ref.load_car(car_file(car_name))
+    lap = lap_time(track.xy, Vehicle.preset(car_name), mode=mode, mu_scale=mu_scale)
     ref_t, ref_v = ref.lap(track.xy, ref_car, mu_scale=mu_scale, mode=mode)
     assert lap.time_s == pytest.approx(ref_t, rel=1e-9)
     np.testing.assert_allclose(lap.v_mps, ref_v, rtol=1e-9, atol=1e-9)
 
 
-def test_bench_cars_are_the_presets():
-    for name in CARS:
-        assert bench_car(name) == Vehicle.preset(name)
+#: the benchmark cars' eight figures (the project's bench/cars, the thesis's keys), which the
+#: presets are and the facts' lap times below were measured with
+BENCH_CARS = {
+    "formula": (1.8, 728.0, 1.6, 700.0, 1.5, 1.0, 3.0),
+    "gt": (2.0, 1300.0, 1.4, 400.0, 2.0, 0.4, 0.6),
+    "road": (1.852, 1500.0, 1.0, 150.0, 2.2, 0.32, 0.0),
+}
+
+
+@pytest.mark.parametrize("car_name", CARS)
+def test_the_presets_are_the_benchmark_cars(car_name):
+    car = Vehicle.preset(car_name)
+    assert (car.width_m, car.mass_kg, car.mu, car.power_kw, car.frontal_area_m2,
+            car.drag_coefficient, car.downforce_coefficient) == BENCH_CARS[car_name]
 
 
 @pytest.mark.parametrize("car_name, centre, raceline", [
     ("formula", 120.24, 105.26), ("gt", 158.00, 140.18), ("road", 205.02, 182.85)])
 def test_spa_figures_of_facts(car_name, centre, raceline):
-    """shared/spec/facts.md: Spa (1401 points) centre line and the database's racing line."""
+    """The facts' Spa (1401 points): its centre line and the database's racing line."""
     track = tum_track("Spa")
     assert track.n == 1401
-    car = bench_car(car_name)
+    car = Vehicle.preset(car_name)
     assert lap_time(track.xy, car).time_s == pytest.approx(centre, abs=0.005)
     line = tum_raceline("Spa")
     assert lap_time(line[:, :2], car).time_s == pytest.approx(raceline, abs=0.005)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import need_module, tum_track
 
 from racingline import Vehicle
 from racingline.circuits import builtin_track
@@ -11,7 +12,7 @@ from racingline.optimize.problem import LineProblem
 from racingline.track import Track
 from racingline.vehicle import G
 
-pytest.importorskip("casadi")
+need_module("casadi", "nlp")
 
 from racingline.optimize import (  # noqa: E402
     FAILED,
@@ -124,8 +125,6 @@ def test_downforce_car_converges_on_a_real_track() -> None:
     """The formula car (high downforce) on Norisring from mintime's line: the friction
     circles' norm form reaches Solve_Succeeded (the squared form stopped at the iteration
     limit there), and its line is within 0.5 % of mintime's under the passes."""
-    from helpers import tum_track
-
     problem = LineProblem(tum_track("Norisring"), _car("formula"))
     start = optimize(problem.track, problem.vehicle)
     res = nlp.run_isolated(problem, start.offsets)

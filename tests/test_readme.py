@@ -1,8 +1,8 @@
 """The README's examples work as written: every `racingline ...` command in its shell blocks
 (and in docs/*.md) is a valid invocation of today's parser, every input file they name exists
-(in the clone, in ../shared, or written by an earlier example), the quick ones run in order
-from a clean working folder laid out as the clone is (examples/ and ../shared beside it), and
-the Python block runs. The layout section names the package's modules, every one of them, and
+(in the clone, or written by an earlier example: nothing outside it), the quick ones run in
+order from a clean working folder laid out as the clone is (with its examples/), and the
+Python block runs. The layout section names the package's modules, every one of them, and
 no module that is gone; local links resolve.
 """
 
@@ -29,7 +29,6 @@ from racingline.track import load_track
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 DOCS = sorted((ROOT / "docs").glob("*.md"))
-SHARED = ROOT.parent / "shared"
 PACKAGE = ROOT / "src" / "racingline"
 #: suffixes that make an argument a file name rather than a built-in name
 FILE_SUFFIXES = (".csv", ".toml", ".gpx", ".json", ".html", ".py")
@@ -123,7 +122,8 @@ def test_the_readme_has_the_quick_start_and_commands():
     assert quick[0].startswith("pip install . && racingline optimize ")
     assert quick[1].endswith("&& python -m pytest")
     shown = {subcommand(parse(a)) for a in README_COMMANDS if a[0] == "racingline"}
-    every = {(c,) for c in ("laptime", "optimize", "drive", "report", "view", "compare")}
+    every = {(c,) for c in ("laptime", "optimize", "drive", "report", "view", "compare",
+                            "tracks")}
     assert every | {("track", "from-gps"), ("torcs", "setup"), ("torcs", "race")} <= shown
 
 
@@ -141,7 +141,7 @@ def test_pip_installs_extras_that_exist():
 @pytest.mark.parametrize("argv", README_COMMANDS, ids=label)
 def test_readme_command_is_valid(argv):
     """A command of a kind the test knows; a `racingline` one parses, and every file it reads
-    is in the clone or ../shared, or written by an earlier example."""
+    is in the clone, or written by an earlier example."""
     if argv[0] != "racingline":
         assert is_setup(argv) or argv[:3] == ["python", "-m", "racingline.demo"], \
             f"a README command this test does not know how to check: {shlex.join(argv)}"
@@ -154,8 +154,7 @@ def test_readme_command_is_valid(argv):
         path = Path(name)
         if any(w == path or w in path.parents for w in written):
             continue
-        if name.startswith("../shared/") and not SHARED.is_dir():
-            pytest.skip(f"shared data not found: {SHARED}")
+        assert not name.startswith(".."), f"{shlex.join(argv)}: {name} is outside the clone"
         assert (ROOT / path).exists(), \
             f"{shlex.join(argv)}: names {name}, which is not in the clone, nor written before"
 
@@ -194,7 +193,7 @@ def test_options_named_in_the_text_exist(page):
 @dataclass
 class Session:
     """The README's commands run in order in one working folder laid out as a clone is:
-    `repo/examples` (the clone's) and `shared` beside `repo` (../shared)."""
+    `repo/examples` (the clone's), nothing beside `repo`."""
 
     repo: Path
     results: dict[int, tuple[str, str]] = field(default_factory=dict)
@@ -208,8 +207,6 @@ class Session:
     def _run(self, argv: list[str]) -> tuple[str, str]:
         if is_setup(argv):
             return "skip", "a set-up command (installs the package, or is this test run)"
-        if any(a.startswith("../shared/") for a in argv) and not SHARED.is_dir():
-            return "skip", f"shared data not found: {SHARED}"
         if argv[0] == "racingline":
             args = parse(argv)
             why = NOT_RUN.get(subcommand(args)) or ("--calibrate races test laps for minutes"
@@ -243,8 +240,6 @@ def session(tmp_path_factory) -> Session:
     repo = base / "repo"
     repo.mkdir()
     (repo / "examples").symlink_to(ROOT / "examples", target_is_directory=True)
-    if SHARED.is_dir():
-        (base / "shared").symlink_to(SHARED, target_is_directory=True)
     return Session(repo)
 
 
@@ -317,7 +312,7 @@ def layout_names() -> set[str]:
     text = README.read_text(encoding="utf-8")
     section = text[text.index("## Layout"):]
     section = section[:section.index("`tests/`")]
-    return set(re.findall(r"`([A-Za-z_][\w.]*)/?`", section))
+    return set(re.findall(r"`([A-Za-z_][\w.-]*)/?`", section))
 
 
 def package_modules() -> set[str]:

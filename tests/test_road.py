@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import circle
+from helpers import circle, need_module
 
 from racingline.kernels.envelope import E_KDF, ay_max, car_corner_limit3
 from racingline.laptime import lap_time, model_table
@@ -208,7 +208,7 @@ def test_the_nlp_reference_on_a_3d_road(model):
     the car model mintime is 0.25 % slower than the NLP's line here (and 0.33 % on the same
     oval flat: this ellipse's long engine-limited corners, not the road; LVMS and Mount
     Panorama are within 0.02 %, bench/bench_3d.py), so its tolerance is 0.5 %."""
-    pytest.importorskip("casadi")
+    need_module("casadi", "nlp")
     track = _hilly_oval()
     rel = 1e-3 if model == "point-mass" else 5e-3
     mint = optimize(track, GT, model=model)
@@ -225,7 +225,7 @@ def test_the_car_nlps_speeds_on_a_fixed_3d_line():
     (the lateral force with the banking's share, the tables at the road's load, gravity
     along the path), so its speeds are the passes' on the road and its time their lap's;
     on the flat assumption's constraints they would be several per cent off."""
-    pytest.importorskip("casadi")
+    need_module("casadi", "nlp")
     from racingline.optimize import nlp
 
     track = _hilly_oval()

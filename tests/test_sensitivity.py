@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import circle, shared_file, tum_track
+from helpers import circle, tum_track
 
 from racingline import InputError, Vehicle, lap_time
 from racingline.circuits import builtin_track
@@ -17,7 +17,7 @@ from racingline.cli import main
 from racingline.optimize import optimize
 from racingline.road import road_of
 from racingline.sensitivity import KEYS, STEPS, line_sensitivity, sensitivity
-from racingline.track import Track, load_track
+from racingline.track import Track
 from racingline.vehicle import G
 
 
@@ -71,11 +71,11 @@ def test_adjoint_matches_differences_from_rest(mode):
     assert_matches_differences(track, car, track.centerline_offsets(car.width_m), mode)
 
 
-def test_adjoint_matches_differences_on_a_shared_track_and_a_banked_one():
+def test_adjoint_matches_differences_on_a_real_track_and_a_banked_one():
     spa = tum_track("Spa")
     road = Vehicle.preset("road")
     assert_matches_differences(spa, road, spa.centerline_offsets(road.width_m))
-    lvms = load_track(shared_file("tracks", "tum-3d", "LVMS_2d_centerline_banking.csv"))
+    lvms = builtin_track("LVMS")
     av21 = Vehicle.preset("av21")
     assert_matches_differences(lvms, av21, lvms.centerline_offsets(av21.width_m))
 

@@ -196,7 +196,7 @@ def test_cli_drive_writes_its_outputs(tmp_path, capsys):
 
 
 def test_gymnasium_environment():
-    gym = pytest.importorskip("gymnasium")
+    import gymnasium as gym  # a dependency of the package
     from gymnasium.utils.env_checker import check_env
 
     import racingline.sim.env  # noqa: F401 - registers the id

@@ -211,7 +211,7 @@ def test_interrupted_sweep_keeps_cells_and_resumes(tmp_path, monkeypatch, capsys
 
 
 def test_local_cluster_of_two_processes_gives_the_single_table(single, tmp_path, monkeypatch):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency of the package (dask[distributed])
     table, first = single
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
@@ -234,7 +234,6 @@ def test_local_cluster_of_two_processes_gives_the_single_table(single, tmp_path,
 
 
 def test_default_is_a_local_cluster(monkeypatch):
-    pytest.importorskip("distributed")
     monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
     on = sw.sweep(["oval"], ["gt"], ["mass_kg=1200:1300:100"], workers=2, progress=False)
     assert on.attrs["scheduler"] == "local" and on.attrs["workers"] == 2

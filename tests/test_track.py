@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import CARS, circle, shared_file, tum_track
+from helpers import CARS, circle, tum_track
 
 from racingline import InputError, Vehicle
-from racingline.circuits import BUILTIN, builtin_track, resolve_track
+from racingline.circuits import BUILTIN, GEOMETRIC, builtin_file, builtin_track, resolve_track
 from racingline.track import Track, load_track, offsets_from_line
 
 
@@ -45,14 +45,13 @@ def test_tum_csv_keeps_asymmetric_widths(tmp_path):
 
 
 def test_tum_real_track_matches_the_file():
-    path = shared_file("tracks", "tum-racetrack-database", "tracks", "Spa.csv")
-    raw = np.loadtxt(path, delimiter=",", comments="#")
+    raw = np.loadtxt(builtin_file("Spa"), delimiter=",", comments="#")
     track = tum_track("Spa")
     assert track.n == len(raw) == 1401
     np.testing.assert_array_equal(track.xy, raw[:, :2])
     np.testing.assert_array_equal(track.width_right_m, raw[:, 2])
     np.testing.assert_array_equal(track.width_left_m, raw[:, 3])
-    assert track.length_m == pytest.approx(7.0e3, rel=0.01)  # facts.md: 7.0 km
+    assert track.length_m == pytest.approx(7.0e3, rel=0.01)  # the facts': 7.0 km
 
 
 @pytest.mark.parametrize("header", ["x_m,y_m,width_m", "# x_m,y_m,width_m", None])
@@ -135,7 +134,7 @@ def test_open_polyline_is_not_a_loop(tmp_path):
 
 @pytest.mark.parametrize("name", ["club", "oval", "Budapest"])
 def test_normals_unit_perpendicular_and_left(name):
-    track = builtin_track(name) if name in BUILTIN else tum_track(name)
+    track = builtin_track(name)
     nrm = track.normals
     np.testing.assert_allclose(np.hypot(*nrm.T), 1.0, rtol=1e-12)
     xy = track.xy
@@ -175,7 +174,7 @@ def test_points_lie_on_the_normal_at_distance_of_the_offset():
 
 @pytest.mark.parametrize("name", ["club", "Monza"])
 def test_offsets_from_line_recovers_offsets(name):
-    track = builtin_track(name) if name in BUILTIN else tum_track(name)
+    track = builtin_track(name)
     lo, hi = track.bounds(Vehicle.preset("gt").width_m)
     s = track.s_m / track.length_m
     o = lo + (hi - lo) * (0.5 + 0.45 * np.sin(2 * np.pi * 7 * s))  # a smooth weave, in bounds
@@ -218,7 +217,7 @@ def test_bounds_reject_a_car_wider_than_the_track():
 @pytest.mark.parametrize("name, spacing", [("Spa", 5.0), ("Budapest", 2.5), ("club", 3.0),
                                            ("oval", 7.0)])
 def test_resample_spacing_and_closed_loop(name, spacing):
-    track = builtin_track(name) if name in BUILTIN else tum_track(name)
+    track = builtin_track(name)
     fine = track.resample(spacing)
     assert fine.closed
     seg = fine.segment_lengths_m  # the closing segment included
@@ -251,7 +250,7 @@ def test_resolve_track_resamples_and_rejects_unknown_names(tmp_path):
 
 
 @pytest.mark.parametrize("car_name", CARS)
-@pytest.mark.parametrize("name", BUILTIN)
+@pytest.mark.parametrize("name", GEOMETRIC)
 def test_builtin_tracks_fit_every_preset_car(name, car_name):
     track = builtin_track(name)
     car = Vehicle.preset(car_name)
@@ -274,3 +273,69 @@ def test_builtin_track_geometry():
     assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0
     with pytest.raises(InputError, match="unknown built-in"):
         builtin_track("monaco")
+
+
+#: each bundled circuit's published length (km), which its centre line is within 1 % of (LVMS's
+#: reference line, inside its 1.5-mile oval's measured line, within 3 %)
+PUBLISHED_KM = {"Austin": 5.513, "BrandsHatch": 3.908, "Budapest": 4.381, "Catalunya": 4.655,
+                "Hockenheim": 4.574, "IMS": 4.023, "Melbourne": 5.303, "Monza": 5.793,
+                "Norisring": 2.3, "Silverstone": 5.891, "Spa": 7.004, "Suzuka": 5.807,
+                "Zandvoort": 4.307, "LVMS": 2.414, "MountPanorama": 6.213}
+
+
+def test_the_builtins_are_the_two_made_here_and_the_bundled_circuits():
+    assert BUILTIN[:2] == GEOMETRIC == ("club", "oval")
+    assert set(BUILTIN[2:]) == set(PUBLISHED_KM) and len(BUILTIN) == 17
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_every_builtin_loads_closed_with_positive_widths(name):
+    track = builtin_track(name)
+    assert track.name == name and track.closed and track.n > 100
+    assert np.all(track.width_right_m > 0) and np.all(track.width_left_m > 0)
+    assert np.all(track.segment_lengths_m > 0)
+    assert track.bounds(Vehicle.preset("gt").width_m)  # the widest preset fits
+    if name in PUBLISHED_KM:
+        rel = 0.03 if name == "LVMS" else 0.01
+        assert track.length_m == pytest.approx(PUBLISHED_KM[name] * 1e3, rel=rel)
+    assert track.is_3d == (name in ("LVMS", "MountPanorama"))
+
+
+def test_builtin_names_are_case_insensitive():
+    assert resolve_track("spa").name == "Spa" and builtin_track("SPA").name == "Spa"
+    np.testing.assert_array_equal(resolve_track("brandshatch").xy, builtin_track(
+        "BrandsHatch").xy)
+    assert resolve_track("lvms").is_3d and resolve_track("Club").name == "club"
+    assert resolve_track("mountpanorama", spacing_m=10.0).n == pytest.approx(623, abs=2)
+
+
+@pytest.mark.parametrize("spec, nearest", [("Spaa", "Spa"), ("monaco", "Monza"),
+                                           ("silverstone-gp", "Silverstone"),
+                                           ("ovl", "oval"), ("lvm", "LVMS")])
+def test_an_unknown_name_suggests_the_nearest_builtin(spec, nearest):
+    for call, what in ((resolve_track, "unknown track"), (builtin_track, "unknown built-in")):
+        with pytest.raises(InputError, match=what) as err:
+            call(spec)
+        message = str(err.value)
+        assert f"did you mean '{nearest}'?" in message and "\n" not in message
+        assert "`racingline tracks`" in message
+
+
+def test_a_name_nothing_is_near_lists_the_builtins():
+    with pytest.raises(InputError, match="not a built-in nor a CSV file") as err:
+        resolve_track("xyzzy")
+    assert "club, oval, Austin" in str(err.value) and "MountPanorama" in str(err.value)
+
+
+def test_a_file_that_exists_wins_over_a_builtin_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    write_csv(tmp_path / "Spa", "x_m,y_m,width_m", np.column_stack([ring(), np.full(60, 9.0)]))
+    assert resolve_track("Spa").n == 60
+    assert resolve_track("spa").n == 1401  # no file of that spelling
+    (tmp_path / "Monza").mkdir()  # a folder is no track file
+    assert resolve_track("Monza").n == builtin_track("Monza").n
+
+
+def test_a_builtin_is_no_open_stage():
+    with pytest.raises(InputError, match="built-in track 'Spa' is a closed loop"):
+        resolve_track("spa", closed=False)

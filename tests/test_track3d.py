@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 from helpers import circle
 
+from racingline.circuits import builtin_file
 from racingline.errors import InputError
 from racingline.track import Track, load_track, write_track
-
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "tracks" / "tum-3d"
 
 
 def _banked_oval(path: Path, n: int = 80) -> Path:
@@ -90,11 +89,11 @@ def test_a_track_object_refuses_steep_banking_and_nan_heights():
         Track("t", xy, np.full(20, 5.0), np.full(20, 5.0), z_m=z)
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/tracks/tum-3d not found")
 def test_the_tum_3d_tracks():
     """LVMS turns left and is banked 6-20 degrees with its right (outer) edge up; Mount
-    Panorama climbs about 175 m, its boundaries closing into a 6.2 km loop."""
-    lvms = load_track(SHARED / "LVMS_2d_centerline_banking.csv")
+    Panorama climbs about 175 m, its boundaries closing into a 6.2 km loop (the bundled
+    files, read as any track file is)."""
+    lvms = load_track(builtin_file("LVMS"))
     assert lvms.closed and lvms.z_m is None
     e = np.diff(np.vstack([lvms.xy, lvms.xy[:1]]), axis=0)
     f = np.roll(e, -1, axis=0)
@@ -103,7 +102,7 @@ def test_the_tum_3d_tracks():
     assert turn == pytest.approx(2.0 * math.pi, abs=0.1)  # counter-clockwise
     assert -20.1 < np.degrees(lvms.banking_rad.min()) < -19.9
     assert np.degrees(lvms.banking_rad.max()) < -5.9
-    mp = load_track(SHARED / "mount_panorama_bounds_3d.csv")
+    mp = load_track(builtin_file("MountPanorama"))
     assert 170.0 < np.ptp(mp.z_m) < 180.0
     assert 6000.0 < mp.length_m < 6500.0
     assert np.abs(np.degrees(mp.banking_rad)).max() < 10.0

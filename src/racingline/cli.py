@@ -24,11 +24,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _track_and_car(p: argparse.ArgumentParser) -> None:
-    from .circuits import BUILTIN, DEFAULT_TRACK
+    from .circuits import DEFAULT_TRACK
     from .vehicle import PRESETS
 
     p.add_argument("track", nargs="?", default=DEFAULT_TRACK,
-                   help=f"track CSV or built-in ({', '.join(BUILTIN)}; default {DEFAULT_TRACK})")
+                   help="track CSV or built-in name, any case (club, oval, Spa, ...: "
+                   f"`racingline tracks` lists them; default {DEFAULT_TRACK})")
     p.add_argument("--car", default="gt",
                    help=f"vehicle TOML or preset ({', '.join(PRESETS)}; default gt)")
     p.add_argument("--spacing-m", type=float, default=None,
@@ -68,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = _Parser(prog="racingline", description="The fastest line around a track for a "
                      "given vehicle.")
+    parser.add_argument("--version", action="version", version=f"racingline {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     lt = sub.add_parser("laptime", help="lap time of a line (default: the centre line)")
     _common(lt)
@@ -160,6 +162,10 @@ def build_parser() -> argparse.ArgumentParser:
     _model(se, "point-mass")
     se.add_argument("--json", action="store_true", help="print a JSON object")
 
+    ts = sub.add_parser("tracks", help="list the built-in tracks: name, length, mean width, "
+                        "source")
+    ts.add_argument("--json", action="store_true", help="print a JSON list")
+
     tk = sub.add_parser("track", help="make a track file")
     tsub = tk.add_subparsers(dest="track_command", required=True, parser_class=_Parser)
     fg = tsub.add_parser("from-gps", help="a track of constant width from a recorded centre "
@@ -221,7 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "Dask) and write sweep.parquet, sweep.csv, a plot per varied key and "
                         "each line")
     sw.add_argument("--tracks", required=True, metavar="A,B,...",
-                    help="comma-separated tracks: CSV files or built-ins (club, oval)")
+                    help="comma-separated tracks: CSV files or built-ins (club, oval, Spa, ...: "
+                    "`racingline tracks`)")
     sw.add_argument("--cars", default="gt", metavar="C,D,...",
                     help=f"comma-separated vehicle TOMLs or presets ({', '.join(PRESETS)}; "
                     "default gt)")
@@ -241,6 +248,18 @@ def build_parser() -> argparse.ArgumentParser:
                     "this process, without Dask)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
+
+
+def _version() -> str:
+    """The installed distribution's version (the package's own where it is not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from . import __version__
+
+    try:
+        return version("racingline")
+    except PackageNotFoundError:
+        return __version__
 
 
 def _pins(args: argparse.Namespace) -> list[tuple[float, float]]:
@@ -478,6 +497,19 @@ def _sensitivity(args: argparse.Namespace) -> None:
                   + " ".join(f"{res.per_corner_s[k][i]:>+7.3f}" for k in KEYS))
 
 
+def _tracks(args: argparse.Namespace) -> None:
+    from .circuits import builtin_tracks
+
+    rows = builtin_tracks()
+    if args.json:
+        print(json.dumps([row.to_dict() for row in rows], indent=2))
+        return
+    w = max(len(row.name) for row in rows)
+    print(f"{'name':<{w}} {'length_m':>8} {'mean_width_m':>12}  source")
+    for row in rows:
+        print(f"{row.name:<{w}} {row.length_m:>8.0f} {row.mean_width_m:>12.1f}  {row.source}")
+
+
 def _track(args: argparse.Namespace) -> None:
     from .gps import track_from_gps, write_geo
     from .runfolder import write_track_file
@@ -593,8 +625,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         {"laptime": _laptime, "optimize": _optimize, "drive": _drive, "report": _report,
-         "view": _view, "compare": _compare, "track": _track, "sensitivity": _sensitivity,
-         "torcs": _torcs, "sweep": _sweep}[args.command](args)
+         "view": _view, "compare": _compare, "track": _track, "tracks": _tracks,
+         "sensitivity": _sensitivity, "torcs": _torcs, "sweep": _sweep}[args.command](args)
     except InputError as err:
         print(f"racingline: error: {err}", file=sys.stderr)
         return 2

@@ -157,12 +157,12 @@ def sweep(tracks: Sequence[str | Path | Track] | str | Path | Track,
           options: Mapping[str, Any] | None = None) -> pd.DataFrame:
     """Optimize every track x car x grid point of `vary` and return the table (module doc).
 
-    tracks: built-in names ('club', 'oval'), track CSV paths or Tracks (named by the name, the
-    file's stem, the Track's name); cars: presets, vehicle TOML paths or Vehicles (named the
-    same way). method, model, mode, options: `optimize`'s (options: the method's keywords);
-    spacing_m: resample each track to it. scheduler: None (a LocalCluster of `workers`
-    process workers, default one per core, unless DASK_SCHEDULER_ADDRESS names a cluster),
-    a scheduler's address, or "single" (this process, as `workers=1`). out: the folder of
+    tracks: built-in names ('club', 'Spa', ...: circuits.BUILTIN), track CSV paths or Tracks
+    (named by the name, the file's stem, the Track's name); cars: presets, vehicle TOML paths
+    or Vehicles (named the same way). method, model, mode, options: `optimize`'s (options: the
+    method's keywords); spacing_m: resample each track to it. scheduler: None (a LocalCluster
+    of `workers` process workers, default one per core, unless DASK_SCHEDULER_ADDRESS names a
+    cluster), a scheduler's address, or "single" (this process, as `workers=1`). out: the folder of
     the files and of the records a run again resumes from (None: nothing written).
     progress: a bar over the cells.
 
