@@ -14,9 +14,12 @@ difference's slope at p (`fd`) and, from its residuals, mintime's own noise (`no
 rms scatter of its optimal time about a smooth curve, 2 degrees of freedom) and the slope's
 standard error. A figure counts as above the noise where that error is below 0.5 % of the
 slope; `rel` is (adj - fd) / fd, `ok` whether it is within 2 %. `cost_ms` is the
-sensitivity's wall time after the optimization (best of 3; the optimization's own time is
-`opt_s`). The last lines count the figures above the noise that agree within 2 % and give the
-worst error and the largest cost.
+sensitivity's wall time after the optimization (best of 3, of 1 under the car model; the
+optimization's own time is `opt_s`). `--model car`: the car model's own envelope, the figures
+of `car_keys` (the thesis's and the `[dynamics]` keys its envelope reads) by central
+differences at the line held fixed (some 50 envelope builds), against mintime's car-model
+lines re-optimized the same way. The last lines count the figures above the noise that agree
+within 2 % and give the worst error and the largest cost.
 """
 
 from __future__ import annotations
@@ -30,21 +33,24 @@ import numpy as np
 
 from racingline.circuits import builtin_track
 from racingline.optimize import optimize
-from racingline.sensitivity import KEYS, SMOOTHING, STEPS, sensitivity
+from racingline.sensitivity import KEYS, SMOOTHING, STEPS, car_keys, figure, sensitivity, vary
 
 AGREE = 0.02
 #: the slope's standard error, relative, below which a figure is above mintime's noise
 ABOVE_NOISE = 0.005
 
 
-def reoptimized_slope(tr, vehicle, key: str, h: float, t0: float
+def reoptimized_slope(tr, vehicle, key: str, h: float, t0: float, model: str = "point-mass"
                       ) -> tuple[float, float, float]:
     """(slope, its standard error, the rms residual) of a quadratic through mintime's optimal
-    times at the figure + k h, k = -2..2 (0..4 where it would go below 0), k = 0 being t0."""
-    x = getattr(vehicle, key)
+    times at the figure + k h, k = -2..2 (0..4 where it would go below 0, -4..0 where a
+    fraction would pass 1), k = 0 being t0."""
+    x = figure(vehicle, key)
     ks = np.arange(-2, 3) if x - 2 * h >= 0.0 or key == "width_m" else np.arange(0, 5)
-    times = np.array([t0 if k == 0 else
-                      optimize(tr, vehicle.replace(**{key: x + k * h})).time_s for k in ks])
+    if key.endswith("fraction") and x + 2 * h > 1.0:
+        ks = np.arange(-4, 1)
+    times = np.array([t0 if k == 0 else optimize(tr, vary(vehicle, key, x + k * h),
+                                                 model=model).time_s for k in ks])
     a = np.column_stack([np.ones(len(ks)), ks, ks ** 2]).astype(float)
     coef, *_ = np.linalg.lstsq(a, times, rcond=None)
     resid = times - a @ coef
@@ -63,6 +69,9 @@ def main() -> None:
                     "derivatives at mintime's line, the width by its bounds' multipliers)")
     ap.add_argument("--scale", type=float, default=1.0,
                     help="the finite differences' steps in natural steps (default 1)")
+    ap.add_argument("--model", default="point-mass", choices=("point-mass", "car"),
+                    help="the lap-time model (car: the [dynamics] keys too, by differences at "
+                    "the line held fixed)")
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args = ap.parse_args()
     if not args.scale > 0:
@@ -70,14 +79,15 @@ def main() -> None:
     bench.require_shared()
     out = sys.stderr if args.json == "-" else sys.stdout
     bench.header(out)
-    warm = optimize(builtin_track("oval"), bench.car("gt"))  # compile off the clock
-    sensitivity(warm.track, warm.vehicle, result=warm, eps=args.eps)
+    warm = optimize(builtin_track("oval"), bench.car("gt"), model=args.model)  # compile
+    sensitivity(warm.track, warm.vehicle, result=warm, eps=args.eps, model=args.model)
     cols = [bench.Col("track", width=11), bench.Col("car", width=7),
             bench.Col("key", width=21), bench.Col("adj", ".5g", 11), bench.Col("fd", ".5g", 11),
             bench.Col("rel", "+.2%", 8), bench.Col("noise_ms", ".3f", 8),
             bench.Col("above", width=5), bench.Col("ok", width=3),
             bench.Col("opt_s", ".2f"), bench.Col("cost_ms", ".1f", 7)]
-    table = bench.Table(cols, out, f"sensitivity (eps {args.eps:g}) against mintime "
+    table = bench.Table(cols, out, f"sensitivity ({args.model} model, eps {args.eps:g}) "
+                        "against mintime "
                         f"re-optimized at +-{args.scale:g} and +-{2 * args.scale:g} natural "
                         "steps")
     costs = []
@@ -86,17 +96,18 @@ def main() -> None:
         for cname in bench.names(args.cars, bench.CARS):
             vehicle = bench.car(cname)
             t0 = time.perf_counter()
-            res = optimize(tr, vehicle)
+            res = optimize(tr, vehicle, model=args.model)
             opt_s = time.perf_counter() - t0
             cost = float("inf")
-            for _ in range(3):
+            for _ in range(3 if args.model == "point-mass" else 1):
                 t0 = time.perf_counter()
-                se = sensitivity(tr, vehicle, result=res, eps=args.eps)
+                se = sensitivity(tr, vehicle, result=res, eps=args.eps, model=args.model)
                 cost = min(cost, time.perf_counter() - t0)
             costs.append((cost, tname, cname))
-            for i, key in enumerate(KEYS):
+            keys = KEYS if args.model == "point-mass" else car_keys(vehicle)
+            for i, key in enumerate(keys):
                 fd, err, rms = reoptimized_slope(tr, vehicle, key, STEPS[key] * args.scale,
-                                                 res.time_s)
+                                                 res.time_s, args.model)
                 adj = se.derivative[key]
                 above = fd != 0.0 and err < ABOVE_NOISE * abs(fd)
                 rel = (adj - fd) / fd if fd != 0.0 else None
@@ -119,7 +130,8 @@ def main() -> None:
     print(f"sensitivity's cost after the optimization: at most {big[0] * 1e3:.1f} ms "
           f"({big[1]} / {big[2]}), median {np.median([c[0] for c in costs]) * 1e3:.1f} ms",
           file=out, flush=True)
-    bench.write_json(args.json, {"eps": args.eps, "scale": args.scale, "rows": rows})
+    bench.write_json(args.json, {"eps": args.eps, "scale": args.scale, "model": args.model,
+                                 "rows": rows})
 
 
 if __name__ == "__main__":

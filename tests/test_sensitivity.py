@@ -16,7 +16,17 @@ from racingline.circuits import builtin_track
 from racingline.cli import main
 from racingline.optimize import optimize
 from racingline.road import road_of
-from racingline.sensitivity import KEYS, STEPS, line_sensitivity, sensitivity
+from racingline.sensitivity import (
+    CAR_KEYS,
+    KEYS,
+    STEPS,
+    ZERO_OFF,
+    car_keys,
+    figure,
+    line_sensitivity,
+    sensitivity,
+    vary,
+)
 from racingline.track import Track
 from racingline.vehicle import G
 
@@ -139,12 +149,67 @@ def test_optimal_line_agrees_with_reoptimized_lines(name, car):
                                                             abs=1e-12)
 
 
+CAR_CHECKED = ("mass_kg", "mu", "power_kw", "downforce_coefficient", "aero_front_fraction",
+               "front_weight_fraction", "shift_time_s", "tyre_c")
+
+
+def test_car_model_agrees_with_reoptimized_lines():
+    """Under the car model (its envelope rebuilt for each step), dT*/d key of the thesis's and
+    the [dynamics] keys against central differences of re-optimized car-model mintime lines:
+    within 2 % where the change is above 0.03 s (on oval/formula all of these are within
+    1 %; a key of 0.003 s, cg_height_m, is within mintime's noise)."""
+    track = builtin_track("oval")
+    vehicle = Vehicle.preset("formula")
+    res = optimize(track, vehicle, model="car")
+    se = sensitivity(track, vehicle, result=res, model="car")
+    assert se.model == "car" and se.keys == car_keys(vehicle)
+    assert [row["key"] for row in se.rows()] == list(se.keys)
+    checked = 0
+    for key in CAR_CHECKED:
+        x, h = figure(vehicle, key), STEPS[key]
+        up = optimize(track, vary(vehicle, key, x + h), model="car").time_s
+        down = optimize(track, vary(vehicle, key, x - h), model="car").time_s
+        if abs(up - down) < 0.03:
+            continue
+        checked += 1
+        assert se.derivative[key] == pytest.approx((up - down) / (2 * h), rel=0.02), key
+    assert checked >= 6
+    for key in se.keys:  # each step's share sums to the lap's, the corners' to the figure
+        assert se.per_vertex[key].sum() == pytest.approx(se.derivative[key], rel=1e-9,
+                                                         abs=1e-15)
+
+
+def test_car_model_figures_not_in_use():
+    """A key whose 0 means "not in use" is left out while 0; with the car's own tyre_mu set
+    the vehicle's mu is not read (its derivative exactly 0) and tyre_mu's takes its place;
+    with no load sensitivity (the load factors both 1) the lateral transfer cannot change the
+    axles' grip, so the track width's and the roll stiffness split's are exactly 0."""
+    track = builtin_track("oval")
+    car = Vehicle.preset("gt")
+    keys = car_keys(car)
+    assert set(keys) <= set(CAR_KEYS) and keys[:len(KEYS)] == KEYS
+    assert not any(k in keys for k in ZERO_OFF if figure(car, k) == 0.0)
+    offsets = np.zeros(track.n)
+    se = line_sensitivity(track, car, offsets, model="car")
+    assert se.derivative["track_width_m"] == 0.0
+    assert se.derivative["roll_stiffness_front_fraction"] == 0.0
+    assert se.derivative["mu"] < 0.0
+    own = vary(car, "tyre_mu", car.mu)  # the same grip, now the car model's own figure
+    se2 = line_sensitivity(track, own, offsets, model="car")
+    assert "tyre_mu" in se2.keys and se2.derivative["mu"] == 0.0
+    assert se2.derivative["tyre_mu"] == pytest.approx(se.derivative["mu"], rel=1e-9)
+
+
 def test_bad_requests_are_input_errors():
     track = builtin_track("oval")
     car = Vehicle.preset("gt")
-    with pytest.raises(InputError, match="point-mass model"):
-        sensitivity(track, car, model="car")
     res = optimize(track, car)
+    with pytest.raises(InputError, match="car model's time-optimal line"):
+        sensitivity(track, car, result=res, model="car")
+    with pytest.raises(InputError, match="front_weight_fraction"):
+        vary(car, "front_weight_fraction", 1.5)
+    with pytest.raises(InputError, match="unknown figure 'wingspan_m'"):
+        vary(car, "wingspan_m", 1.0)
     with pytest.raises(InputError, match="vehicle"):
         sensitivity(track, Vehicle.preset("road"), result=res)
     with pytest.raises(InputError, match="standing"):
@@ -171,7 +236,6 @@ def test_command_prints_the_table_and_json(capsys):
 @pytest.mark.parametrize("argv,fragment", [
     (["sensitivity", "nowhere", "--car", "gt"], "unknown track 'nowhere'"),
     (["sensitivity", "club", "--car", "nocar"], "unknown vehicle 'nocar'"),
-    (["sensitivity", "club", "--model", "car"], "point-mass model"),
 ])
 def test_command_bad_input_is_one_line(capsys, argv, fragment):
     assert main(argv) == 2

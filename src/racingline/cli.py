@@ -470,20 +470,23 @@ def _compare(args: argparse.Namespace) -> None:
 
 
 def _sensitivity(args: argparse.Namespace) -> None:
+    from .console import optimize_progress
     from .sensitivity import KEYS, sensitivity, step_label
     from .vehicle import resolve_vehicle
 
     vehicle = resolve_vehicle(args.car)
     track = _resolve_track(args, closed=not args.open)
-    res = sensitivity(track, vehicle, mode=_mode(args), model=args.model)
+    res = sensitivity(track, vehicle, mode=_mode(args), model=args.model,
+                      callback=optimize_progress(not args.json and sys.stderr.isatty()))
     if args.json:
         print(json.dumps(res.to_dict(), indent=2))
         return
     print(f"{track.name} / {vehicle.name}: optimal {res.mode} lap {res.time_s:.3f} s "
           f"({res.active_bounds} offsets at a bound; {res.message})")
-    print(f"{'key':<22} {'dT/dkey (SI)':>14} {'step':>8} {'s per step':>11}")
+    w = max(len(row["key"]) for row in res.rows())
+    print(f"{'key':<{w}} {'dT/dkey (SI)':>14} {'step':>8} {'s per step':>11}")
     for row in res.rows():
-        print(f"{row['key']:<22} {row['derivative']:>14.6g} {row['step_label']:>8} "
+        print(f"{row['key']:<{w}} {row['derivative']:>14.6g} {row['step_label']:>8} "
               f"{row['s_per_step']:>+11.4f}")
     if res.corners:
         short = {"width_m": "width", "mass_kg": "mass", "mu": "mu", "power_kw": "power",

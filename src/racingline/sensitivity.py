@@ -46,21 +46,30 @@ figure's per-vertex shares are summed over each sector: what the figure is worth
 (more power in T3's sector alone would gain that), which says which corners gain from power and
 which from grip. Closed tracks only (an open stage has none).
 
-The point-mass model only: the car model's g-g-V envelope is tabulated from its [dynamics]
-(`racingline.envelope`) and its tables are not differentiated by the figures, so model="car"
-is an InputError saying so.
+Under the car model (model="car", the car's own g-g-V envelope, `racingline.envelope`) the
+same theorem holds, but the envelope's tables are built from the figures by the model's own
+fixed points (no adjoint through them): so there each figure's partial at the line held fixed
+is a central difference of the line's time over one natural step either side (`STEPS`), the
+envelope rebuilt for each (about 0.2 s a build: some 10 s for the 7 figures and the 26
+`[dynamics]` keys the envelope reads, `DYNAMICS_STEPS`), its per-vertex shares the
+difference of each step's time; the width's is `width_shares` of the car model's gradient at
+mintime's smoothed stage, as for the point mass. A key whose 0 means "not in use" (`tyre_mu`
+0: the vehicle's mu...) is left out while it is 0. bench/bench_sensitivity.py --model car
+checks them against re-optimized differences.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .dynamics import dynamics_for
 from .errors import InputError
-from .laptime import lap_time
-from .optimize import OptimizeResult, optimize
+from .laptime import MODELS, lap_time
+from .optimize import OptimizeResult, Progress, ProgressCallback, optimize
 from .optimize.gradient import PARAMETERS, TimeGradient, TimeMinimizer
 from .optimize.mintime import PRECONDITION
 from .optimize.problem import LineProblem
@@ -77,6 +86,26 @@ STEPS = {"width_m": 0.1, "mass_kg": 10.0, "mu": 0.01, "power_kw": 10.0,
          "frontal_area_m2": 0.1, "drag_coefficient": 0.1, "downforce_coefficient": 0.1}
 UNITS = {"width_m": "m", "mass_kg": "kg", "mu": "", "power_kw": "kW", "frontal_area_m2": "m^2",
          "drag_coefficient": "", "downforce_coefficient": ""}
+#: the car model's `[dynamics]` keys that its envelope reads (`racingline.dynamics.Dynamics`),
+#: each with its natural step; their units are their names' suffixes
+DYNAMICS_STEPS = {
+    "wheelbase_m": 0.1, "cg_height_m": 0.01, "front_weight_fraction": 0.01,
+    "aero_front_fraction": 0.01, "track_width_m": 0.1, "roll_stiffness_front_fraction": 0.01,
+    "roll_centre_height_m": 0.01, "tyre_mu": 0.01, "aero_downforce_coefficient": 0.1,
+    "tyre_b": 1.0, "tyre_b_rear": 1.0, "tyre_load_sensitivity": 0.01, "tyre_c": 0.1,
+    "tyre_e": 0.1, "tyre_load_factor_min": 0.01, "tyre_load_factor_max": 0.01,
+    "tyre_operating_load_n": 100.0, "differential_bias_ratio": 0.1, "final_drive": 0.1,
+    "wheel_radius_m": 0.01, "shift_up_rpm": 100.0, "shift_down_rpm": 100.0,
+    "shift_time_s": 0.01, "shift_down_margin_mps": 1.0, "brake_force_n": 1000.0,
+    "brake_front_fraction": 0.01}
+#: keys whose 0 means "not in use" (the vehicle's figure, TORCS's own rule, off)
+ZERO_OFF = ("tyre_mu", "aero_downforce_coefficient", "tyre_operating_load_n",
+            "shift_down_margin_mps")
+STEPS.update(DYNAMICS_STEPS)
+UNITS.update({k: {"m": "m", "n": "N", "rpm": "rpm", "s": "s", "mps": "m/s"}.get(
+    k.rsplit("_", 1)[-1], "") for k in DYNAMICS_STEPS})
+#: the figures differentiated under the car model: the thesis's and the envelope's
+CAR_KEYS = KEYS + tuple(DYNAMICS_STEPS)
 #: an offset this close to its bound (m) is at it
 AT_BOUND_M = 1e-6
 #: the smoothing (mintime's last smoothed stage) the optimal line's figures are taken at, and
@@ -110,32 +139,36 @@ class Sensitivity:
     active_bounds: int = 0
     status: int = 0
     message: str = ""
+    model: str = "point-mass"
+    keys: tuple[str, ...] = KEYS  # the figures differentiated, in the table's order
 
     @property
     def per_step_s(self) -> dict[str, float]:
         """Seconds of lap time per natural step of each figure (`STEPS`)."""
-        return {k: self.derivative[k] * STEPS[k] for k in KEYS}
+        return {k: self.derivative[k] * STEPS[k] for k in self.keys}
 
     def rows(self) -> list[dict[str, Any]]:
         """One row per figure: key, dT/d key (SI), unit, step, seconds per step."""
         return [{"key": k, "derivative": self.derivative[k], "unit": UNITS[k],
                  "step": STEPS[k], "step_label": step_label(k),
-                 "s_per_step": self.per_step_s[k]} for k in KEYS]
+                 "s_per_step": self.per_step_s[k]} for k in self.keys]
 
     def to_dict(self, per_vertex: bool = False) -> dict[str, Any]:
         """A JSON-ready mapping (with each vertex's shares where `per_vertex`)."""
         out: dict[str, Any] = {
             "track": self.track.name, "vehicle": self.vehicle.name, "mode": self.mode,
+            "model": self.model,
             "line": self.line, "lap_time_s": self.time_s, "status": self.status,
             "message": self.message, "active_bounds": self.active_bounds,
             "parameters": self.rows(),
             "corners": [{"name": c.name, "direction": c.direction,
                          "sector_start_m": c.sector_start_m, "sector_end_m": c.sector_end_m,
-                         "s_per_step": {k: float(self.per_corner_s[k][i]) for k in KEYS}}
+                         "s_per_step": {k: float(self.per_corner_s[k][i])
+                                        for k in self.keys}}
                         for i, c in enumerate(self.corners)],
         }
         if per_vertex:
-            out["per_vertex"] = {k: self.per_vertex[k].tolist() for k in KEYS}
+            out["per_vertex"] = {k: self.per_vertex[k].tolist() for k in self.keys}
         return out
 
 
@@ -146,10 +179,8 @@ def step_label(key: str) -> str:
 
 
 def _check_model(model: str) -> None:
-    if model != "point-mass":
-        raise InputError(f"sensitivity: model '{model}' is not supported: only the point-mass "
-                         "model (the car model's envelope tables are not differentiated by the "
-                         "vehicle's figures)")
+    if model not in MODELS:
+        raise InputError(f"sensitivity: unknown model '{model}' (models: {', '.join(MODELS)})")
 
 
 def _shares(vehicle: Vehicle, mu: np.ndarray, gpar: np.ndarray) -> dict[str, np.ndarray]:
@@ -171,55 +202,135 @@ def _shares(vehicle: Vehicle, mu: np.ndarray, gpar: np.ndarray) -> dict[str, np.
     }
 
 
-def _per_corner(track: Track, v_mps: np.ndarray, shares: dict[str, np.ndarray]
-                ) -> tuple[tuple[Corner, ...], dict[str, np.ndarray]]:
+def _per_corner(track: Track, v_mps: np.ndarray, shares: dict[str, np.ndarray],
+                keys: tuple[str, ...] = KEYS) -> tuple[tuple[Corner, ...], dict[str, np.ndarray]]:
     """The corners' sectors (`report.timing.corners` on this lap's speeds) and each figure's
     seconds per step summed over each; none on an open stage."""
     found = tuple(corners(track, v_mps)) if track.closed else ()
     s = track.s_m
-    out = {key: np.empty(len(found)) for key in KEYS}
+    out = {key: np.empty(len(found)) for key in keys}
     for i, c in enumerate(found):
         a, b = c.sector_start_m, c.sector_end_m
         inside = (s >= a) & (s < b) if a < b else (s >= a) | (s < b)
-        for key in KEYS:
+        for key in keys:
             out[key][i] = float(shares[key][inside].sum()) * STEPS[key]
     return found, out
 
 
 def _evaluate(track: Track, vehicle: Vehicle, offsets: np.ndarray, mode: str,
-              eps: float = 0.0) -> tuple[float, np.ndarray, dict[str, np.ndarray]]:
+              eps: float = 0.0, model: str = "point-mass",
+              callback: ProgressCallback | None = None
+              ) -> tuple[float, np.ndarray, dict[str, np.ndarray]]:
     """The line's (smoothed) time, its gradient by the offsets and the figures' per-vertex
-    shares."""
-    problem = LineProblem(track, vehicle, mode=mode)
+    shares (under the car model, `_car_shares`: the width's left 0)."""
+    problem = LineProblem(track, vehicle, mode=mode, model=model)
     offsets = np.ascontiguousarray(offsets, dtype=np.float64)
     if offsets.shape != (track.n,):
         raise InputError(f"sensitivity: needs {track.n} offsets, got shape {offsets.shape}")
+    if model == "car":
+        t, grad = TimeGradient(problem)(offsets, eps)
+        return t, grad, _car_shares(track, vehicle, offsets, mode, callback)
     t, grad, gpar = TimeGradient(problem).with_parameters(offsets, eps)
     if not np.isfinite(gpar).all():
         raise InputError("sensitivity: the lap time's derivatives are not finite on this line")
     return t, grad, _shares(vehicle, problem.kernel_args.mu, gpar)
 
 
+def car_keys(vehicle: Vehicle) -> tuple[str, ...]:
+    """The figures differentiated under the car model for this vehicle: `CAR_KEYS` less the
+    keys of `ZERO_OFF` that are 0 (not in use) in its dynamics and those no step either side
+    leaves a valid car (the tyres' load factors, both 1: no load sensitivity)."""
+    d = dynamics_for(vehicle)
+    return tuple(k for k in CAR_KEYS if k == "width_m" or not (
+        (k in ZERO_OFF and getattr(d, k) == 0.0) or not _sides(vehicle, k)))
+
+
+def figure(vehicle: Vehicle, key: str) -> float:
+    """The vehicle's value of a thesis key or a `[dynamics]` key."""
+    return getattr(vehicle, key) if key in KEYS else getattr(dynamics_for(vehicle), key)
+
+
+def vary(vehicle: Vehicle, key: str, value: float) -> Vehicle:
+    """The vehicle with one figure, a thesis key or a `[dynamics]` key, at `value` (an
+    InputError where that is not a valid car: a fraction past 1...)."""
+    if key in KEYS:
+        return vehicle.replace(**{key: value})
+    if key not in DYNAMICS_STEPS:
+        raise InputError(f"sensitivity: unknown figure '{key}' (figures: {', '.join(CAR_KEYS)})")
+    try:
+        d = dataclasses.replace(dynamics_for(vehicle), **{key: value})
+    except ValueError as err:
+        raise InputError(f"sensitivity: {key} = {value:g}: {err}") from None
+    return vehicle.replace(dynamics=d)
+
+
+def _sides(vehicle: Vehicle, key: str) -> list[tuple[float, Vehicle]]:
+    """(step, the vehicle with the figure one natural step up or down) for each side that
+    is a valid car."""
+    x, h = figure(vehicle, key), STEPS[key]
+    out = []
+    for step in (h, -h):
+        try:
+            out.append((step, vary(vehicle, key, x + step)))
+        except InputError:
+            pass
+    return out
+
+
+def _step_times(track: Track, vehicle: Vehicle, offsets: np.ndarray, mode: str) -> np.ndarray:
+    """The car model's time of each step of the line, from each vertex to the next (the
+    estimate's own, unsmoothed; on an open stage the last vertex's is 0)."""
+    lap = lap_time(track.points(offsets), vehicle, mode=mode, mu_scale=track.mu_scale,
+                   road=road_of(track), model="car")
+    return np.diff(np.append(lap.t_s, lap.time_s if track.closed else lap.t_s[-1]))
+
+
+def _car_shares(track: Track, vehicle: Vehicle, offsets: np.ndarray, mode: str,
+                callback: ProgressCallback | None = None) -> dict[str, np.ndarray]:
+    """Each figure's per-vertex share of dT/d figure under the car model at a fixed line: the
+    central difference of each step's time over one natural step either side (the envelope
+    rebuilt for each; one-sided where one side is not a valid car)."""
+    out = {"width_m": np.zeros(track.n)}
+    keys = car_keys(vehicle)[1:]
+    for i, key in enumerate(keys):
+        if callback is not None:
+            callback(Progress("sensitivity", key, fraction=i / len(keys), step=i + 1,
+                              unit="figure"))
+        sides = _sides(vehicle, key)
+        times = [_step_times(track, v, offsets, mode) for _step, v in sides]
+        if len(sides) == 2:
+            out[key] = (times[0] - times[1]) / (2.0 * STEPS[key])
+        else:
+            out[key] = (times[0] - _step_times(track, vehicle, offsets, mode)) / sides[0][0]
+    if callback is not None:
+        callback(Progress("sensitivity", "done", fraction=1.0, step=len(keys) + 1,
+                          unit="figure", done=True))
+    return out
+
+
 def _result(track: Track, vehicle: Vehicle, offsets: np.ndarray, mode: str, line: str,
             t: float, shares: dict[str, np.ndarray], active: int, status: int,
-            message: str) -> Sensitivity:
+            message: str, model: str = "point-mass") -> Sensitivity:
+    keys = KEYS if model == "point-mass" else car_keys(vehicle)
     lap = lap_time(track.points(offsets), vehicle, mode=mode, mu_scale=track.mu_scale,
-                   road=road_of(track))
-    found, per_corner = _per_corner(track, lap.v_mps, shares)
-    derivative = {k: float(shares[k].sum()) for k in KEYS}
+                   road=road_of(track), model=model)
+    found, per_corner = _per_corner(track, lap.v_mps, shares, keys)
+    derivative = {k: float(shares[k].sum()) for k in keys}
     return Sensitivity(track, vehicle, mode, line, t, derivative, shares, found, per_corner,
-                       active, status, message)
+                       active, status, message, model, keys)
 
 
 def line_sensitivity(track: Track, vehicle: Vehicle, offsets: np.ndarray, *,
                      mode: str = "flying", model: str = "point-mass") -> Sensitivity:
     """The derivatives of the lap time of the line with these offsets (one per vertex, along
     the normals, 5.2), held fixed, by the vehicle's figures (the width's: 0, as the line does
-    not move); `mode` "flying", "standing" or "open". A flat track or a 3-D one (`road`)."""
+    not move); `mode` "flying", "standing" or "open". A flat track or a 3-D one (`road`).
+    model: "point-mass" (the passes' adjoint) or "car" (central differences of the car
+    model's time, the `[dynamics]` keys included: `CAR_KEYS`)."""
     _check_model(model)
-    t, _grad, shares = _evaluate(track, vehicle, offsets, mode)
+    t, _grad, shares = _evaluate(track, vehicle, offsets, mode, model=model)
     return _result(track, vehicle, offsets, mode, "fixed", t, shares, 0, 0, "the line held "
-                   "fixed")
+                   "fixed", model)
 
 
 def width_shares(track: Track, vehicle: Vehicle, offsets: np.ndarray, grad: np.ndarray
@@ -242,7 +353,8 @@ def width_shares(track: Track, vehicle: Vehicle, offsets: np.ndarray, grad: np.n
 
 def sensitivity(track: Track, vehicle: Vehicle, *, result: OptimizeResult | None = None,
                 mode: str = "flying", model: str = "point-mass", eps: float = SMOOTHING,
-                iterations: int = POLISH_ITERATIONS) -> Sensitivity:
+                iterations: int = POLISH_ITERATIONS,
+                callback: ProgressCallback | None = None) -> Sensitivity:
     """The derivatives of the optimal lap time by each of the vehicle's figures (`KEYS`), at
     the optimal line: mintime's (`optimize(track, vehicle, mode=mode)`) or `result`, an
     optimization of this vehicle's lap time (objective "time", the point mass, this mode) on
@@ -262,20 +374,25 @@ def sensitivity(track: Track, vehicle: Vehicle, *, result: OptimizeResult | None
     0.1 % (mintime's line itself: the multipliers +35 %), the others to 2 %. eps = 0: the
     estimate's own derivatives at the line as given (mu's, for eps > 0, holds the soft
     minima's widths fixed: they scale with mu).
-    model: "point-mass" only (the car model is an InputError). `status` and `message` are
-    the optimization's (the figures hold at an optimum: a line that stopped early is said so)."""
+    model: "point-mass", or "car": mintime's line for the car's own envelope, the figures
+    (`car_keys`: the thesis's and the `[dynamics]` keys its envelope reads) by central
+    differences of the car model's time at that smoothed stage's line held fixed, the width's
+    by `width_shares` (see the module; some 10 s). `status` and `message` are the
+    optimization's (the figures hold at an optimum: a line that stopped early is said so).
+    callback: `optimize`'s progress events, then (car model) one per figure differenced."""
     _check_model(model)
     if not (np.isfinite(eps) and eps >= 0.0) or iterations < 0:
         raise InputError(f"sensitivity: eps must be >= 0 and iterations >= 0, got {eps}, "
                          f"{iterations}")
     if result is None:
-        result = optimize(track, vehicle, mode=mode)
+        result = optimize(track, vehicle, mode=mode, model=model, callback=callback)
     else:
-        if result.objective != "time" or result.lap.model != "point-mass":
+        if result.objective != "time" or result.lap.model != model:
             raise InputError(f"sensitivity: the result optimizes {result.objective} under the "
                              f"{result.lap.model} model; the envelope theorem needs the "
-                             "point mass's time-optimal line")
-        if result.vehicle != vehicle:
+                             f"{model} model's time-optimal line")
+        if result.vehicle != vehicle or (model == "car" and dynamics_for(result.vehicle)
+                                         != dynamics_for(vehicle)):
             raise InputError(f"sensitivity: the result is for vehicle '{result.vehicle.name}', "
                              f"not '{vehicle.name}' (or not the same figures)")
         if result.lap.mode != mode:
@@ -290,16 +407,17 @@ def sensitivity(track: Track, vehicle: Vehicle, *, result: OptimizeResult | None
     if eps > 0.0 and smoothed is not None and smoothed[0] == eps:
         at = np.asarray(smoothed[1], dtype=np.float64)  # mintime's own stage: no polish
     elif eps > 0.0 and iterations > 0:
-        problem = LineProblem(track, vehicle, mode=mode)
+        problem = LineProblem(track, vehicle, mode=mode, model=model)
         at, _ = TimeMinimizer(problem, POLISH_MEMORY, PRECONDITION)(offsets, eps, iterations)
-    _t, grad, shares = _evaluate(track, vehicle, at, mode, eps)
+    _t, grad, shares = _evaluate(track, vehicle, at, mode, eps, model, callback)
     shares["width_m"], active = width_shares(track, vehicle, at, grad)
     message = result.message or ("optimal line" if result.success else "")
     if not result.success:
         message = f"the optimization did not converge ({message}): figures of its line"
     return _result(track, vehicle, offsets, mode, "optimal", result.time_s, shares, active,
-                   result.status, message)
+                   result.status, message, model)
 
 
-__all__ = ["KEYS", "STEPS", "UNITS", "Sensitivity", "line_sensitivity", "sensitivity",
-           "step_label", "width_shares"]
+__all__ = ["CAR_KEYS", "DYNAMICS_STEPS", "KEYS", "STEPS", "UNITS", "ZERO_OFF", "Sensitivity",
+           "car_keys", "figure", "line_sensitivity", "sensitivity", "step_label", "vary",
+           "width_shares"]
