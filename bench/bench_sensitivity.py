@@ -2,15 +2,16 @@
 differences of mintime's optimal time, per track, car and vehicle figure.
 
     python bench/bench_sensitivity.py [--tracks Spa,Monza] [--cars formula] [--eps 0.01]
-                                      [--scale 1] [--json PATH]
+                                      [--scale 1] [--model car] [--cold] [--json PATH]
 
 For every track (default: all 13 shared ones, native spacing), benchmark car and figure of
 `racingline.sensitivity.KEYS`: `sensitivity`'s derivative of the optimal lap time (`adj`, SI
 units per key), and the finite difference of mintime's optimal time re-optimized at five
 values of the figure, p + k h for k = -2..2 (k = 0..4 where p - h would be below 0, the road
 car's downforce), h its natural step (`STEPS`: 0.1 m, 10 kg, 0.01 of mu, 10 kW, 0.1 m^2, 0.1 of
-c_d and c_df) times --scale: a least-squares quadratic through the five times gives the
-difference's slope at p (`fd`) and, from its residuals, mintime's own noise (`noise_ms`: the
+c_d and c_df) times --scale, each re-optimized from the base optimum's line (`--cold`: from
+the centre line, as before stop 37): the five-point difference gives the slope at p (`fd`),
+and a least-squares quadratic through the five times mintime's own noise (`noise_ms`: the
 rms scatter of its optimal time about a smooth curve, 2 degrees of freedom) and the slope's
 standard error. A figure counts as above the noise where that error is below 0.5 % of the
 slope; `rel` is (adj - fd) / fd, `ok` whether it is within 2 %. `cost_ms` is the
@@ -32,6 +33,7 @@ import _common as bench
 import numpy as np
 
 from racingline.circuits import builtin_track
+from racingline.errors import InputError
 from racingline.optimize import optimize
 from racingline.sensitivity import KEYS, SMOOTHING, STEPS, car_keys, figure, sensitivity, vary
 
@@ -40,24 +42,45 @@ AGREE = 0.02
 ABOVE_NOISE = 0.005
 
 
-def reoptimized_slope(tr, vehicle, key: str, h: float, t0: float, model: str = "point-mass"
-                      ) -> tuple[float, float, float]:
-    """(slope, its standard error, the rms residual) of a quadratic through mintime's optimal
-    times at the figure + k h, k = -2..2 (0..4 where it would go below 0, -4..0 where a
-    fraction would pass 1), k = 0 being t0."""
+def valid(vehicle, key: str, x: float, h: float, ks: np.ndarray) -> bool:
+    """Whether the figure at x + k h is a valid car for every k of ks."""
+    try:
+        for k in ks:
+            vary(vehicle, key, x + k * h)
+    except InputError:
+        return False
+    return True
+
+
+def reoptimized_slope(tr, vehicle, key: str, h: float, t0: float, model: str = "point-mass",
+                      init: np.ndarray | None = None) -> tuple[float, float, float]:
+    """(slope, its standard error, the rms residual) of mintime's optimal time at the figure
+    + k h, k = -2..2 (0..4 where it would go below 0 or -4..0 where it would not be a valid
+    car: a fraction past 1, a shift above the rev limit; NaN where neither is),
+    each re-optimized from `init` (the base optimum's line; None: from the centre line, k = 0
+    then being t0). The slope is the five-point finite difference (exact for a quartic: a
+    quadratic's least-squares slope over +-2 steps carries 3.4 h^2 of the cubic term, 2-4 %
+    on c_d and power where a step moves the lap by a second); mintime's noise and the error
+    are those of a least-squares quadratic through the five times (2 degrees of freedom)."""
     x = figure(vehicle, key)
-    ks = np.arange(-2, 3) if x - 2 * h >= 0.0 or key == "width_m" else np.arange(0, 5)
-    if key.endswith("fraction") and x + 2 * h > 1.0:
-        ks = np.arange(-4, 1)
-    times = np.array([t0 if k == 0 else optimize(tr, vary(vehicle, key, x + k * h),
-                                                 model=model).time_s for k in ks])
+    ks = next((ks for ks in (np.arange(-2, 3), np.arange(0, 5), np.arange(-4, 1))
+               if (x + ks[0] * h >= 0.0 or key == "width_m") and valid(vehicle, key, x, h, ks)),
+              None)
+    if ks is None:
+        return float("nan"), float("inf"), float("nan")
+    times = np.array([t0 if k == 0 and init is None else
+                      optimize(tr, vary(vehicle, key, x + k * h), model=model,
+                               init=init).time_s for k in ks])
     a = np.column_stack([np.ones(len(ks)), ks, ks ** 2]).astype(float)
     coef, *_ = np.linalg.lstsq(a, times, rcond=None)
     resid = times - a @ coef
     dof = len(ks) - 3
     rms = float(np.sqrt(resid @ resid / dof))
     cov = np.linalg.inv(a.T @ a) * rms ** 2
-    return float(coef[1] / h), float(np.sqrt(cov[1, 1]) / h), rms
+    # the finite-difference weights w with sum w k^j = (j == 1), j = 0..4 (Fornberg's, by
+    # the Vandermonde system)
+    w = np.linalg.solve(np.vander(ks.astype(float), increasing=True).T, np.eye(len(ks))[1])
+    return float(w @ times / h), float(np.sqrt(cov[1, 1]) / h), rms
 
 
 def main() -> None:
@@ -72,6 +95,9 @@ def main() -> None:
     ap.add_argument("--model", default="point-mass", choices=("point-mass", "car"),
                     help="the lap-time model (car: the [dynamics] keys too, by differences at "
                     "the line held fixed)")
+    ap.add_argument("--cold", action="store_true",
+                    help="re-optimize each figure's values from the centre line, not from the "
+                    "base optimum's line")
     ap.add_argument("--json", help="also write the results as JSON to this path ('-': stdout)")
     args = ap.parse_args()
     if not args.scale > 0:
@@ -107,7 +133,8 @@ def main() -> None:
             keys = KEYS if args.model == "point-mass" else car_keys(vehicle)
             for i, key in enumerate(keys):
                 fd, err, rms = reoptimized_slope(tr, vehicle, key, STEPS[key] * args.scale,
-                                                 res.time_s, args.model)
+                                                 res.time_s, args.model,
+                                                 None if args.cold else res.offsets)
                 adj = se.derivative[key]
                 above = fd != 0.0 and err < ABOVE_NOISE * abs(fd)
                 rel = (adj - fd) / fd if fd != 0.0 else None
