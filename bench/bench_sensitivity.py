@@ -151,8 +151,8 @@ def main() -> None:
     if above:
         worst = max(above, key=lambda r: abs(r["rel"]))
         print(f"worst: {worst['rel']:+.2%} ({worst['track']} / {worst['car']} / {worst['key']});"
-              f" mintime's noise median {np.median([r['noise_ms'] for r in rows]):.3f} ms, "
-              f"largest {max(r['noise_ms'] for r in rows):.3f} ms", file=out)
+              f" mintime's noise median {np.nanmedian([r['noise_ms'] for r in rows]):.3f} ms, "
+              f"largest {np.nanmax([r['noise_ms'] for r in rows]):.3f} ms", file=out)
     big = max(costs)
     print(f"sensitivity's cost after the optimization: at most {big[0] * 1e3:.1f} ms "
           f"({big[1]} / {big[2]}), median {np.median([c[0] for c in costs]) * 1e3:.1f} ms",
