@@ -8,9 +8,10 @@ For each of TORCS's 21 road tracks and each class, racingline's robot on its cal
 (`racingline torcs race TRACK --field default`: the calibration's test races alone, as
 bench_torcs makes them) in one race of `--laps` laps (10) from the last grid slot against the
 default field (car1-trb1: inferno, berniw, olethros and bt, two of each; car1-ow1: inferno and
-olethros, two of each): its finishing position (`pos`), `gap_s` its lead over the second at
-the line (positive: it won; negative: its gap behind the winner, where it finished on the
-winner's lap), its damage, split by where the nearest car was as it rose
+olethros, two of each): its finishing position (`pos`), its race time (`total_s`: against
+bench_torcs_budget's `solo_s` and `start_s`, what traffic cost it), `gap_s` its lead over
+the second at the line (positive: it won; negative: its gap behind the winner, where it
+finished on the winner's lap), its damage, split by where the nearest car was as it rose
 (`race.damage_sources`: `ahead` more than 2 m along the line in front, the robot ran into it;
 `beside`; `behind`, it ran into the robot; `alone`, none within 7 m: a wall or kerb; `lap1`
 the first lap's share of it), its contacts (episodes of its damage rising with another car
@@ -47,7 +48,8 @@ def main() -> None:
     args, part, parts, out = parse_with_part(ap)
     torcs, tracks = field_tracks(args, part, parts)
     cols = [Col("track", width=12), Col("car", width=9), Col("grip", ".3f"),
-            Col("cars", "d", width=4), Col("pos", "d", width=3), Col("gap_s", "+.3f"),
+            Col("cars", "d", width=4), Col("pos", "d", width=3), Col("total_s", ".3f"),
+            Col("gap_s", "+.3f"),
             Col("damage", ".0f"), Col("ahead", ".0f"), Col("beside", ".0f"),
             Col("behind", ".0f"), Col("alone", ".0f"), Col("lap1", ".0f"),
             Col("contacts", "d", width=8), Col("overtakes", "d"),
@@ -76,7 +78,8 @@ def main() -> None:
             else:
                 gap = None if ours["gap_s"] is None else -ours["gap_s"]
             table.row(track=name, car=car_name, grip=ft.table.grip, cars=len(rows),
-                      pos=ours["position"], gap_s=gap, damage=ours["damage"],
+                      pos=ours["position"], total_s=ours["total_time_s"], gap_s=gap,
+                      damage=ours["damage"],
                       **ours["damage_by"],
                       contacts=ours["contacts"], overtakes=ours["overtakes"],
                       overtaken=ours["overtaken"], passes=ours["passes"],
