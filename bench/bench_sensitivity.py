@@ -34,6 +34,7 @@ import numpy as np
 
 from racingline.circuits import builtin_track
 from racingline.errors import InputError
+from racingline.laptime import MODELS
 from racingline.optimize import optimize
 from racingline.sensitivity import KEYS, SMOOTHING, STEPS, car_keys, figure, sensitivity, vary
 
@@ -92,7 +93,7 @@ def main() -> None:
                     "derivatives at mintime's line, the width by its bounds' multipliers)")
     ap.add_argument("--scale", type=float, default=1.0,
                     help="the finite differences' steps in natural steps (default 1)")
-    ap.add_argument("--model", default="point-mass", choices=("point-mass", "car"),
+    ap.add_argument("--model", default="point-mass", choices=MODELS,
                     help="the lap-time model (car: the [dynamics] keys too, by differences at "
                     "the line held fixed)")
     ap.add_argument("--cold", action="store_true",

@@ -121,15 +121,15 @@ def main() -> None:
                         and r["laps"] == args.laps and r["total_time_s"] is not None]
             spare = None if not robots_s or solo_s is None else \
                 min(robots_s) - solo_s - start_s
-            win_name, win_res = rows[0]["module"], ft.result.rows[0][3]
-            win_alone = solo_s if win_name == "racingline" else full.get(win_name)
-            win_lost = None if win_alone is None or win_res.time_s is None or \
-                win_res.laps != args.laps else win_res.time_s - win_alone
+            win = rows[0]
+            win_alone = solo_s if win["module"] == "racingline" else full.get(win["module"])
+            win_lost = None if win_alone is None or win["total_time_s"] is None or \
+                win["laps"] != args.laps else win["total_time_s"] - win_alone
             table.row(track=name, car=car_name, solo_s=solo_s, robot=robot,
                       robot_s=full.get(robot), margin_s=margin, start_m=gap_m,
                       start_s=start_s, budget_s=budget,
                       per_car_s=None if budget is None else budget / cars, pos=pos,
-                      field_s=field_s, lost_s=lost, spare_s=spare, winner=win_name,
+                      field_s=field_s, lost_s=lost, spare_s=spare, winner=win["module"],
                       win_lost_s=win_lost,
                       wall_s=time.perf_counter() - t0)
     rows = table.rows

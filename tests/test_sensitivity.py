@@ -174,7 +174,7 @@ def test_car_model_agrees_with_reoptimized_lines():
         checked += 1
         assert se.derivative[key] == pytest.approx((up - down) / (2 * h), rel=0.02), key
     assert checked >= 6
-    for key in se.keys:  # each step's share sums to the lap's, the corners' to the figure
+    for key in se.keys:  # the per-vertex shares (each step's difference) sum to the figure
         assert se.per_vertex[key].sum() == pytest.approx(se.derivative[key], rel=1e-9,
                                                          abs=1e-15)
 

@@ -123,8 +123,7 @@ def builtin_file(name: str) -> Path | None:
 def builtin_track(name: str) -> Track:
     """A built-in track by name, in any case ('club', 'oval', 'Spa', 'LVMS', ...: BUILTIN)."""
     found = _known(name)
-    path = builtin_file(found)
-    return _MAKERS[found]() if path is None else load_track(path, name=found)
+    return _MAKERS[found]() if found in _MAKERS else load_track(DATA / _FILES[found], name=found)
 
 
 def builtin_tracks() -> list[BuiltinTrack]:

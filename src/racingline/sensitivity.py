@@ -311,7 +311,7 @@ def _car_shares(track: Track, vehicle: Vehicle, offsets: np.ndarray, mode: str,
 def _result(track: Track, vehicle: Vehicle, offsets: np.ndarray, mode: str, line: str,
             t: float, shares: dict[str, np.ndarray], active: int, status: int,
             message: str, model: str = "point-mass") -> Sensitivity:
-    keys = KEYS if model == "point-mass" else car_keys(vehicle)
+    keys = tuple(shares)  # the figures differentiated, in the table's order
     lap = lap_time(track.points(offsets), vehicle, mode=mode, mu_scale=track.mu_scale,
                    road=road_of(track), model=model)
     found, per_corner = _per_corner(track, lap.v_mps, shares, keys)
